@@ -1,0 +1,6 @@
+file(GLOB PRODEB_EXAMPLE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+foreach(src ${PRODEB_EXAMPLE_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(example_${name} ${src})
+  target_link_libraries(example_${name} PRIVATE prodeb::prodeb prodeb_build_flags)
+endforeach()

@@ -1,0 +1,54 @@
+// prodeb — configuration: version and the instruction-set-tagged ABI namespace.
+//
+// Every prodeb symbol lives in `prodeb::<abi>` where <abi> names the SIMD instruction set the
+// translation unit was compiled for (an inline namespace, so users still write `prodeb::`).
+// Two translation units compiled for different vector widths therefore produce different
+// mangled names: passing a prodeb type between them is a link error, never a silent ODR
+// violation with mismatched tensor layouts or kernels.
+#pragma once
+
+#define PRODEB_VERSION_MAJOR 0
+#define PRODEB_VERSION_MINOR 1
+#define PRODEB_VERSION_PATCH 0
+
+// PRODEB_FORCE_SCALAR selects the portable scalar fallback instead of xsimd.
+#if defined(PRODEB_FORCE_SCALAR)
+#define PRODEB_ISA_NAME "scalar"
+#define PRODEB_ABI_NAMESPACE abi_v0_scalar
+#elif defined(__AVX512F__)
+#define PRODEB_ISA_NAME "avx512"
+#define PRODEB_ABI_NAMESPACE abi_v0_avx512
+#elif defined(__AVX2__) && defined(__FMA__)
+#define PRODEB_ISA_NAME "avx2+fma"
+#define PRODEB_ABI_NAMESPACE abi_v0_avx2fma
+#elif defined(__AVX__)
+#define PRODEB_ISA_NAME "avx"
+#define PRODEB_ABI_NAMESPACE abi_v0_avx
+#elif defined(__SSE2__) || defined(_M_X64)
+#define PRODEB_ISA_NAME "sse2"
+#define PRODEB_ABI_NAMESPACE abi_v0_sse2
+#elif defined(__ARM_NEON)
+#define PRODEB_ISA_NAME "neon"
+#define PRODEB_ABI_NAMESPACE abi_v0_neon
+#else
+#define PRODEB_ISA_NAME "scalar"
+#define PRODEB_ABI_NAMESPACE abi_v0_scalar
+#ifndef PRODEB_FORCE_SCALAR
+#define PRODEB_FORCE_SCALAR 1
+#endif
+#endif
+
+#define PRODEB_BEGIN_NAMESPACE \
+    namespace prodeb {         \
+    inline namespace PRODEB_ABI_NAMESPACE {
+#define PRODEB_END_NAMESPACE \
+    }                        \
+    }
+
+PRODEB_BEGIN_NAMESPACE
+/// Name of the instruction set this translation unit's kernels use ("avx512", "sse2", ...).
+inline constexpr const char* isa_name = PRODEB_ISA_NAME;
+inline constexpr int version_major = PRODEB_VERSION_MAJOR;
+inline constexpr int version_minor = PRODEB_VERSION_MINOR;
+inline constexpr int version_patch = PRODEB_VERSION_PATCH;
+PRODEB_END_NAMESPACE

@@ -1,0 +1,9 @@
+// prodeb — umbrella header: includes the whole library.
+#pragma once
+
+#include "prodeb/config.hpp"
+#include "prodeb/simd.hpp"
+#include "prodeb/aligned_buffer.hpp"
+#include "prodeb/tensor.hpp"
+#include "prodeb/image.hpp"
+#include "prodeb/thread_pool.hpp"

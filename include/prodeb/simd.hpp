@@ -1,0 +1,140 @@
+// prodeb — a thin SIMD shim over xsimd with a scalar fallback.
+//
+// The rest of the library only uses `simd::vec<T>` and the free functions below, so it does
+// not care which instruction set it runs on. Only APIs present in xsimd 8.1 *and* in current
+// xsimd are used (no hadd/reduce_add: the horizontal sum stores and adds in a fixed order,
+// which also keeps results identical across thread counts).
+#pragma once
+
+#include "prodeb/config.hpp"
+
+#include <cmath>
+#include <cstddef>
+
+#if !defined(PRODEB_FORCE_SCALAR)
+#include <xsimd/xsimd.hpp>
+#endif
+
+PRODEB_BEGIN_NAMESPACE
+namespace simd {
+
+#if !defined(PRODEB_FORCE_SCALAR)
+
+template <class T>
+using vec = xsimd::batch<T>;
+
+/// Number of lanes of `vec<T>`.
+template <class T>
+inline constexpr std::size_t width = vec<T>::size;
+
+/// Number of architectural vector registers (used to size register blocks).
+inline constexpr int registers =
+#if defined(__AVX512F__)
+    32;
+#elif defined(__x86_64__) || defined(_M_X64)
+    16;
+#else
+    32;
+#endif
+
+template <class T>
+inline vec<T> load(const T* p) noexcept { return vec<T>::load_unaligned(p); }
+template <class T>
+inline vec<T> load_aligned(const T* p) noexcept { return vec<T>::load_aligned(p); }
+template <class T>
+inline void store(T* p, const vec<T>& v) noexcept { v.store_unaligned(p); }
+template <class T>
+inline void store_aligned(T* p, const vec<T>& v) noexcept { v.store_aligned(p); }
+template <class T>
+inline vec<T> broadcast(T x) noexcept { return vec<T>(x); }
+template <class T>
+inline vec<T> fma(const vec<T>& a, const vec<T>& b, const vec<T>& c) noexcept { return xsimd::fma(a, b, c); }
+template <class T>
+inline vec<T> max(const vec<T>& a, const vec<T>& b) noexcept { return xsimd::max(a, b); }
+template <class T>
+inline vec<T> min(const vec<T>& a, const vec<T>& b) noexcept { return xsimd::min(a, b); }
+template <class T>
+inline vec<T> exp(const vec<T>& a) noexcept { return xsimd::exp(a); }
+template <class T>
+inline vec<T> relu(const vec<T>& a) noexcept { return xsimd::max(a, vec<T>(T(0))); }
+/// Lanes where `m > 0` keep `a`, the others become 0 (ReLU's derivative mask).
+template <class T>
+inline vec<T> keep_where_positive(const vec<T>& m, const vec<T>& a) noexcept {
+    return xsimd::select(m > vec<T>(T(0)), a, vec<T>(T(0)));
+}
+/// Stores the lanes of a and b interleaved (a0 b0 a1 b1 ...) to 2·width consecutive elements.
+template <class T>
+inline void store_interleaved(T* p, const vec<T>& a, const vec<T>& b) noexcept {
+    xsimd::zip_lo(a, b).store_unaligned(p);
+    xsimd::zip_hi(a, b).store_unaligned(p + width<T>);
+}
+
+#else  // scalar fallback: one lane, same interface
+
+template <class T>
+struct vec {
+    static constexpr std::size_t size = 1;
+    T v;
+    vec() = default;
+    vec(T x) : v(x) {}  // NOLINT: implicit like xsimd's broadcast constructor
+    friend vec operator+(vec a, vec b) { return {a.v + b.v}; }
+    friend vec operator-(vec a, vec b) { return {a.v - b.v}; }
+    friend vec operator*(vec a, vec b) { return {a.v * b.v}; }
+    friend vec operator/(vec a, vec b) { return {a.v / b.v}; }
+    friend vec operator-(vec a) { return {-a.v}; }
+    vec& operator+=(vec b) { v += b.v; return *this; }
+    vec& operator-=(vec b) { v -= b.v; return *this; }
+    vec& operator*=(vec b) { v *= b.v; return *this; }
+};
+
+template <class T>
+inline constexpr std::size_t width = 1;
+inline constexpr int registers = 16;
+
+template <class T>
+inline vec<T> load(const T* p) noexcept { return {*p}; }
+template <class T>
+inline vec<T> load_aligned(const T* p) noexcept { return {*p}; }
+template <class T>
+inline void store(T* p, const vec<T>& v) noexcept { *p = v.v; }
+template <class T>
+inline void store_aligned(T* p, const vec<T>& v) noexcept { *p = v.v; }
+template <class T>
+inline vec<T> broadcast(T x) noexcept { return {x}; }
+template <class T>
+inline vec<T> fma(const vec<T>& a, const vec<T>& b, const vec<T>& c) noexcept { return {std::fma(a.v, b.v, c.v)}; }
+template <class T>
+inline vec<T> max(const vec<T>& a, const vec<T>& b) noexcept { return {a.v < b.v ? b.v : a.v}; }
+template <class T>
+inline vec<T> min(const vec<T>& a, const vec<T>& b) noexcept { return {b.v < a.v ? b.v : a.v}; }
+template <class T>
+inline vec<T> exp(const vec<T>& a) noexcept { return {std::exp(a.v)}; }
+template <class T>
+inline vec<T> relu(const vec<T>& a) noexcept { return {a.v > T(0) ? a.v : T(0)}; }
+template <class T>
+inline vec<T> keep_where_positive(const vec<T>& m, const vec<T>& a) noexcept { return {m.v > T(0) ? a.v : T(0)}; }
+template <class T>
+inline void store_interleaved(T* p, const vec<T>& a, const vec<T>& b) noexcept { p[0] = a.v; p[1] = b.v; }
+
+#endif
+
+/// Horizontal sum in a fixed lane order (deterministic, no version-specific xsimd API).
+template <class T>
+inline T hsum(const vec<T>& v) noexcept {
+    alignas(64) T lanes[width<T>];
+    store(lanes, v);
+    T s = T(0);
+    for (std::size_t i = 0; i < width<T>; ++i) s += lanes[i];
+    return s;
+}
+
+/// Numerically stable logistic function on a vector: 1/(1+exp(-x)) never produces NaN for
+/// finite or infinite x (exp overflow gives +inf and 1/inf = 0).
+template <class T>
+inline vec<T> sigmoid(const vec<T>& x) noexcept {
+    const vec<T> one = broadcast(T(1));
+    return one / (one + exp(-x));
+}
+
+}  // namespace simd
+PRODEB_END_NAMESPACE

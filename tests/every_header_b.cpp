@@ -1,0 +1,2 @@
+#include "every_header.inc"
+int prodeb_every_header_b() { return prodeb::version_minor; }

@@ -1,0 +1,5 @@
+file(GLOB PRODEB_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_executable(prodeb_cli ${PRODEB_TOOL_SOURCES})
+set_target_properties(prodeb_cli PROPERTIES OUTPUT_NAME prodeb)
+target_link_libraries(prodeb_cli PRIVATE prodeb::prodeb prodeb_build_flags)
+install(TARGETS prodeb_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
