@@ -12,7 +12,18 @@
 #include <cstddef>
 
 #if !defined(PRODEB_FORCE_SCALAR)
+// GCC 12 reports -Wmaybe-uninitialized inside its own AVX-512 intrinsic headers
+// and -Wuninitialized (_mm512_undefined_*, GCC bug 105593, fixed in GCC 13). The warning is attributed to the
+// intrinsic header's lines, so silencing it around this include affects nothing else.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#endif
 #include <xsimd/xsimd.hpp>
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
 #endif
 
 PRODEB_BEGIN_NAMESPACE
@@ -63,10 +74,17 @@ inline vec<T> keep_where_positive(const vec<T>& m, const vec<T>& a) noexcept {
     return xsimd::select(m > vec<T>(T(0)), a, vec<T>(T(0)));
 }
 /// Stores the lanes of a and b interleaved (a0 b0 a1 b1 ...) to 2·width consecutive elements.
+/// Not xsimd::zip_lo/zip_hi: in xsimd 8.1 they interleave within 128-bit lanes on AVX and
+/// AVX-512 (a different permutation than in later versions).
 template <class T>
 inline void store_interleaved(T* p, const vec<T>& a, const vec<T>& b) noexcept {
-    xsimd::zip_lo(a, b).store_unaligned(p);
-    xsimd::zip_hi(a, b).store_unaligned(p + width<T>);
+    alignas(64) T la[width<T>], lb[width<T>];
+    a.store_aligned(la);
+    b.store_aligned(lb);
+    for (std::size_t i = 0; i < width<T>; ++i) {
+        p[2 * i] = la[i];
+        p[2 * i + 1] = lb[i];
+    }
 }
 
 #else  // scalar fallback: one lane, same interface

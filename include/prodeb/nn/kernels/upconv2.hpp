@@ -1,0 +1,151 @@
+// prodeb — 2×2 transposed convolution, stride 2 (each input pixel paints a 2×2 output block).
+//
+// Forward: for each output channel pair and sub-row dy, accumulate the two sub-columns
+// (dx = 0, 1) as vectors over input pixels, then interleave them into the output row.
+// Backward: the output gradient is split into its four (dy, dx) phases at input resolution;
+// the input gradient is then a 1×1 convolution over 4·Out phase planes, and the weight
+// gradient a set of dot products — both vectorised along rows, reduced in a fixed order.
+#pragma once
+
+#include "prodeb/config.hpp"
+#include "prodeb/nn/activation.hpp"
+#include "prodeb/nn/kernels/planes.hpp"
+#include "prodeb/simd.hpp"
+#include "prodeb/thread_pool.hpp"
+
+#include <algorithm>
+#include <cstring>
+
+PRODEB_BEGIN_NAMESPACE
+namespace nn::kernels {
+
+/// w in PyTorch ConvTranspose2d layout [in][out][2][2].
+template <class T, class Act = act::Identity>
+void upconv2_forward(Planes<const T> in, Planes<T> out, const T* w, const T* bias) {
+    using V = simd::vec<T>;
+    constexpr std::size_t W = simd::width<T>;
+    constexpr std::size_t NX = 2;
+    const std::size_t H = in.extent.h, Wd = in.extent.w, I = in.channels, O = out.channels;
+    const std::size_t vectors = (Wd + W - 1) / W;
+    parallel_for(H * O, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t t = begin; t < end; ++t) {
+            const std::size_t y = t / O, o = t % O;
+            for (std::size_t dy = 0; dy < 2; ++dy) {
+                T* orow = out.row(o, static_cast<std::ptrdiff_t>(2 * y + dy));
+                for (std::size_t v0 = 0; v0 < vectors; v0 += NX) {
+                    const std::size_t nv = std::min(NX, vectors - v0);
+                    V a0[NX], a1[NX];
+                    const V b = simd::broadcast(bias ? bias[o] : T(0));
+                    for (std::size_t j = 0; j < NX; ++j) { a0[j] = b; a1[j] = b; }
+                    for (std::size_t i = 0; i < I; ++i) {
+                        const T* ir = in.row(i, static_cast<std::ptrdiff_t>(y)) + v0 * W;
+                        const V w0 = simd::broadcast(w[((i * O + o) * 2 + dy) * 2 + 0]);
+                        const V w1 = simd::broadcast(w[((i * O + o) * 2 + dy) * 2 + 1]);
+                        for (std::size_t j = 0; j < nv; ++j) {
+                            const V xv = simd::load(ir + j * W);
+                            a0[j] = simd::fma(w0, xv, a0[j]);
+                            a1[j] = simd::fma(w1, xv, a1[j]);
+                        }
+                    }
+                    for (std::size_t j = 0; j < nv; ++j)
+                        simd::store_interleaved(orow + 2 * (v0 + j) * W, Act::apply(a0[j]), Act::apply(a1[j]));
+                }
+                const std::size_t spill = 2 * vectors * W - 2 * Wd;
+                if (spill) std::memset(orow + 2 * Wd, 0, spill * sizeof(T));
+            }
+        }
+    });
+}
+
+/// Splits g (extent 2H×2W, C channels) into phases (extent H×W, 4·C channels):
+/// phase plane 4·c + 2·dy + dx holds g[c](2y+dy, 2x+dx).
+template <class T>
+void split_phases(Planes<const T> g, Planes<T> phases) {
+    const std::size_t H = phases.extent.h, Wd = phases.extent.w;
+    parallel_for(g.channels * H, [&](std::size_t b, std::size_t e) {
+        for (std::size_t t = b; t < e; ++t) {
+            const std::size_t c = t / H, y = t % H;
+            for (std::size_t dy = 0; dy < 2; ++dy) {
+                const T* gr = g.row(c, static_cast<std::ptrdiff_t>(2 * y + dy));
+                T* p0 = phases.row(4 * c + 2 * dy, static_cast<std::ptrdiff_t>(y));
+                T* p1 = phases.row(4 * c + 2 * dy + 1, static_cast<std::ptrdiff_t>(y));
+                for (std::size_t x = 0; x < Wd; ++x) { p0[x] = gr[2 * x]; p1[x] = gr[2 * x + 1]; }
+            }
+        }
+    });
+}
+
+/// dx[i] = Σ_{o,dy,dx} w[i][o][dy][dx] · phase[4o+2dy+dx]   (overwrites dx)
+template <class T>
+void upconv2_input_grad(Planes<const T> phases, Planes<T> dx, const T* w) {
+    using V = simd::vec<T>;
+    constexpr std::size_t W = simd::width<T>;
+    const std::size_t H = dx.extent.h, Wd = dx.extent.w, I = dx.channels, P = phases.channels;
+    const std::size_t vectors = (Wd + W - 1) / W;
+    parallel_for(H * I, [&](std::size_t b, std::size_t e) {
+        for (std::size_t t = b; t < e; ++t) {
+            const std::size_t y = t / I, i = t % I;
+            T* orow = dx.row(i, static_cast<std::ptrdiff_t>(y));
+            for (std::size_t v = 0; v < vectors; ++v) {
+                V acc = simd::broadcast(T(0));
+                for (std::size_t p = 0; p < P; ++p)
+                    acc = simd::fma(simd::broadcast(w[i * P + p]), simd::load(phases.row(p, static_cast<std::ptrdiff_t>(y)) + v * W), acc);
+                simd::store(orow + v * W, acc);
+            }
+            const std::size_t spill = vectors * W - Wd;
+            if (spill) std::memset(orow + Wd, 0, spill * sizeof(T));
+        }
+    });
+}
+
+/// gw[i][o][dy][dx] += Σ in[i]·phase[4o+2dy+dx];  gb[o] += Σ over the four phases of o.
+template <class T>
+void upconv2_weight_grad(Planes<const T> in, Planes<const T> phases, T* gw, T* gb) {
+    using V = simd::vec<T>;
+    constexpr std::size_t W = simd::width<T>;
+    const std::size_t H = in.extent.h, Wd = in.extent.w, I = in.channels, P = phases.channels;
+    const std::size_t vectors = (Wd + W - 1) / W;
+    parallel_for(I * P, [&](std::size_t b, std::size_t e) {
+        for (std::size_t t = b; t < e; ++t) {
+            const std::size_t i = t / P, p = t % P;
+            V acc = simd::broadcast(T(0));
+            for (std::size_t y = 0; y < H; ++y) {
+                const T* ir = in.row(i, static_cast<std::ptrdiff_t>(y));
+                const T* pr = phases.row(p, static_cast<std::ptrdiff_t>(y));
+                for (std::size_t v = 0; v < vectors; ++v) acc = simd::fma(simd::load(ir + v * W), simd::load(pr + v * W), acc);
+            }
+            gw[i * P + p] += simd::hsum(acc);
+        }
+    });
+    if (gb) {
+        for (std::size_t o = 0; o < P / 4; ++o) {
+            T s = T(0);
+            for (std::size_t q = 0; q < 4; ++q) {
+                V acc = simd::broadcast(T(0));
+                for (std::size_t y = 0; y < H; ++y) {
+                    const T* pr = phases.row(4 * o + q, static_cast<std::ptrdiff_t>(y));
+                    for (std::size_t v = 0; v < vectors; ++v) acc = acc + simd::load(pr + v * W);
+                }
+                s += simd::hsum(acc);
+            }
+            gb[o] += s;
+        }
+    }
+}
+
+/// Reference forward (scalar, explicit indices).
+template <class T, class Act = act::Identity>
+void upconv2_forward_reference(Planes<const T> in, Planes<T> out, const T* w, const T* bias) {
+    const std::size_t H = in.extent.h, Wd = in.extent.w, I = in.channels, O = out.channels;
+    for (std::size_t o = 0; o < O; ++o)
+        for (std::size_t y = 0; y < 2 * H; ++y)
+            for (std::size_t x = 0; x < 2 * Wd; ++x) {
+                T s = bias ? bias[o] : T(0);
+                for (std::size_t i = 0; i < I; ++i)
+                    s += in.row(i, static_cast<std::ptrdiff_t>(y / 2))[x / 2] * w[((i * O + o) * 2 + y % 2) * 2 + x % 2];
+                out.row(o, static_cast<std::ptrdiff_t>(y))[x] = Act::apply_scalar(s);
+            }
+}
+
+}  // namespace nn::kernels
+PRODEB_END_NAMESPACE

@@ -1,0 +1,90 @@
+// prodeb — MaxPool2: 2×2 max pooling, stride 2 (channel-generic).
+//
+// Backward recomputes the arg-max from the input (first maximum in the order (0,0), (0,1),
+// (1,0), (1,1)), so only x is kept for training — not the output nor an index map.
+#pragma once
+
+#include "prodeb/config.hpp"
+#include "prodeb/nn/layer.hpp"
+#include "prodeb/thread_pool.hpp"
+
+#include <cstring>
+
+PRODEB_BEGIN_NAMESPACE
+namespace nn {
+
+template <std::size_t C, class T = float>
+class MaxPool2Of {
+public:
+    using scalar = T;
+    using Cache = NoCache;
+    static constexpr std::size_t in_channels = C;
+    static constexpr std::size_t out_channels = C;
+    static constexpr bool backward_needs_input = true;
+    static constexpr bool backward_needs_output = false;
+    static constexpr std::size_t input_multiple = 2;
+    static constexpr Extent out_extent(Extent e) {
+        if (e.h % 2 != 0 || e.w % 2 != 0) throw std::invalid_argument("prodeb: MaxPool2 needs even height and width");
+        return {e.h / 2, e.w / 2};
+    }
+
+    void forward(ConstView<C, T> x, TensorView<C, T> y) const {
+        require_input_multiple<MaxPool2Of>(x.extent(), "MaxPool2");
+        require_extent(y, out_extent(x.extent()), "MaxPool2 output");
+        const std::size_t H = y.height(), W = y.width();
+        parallel_for(C * H, [&](std::size_t b, std::size_t e) {
+            for (std::size_t t = b; t < e; ++t) {
+                const std::size_t c = t / H, r = t % H;
+                const T* a = x.row(c, static_cast<std::ptrdiff_t>(2 * r));
+                const T* d = x.row(c, static_cast<std::ptrdiff_t>(2 * r + 1));
+                T* o = y.row(c, static_cast<std::ptrdiff_t>(r));
+                for (std::size_t i = 0; i < W; ++i) {
+                    T m = a[2 * i];
+                    if (m < a[2 * i + 1]) m = a[2 * i + 1];
+                    if (m < d[2 * i]) m = d[2 * i];
+                    if (m < d[2 * i + 1]) m = d[2 * i + 1];
+                    o[i] = m;
+                }
+            }
+        });
+    }
+    void forward_train(ConstView<C, T> x, TensorView<C, T> y, Cache&) { forward(x, y); }
+
+    void backward(ConstView<C, T> x, ConstView<C, T>, ConstView<C, T> dy, TensorView<C, T> dx, Cache&) {
+        if (dx.empty()) return;
+        require_extent(dx, x.extent(), "MaxPool2 input gradient");
+        const std::size_t H = dy.height(), W = dy.width();
+        parallel_for(C * H, [&](std::size_t b, std::size_t e) {
+            for (std::size_t t = b; t < e; ++t) {
+                const std::size_t c = t / H, r = t % H;
+                const T* a = x.row(c, static_cast<std::ptrdiff_t>(2 * r));
+                const T* d = x.row(c, static_cast<std::ptrdiff_t>(2 * r + 1));
+                const T* g = dy.row(c, static_cast<std::ptrdiff_t>(r));
+                T* ga = dx.row(c, static_cast<std::ptrdiff_t>(2 * r));
+                T* gd = dx.row(c, static_cast<std::ptrdiff_t>(2 * r + 1));
+                std::memset(ga, 0, 2 * W * sizeof(T));
+                std::memset(gd, 0, 2 * W * sizeof(T));
+                for (std::size_t i = 0; i < W; ++i) {
+                    T m = a[2 * i];
+                    T* slot = &ga[2 * i];
+                    if (m < a[2 * i + 1]) { m = a[2 * i + 1]; slot = &ga[2 * i + 1]; }
+                    if (m < d[2 * i]) { m = d[2 * i]; slot = &gd[2 * i]; }
+                    if (m < d[2 * i + 1]) { slot = &gd[2 * i + 1]; }
+                    *slot = g[i];
+                }
+            }
+        });
+    }
+    template <class F>
+    void for_each_parameter(F&&) {}
+    void zero_grad() {}
+};
+
+/// Channel-generic MaxPool2 for composition: `Sequential<..., MaxPool2, ...>`.
+struct MaxPool2 {
+    template <std::size_t C, class T>
+    using bind = MaxPool2Of<C, T>;
+};
+
+}  // namespace nn
+PRODEB_END_NAMESPACE
