@@ -33,7 +33,8 @@ public:
         stop();
         threads_ = threads;
         stopping_ = false;
-        for (std::size_t i = 1; i < threads_; ++i) workers_.emplace_back([this, i] { worker(i); });
+        // Workers start from the current generation so they do not mistake an old job for a new one.
+        for (std::size_t i = 1; i < threads_; ++i) workers_.emplace_back([this, i, g = generation_] { worker(i, g); });
     }
     std::size_t threads() const noexcept { return threads_; }
 
@@ -76,8 +77,7 @@ private:
         }
         inside = was;
     }
-    void worker(std::size_t index) {
-        std::size_t seen = 0;
+    void worker(std::size_t index, std::size_t seen) {
         for (;;) {
             std::unique_lock<std::mutex> lk(m_);
             cv_.wait(lk, [&] { return stopping_ || generation_ != seen; });

@@ -115,10 +115,12 @@ public:
     const layer_type<I>& layer() const { return std::get<I>(layers_); }
 
     void forward(ConstView<Cin, T> x, TensorView<out_channels, T> y) const {
+        require_input_multiple<SequentialOf>(x.extent(), "this network");
         require_extent(y, out_extent(x.extent()), "Sequential output");
         forward_from<0>(x, y);
     }
     void forward_train(ConstView<Cin, T> x, TensorView<out_channels, T> y, Cache& c) {
+        require_input_multiple<SequentialOf>(x.extent(), "this network");
         require_extent(y, out_extent(x.extent()), "Sequential output");
         train_from<0>(x, y, c);
     }
