@@ -7,3 +7,6 @@
 #include "prodeb/tensor.hpp"
 #include "prodeb/image.hpp"
 #include "prodeb/thread_pool.hpp"
+#include "prodeb/metrics/psnr.hpp"
+#include "prodeb/metrics/ssim.hpp"
+#include "prodeb/nn.hpp"
