@@ -139,3 +139,67 @@ TEST_CASE("ProDebNet loss gradient matches finite differences end to end (double
         CHECK(worst < 1e-3);
     }
 }
+
+#include "prodeb/prodebnet/compensate.hpp"
+#include "prodeb/prodebnet/model_file.hpp"
+
+TEST_CASE("model files round-trip and report every kind of damage") {
+    ProDebNetTraining<8> train;
+    nn::he_initialise(train, 21);
+    const auto bytes = model_bytes(train);
+    CHECK(model_width(bytes) == 8);
+    ProDebNet<8> net;
+    load_model(net, bytes);
+    std::vector<float> a, b;
+    train.for_each_parameter([&](nn::ParameterRef<float> p) { if (p.name.rfind("t_head", 0) != 0) a.insert(a.end(), p.values.begin(), p.values.end()); });
+    net.for_each_parameter([&](nn::ParameterRef<float> p) { b.insert(b.end(), p.values.begin(), p.values.end()); });
+    CHECK(a == b);
+    // Compensation with the loaded model equals the original network's.
+    Image t(13, 9), r(13, 9);
+    for (std::size_t i = 0; i < t.size(); ++i) { t[i] = float(i % 7) / 7.0f; r[i] = 0.7f * t[i]; }
+    const Image p1 = compensate(train, t, r), p2 = compensate(net, t, r);
+    CHECK(p1.extent() == t.extent());
+    for (std::size_t i = 0; i < p1.size(); ++i) CHECK(p1[i] == p2[i]);
+
+    SUBCASE("truncation") {
+        for (std::size_t cut : {std::size_t(0), std::size_t(5), std::size_t(20), bytes.size() / 2, bytes.size() - 1}) {
+            std::vector<unsigned char> t2(bytes.begin(), bytes.begin() + std::ptrdiff_t(cut));
+            CHECK_THROWS_AS(load_model(net, t2), std::runtime_error);
+        }
+    }
+    SUBCASE("a flipped byte anywhere is caught") {
+        std::mt19937 g(1);
+        for (int k = 0; k < 60; ++k) {
+            auto c = bytes;
+            const std::size_t pos = k < 30 ? std::size_t(k) : g() % c.size();
+            c[pos] ^= 0x10;
+            CHECK_THROWS_AS(load_model(net, c), std::runtime_error);
+        }
+        auto c = bytes;
+        c[bytes.size() / 2] ^= 1;
+        CHECK_THROWS_WITH_AS(load_model(net, c), doctest::Contains("checksum"), std::runtime_error);
+        auto d = bytes;
+        d[d.size() - 10] ^= 0x40;  // inside the expected output of the test vector
+        CHECK_THROWS_WITH_AS(load_model(net, d), doctest::Contains("test vector"), std::runtime_error);
+    }
+    SUBCASE("wrong width, version, magic") {
+        ProDebNet<16> wide;
+        CHECK_THROWS_WITH_AS(load_model(wide, bytes), doctest::Contains("has width 8, expected 16"), std::runtime_error);
+        auto v = bytes;
+        v[8] = 9;
+        CHECK_THROWS_WITH_AS(load_model(net, v), doctest::Contains("unsupported format version 9"), std::runtime_error);
+        auto m = bytes;
+        m[0] = 'X';
+        CHECK_THROWS_WITH_AS(load_model(net, m), doctest::Contains("bad magic"), std::runtime_error);
+    }
+}
+
+TEST_CASE("compensate validates its inputs") {
+    ProDebNet<8> net;
+    Image t(8, 8), r(8, 9), small(3, 8);
+    CHECK_THROWS_AS(compensate(net, t, r), std::invalid_argument);
+    CHECK_THROWS_AS(compensate(net, small, small), std::invalid_argument);
+    Image bad(8, 8);
+    bad(2, 2) = std::numeric_limits<float>::quiet_NaN();
+    CHECK_THROWS_AS(compensate(net, bad, t), std::domain_error);
+}
