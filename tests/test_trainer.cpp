@@ -1,0 +1,103 @@
+// ProDebNet training: reproducibility, resume, extreme batches.
+#include <doctest/doctest.h>
+#include "prodeb/prodeb.hpp"
+#include "prodeb/prodebnet/trainer.hpp"
+
+#include <cmath>
+
+using namespace prodeb;
+using namespace prodeb::prodebnet;
+
+namespace {
+/// Synthetic scenes: a smooth pattern per index, constant-ish blur, attenuation < 1.
+struct ToySource {
+    std::size_t n = 16;
+    enum Kind { pattern, black, white, max_blur } kind = pattern;
+    TrainingSample sample(std::uint64_t index) const {
+        TrainingSample s{Image(n, n), Image(), Image(n, n), Image(n, n)};
+        for (std::size_t y = 0; y < n; ++y)
+            for (std::size_t x = 0; x < n; ++x) {
+                const double v = 0.5 + 0.4 * std::sin(0.9 * double(x) + 0.37 * double(index)) * std::cos(0.6 * double(y) - 0.2 * double(index));
+                s.target(y, x) = kind == black ? 0.0f : kind == white ? 1.0f : static_cast<float>(v);
+                s.sigma(y, x) = kind == max_blur ? 20.0f : static_cast<float>(0.5 + 1.5 * double((x + index) % 5) / 4.0);
+                s.atten(y, x) = 0.8f;
+            }
+        s.observed = ForwardModel(s.sigma, s.atten).apply(s.target);
+        return s;
+    }
+};
+std::vector<float> weights(Trainer<4>& t) {
+    std::vector<float> w;
+    t.network().for_each_parameter([&](nn::ParameterRef<float> p) { w.insert(w.end(), p.values.begin(), p.values.end()); });
+    return w;
+}
+TrainOptions small_options() {
+    TrainOptions o;
+    o.batch = 2;
+    o.seed = 5;
+    o.adam.clip_grad_norm = 1.0;
+    o.adam.schedule = nn::cosine_schedule(10, 2);
+    return o;
+}
+}  // namespace
+
+TEST_CASE("training is reproducible and resumes bit-identically (1 thread)") {
+    set_num_threads(1);
+    ToySource src;
+    Trainer<4> a(small_options()), b(small_options());
+    double first = 0, last = 0;
+    for (int s = 0; s < 6; ++s) {
+        const auto r = a.train_step(src);
+        CHECK(std::isfinite(r.loss));
+        if (s == 0) first = r.loss;
+        last = r.loss;
+    }
+    for (int s = 0; s < 6; ++s) b.train_step(src);
+    CHECK(weights(a) == weights(b));
+    CHECK(a.step() == 6);
+    // Interrupted after 3 steps, resumed from a checkpoint in memory.
+    Trainer<4> c(small_options());
+    for (int s = 0; s < 3; ++s) c.train_step(src);
+    const auto ck = c.checkpoint_bytes();
+    Trainer<4> d(small_options());
+    d.load_checkpoint(ck, "memory");
+    CHECK(d.step() == 3);
+    for (int s = 0; s < 3; ++s) d.train_step(src);
+    CHECK(weights(d) == weights(a));
+    // Corrupt checkpoints are rejected.
+    auto bad = ck;
+    bad[bad.size() / 2] ^= 4;
+    Trainer<4> e(small_options());
+    CHECK_THROWS_WITH_AS(e.load_checkpoint(bad, "x"), doctest::Contains("checksum"), std::runtime_error);
+    std::vector<unsigned char> cut(ck.begin(), ck.begin() + 100);
+    CHECK_THROWS_AS(e.load_checkpoint(cut, "x"), std::runtime_error);
+    set_num_threads(0);
+    MESSAGE("loss " << first << " -> " << last);
+}
+
+TEST_CASE("the loss stays finite on extreme batches") {
+    for (auto kind : {ToySource::black, ToySource::white, ToySource::max_blur}) {
+        ToySource src;
+        src.kind = kind;
+        for (auto la : {ReconstructionLoss::ssim, ReconstructionLoss::l1, ReconstructionLoss::l1_ssim}) {
+            auto o = small_options();
+            o.loss.reconstruction = la;
+            Trainer<4> t(o);
+            for (int s = 0; s < 3; ++s) {
+                const auto r = t.train_step(src);
+                CHECK(std::isfinite(r.loss));
+                CHECK(std::isfinite(r.grad_norm));
+            }
+        }
+    }
+}
+
+TEST_CASE("validation reports compensated and uncompensated quality") {
+    ToySource src;
+    Trainer<4> t(small_options());
+    std::vector<TrainingSample> val{src.sample(100), src.sample(101)};
+    const auto v = t.validate(val);
+    CHECK(std::isfinite(v.psnr));
+    CHECK(v.ssim <= 1.0);
+    CHECK(v.ssim_uncompensated > 0.0);
+}
