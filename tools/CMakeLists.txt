@@ -1,5 +1,21 @@
+# The shipped default model is embedded into the tool (see scripts/embed_model.py).
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+set(PRODEB_DEFAULT_MODEL ${PROJECT_SOURCE_DIR}/models/prodebnet_default.pdnm)
+set(PRODEB_EMBEDDED_MODEL_CPP ${CMAKE_CURRENT_BINARY_DIR}/generated/default_model.cpp)
+set(_embed_deps ${PROJECT_SOURCE_DIR}/scripts/embed_model.py)
+if(EXISTS ${PRODEB_DEFAULT_MODEL})
+  list(APPEND _embed_deps ${PRODEB_DEFAULT_MODEL})
+endif()
+add_custom_command(OUTPUT ${PRODEB_EMBEDDED_MODEL_CPP}
+  COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/embed_model.py ${PRODEB_DEFAULT_MODEL}
+          ${PRODEB_EMBEDDED_MODEL_CPP} prodeb_default_model
+  DEPENDS ${_embed_deps}
+  COMMENT "Embedding the default ProDebNet model")
+# Re-configure when a model appears or disappears.
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/models)
+
 file(GLOB PRODEB_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-add_executable(prodeb_cli ${PRODEB_TOOL_SOURCES})
+add_executable(prodeb_cli ${PRODEB_TOOL_SOURCES} ${PRODEB_EMBEDDED_MODEL_CPP})
 set_target_properties(prodeb_cli PROPERTIES OUTPUT_NAME prodeb)
 target_link_libraries(prodeb_cli PRIVATE prodeb::prodeb prodeb_build_flags)
 install(TARGETS prodeb_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,37 @@
+// prodeb compensate — ProDebNet: P from the target T and the observed projection R = F(T) + n.
+#include "command.hpp"
+#include "prodebnet_models.hpp"
+
+#include <prodeb/prodeb.hpp>
+
+#include <chrono>
+#include <iostream>
+
+namespace {
+
+int run(const std::vector<std::string>& argv) {
+    prodeb_cli::Args args(argv, {"target", "observed", "model", "out", "threads"}, {});
+    const std::string target_path = args.required("target"), observed_path = args.required("observed"), out = args.required("out");
+    prodeb::set_num_threads(static_cast<std::size_t>(args.integer("threads", 0, 0, 1024)));
+    const auto model = prodeb_cli::model_bytes_from(args.get("model"));
+    const prodeb::Image target = prodeb::read_image(target_path);
+    const prodeb::Image observed = prodeb::read_image(observed_path);
+    if (target.extent() != observed.extent())
+        throw std::runtime_error("target " + target_path + " is " + prodeb::to_string(target.extent()) + " but observed " + observed_path +
+                                 " is " + prodeb::to_string(observed.extent()));
+    const auto t0 = std::chrono::steady_clock::now();
+    const prodeb::Image p = prodeb_cli::run_prodebnet(model, target, observed);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    prodeb::write_image(out, p);
+    std::cerr << "prodeb compensate: " << prodeb::to_string(p.extent()) << " in " << ms << " ms -> " << out << "\n";
+    return 0;
+}
+
+const prodeb_cli::Registrar reg({"compensate", "ProDebNet: compute P from the target and its observed projection",
+                                 "usage: prodeb compensate --target T --observed R [--model FILE] [--threads N] --out P\n\n"
+                                 "T is the target, R = F(T) + n the captured projection of the unscaled target (any size >= 4x4,\n"
+                                 "same size as T). Writes the compensation image P (by extension: .png 8-bit, .pgm 16-bit, .pfm).\n"
+                                 "Without --model the built-in default model is used. What a viewer then sees is\n"
+                                 "`prodeb project --image P ...`.\n",
+                                 run});
+}  // namespace
