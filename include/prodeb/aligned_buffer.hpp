@@ -67,6 +67,11 @@ public:
         if (count > size_) { AlignedBuffer tmp(count); swap(tmp); }
         else if (size_) std::memset(data_, 0, size_ * sizeof(T));
     }
+    /// Makes the buffer hold at least `count` elements without clearing what it holds (for
+    /// buffers that are fully overwritten, e.g. packed weights).
+    void reserve(std::size_t count) {
+        if (count > size_) { AlignedBuffer tmp(count); swap(tmp); }
+    }
     T* data() noexcept { return data_; }
     const T* data() const noexcept { return data_; }
     std::size_t size() const noexcept { return size_; }

@@ -41,9 +41,10 @@ public:
 
     void forward(ConstView<In, T> x, TensorView<Out, T> y) const {
         require_extent(y, x.extent(), "Conv3x3 output");
-        AlignedBuffer<T> packed;
-        kernels::pack_conv3x3(w_.data(), Out, In, false, packed);
-        kernels::conv3x3_forward<T, Act>(kernels::Planes<const T>::of(x), kernels::Planes<T>::of(y), packed.data(), b_.data());
+        // Weights are repacked on every call (cheap next to the convolution) so that updates
+        // through weights() or an optimiser never leave a stale copy; the buffer is reused.
+        kernels::pack_conv3x3(w_.data(), Out, In, false, packed_);
+        kernels::conv3x3_forward<T, Act>(kernels::Planes<const T>::of(x), kernels::Planes<T>::of(y), packed_.data(), b_.data());
     }
     void forward_train(ConstView<In, T> x, TensorView<Out, T> y, Cache&) { forward(x, y); }
 
@@ -65,9 +66,8 @@ public:
         kernels::conv3x3_weight_grad(kernels::Planes<const T>::of(x), kernels::Planes<const T>::of(dz), gw_.data(), gb_.data());
         if (!dx.empty()) {
             require_extent(dx, x.extent(), "Conv3x3 input gradient");
-            AlignedBuffer<T> packed;
-            kernels::pack_conv3x3(w_.data(), Out, In, true, packed);
-            kernels::conv3x3_forward<T, act::Identity>(kernels::Planes<const T>::of(dz), kernels::Planes<T>::of(dx), packed.data(),
+            kernels::pack_conv3x3(w_.data(), Out, In, true, packed_);
+            kernels::conv3x3_forward<T, act::Identity>(kernels::Planes<const T>::of(dz), kernels::Planes<T>::of(dx), packed_.data(),
                                                        nullptr);
         }
     }
@@ -86,6 +86,7 @@ public:
 
 private:
     AlignedBuffer<T> w_, b_, gw_, gb_;
+    mutable AlignedBuffer<T> packed_;  // a layer object is not safe for concurrent calls
     Workspace<T> dz_ws_;
 };
 

@@ -43,7 +43,7 @@ void pack_conv3x3(const T* w, std::size_t out_c, std::size_t in_c, bool transpos
     constexpr std::size_t OB = Conv3x3Blocking<T>::OB;
     const std::size_t O = transpose_flip ? in_c : out_c, I = transpose_flip ? out_c : in_c;
     const std::size_t blocks = (O + OB - 1) / OB;
-    packed.reserve_zeroed(blocks * I * 9 * OB);
+    packed.reserve(blocks * I * 9 * OB);  // every element is written below
     T* p = packed.data();
     for (std::size_t b = 0; b < blocks; ++b)
         for (std::size_t i = 0; i < I; ++i)

@@ -1,0 +1,174 @@
+// prodeb train — trains ProDebNet on simulated scenes drawn from image and depth folders.
+#include "command.hpp"
+#include "prodebnet_models.hpp"
+
+#include <prodeb/prodeb.hpp>
+#include <prodeb/prodebnet/trainer.hpp>
+#include <prodeb/scene/sampler.hpp>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+namespace {
+using namespace prodeb;
+using namespace prodeb::prodebnet;
+
+std::atomic<int> g_signal{0};
+extern "C" void on_signal(int s) { g_signal.store(s); }
+
+/// The scene sampler as a trainer sample source (F = diag(a)·A of the sample's maps).
+struct SamplerSource {
+    const SceneSampler& sampler;
+    Split split = Split::training;
+    TrainingSample sample(std::uint64_t i) const {
+        SceneSample s = sampler.sample(i, split);
+        return {std::move(s.target), std::move(s.observed), s.sigma(), s.attenuation()};
+    }
+};
+
+std::string hms(double seconds) {
+    const long s = static_cast<long>(seconds + 0.5);
+    char b[32];
+    std::snprintf(b, sizeof b, "%ld:%02ld:%02ld", s / 3600, (s / 60) % 60, s % 60);
+    return b;
+}
+
+template <std::size_t C>
+int train(const prodeb_cli::Args& args) {
+    const std::string out = args.required("out");
+    const std::string ckpt = out + ".ckpt";
+    const std::string log_path = args.get("log").value_or(out + ".log.csv");
+    const auto steps = static_cast<std::uint64_t>(args.integer("steps", 1000, 1, 100000000));
+    const auto ckpt_every = static_cast<std::uint64_t>(args.integer("checkpoint-every", 100, 1, 100000000));
+    const auto val_every = static_cast<std::uint64_t>(args.integer("validate-every", 250, 1, 100000000));
+    const auto val_count = static_cast<std::size_t>(args.integer("validation-samples", 16, 0, 100000));
+    const std::string schedule = args.get("schedule").value_or("cosine");
+    if (schedule != "constant" && schedule != "cosine") throw prodeb_cli::UsageError("--schedule must be constant or cosine");
+
+    TrainOptions to;
+    to.batch = static_cast<std::size_t>(args.integer("batch", 8, 1, 4096));
+    to.seed = static_cast<std::uint64_t>(args.integer("seed", 1, 0, (1ll << 62)));
+    to.adam.lr = args.number("lr", 1e-3, 1e-8, 1.0);
+    to.adam.clip_grad_norm = args.number("clip", 1.0, 0.0, 1e6);
+    if (schedule == "cosine") to.adam.schedule = nn::cosine_schedule(steps, std::min<std::uint64_t>(100, steps / 20));
+    to.loss.reconstruction = parse_reconstruction_loss(args.get("loss").value_or("ssim"));
+    to.loss.lambda = args.number("lambda", 1.0, 0.0, 1e6);
+    to.loss.target_scale = args.number("target-scale", 1.0 / (1.15 * 1.15), 1e-6, 1.0);
+
+    SamplerOptions so;
+    const auto crop = static_cast<std::size_t>(args.integer("crop", 128, 12, 4096));
+    so.crop = {crop, crop};
+    so.seed = to.seed;
+    so.noise_max = args.number("noise-max", 0.02, 0.0, 1.0);
+    so.procedural_probability = args.number("procedural", 0.5, 0.0, 1.0);
+    so.validation_every = static_cast<std::size_t>(args.integer("validation-every", 10, 0, 1000000));
+    const double gain = args.number("blur-gain", 3.0, 0.0, 255.0);
+    so.blur_gain_min = so.blur_gain_max = gain;
+    so.atten_gain = args.number("atten-gain", 0.15, 0.0, 100.0);
+    std::cerr << "prodeb train: loading images from " << args.required("images") << " and depth maps from " << args.required("depths") << "\n";
+    const SceneSampler sampler(args.required("images"), args.required("depths"), so);
+    std::cerr << "  " << sampler.image_files().size() << " training images, " << sampler.image_files(Split::validation).size()
+              << " validation images; " << sampler.depth_files().size() << " + " << sampler.depth_files(Split::validation).size()
+              << " depth maps; width C=" << C << ", crop " << crop << ", batch " << to.batch << ", " << steps << " steps, "
+              << num_threads() << " threads\n";
+    const SamplerSource source{sampler};
+    std::vector<TrainingSample> validation;
+    if (val_count > 0 && !sampler.image_files(Split::validation).empty()) {
+        const SamplerSource vs{sampler, Split::validation};
+        for (std::size_t i = 0; i < val_count; ++i) validation.push_back(vs.sample(i));
+    }
+
+    Trainer<C> trainer(to);
+    const bool resume = args.flag("resume");
+    if (resume) {
+        trainer.load_checkpoint_file(ckpt);
+        std::cerr << "  resumed from " << ckpt << " at step " << trainer.step() << "\n";
+    }
+    if (trainer.step() >= steps) std::cerr << "  already at step " << trainer.step() << " of " << steps << "\n";
+    std::ofstream log(log_path, resume ? std::ios::app : std::ios::trunc);
+    if (!log) throw std::runtime_error("cannot write the training log " + log_path);
+    if (!resume) log << "step,loss,projection_ssim,grad_norm,val_psnr,val_ssim,val_psnr_uncompensated,val_ssim_uncompensated,seconds\n";
+
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::uint64_t start = trainer.step();
+    double ema_loss = 0;
+    auto validate_and_log = [&](const StepResult& r, double elapsed) {
+        const ValidationResult v = trainer.validate(validation);
+        log << trainer.step() << "," << r.loss << "," << r.projection_ssim << "," << r.grad_norm << "," << v.psnr << "," << v.ssim << ","
+            << v.psnr_uncompensated << "," << v.ssim_uncompensated << "," << elapsed << "\n";
+        log.flush();
+        std::fprintf(stderr, "\n  step %llu: validation PSNR %.2f dB SSIM %.4f (uncompensated %.2f dB, %.4f)\n",
+                     static_cast<unsigned long long>(trainer.step()), v.psnr, v.ssim, v.psnr_uncompensated, v.ssim_uncompensated);
+    };
+    StepResult last{};
+    while (trainer.step() < steps) {
+        last = trainer.train_step(source);
+        ema_loss = trainer.step() == start + 1 ? last.loss : 0.95 * ema_loss + 0.05 * last.loss;
+        const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        const double done = double(trainer.step() - start);
+        const double ips = done * double(to.batch) / elapsed;
+        const double eta = elapsed / done * double(steps - trainer.step());
+        std::fprintf(stderr, "\r  [%llu/%llu] loss %.4f (avg %.4f) F(P) SSIM %.4f | %.1f img/s | ETA %s   ",
+                     static_cast<unsigned long long>(trainer.step()), static_cast<unsigned long long>(steps), last.loss, ema_loss,
+                     last.projection_ssim, ips, hms(eta).c_str());
+        if (trainer.step() % val_every == 0 || trainer.step() == steps) validate_and_log(last, elapsed);
+        else {
+            log << trainer.step() << "," << last.loss << "," << last.projection_ssim << "," << last.grad_norm << ",,,,," << elapsed << "\n";
+        }
+        const int sig = g_signal.load();
+        if (trainer.step() % ckpt_every == 0 || trainer.step() == steps || sig) {
+            trainer.save_checkpoint(ckpt);
+            save_model(trainer.network(), out);
+        }
+        if (sig) {
+            std::fprintf(stderr, "\n  interrupted (signal %d): checkpoint %s written at step %llu; continue with --resume\n", sig,
+                         ckpt.c_str(), static_cast<unsigned long long>(trainer.step()));
+            return 130;
+        }
+    }
+    if (trainer.step() == start) {  // nothing to do: still write the model
+        save_model(trainer.network(), out);
+    }
+    std::fprintf(stderr, "\n  wrote %s (and checkpoint %s)\n", out.c_str(), ckpt.c_str());
+    return 0;
+}
+
+int run(const std::vector<std::string>& argv) {
+    prodeb_cli::Args args(argv,
+                          {"images", "depths", "width", "steps", "out", "batch", "crop", "lr", "clip", "schedule", "loss", "lambda", "seed",
+                           "checkpoint-every", "validate-every", "validation-samples", "validation-every", "log", "threads", "noise-max",
+                           "procedural", "blur-gain", "atten-gain", "target-scale"},
+                          {"resume"});
+    set_num_threads(static_cast<std::size_t>(args.integer("threads", 0, 0, 1024)));
+    const auto width = static_cast<std::size_t>(args.integer("width", 16, 1, 1024));
+    bool known = false;
+    for (std::size_t w : prodeb_cli::supported_widths()) known = known || w == width;
+    if (!known) throw prodeb_cli::UsageError("--width must be one of 8, 16, 32, 64");
+    (void)args.required("images");
+    (void)args.required("depths");
+    (void)args.required("out");
+    return prodeb_cli::with_width(width, [&](auto c) { return train<decltype(c)::value>(args); });
+}
+
+const prodeb_cli::Registrar reg(
+    {"train", "train ProDebNet on simulated scenes from image and depth folders",
+     "usage: prodeb train --images DIR --depths DIR [--width 8|16|32|64] [--steps N] --out MODEL [--resume]\n"
+     "                    [--batch 8] [--crop 128] [--lr 1e-3] [--clip 1] [--schedule cosine|constant]\n"
+     "                    [--loss ssim|l1|l1+ssim] [--lambda 1] [--seed 1] [--checkpoint-every 100]\n"
+     "                    [--validate-every 250] [--validation-samples 16] [--validation-every 10] [--log F.csv]\n"
+     "                    [--noise-max 0.02] [--procedural 0.5] [--blur-gain 3] [--atten-gain 0.15] [--threads N]\n\n"
+     "Draws (target crop, depth map, focus, noise) scenes reproducibly from --seed; every --validation-every-th\n"
+     "file (by name) is held out for validation. Progress goes to stderr, the log (default MODEL.log.csv) gets\n"
+     "one row per step with validation PSNR/SSIM of F(P) against T' every --validate-every steps. The model and\n"
+     "a checkpoint MODEL.ckpt are written atomically every --checkpoint-every steps and on SIGINT/SIGTERM;\n"
+     "--resume continues from MODEL.ckpt and gives the same weights as an uninterrupted run.\n",
+     run});
+}  // namespace
