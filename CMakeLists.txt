@@ -20,6 +20,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 find_package(Threads REQUIRED)
+find_package(Python3 REQUIRED COMPONENTS Interpreter)  # generated sources (embedded model)
 # xsimd is header-only. Debian's xsimd package config links a non-existent "xtl" target, so
 # prodeb only locates the headers (the same lookup runs in the installed package config).
 find_path(PRODEB_XSIMD_INCLUDE_DIR xsimd/xsimd.hpp REQUIRED)

@@ -1,0 +1,76 @@
+// ProDebNet inference latency (256x256, 512x512, 608x864 — a projector frame) for each
+// width on 1 and 2 threads, and training throughput (images/s) at batch 8.
+//
+//   build/benchmarks/bench_prodebnet [--quick]
+#include "bench_common.hpp"
+
+#include <prodeb/prodebnet/compensate.hpp>
+#include <prodeb/prodebnet/trainer.hpp>
+
+#include <cstdio>
+#include <cstring>
+
+using namespace prodeb;
+using namespace prodeb::prodebnet;
+
+namespace {
+template <std::size_t C>
+void latency(bool quick) {
+    ProDebNet<C> net;
+    nn::he_initialise(net, 1);
+    const Extent sizes[] = {{256, 256}, {512, 512}, {608, 864}};
+    for (Extent e : sizes) {
+        if (quick && e.h > 256) continue;
+        Tensor<1> t(e), r(e), p(e);
+        t.fill(0.5f);
+        r.fill(0.4f);
+        double ms[2];
+        for (std::size_t th = 1; th <= 2; ++th) {
+            set_num_threads(th);
+            ms[th - 1] = 1e3 * bench::median_seconds([&] { net.forward(t.cview(), r.cview(), p.view()); }, quick ? 1 : 3);
+        }
+        const double gflop = (C / 32.0) * (C / 32.0) * 38.0 * double(e.h * e.w) / (256.0 * 256.0);
+        std::printf("| %zu | %zux%zu | %.1f | %.1f | %.2f | %.0f |\n", C, e.h, e.w, ms[0], ms[1], ms[0] / ms[1], gflop / (ms[1] * 1e-3));
+    }
+}
+
+struct ConstantSource {
+    std::size_t n;
+    TrainingSample sample(std::uint64_t i) const {
+        TrainingSample s{Image(n, n), Image(), Image(n, n, 1.5f), Image(n, n, 0.8f)};
+        for (std::size_t k = 0; k < s.target.size(); ++k) s.target[k] = float((k * 13 + i) % 97) / 97.0f;
+        s.observed = ForwardModel(s.sigma, s.atten).apply(s.target);
+        return s;
+    }
+};
+
+template <std::size_t C>
+void throughput(std::size_t crop, bool quick) {
+    TrainOptions o;
+    o.batch = 8;
+    Trainer<C> tr(o);
+    ConstantSource src{crop};
+    double ips[2];
+    for (std::size_t th = 1; th <= 2; ++th) {
+        set_num_threads(th);
+        const double s = bench::median_seconds([&] { tr.train_step(src); }, quick ? 1 : 3);
+        ips[th - 1] = 8.0 / s;
+    }
+    std::printf("| %zu | %zux%zu | 8 | %.2f | %.2f |\n", C, crop, crop, ips[0], ips[1]);
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+    const bool quick = argc > 1 && std::strcmp(argv[1], "--quick") == 0;
+    std::printf("ProDebNet benchmark (%s kernels)\n\n", isa_name);
+    std::printf("| width C | size | 1 thread ms | 2 threads ms | speed-up | 2-thread GFLOP/s (nominal) |\n|---:|---|---:|---:|---:|---:|\n");
+    latency<8>(quick);
+    latency<16>(quick);
+    latency<32>(quick);
+    if (!quick) latency<64>(quick);
+    std::printf("\n| width C | crop | batch | train images/s 1 thread | train images/s 2 threads |\n|---:|---|---:|---:|---:|\n");
+    throughput<8>(128, quick);
+    throughput<16>(128, quick);
+    if (!quick) throughput<32>(128, quick);
+    return 0;
+}
