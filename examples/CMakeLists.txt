@@ -1,6 +1,21 @@
+# Examples are built against the generated single header alone (single_include/), as a user
+# who drops prodeb.hpp into an application would.
 file(GLOB PRODEB_EXAMPLE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 foreach(src ${PRODEB_EXAMPLE_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(example_${name} ${src})
-  target_link_libraries(example_${name} PRIVATE prodeb::prodeb prodeb_build_flags)
+  target_include_directories(example_${name} PRIVATE ${PROJECT_SOURCE_DIR}/single_include)
+  target_include_directories(example_${name} SYSTEM PRIVATE ${PRODEB_XSIMD_INCLUDE_DIR})
+  target_link_libraries(example_${name} PRIVATE Threads::Threads prodeb_build_flags)
 endforeach()
+# The embedding example links the shipped model's bytes (scripts/embed_model.py).
+set(_embedded ${CMAKE_CURRENT_BINARY_DIR}/generated/default_model.cpp)
+set(_embed_deps ${PROJECT_SOURCE_DIR}/scripts/embed_model.py)
+if(EXISTS ${PROJECT_SOURCE_DIR}/models/prodebnet_default.pdnm)
+  list(APPEND _embed_deps ${PROJECT_SOURCE_DIR}/models/prodebnet_default.pdnm)
+endif()
+add_custom_command(OUTPUT ${_embedded}
+  COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/embed_model.py ${PROJECT_SOURCE_DIR}/models/prodebnet_default.pdnm
+          ${_embedded} prodeb_default_model
+  DEPENDS ${_embed_deps})
+target_sources(example_embed_inference PRIVATE ${_embedded})

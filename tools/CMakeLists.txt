@@ -1,5 +1,4 @@
 # The shipped default model is embedded into the tool (see scripts/embed_model.py).
-find_package(Python3 REQUIRED COMPONENTS Interpreter)
 set(PRODEB_DEFAULT_MODEL ${PROJECT_SOURCE_DIR}/models/prodebnet_default.pdnm)
 set(PRODEB_EMBEDDED_MODEL_CPP ${CMAKE_CURRENT_BINARY_DIR}/generated/default_model.cpp)
 set(_embed_deps ${PROJECT_SOURCE_DIR}/scripts/embed_model.py)
