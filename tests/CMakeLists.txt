@@ -34,3 +34,11 @@ add_test(NAME install_and_consume COMMAND ${CMAKE_COMMAND}
   -DBUILD_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
   -DWORK_DIR=${CMAKE_BINARY_DIR}/install_consumer_test -DCXX=${CMAKE_CXX_COMPILER}
   -P ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer.cmake)
+
+# The core suites alone (tensors, kernels, layers, metrics): cheap to build in extra
+# configurations such as the scalar fallback.
+add_executable(prodeb_tests_core EXCLUDE_FROM_ALL main.cpp test_tensor.cpp test_nn_kernels.cpp test_nn_layers.cpp test_metrics.cpp)
+target_link_libraries(prodeb_tests_core PRIVATE prodeb::prodeb prodeb_build_flags doctest::doctest)
+target_compile_definitions(prodeb_tests_core PRIVATE PRODEB_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+  PRODEB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_test(NAME unit_core COMMAND prodeb_tests_core)
