@@ -13,8 +13,21 @@ add_custom_command(OUTPUT ${PRODEB_EMBEDDED_MODEL_CPP}
 # Re-configure when a model appears or disappears.
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/models)
 
+# The sample image and depth map of `prodeb demo` (examples/data/), embedded the same way, so that
+# an installed tool needs no data files.
+set(PRODEB_EMBEDDED_SAMPLE_CPPS)
+foreach(_sample image depth)
+  set(_src ${PROJECT_SOURCE_DIR}/examples/data/sample_${_sample}.png)
+  set(_out ${CMAKE_CURRENT_BINARY_DIR}/generated/sample_${_sample}.cpp)
+  add_custom_command(OUTPUT ${_out}
+    COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/embed_model.py ${_src} ${_out} prodeb_sample_${_sample}
+    DEPENDS ${PROJECT_SOURCE_DIR}/scripts/embed_model.py ${_src}
+    COMMENT "Embedding the demo's sample ${_sample}")
+  list(APPEND PRODEB_EMBEDDED_SAMPLE_CPPS ${_out})
+endforeach()
+
 file(GLOB PRODEB_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-add_executable(prodeb_cli ${PRODEB_TOOL_SOURCES} ${PRODEB_EMBEDDED_MODEL_CPP})
+add_executable(prodeb_cli ${PRODEB_TOOL_SOURCES} ${PRODEB_EMBEDDED_MODEL_CPP} ${PRODEB_EMBEDDED_SAMPLE_CPPS})
 set_target_properties(prodeb_cli PROPERTIES OUTPUT_NAME prodeb)
 target_link_libraries(prodeb_cli PRIVATE prodeb::prodeb prodeb_build_flags)
 install(TARGETS prodeb_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

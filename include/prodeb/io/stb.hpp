@@ -1,0 +1,94 @@
+// prodeb — the stb_image / stb_image_write codecs behind PNG, JPEG and BMP I/O (internal).
+//
+// prodeb is header-only, so stb is compiled into every translation unit that includes this
+// header, as `static` functions (STB_IMAGE_STATIC): each TU gets a private copy and no
+// definition can clash at link time. Only the PNG, JPEG and BMP decoders are compiled
+// (smaller code, less attack surface; PGM/PPM/PFM have prodeb's own parsers), and no
+// FILE*-based entry points: prodeb reads and writes files itself (atomic writes).
+//
+// If a translation unit includes <stb_image.h> / <stb_image_write.h> BEFORE any prodeb
+// header, prodeb uses those declarations instead and the program must provide their
+// implementation (STB_IMAGE_IMPLEMENTATION in one .cpp, as stb documents). Including
+// stb's headers AFTER prodeb in the same TU gets prodeb's static copy; do not define
+// STB_IMAGE_IMPLEMENTATION / STB_IMAGE_WRITE_IMPLEMENTATION there.
+#pragma once
+
+#if __has_include(<stb/stb_image.h>)
+#define PRODEB_STB_IMAGE_HEADER <stb/stb_image.h>
+#define PRODEB_STB_IMAGE_WRITE_HEADER <stb/stb_image_write.h>
+#else
+#define PRODEB_STB_IMAGE_HEADER <stb_image.h>
+#define PRODEB_STB_IMAGE_WRITE_HEADER <stb_image_write.h>
+#endif
+
+// stb's own code is not written for -Wall -Wextra -Wpedantic (-Werror) or stricter user
+// flags: silence everything inside it, and only there.
+#if defined(__clang__)
+#pragma clang diagnostic push
+#pragma clang diagnostic ignored "-Weverything"
+#elif defined(__GNUC__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wpragmas"  // older gcc: unknown names below are fine
+#pragma GCC diagnostic ignored "-Wpedantic"
+#pragma GCC diagnostic ignored "-Wunused-function"
+#pragma GCC diagnostic ignored "-Wunused-parameter"
+#pragma GCC diagnostic ignored "-Wunused-variable"
+#pragma GCC diagnostic ignored "-Wunused-but-set-variable"
+#pragma GCC diagnostic ignored "-Wsign-compare"
+#pragma GCC diagnostic ignored "-Wsign-conversion"
+#pragma GCC diagnostic ignored "-Wconversion"
+#pragma GCC diagnostic ignored "-Wfloat-conversion"
+#pragma GCC diagnostic ignored "-Wdouble-promotion"
+#pragma GCC diagnostic ignored "-Wold-style-cast"
+#pragma GCC diagnostic ignored "-Wuseless-cast"
+#pragma GCC diagnostic ignored "-Wcast-qual"
+#pragma GCC diagnostic ignored "-Wcast-align"
+#pragma GCC diagnostic ignored "-Wshadow"
+#pragma GCC diagnostic ignored "-Wmissing-field-initializers"
+#pragma GCC diagnostic ignored "-Wimplicit-fallthrough"
+#pragma GCC diagnostic ignored "-Wtype-limits"
+#pragma GCC diagnostic ignored "-Wzero-as-null-pointer-constant"
+#pragma GCC diagnostic ignored "-Wmisleading-indentation"
+#pragma GCC diagnostic ignored "-Wduplicated-branches"
+#pragma GCC diagnostic ignored "-Wnull-dereference"
+#pragma GCC diagnostic ignored "-Wswitch-default"
+#pragma GCC diagnostic ignored "-Wswitch-enum"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wstrict-overflow"
+#pragma GCC diagnostic ignored "-Warith-conversion"
+#pragma GCC diagnostic ignored "-Wundef"
+#pragma GCC diagnostic ignored "-Wextra-semi"
+#pragma GCC diagnostic ignored "-Wunused-macros"
+#endif
+
+#ifndef STBI_INCLUDE_STB_IMAGE_H
+#define STB_IMAGE_STATIC
+#define STB_IMAGE_IMPLEMENTATION
+#define STBI_ONLY_PNG
+#define STBI_ONLY_JPEG
+#define STBI_ONLY_BMP
+#define STBI_NO_STDIO
+#define STBI_NO_LINEAR
+#define STBI_NO_HDR
+#include PRODEB_STB_IMAGE_HEADER
+#undef STB_IMAGE_IMPLEMENTATION
+#define PRODEB_STB_IMAGE_OWN_COPY 1  // prodeb's static copy: the *_thread setters exist
+
+#endif
+
+#ifndef INCLUDE_STB_IMAGE_WRITE_H
+#define STB_IMAGE_WRITE_STATIC
+#define STB_IMAGE_WRITE_IMPLEMENTATION
+#define STBI_WRITE_NO_STDIO
+#include PRODEB_STB_IMAGE_WRITE_HEADER
+#undef STB_IMAGE_WRITE_IMPLEMENTATION
+#endif
+
+#if defined(__clang__)
+#pragma clang diagnostic pop
+#elif defined(__GNUC__)
+#pragma GCC diagnostic pop
+#endif
+
+#undef PRODEB_STB_IMAGE_HEADER
+#undef PRODEB_STB_IMAGE_WRITE_HEADER

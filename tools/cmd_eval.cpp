@@ -1,0 +1,216 @@
+// prodeb eval — the comparison harness (DESIGN §4, §5, §7; issue 4): every method on every scene,
+// a markdown table on stdout, optionally a CSV and an SVG plot of quality against run time.
+#include "command.hpp"
+#include "prodebnet_models.hpp"
+#include "scene_args.hpp"
+
+#include <prodeb/prodeb.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace {
+using namespace prodeb;
+namespace ev = prodeb::eval;
+
+const char* const usage_text =
+    "usage: prodeb eval --images DIR (--depths DIR | --depths procedural | --procedural N) [--methods LIST]\n"
+    "                   [--csv F] [--plot F.svg] [--crop 256] [--random-crop] [--max-images N] [--max-depths N]\n"
+    "                   [--focus-values auto|median|LIST] [--procedural N] [--noise S] [--seed N]\n"
+    "                   [--threads-list 1,2] [--repeats 3] [--models FILE[,FILE...]] [--no-calibration]\n"
+    "                   [--target-scale S] [--blur-gain G] [--atten-gain L]\n\n"
+    "Compares the compensation methods on scenes = images x depth maps x focus values and prints a\n"
+    "markdown table: for every method the mean PSNR and SSIM of F(P) against T' = S*T, without and\n"
+    "with camera noise, and the median milliseconds per image of computing P on each thread count.\n\n"
+    "scenes:\n"
+    "  --images DIR         image files of DIR (sorted by name; colour becomes luma), each cut to its\n"
+    "                       centre CROPxCROP window (scaled up first if smaller)\n"
+    "  --crop N             scene size (default 256, >= 16)\n"
+    "  --random-crop        a window drawn from --seed per image instead of the centre\n"
+    "  --max-images N       only the first N images (default: all)\n"
+    "  --depths DIR         depth maps of DIR (8/16-bit: value/maxval*255), each scaled (bilinear) so\n"
+    "                       that its shorter side is CROP, then centre-cropped; 'procedural': none\n"
+    "  --max-depths N       only the first N depth maps of DIR (default: all)\n"
+    "  --procedural N       add N procedural depth maps of every shape (tilted plane, two planes,\n"
+    "                       sphere cap, cylinder, smooth random field), drawn from --seed\n"
+    "                       (default 1 with --depths procedural, else 0)\n"
+    "  --focus-values V     per depth map: 'auto' (default) = its 25th, 50th (median) and 75th\n"
+    "                       percentile; 'median'; or a list of focus values in [0,255] such as 64,128\n"
+    "  --target-scale S     T' = S*T (default 1/1.15^2); --blur-gain G (default 3), --atten-gain L\n"
+    "                       (default 0.15): the forward model, as for every command\n\n"
+    "methods (--methods, comma-separated; default none,closed-form,zhang-nayar,wiener,upper-limit,prodebnet):\n"
+    "  none                 P = T' (uncompensated)\n"
+    "  closed-form          edge intensification\n"
+    "  zhang-nayar[:N]      N iterations (default 10)\n"
+    "  upper-limit[:N]      FISTA to convergence (relative change 1e-6), at most N iterations (default 300)\n"
+    "  wiener[:K]           tiled Wiener pre-conditioning, tile 64, constant K (default 0.01)\n"
+    "  prodebnet            one row per model: the built-in default model (when this build has one) and\n"
+    "                       every --models FILE; without any model it is skipped with a note\n"
+    "  The classical methods get the true sigma-map; the time to calibrate it from the 17x17 dot\n"
+    "  pattern (fit + interpolation, median per scene; --no-calibration skips it) is its own column.\n\n"
+    "measurement:\n"
+    "  --noise S            camera noise sigma of the \"+noise\" columns (default 0.01): ProDebNet gets\n"
+    "                       R = F(T) + n1 instead of F(T), and every method is scored on F(P) + n2\n"
+    "  --seed N             seeds noise, procedural depth maps and random crops (default 0): all\n"
+    "                       numbers except the times are reproducible\n"
+    "  --threads-list L     thread counts to time P on (default 1,2)\n"
+    "  --repeats N          timed runs per scene and thread count (default 3; a run over 1 s is not repeated)\n\n"
+    "output:\n"
+    "  --csv F              the table and the plot's points as CSV (written atomically)\n"
+    "  --plot F.svg         SVG with two panels, SSIM and PSNR against run time (log axis, on the first\n"
+    "                       thread count): Zhang-Nayar after 1,2,3,5,10,20,50,100,200 iterations, Wiener\n"
+    "                       for K = 1e-4 ... 1e-1, ProDebNet by width, and single points for closed form,\n"
+    "                       upper limit and none (the sweeps run only with --plot)\n\n"
+    "Progress goes to stderr. Exit codes: 0 success, 1 runtime error (unreadable folder or file, no image\n"
+    "in a folder), 2 usage error (unknown method or option, bad value).\n";
+
+std::vector<std::string> split_list(const std::string& text, const std::string& option) {
+    std::vector<std::string> out;
+    std::size_t start = 0;
+    while (start <= text.size()) {
+        const std::size_t comma = std::min(text.find(',', start), text.size());
+        out.push_back(text.substr(start, comma - start));
+        if (out.back().empty()) throw prodeb_cli::UsageError("option --" + option + ": empty entry in '" + text + "'");
+        start = comma + 1;
+    }
+    return out;
+}
+
+std::vector<std::size_t> parse_threads(const std::string& text) {
+    std::vector<std::size_t> out;
+    for (const std::string& s : split_list(text, "threads-list")) {
+        char* end = nullptr;
+        const long v = std::strtol(s.c_str(), &end, 10);
+        if (end != s.c_str() + s.size() || v < 1 || v > 1024)
+            throw prodeb_cli::UsageError("option --threads-list: '" + s + "' is not a thread count in [1, 1024]");
+        out.push_back(static_cast<std::size_t>(v));
+    }
+    return out;
+}
+
+// An output's folder must exist before hours of evaluation, not after.
+void check_output_folder(const std::string& path, const char* option) {
+    const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+    std::error_code ec;
+    if (!dir.empty() && !std::filesystem::is_directory(dir, ec))
+        throw std::runtime_error("prodeb eval: the folder of --" + std::string(option) + " '" + path + "' does not exist");
+}
+
+// A loaded model as an evaluation method: the network is built and loaded once.
+ev::NetworkModel load_network(const prodeb_cli::ModelBytes& m, const std::string& label) {
+    const std::size_t width = prodeb::prodebnet::model_width(m.bytes, m.source);
+    ev::NetworkModel nm;
+    nm.width = width;
+    nm.name = "prodebnet-C" + std::to_string(width) + " (" + label + ")";
+    nm.run = prodeb_cli::with_width(width, [&](auto c) -> std::function<Image(const Image&, const Image&)> {
+        auto net = std::make_shared<prodeb::prodebnet::ProDebNet<decltype(c)::value>>();
+        prodeb::prodebnet::load_model(*net, m.bytes, m.source);
+        return [net](const Image& t, const Image& r) { return prodeb::prodebnet::compensate(*net, t, r); };
+    });
+    return nm;
+}
+
+int run_eval(const std::vector<std::string>& argv) {
+    const prodeb_cli::Args args(argv,
+                                {"images", "depths", "methods", "csv", "plot", "crop", "max-images", "max-depths", "focus-values", "procedural", "noise",
+                                 "seed", "threads-list", "repeats", "models", "target-scale", "blur-gain", "atten-gain"},
+                                {"random-crop", "no-calibration"});
+    // ---- usage checks (exit 2), before anything is read ----
+    const std::string image_dir = args.required("images");
+    const std::string depth_arg = args.get("depths").value_or("");
+    const bool procedural_only = depth_arg == "procedural";
+    ev::SceneListOptions so;
+    so.crop = static_cast<std::size_t>(args.integer("crop", 256, 16, 8192));
+    so.random_crop = args.flag("random-crop");
+    so.max_images = static_cast<std::size_t>(args.integer("max-images", 0, 1, 1000000000));
+    so.max_depths = static_cast<std::size_t>(args.integer("max-depths", 0, 1, 1000000000));
+    so.procedural_per_shape = static_cast<std::size_t>(args.integer("procedural", procedural_only ? 1 : 0, 0, 100000));
+    if (depth_arg.empty() && so.procedural_per_shape == 0)
+        throw prodeb_cli::UsageError("missing the depth maps: give --depths DIR, --depths procedural or --procedural N");
+    if (procedural_only && so.procedural_per_shape == 0) throw prodeb_cli::UsageError("--depths procedural needs --procedural N >= 1 (default 1)");
+    if (args.has("max-depths") && (depth_arg.empty() || procedural_only)) throw prodeb_cli::UsageError("--max-depths goes with --depths DIR");
+    try {
+        so.focus = ev::parse_focus_choice(args.get("focus-values").value_or("auto"));
+    } catch (const std::invalid_argument& e) {
+        throw prodeb_cli::UsageError(std::string("option --focus-values: ") + e.what());
+    }
+    so.seed = static_cast<std::uint64_t>(args.integer("seed", 0, 0, 9223372036854775807LL));
+
+    ev::EvalOptions eo;
+    eo.seed = so.seed;
+    eo.noise_sigma = args.number("noise", 0.01, 0.0, 1e6);
+    eo.repeats = static_cast<int>(args.integer("repeats", 3, 1, 1000000));
+    eo.threads = parse_threads(args.get("threads-list").value_or("1,2"));
+    eo.calibration = !args.flag("no-calibration");
+    eo.params.target_scale = prodeb_cli::parse_target_scale(args);
+    eo.params.blur_gain = args.number("blur-gain", 3.0, 0.0, prodeb::max_blur_sigma);
+    eo.params.atten_gain = args.number("atten-gain", 0.15);
+    if (!(eo.params.atten_gain > -1.0)) throw prodeb_cli::UsageError("option --atten-gain must be > -1 (so that Ri = L*D/255 + 1 stays positive)");
+    const std::optional<std::string> csv_path = args.get("csv"), plot_path = args.get("plot");
+    if (plot_path) {
+        std::string ext = std::filesystem::path(*plot_path).extension().string();
+        for (char& ch : ext) ch = static_cast<char>(ch >= 'A' && ch <= 'Z' ? ch - 'A' + 'a' : ch);
+        if (ext != ".svg") throw prodeb_cli::UsageError("option --plot: '" + *plot_path + "' must end in .svg");
+    }
+    eo.sweeps = plot_path.has_value();
+    const std::string method_text = args.get("methods").value_or(ev::default_method_list);
+    {  // the method names, checked before any model is read (networks stand-ins: names only)
+        std::vector<ev::NetworkModel> placeholder(1);
+        try {
+            (void)ev::parse_method_list(method_text, placeholder);
+        } catch (const std::invalid_argument& e) {
+            throw prodeb_cli::UsageError(std::string("option --methods: ") + e.what());
+        }
+    }
+    const std::vector<std::string> model_files = args.has("models") ? split_list(*args.get("models"), "models") : std::vector<std::string>{};
+
+    // ---- runtime (exit 1) ----
+    if (csv_path) check_output_folder(*csv_path, "csv");
+    if (plot_path) check_output_folder(*plot_path, "plot");
+    std::vector<ev::NetworkModel> networks;
+    if (prodeb_default_model_size > 0) networks.push_back(load_network(prodeb_cli::model_bytes_from(std::nullopt), "built-in"));
+    for (const std::string& f : model_files)
+        networks.push_back(load_network(prodeb_cli::model_bytes_from(f), std::filesystem::path(f).filename().string()));
+    std::vector<std::string> notes;
+    const std::vector<ev::MethodSpec> methods = [&] {
+        try {
+            return ev::parse_method_list(method_text, networks, {}, &notes);
+        } catch (const std::invalid_argument& e) {  // only prodebnet, and no model to run
+            throw std::runtime_error(std::string("prodeb eval: ") + e.what() + " (no ProDebNet model is available; pass --models FILE)");
+        }
+    }();
+    for (const std::string& n : notes) std::fprintf(stderr, "prodeb eval: note: %s\n", n.c_str());
+    if (!model_files.empty() && method_text.find("prodebnet") == std::string::npos)
+        std::fprintf(stderr, "prodeb eval: note: --models given but prodebnet is not in --methods: the models are not evaluated\n");
+
+    const auto t0 = std::chrono::steady_clock::now();
+    const ev::SceneSet set = ev::load_scene_set(image_dir, procedural_only ? std::string() : depth_arg, so);
+    std::fprintf(stderr, "prodeb eval: %zu scenes (%zu images x %zu depth maps x focus values), %zu methods, threads", set.scenes.size(),
+                 set.targets.size(), set.depths.size(), methods.size());
+    for (std::size_t t : eo.threads) std::fprintf(stderr, " %zu", t);
+    std::fprintf(stderr, ", %d repeats%s\n", eo.repeats, eo.sweeps ? ", with the plot's sweeps" : "");
+    eo.progress = [](const ev::ProgressEvent& e) {
+        if (e.scene_done) std::fprintf(stderr, " (%.1f s)\n", e.scene_seconds);
+        else if (e.step.empty()) std::fprintf(stderr, "prodeb eval: scene %zu/%zu %s:", e.scene + 1, e.scenes, e.scene_name.c_str());
+        else std::fprintf(stderr, " %s;", e.step.c_str());
+        std::fflush(stderr);
+    };
+    const ev::EvalResult result = ev::evaluate(set, methods, networks, eo);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    for (const std::string& n : result.notes) std::fprintf(stderr, "prodeb eval: note: %s\n", n.c_str());
+
+    if (csv_path) ev::write_text_file(*csv_path, ev::format_csv(result));
+    if (plot_path) ev::write_text_file(*plot_path, ev::render_svg_plot(result.series, "prodeb eval: quality of F(P) vs time to compute P"));
+    std::fputs(ev::format_eval_table(result).c_str(), stdout);
+    std::fflush(stdout);
+    std::fprintf(stderr, "prodeb eval: done in %.1f s%s%s%s%s\n", seconds, csv_path ? "; wrote " : "", csv_path ? csv_path->c_str() : "",
+                 plot_path ? (csv_path ? " and " : "; wrote ") : "", plot_path ? plot_path->c_str() : "");
+    return 0;
+}
+
+const prodeb_cli::Registrar reg({"eval", "compare the compensation methods on many scenes (table, CSV, SVG plot)", usage_text, run_eval});
+}  // namespace

@@ -1,0 +1,80 @@
+// prodeb project — R = F(X) (+ noise): what the camera sees when the projector shows X (DESIGN §7).
+#include "command.hpp"
+#include "scene_args.hpp"
+
+#include <prodeb/prodeb.hpp>
+#include <prodeb/scene/scene.hpp>
+
+#include <algorithm>
+#include <climits>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace {
+using namespace prodeb;
+
+const char* const usage =
+    "usage: prodeb project --image X (--depth D [--focus H] | --sigma-map S --atten-map A)\n"
+    "                      [--noise S] [--seed N] [--clip] --out R\n\n"
+    "Writes R = F(X) + n, what a coaxial camera sees when the projector shows X on the scene:\n"
+    "F X = a * (A X) (DESIGN section 3: A the exact spatially varying Gaussian blur of the sigma map,\n"
+    "a = 1/Ri^2 the inverse-square attenuation), n ~ N(0, S^2). X is used as given (no target scale).\n\n"
+    "  --image X      the projected image (any readable format; colour becomes luma)\n"
+    "  --out R        .png (8-bit), .pgm (16-bit) or .pfm (float32), written atomically\n"
+    "  --noise S      camera noise sigma >= 0 (default 0: none)\n"
+    "  --seed N       noise seed, an integer >= 0 (default 0; needs --noise)\n"
+    "  --clip         clamp R into [0,1] before writing. Without it, a .png/.pgm output whose\n"
+    "                 values leave [0,1] (noise; blur overlap; an attenuation map above 1) is an\n"
+    "                 error and nothing is written: use .pfm to keep every value.\n";
+
+bool integer_format(const std::string& ext) { return ext == ".png" || ext == ".pgm"; }
+
+int run_project(const std::vector<std::string>& argv) {
+    const prodeb_cli::Args args(argv, prodeb_cli::with_scene_options({"image", "out", "noise", "seed"}), {"clip"});
+    const std::string image_path = args.required("image"), out_path = args.required("out");
+    std::string ext = std::filesystem::path(out_path).extension().string();
+    for (char& c : ext) c = static_cast<char>(c >= 'A' && c <= 'Z' ? c - 'A' + 'a' : c);
+    if (ext != ".png" && ext != ".pgm" && ext != ".pfm")
+        throw prodeb_cli::UsageError("option --out: unknown image extension '" + ext + "' (use .png, .pgm or .pfm)");
+    const double noise = args.number("noise", 0.0, 0.0, 1e6);
+    if (args.has("seed") && !args.has("noise")) throw prodeb_cli::UsageError("option --seed goes with --noise");
+    const auto seed = static_cast<std::uint64_t>(args.integer("seed", 0, 0, LLONG_MAX));
+    const bool clip = args.flag("clip");
+    const prodeb_cli::SceneOptions scene_opts = prodeb_cli::parse_scene_options(args);
+
+    // Usage is valid; from here on errors are runtime errors (exit 1).
+    const Image x = read_image(image_path);
+    const prodeb_cli::SceneMaps maps = prodeb_cli::load_scene_maps(scene_opts, x.extent(), "image '" + image_path + "'");
+    Scene<Defocus, Attenuation, Noise> scene;
+    scene.stage<Defocus>().set_sigma(maps.sigma);
+    scene.stage<Attenuation>().set(maps.attenuation);
+    scene.stage<Noise>().set(noise, seed);
+    Image r = scene.apply(x);
+
+    const auto [lo, hi] = std::minmax_element(r.data(), r.data() + r.size());
+    const std::size_t outside = static_cast<std::size_t>(std::count_if(r.data(), r.data() + r.size(), [](float v) { return v < 0.0f || v > 1.0f; }));
+    char range[160];
+    std::snprintf(range, sizeof range, "%zu of %zu values outside [0,1] (min %g, max %g)", outside, r.size(), static_cast<double>(*lo),
+                  static_cast<double>(*hi));
+    if (clip) {
+        for (std::size_t i = 0; i < r.size(); ++i) r[i] = std::min(1.0f, std::max(0.0f, r[i]));
+    } else if (outside > 0 && integer_format(ext)) {
+        throw std::runtime_error("prodeb: the result has " + std::string(range) + ", which a " + ext +
+                                 " file cannot hold: write a .pfm, or pass --clip to clamp them; nothing was written");
+    }
+    write_image(out_path, r);
+    std::printf("prodeb project: wrote '%s' (%s) = F(X)%s; %s; %s%s\n", out_path.c_str(), to_string(r.extent()).c_str(), noise > 0.0 ? " + noise" : "",
+                maps.description.c_str(), range, clip && outside > 0 ? ", clamped" : "");
+    return 0;
+}
+
+const prodeb_cli::Registrar reg({"project", "apply the forward model: R = F(X) + noise, what the camera sees",
+                                 std::string(usage) + "\n" + prodeb_cli::scene_options_help() +
+                                     "\nExit codes: 0 success, 1 runtime error (unreadable file, size mismatch, values\n"
+                                     "a .png/.pgm cannot hold), 2 usage error.\n",
+                                 run_project});
+}  // namespace

@@ -1,0 +1,164 @@
+// prodeb CLI — the options that describe a scene's forward model F (DESIGN §7), shared by every
+// command that builds F (project, baseline, calibrate, compensate, ...):
+//
+//     --depth D [--focus H] [--blur-gain G] [--atten-gain L]     F from a depth map, or
+//     --sigma-map S --atten-map A                                F from its two maps
+//
+// Use in two steps so that every usage error (exit 2) is found before any file is read:
+//
+//     prodeb_cli::Args args(argv, prodeb_cli::with_scene_options({"image", "out"}), {});
+//     const prodeb_cli::SceneOptions so = prodeb_cli::parse_scene_options(args);   // UsageError
+//     ... read the command's own inputs ...
+//     const prodeb_cli::SceneMaps maps = prodeb_cli::load_scene_maps(so, image.extent(), path);
+//     const prodeb::ForwardModel F = maps.forward_model();
+//
+// Rules: exactly one of --depth and --sigma-map; --sigma-map needs --atten-map and the other way
+// round; --focus, --blur-gain and --atten-gain only go with --depth (with maps they would be
+// ignored, so they are refused); --focus in [0, 255], default the depth map's median;
+// --blur-gain (λg·255, σ at |D − h| = 255) in [0, 1000], default 3; --atten-gain (λi) > −1 (so that
+// Ri = λi·D/255 + 1 > 0), default 0.15. --target-scale (for commands that scale the target,
+// default 1/1.15²) is separate: with_target_scale_option / parse_target_scale.
+// Runtime errors (exit 1, std::runtime_error naming the file): unreadable files, depth values
+// outside [0, 255], maps whose size differs from the command's image; invalid σ (negative, NaN) or
+// attenuation (≤ 0) values are reported by the forward model (std::domain_error).
+#pragma once
+
+#include "command.hpp"
+
+#include <prodeb/image.hpp>
+#include <prodeb/io/image_io.hpp>
+#include <prodeb/scene/depth_sources.hpp>
+#include <prodeb/scene/forward_model.hpp>
+#include <prodeb/scene/maps.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <optional>
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+namespace prodeb_cli {
+
+/// The valued options parse_scene_options reads.
+inline std::set<std::string> scene_option_names() { return {"depth", "focus", "blur-gain", "atten-gain", "sigma-map", "atten-map"}; }
+
+/// A command's own valued options plus the scene options.
+inline std::set<std::string> with_scene_options(std::set<std::string> own) {
+    for (const std::string& s : scene_option_names()) own.insert(s);
+    return own;
+}
+/// Adds --target-scale to a set of option names.
+inline std::set<std::string> with_target_scale_option(std::set<std::string> own) {
+    own.insert("target-scale");
+    return own;
+}
+
+/// Help text for the scene options (for a command's usage string).
+inline const char* scene_options_help() {
+    return "scene (exactly one of):\n"
+           "  --depth D          depth map (8/16-bit image: value/maxval*255; PFM: as stored, in [0,255])\n"
+           "    --focus H        focus h in [0,255] (default: the depth map's median)\n"
+           "    --blur-gain G    lambda_g*255, the blur sigma in px at |D-h| = 255 (default 3)\n"
+           "    --atten-gain L   lambda_i in Ri = L*D/255 + 1, a = 1/Ri^2 (default 0.15, > -1)\n"
+           "  --sigma-map S --atten-map A\n"
+           "                     the forward model's maps: sigma in px and the factor a = 1/Ri^2 (use PFM;\n"
+           "                     an 8/16-bit file is read as value/maxval)\n";
+}
+
+struct SceneOptions {
+    enum class Source { depth, maps };
+    Source source = Source::depth;
+    std::string depth_path, sigma_path, atten_path;
+    std::optional<double> focus;  ///< unset: the depth map's median
+    prodeb::SceneParams params;   ///< blur_gain and atten_gain from the options
+};
+
+/// Checks the scene options; throws UsageError and reads no file.
+inline SceneOptions parse_scene_options(const Args& args) {
+    SceneOptions o;
+    const bool depth = args.has("depth"), sigma = args.has("sigma-map"), atten = args.has("atten-map");
+    if (depth && (sigma || atten)) throw UsageError("give either --depth or --sigma-map/--atten-map, not both");
+    if (!depth && !sigma && !atten) throw UsageError("missing the scene: give --depth D, or --sigma-map S and --atten-map A");
+    if (depth) {
+        o.source = SceneOptions::Source::depth;
+        o.depth_path = args.required("depth");
+        if (args.has("focus")) o.focus = args.number("focus", 0.0, 0.0, 255.0);
+        o.params.blur_gain = args.number("blur-gain", 3.0, 0.0, prodeb::max_blur_sigma);
+        o.params.atten_gain = args.number("atten-gain", 0.15);
+        if (!(o.params.atten_gain > -1.0))
+            throw UsageError("option --atten-gain: '" + *args.get("atten-gain") + "' must be > -1 (so that Ri = L*D/255 + 1 stays positive)");
+        return o;
+    }
+    if (!sigma) throw UsageError("--atten-map needs --sigma-map");
+    if (!atten) throw UsageError("--sigma-map needs --atten-map");
+    for (const char* n : {"focus", "blur-gain", "atten-gain"})
+        if (args.has(n)) throw UsageError(std::string("option --") + n + " goes with --depth; --sigma-map/--atten-map already fix the scene");
+    o.source = SceneOptions::Source::maps;
+    o.sigma_path = args.required("sigma-map");
+    o.atten_path = args.required("atten-map");
+    return o;
+}
+
+/// --target-scale s > 0 (default 1/1.15²); UsageError otherwise.
+inline double parse_target_scale(const Args& args) {
+    const double s = args.number("target-scale", prodeb::SceneParams{}.target_scale, 0.0, 1e6);
+    if (!(s > 0.0)) throw UsageError("option --target-scale must be > 0");
+    return s;
+}
+
+/// The forward model's maps, read and checked.
+struct SceneMaps {
+    prodeb::Image sigma, attenuation;
+    std::optional<double> focus;  ///< the focus used (depth source only)
+    std::string description;      ///< one line for logs, e.g. "depth 'd.png', focus 127.5 (median)"
+
+    /// The exact forward model (checks σ and a; std::domain_error naming the problem).
+    prodeb::ForwardModel forward_model() const { return prodeb::ForwardModel(sigma, attenuation); }
+};
+
+namespace scene_args_detail {
+inline void require_extent(const prodeb::Image& m, prodeb::Extent e, const std::string& what, const std::string& path, const std::string& for_what) {
+    if (m.extent() != e)
+        throw std::runtime_error("prodeb: " + what + " '" + path + "' is " + prodeb::to_string(m.extent()) + " but " + for_what + " is " +
+                                 prodeb::to_string(e));
+}
+inline std::string number(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%g", v);
+    return buf;
+}
+}  // namespace scene_args_detail
+
+/// Reads the scene's files and builds σ-map and a; every map must be `expected` (the size of
+/// `expected_what`, e.g. "image 'x.png'"). std::runtime_error for I/O problems and size
+/// mismatches, std::domain_error for NaN/Inf data.
+inline SceneMaps load_scene_maps(const SceneOptions& o, prodeb::Extent expected, const std::string& expected_what) {
+    SceneMaps m;
+    if (o.source == SceneOptions::Source::depth) {
+        const prodeb::Image depth = prodeb::load_depth_map(o.depth_path);
+        scene_args_detail::require_extent(depth, expected, "depth map", o.depth_path, expected_what);
+        const double h = o.focus ? *o.focus : prodeb::median(depth);
+        m.sigma = prodeb::sigma_map_from_depth(depth, h, o.params);
+        m.attenuation = prodeb::attenuation_from_depth(depth, o.params);
+        m.focus = h;
+        m.description = "depth '" + o.depth_path + "', focus " + scene_args_detail::number(h) + (o.focus ? "" : " (median)") + ", blur gain " +
+                        scene_args_detail::number(o.params.blur_gain) + ", atten gain " + scene_args_detail::number(o.params.atten_gain);
+    } else {
+        m.sigma = prodeb::read_image(o.sigma_path);
+        scene_args_detail::require_extent(m.sigma, expected, "sigma map", o.sigma_path, expected_what);
+        m.attenuation = prodeb::read_image(o.atten_path);
+        scene_args_detail::require_extent(m.attenuation, expected, "attenuation map", o.atten_path, expected_what);
+        m.description = "sigma map '" + o.sigma_path + "', attenuation map '" + o.atten_path + "'";
+    }
+    return m;
+}
+
+/// parse_scene_options + load_scene_maps + forward_model in one call (for commands that read no
+/// other file before the scene).
+inline prodeb::ForwardModel forward_model_from_args(const Args& args, prodeb::Extent expected, const std::string& expected_what) {
+    return load_scene_maps(parse_scene_options(args), expected, expected_what).forward_model();
+}
+
+}  // namespace prodeb_cli
