@@ -9,7 +9,8 @@
 // is a smooth random surface spanning [0, 255], focus at its median (σ in [0, ~1.5] px).
 // Sampler: samples/s drawing batches of 32 with SceneSampler::batch, 128×128 and 256×256 crops,
 // from the given folders or, without arguments, from synthetic 512×384 images and depth maps
-// written to a temporary folder.
+// written to a temporary folder. Wall-time medians; with one thread also the CPU time of the
+// calling thread (robust against a loaded machine). Sampler rates are wall time.
 #include "bench_common.hpp"
 
 #include <prodeb/prodeb.hpp>
@@ -18,8 +19,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <ctime>
 #include <cstdio>
+#include <chrono>
 #include <filesystem>
+#include <functional>
 #include <random>
 #include <string>
 #include <vector>
@@ -37,18 +41,44 @@ Image texture(std::size_t h, std::size_t w, std::uint32_t seed) {
 
 struct Row {
     const char* name;
-    double ms[2];
+    std::function<void()> run;
+    double ms[2];  // wall time, 1 and 2 threads
+    double cpu_ms; // CPU time of the calling thread, 1 thread
 };
 
-template <class S>
-Row time_scene(const char* name, const S& scene, const Image& x, int reps) {
-    Row r{name, {0, 0}};
-    Image out;
+double thread_cpu_ms() {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return 1e3 * double(ts.tv_sec) + 1e-6 * double(ts.tv_nsec);
+}
+
+double median_of(std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+}
+
+// Medians of `reps` runs per row, the rows interleaved run by run so that a change in the machine's
+// load during the measurement affects every row alike. With one thread all work runs on the calling
+// thread, so its CPU time is also reported: unlike wall time it leaves out the time the process
+// waits for a core on a loaded machine.
+void time_rows(std::vector<Row>& rows, int reps) {
     for (std::size_t t : {1u, 2u}) {
         set_num_threads(t);
-        r.ms[t - 1] = 1e3 * bench::median_seconds([&] { scene.apply(x, out); }, reps);
+        std::vector<std::vector<double>> wall(rows.size()), cpu(rows.size());
+        for (Row& r : rows) r.run();  // warm-up
+        for (int k = 0; k < reps; ++k)
+            for (std::size_t q = 0; q < rows.size(); ++q) {
+                const double c0 = thread_cpu_ms();
+                const auto a = std::chrono::steady_clock::now();
+                rows[q].run();
+                wall[q].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count());
+                cpu[q].push_back(thread_cpu_ms() - c0);
+            }
+        for (std::size_t q = 0; q < rows.size(); ++q) {
+            rows[q].ms[t - 1] = median_of(wall[q]);
+            if (t == 1) rows[q].cpu_ms = median_of(cpu[q]);
+        }
     }
-    return r;
 }
 
 void scene_table(std::size_t h, std::size_t w) {
@@ -58,7 +88,7 @@ void scene_table(std::size_t h, std::size_t w) {
     const Image depth = procedural_depth(DepthShape::random_field, {h, w}, rng, full);
     const double focus = median(depth);
     const Image x = texture(h, w, 3);
-    const int reps = h * w > 300000 ? 5 : 15;
+    const int reps = h * w > 300000 ? 9 : 21;
 
     Scene<Attenuation> a;
     a.set_from_depth(depth, focus);
@@ -73,25 +103,19 @@ void scene_table(std::size_t h, std::size_t w) {
     skipped.stage<Attenuation>().set(Image(h, w, 1.0f));
     const ForwardModel F = forward_model_from_depth(depth, focus);
 
+    Image o1, o2, o3, o4, o5;
     std::vector<Row> rows;
-    rows.push_back(time_scene("Scene<Attenuation>", a, x, reps));
-    rows.push_back(time_scene("Scene<Defocus, Attenuation>", da, x, reps));
-    rows.push_back(time_scene("Scene<Defocus, Subsurface, Attenuation, Noise>", dsan, x, reps));
-    rows.push_back(time_scene("Scene<Defocus, Attenuation>, identity params", skipped, x, reps));
-    {
-        Row r{"ForwardModel::apply (reference)", {0, 0}};
-        Image out;
-        for (std::size_t t : {1u, 2u}) {
-            set_num_threads(t);
-            r.ms[t - 1] = 1e3 * bench::median_seconds([&] { F.apply(x, out); }, reps);
-        }
-        rows.push_back(r);
-    }
+    rows.push_back({"Scene<Attenuation>", [&] { a.apply(x, o1); }, {0, 0}, 0});
+    rows.push_back({"Scene<Defocus, Attenuation>", [&] { da.apply(x, o2); }, {0, 0}, 0});
+    rows.push_back({"Scene<Defocus, Subsurface, Attenuation, Noise>", [&] { dsan.apply(x, o3); }, {0, 0}, 0});
+    rows.push_back({"Scene<Defocus, Attenuation>, identity params", [&] { skipped.apply(x, o4); }, {0, 0}, 0});
+    rows.push_back({"ForwardModel::apply (reference)", [&] { F.apply(x, o5); }, {0, 0}, 0});
+    time_rows(rows, reps);
     const auto [slo, shi] = std::minmax_element(da.stage<Defocus>().sigma().data(), da.stage<Defocus>().sigma().data() + h * w);
     std::printf("\n%zux%zu (sigma %.2f..%.2f px, subsurface profile sigma 1/3/8 px, f = 0.3), median ms:\n", w, h, double(*slo), double(*shi));
-    std::printf("  %-50s %10s %10s %18s\n", "scene", "1 thread", "2 threads", "vs Defocus+Atten.");
+    std::printf("  %-48s %10s %10s %12s %13s\n", "scene", "1 thread", "2 threads", "1 thr. CPU", "CPU vs D+A");
     for (const Row& r : rows)
-        std::printf("  %-50s %10.3f %10.3f %17.1f%%\n", r.name, r.ms[0], r.ms[1], 100.0 * r.ms[0] / rows[1].ms[0]);
+        std::printf("  %-48s %10.3f %10.3f %12.3f %12.1f%%\n", r.name, r.ms[0], r.ms[1], r.cpu_ms, 100.0 * r.cpu_ms / rows[1].cpu_ms);
 }
 
 void sampler_table(const std::string& images, const std::string& depths, const char* source) {

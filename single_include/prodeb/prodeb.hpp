@@ -5985,6 +5985,9 @@ PRODEB_END_NAMESPACE
 //     void apply(const Image& in, Image& out) const;        // out may be in itself
 //     void adjoint(const Image& in, Image& out) const;      // linear stages only
 //
+// A scene checks its input once (finite, and the size of every stage that has an extent), so the
+// cheap stages (attenuation, shift, noise) do not check it again; the blurs do.
+//
 // Scenes list their stages in StageOrder, the order light meets them: the projector's defocus,
 // scattering under the surface, the inverse-square attenuation (DESIGN §3 F = a ⊙ (A p), the
 // uniform scattering kernel joining the blur), then what happens between surface and sensor:
@@ -6022,6 +6025,16 @@ inline void copy_image(const Image& in, Image& out) {
     if (&out == &in) return;
     ensure_stage_extent(out, in.extent());
     std::memcpy(out.data(), in.data(), in.size() * sizeof(float));
+}
+/// `in`, or when out is in itself a copy of it in a per-thread buffer kept between calls (one
+/// per Tag, the calling stage type), so an out-of-place stage can run in place without
+/// allocating a fresh image each time (fresh pages cost more than a copy).
+template <class Tag>
+const Image& unaliased_input(const Image& in, const Image& out) {
+    if (&in != &out) return in;
+    thread_local Image copy;
+    copy_image(in, copy);
+    return copy;
 }
 }  // namespace detail
 
@@ -6173,19 +6186,18 @@ private:
         return inv;
     }
 
-    void run(const Image& in, Image& out, bool adjoint) const {
-        if (in.empty()) throw std::invalid_argument("prodeb: Subsurface: the input image is empty");
-        check_finite(in, std::string("Subsurface::") + (adjoint ? "adjoint" : "apply") + " input");
+    void run(const Image& input, Image& out, bool adjoint) const {
+        if (input.empty()) throw std::invalid_argument("prodeb: Subsurface: the input image is empty");
+        check_finite(input, std::string("Subsurface::") + (adjoint ? "adjoint" : "apply") + " input");
         if (identity_) {
-            detail::copy_image(in, out);
+            detail::copy_image(input, out);
             return;
         }
+        const Image& in = detail::unaliased_input<Subsurface>(input, out);
         const std::size_t H = in.height(), W = in.width();
         constexpr std::size_t L = simd::width<float>;
         const std::size_t S = (W + L - 1) / L * L;  // padded row stride of the intermediate
-        // The sum is built in out itself unless out is the input.
-        Image scratch;
-        Image& acc = &out == &in ? scratch : out;
+        Image& acc = out;  // not aliased with in
         detail::ensure_stage_extent(acc, in.extent());
         for (std::size_t i = 0; i < acc.size(); ++i) acc[i] = keep_ * in[i];
         float* const mid = pass_buffer(H * S);
@@ -6245,7 +6257,6 @@ private:
                 }
             });
         }
-        if (&acc != &out) out = std::move(acc);
     }
 
     SubsurfaceParams params_;
@@ -6319,21 +6330,20 @@ public:
 
 private:
     // Forward: out(i) = Σa w_a in(i − k − a). Adjoint: out(p) = Σa w_a in(p + k + a).
-    void run(const Image& in, Image& out, bool adjoint) const {
-        if (in.empty()) throw std::invalid_argument("prodeb: Misregistration: the input image is empty");
+    void run(const Image& input, Image& out, bool adjoint) const {
+        if (input.empty()) throw std::invalid_argument("prodeb: Misregistration: the input image is empty");
         if (is_identity()) {
-            detail::copy_image(in, out);
+            detail::copy_image(input, out);
             return;
         }
+        const Image& in = detail::unaliased_input<Misregistration>(input, out);
         const std::ptrdiff_t H = static_cast<std::ptrdiff_t>(in.height()), W = static_cast<std::ptrdiff_t>(in.width());
         const double fy = std::floor(dy_), fx = std::floor(dx_);
         const float ty = static_cast<float>(dy_ - fy), tx = static_cast<float>(dx_ - fx);
         const float wy[2] = {1.0f - ty, ty}, wx[2] = {1.0f - tx, tx};
         const std::ptrdiff_t ky = static_cast<std::ptrdiff_t>(fy), kx = static_cast<std::ptrdiff_t>(fx);
         const std::ptrdiff_t sgn = adjoint ? 1 : -1;  // source offset direction
-        // Written into out directly unless out is the input.
-        Image scratch;
-        Image& res = &out == &in ? scratch : out;
+        Image& res = out;  // not aliased with in
         detail::ensure_stage_extent(res, in.extent());
         std::memset(res.data(), 0, res.size() * sizeof(float));
         parallel_for(in.height(), [&](std::size_t b, std::size_t e) {
@@ -6355,7 +6365,6 @@ private:
                 }
             }
         });
-        if (&res != &out) out = std::move(res);
     }
 
     double dy_ = 0.0, dx_ = 0.0;
@@ -10297,7 +10306,9 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
         PlotSeries zn{"Zhang-Nayar (1-" + std::to_string(o.zhang_nayar_sweep.empty() ? 0 : o.zhang_nayar_sweep.back()) + " it)", {}, true};
         for (std::size_t k = 0; k < zn_points.size(); ++k) zn.points.push_back(detail::summarise(zn_points[k], std::to_string(o.zhang_nayar_sweep[k])));
         PlotSeries wi{"Wiener (K sweep)", {}, true};
-        for (std::size_t k = 0; k < wiener_points.size(); ++k) wi.points.push_back(detail::summarise(wiener_points[k], "K=" + detail::number_text(o.wiener_sweep[k])));
+        // Only the ends are labelled: K does not change the cost, so the points sit close together.
+        for (std::size_t k = 0; k < wiener_points.size(); ++k)
+            wi.points.push_back(detail::summarise(wiener_points[k], k == 0 || k + 1 == wiener_points.size() ? "K=" + detail::number_text(o.wiener_sweep[k]) : ""));
         if (!zn.points.empty()) res.series.push_back(std::move(zn));
         if (!wi.points.empty()) res.series.push_back(std::move(wi));
     }
@@ -10690,17 +10701,19 @@ inline std::string render_svg_plot(const std::vector<PlotSeries>& series, const 
             v_lo -= pad;
             v_hi += pad;
         }
+        // Headroom of 4% at both ends, so that markers and labels at the extremes stay inside.
+        const double headroom = 0.04 * (v_hi - v_lo);
+        v_lo -= headroom;
+        v_hi += headroom;
+        if (is_ssim) v_hi = std::min(v_hi, std::max(1.0, v_hi - headroom));  // no tick above SSIM 1; labels may stand out
         const double step = detail::nice_step(v_hi - v_lo, 6);
         v_lo = std::floor(v_lo / step) * step;
         v_hi = std::ceil(v_hi / step) * step;
         const int decimals = std::max(0, static_cast<int>(-std::floor(std::log10(step) + 1e-9)));
         const detail::Panel P{left0 + panel * (panel_w + gap), top, panel_w, panel_h, dec_lo, dec_hi, v_lo, v_hi};
-        const std::string clip = is_ssim ? "clip-ssim" : "clip-psnr";
 
         o += "<g class=\"panel\" id=\"" + std::string(is_ssim ? "panel-ssim" : "panel-psnr") + "\">\n";
-        o += "<defs><clipPath id=\"" + clip + "\"><rect x=\"" + svg_num(P.x0 - 8) + "\" y=\"" + svg_num(P.y0 - 8) + "\" width=\"" + svg_num(P.w + 16) +
-             "\" height=\"" + svg_num(P.h + 16) + "\"/></clipPath></defs>\n";
-        o += "<text x=\"" + svg_num(P.x0 + P.w / 2) + "\" y=\"" + svg_num(P.y0 - 14) + "\" text-anchor=\"middle\" font-size=\"15\">" +
+        o += "<text x=\"" + svg_num(P.x0 + P.w / 2) + "\" y=\"" + svg_num(P.y0 - 24) + "\" text-anchor=\"middle\" font-size=\"15\">" +
              std::string(is_ssim ? "SSIM of F(P) vs T'" : "PSNR of F(P) vs T' (dB)") + "</text>\n";
         // Grid and ticks of the time axis.
         for (int k = dec_lo; k <= dec_hi; ++k) {
@@ -10738,7 +10751,7 @@ inline std::string render_svg_plot(const std::vector<PlotSeries>& series, const 
         o += "<text x=\"" + svg_num(P.x0 - 62) + "\" y=\"" + svg_num(P.y0 + P.h / 2) + "\" text-anchor=\"middle\" font-size=\"13\" transform=\"rotate(-90 " +
              svg_num(P.x0 - 62) + " " + svg_num(P.y0 + P.h / 2) + ")\">" + std::string(is_ssim ? "SSIM" : "PSNR (dB)") + "</text>\n";
         // The series.
-        o += "<g clip-path=\"url(#" + clip + ")\">\n";
+        o += "<g class=\"data\">\n";
         int single = 0;
         for (std::size_t si = 0; si < series.size(); ++si) {
             const PlotSeries& s = series[si];

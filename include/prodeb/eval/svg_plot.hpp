@@ -146,17 +146,19 @@ inline std::string render_svg_plot(const std::vector<PlotSeries>& series, const 
             v_lo -= pad;
             v_hi += pad;
         }
+        // Headroom of 4% at both ends, so that markers and labels at the extremes stay inside.
+        const double headroom = 0.04 * (v_hi - v_lo);
+        v_lo -= headroom;
+        v_hi += headroom;
+        if (is_ssim) v_hi = std::min(v_hi, std::max(1.0, v_hi - headroom));  // no tick above SSIM 1; labels may stand out
         const double step = detail::nice_step(v_hi - v_lo, 6);
         v_lo = std::floor(v_lo / step) * step;
         v_hi = std::ceil(v_hi / step) * step;
         const int decimals = std::max(0, static_cast<int>(-std::floor(std::log10(step) + 1e-9)));
         const detail::Panel P{left0 + panel * (panel_w + gap), top, panel_w, panel_h, dec_lo, dec_hi, v_lo, v_hi};
-        const std::string clip = is_ssim ? "clip-ssim" : "clip-psnr";
 
         o += "<g class=\"panel\" id=\"" + std::string(is_ssim ? "panel-ssim" : "panel-psnr") + "\">\n";
-        o += "<defs><clipPath id=\"" + clip + "\"><rect x=\"" + svg_num(P.x0 - 8) + "\" y=\"" + svg_num(P.y0 - 8) + "\" width=\"" + svg_num(P.w + 16) +
-             "\" height=\"" + svg_num(P.h + 16) + "\"/></clipPath></defs>\n";
-        o += "<text x=\"" + svg_num(P.x0 + P.w / 2) + "\" y=\"" + svg_num(P.y0 - 14) + "\" text-anchor=\"middle\" font-size=\"15\">" +
+        o += "<text x=\"" + svg_num(P.x0 + P.w / 2) + "\" y=\"" + svg_num(P.y0 - 24) + "\" text-anchor=\"middle\" font-size=\"15\">" +
              std::string(is_ssim ? "SSIM of F(P) vs T'" : "PSNR of F(P) vs T' (dB)") + "</text>\n";
         // Grid and ticks of the time axis.
         for (int k = dec_lo; k <= dec_hi; ++k) {
@@ -194,7 +196,7 @@ inline std::string render_svg_plot(const std::vector<PlotSeries>& series, const 
         o += "<text x=\"" + svg_num(P.x0 - 62) + "\" y=\"" + svg_num(P.y0 + P.h / 2) + "\" text-anchor=\"middle\" font-size=\"13\" transform=\"rotate(-90 " +
              svg_num(P.x0 - 62) + " " + svg_num(P.y0 + P.h / 2) + ")\">" + std::string(is_ssim ? "SSIM" : "PSNR (dB)") + "</text>\n";
         // The series.
-        o += "<g clip-path=\"url(#" + clip + ")\">\n";
+        o += "<g class=\"data\">\n";
         int single = 0;
         for (std::size_t si = 0; si < series.size(); ++si) {
             const PlotSeries& s = series[si];

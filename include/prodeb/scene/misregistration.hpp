@@ -65,21 +65,20 @@ public:
 
 private:
     // Forward: out(i) = Σa w_a in(i − k − a). Adjoint: out(p) = Σa w_a in(p + k + a).
-    void run(const Image& in, Image& out, bool adjoint) const {
-        if (in.empty()) throw std::invalid_argument("prodeb: Misregistration: the input image is empty");
+    void run(const Image& input, Image& out, bool adjoint) const {
+        if (input.empty()) throw std::invalid_argument("prodeb: Misregistration: the input image is empty");
         if (is_identity()) {
-            detail::copy_image(in, out);
+            detail::copy_image(input, out);
             return;
         }
+        const Image& in = detail::unaliased_input<Misregistration>(input, out);
         const std::ptrdiff_t H = static_cast<std::ptrdiff_t>(in.height()), W = static_cast<std::ptrdiff_t>(in.width());
         const double fy = std::floor(dy_), fx = std::floor(dx_);
         const float ty = static_cast<float>(dy_ - fy), tx = static_cast<float>(dx_ - fx);
         const float wy[2] = {1.0f - ty, ty}, wx[2] = {1.0f - tx, tx};
         const std::ptrdiff_t ky = static_cast<std::ptrdiff_t>(fy), kx = static_cast<std::ptrdiff_t>(fx);
         const std::ptrdiff_t sgn = adjoint ? 1 : -1;  // source offset direction
-        // Written into out directly unless out is the input.
-        Image scratch;
-        Image& res = &out == &in ? scratch : out;
+        Image& res = out;  // not aliased with in
         detail::ensure_stage_extent(res, in.extent());
         std::memset(res.data(), 0, res.size() * sizeof(float));
         parallel_for(in.height(), [&](std::size_t b, std::size_t e) {
@@ -101,7 +100,6 @@ private:
                 }
             }
         });
-        if (&res != &out) out = std::move(res);
     }
 
     double dy_ = 0.0, dx_ = 0.0;

@@ -12,6 +12,9 @@
 //     void apply(const Image& in, Image& out) const;        // out may be in itself
 //     void adjoint(const Image& in, Image& out) const;      // linear stages only
 //
+// A scene checks its input once (finite, and the size of every stage that has an extent), so the
+// cheap stages (attenuation, shift, noise) do not check it again; the blurs do.
+//
 // Scenes list their stages in StageOrder, the order light meets them: the projector's defocus,
 // scattering under the surface, the inverse-square attenuation (DESIGN §3 F = a ⊙ (A p), the
 // uniform scattering kernel joining the blur), then what happens between surface and sensor:
@@ -52,6 +55,16 @@ inline void copy_image(const Image& in, Image& out) {
     if (&out == &in) return;
     ensure_stage_extent(out, in.extent());
     std::memcpy(out.data(), in.data(), in.size() * sizeof(float));
+}
+/// `in`, or when out is in itself a copy of it in a per-thread buffer kept between calls (one
+/// per Tag, the calling stage type), so an out-of-place stage can run in place without
+/// allocating a fresh image each time (fresh pages cost more than a copy).
+template <class Tag>
+const Image& unaliased_input(const Image& in, const Image& out) {
+    if (&in != &out) return in;
+    thread_local Image copy;
+    copy_image(in, copy);
+    return copy;
 }
 }  // namespace detail
 

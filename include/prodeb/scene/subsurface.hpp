@@ -151,19 +151,18 @@ private:
         return inv;
     }
 
-    void run(const Image& in, Image& out, bool adjoint) const {
-        if (in.empty()) throw std::invalid_argument("prodeb: Subsurface: the input image is empty");
-        check_finite(in, std::string("Subsurface::") + (adjoint ? "adjoint" : "apply") + " input");
+    void run(const Image& input, Image& out, bool adjoint) const {
+        if (input.empty()) throw std::invalid_argument("prodeb: Subsurface: the input image is empty");
+        check_finite(input, std::string("Subsurface::") + (adjoint ? "adjoint" : "apply") + " input");
         if (identity_) {
-            detail::copy_image(in, out);
+            detail::copy_image(input, out);
             return;
         }
+        const Image& in = detail::unaliased_input<Subsurface>(input, out);
         const std::size_t H = in.height(), W = in.width();
         constexpr std::size_t L = simd::width<float>;
         const std::size_t S = (W + L - 1) / L * L;  // padded row stride of the intermediate
-        // The sum is built in out itself unless out is the input.
-        Image scratch;
-        Image& acc = &out == &in ? scratch : out;
+        Image& acc = out;  // not aliased with in
         detail::ensure_stage_extent(acc, in.extent());
         for (std::size_t i = 0; i < acc.size(); ++i) acc[i] = keep_ * in[i];
         float* const mid = pass_buffer(H * S);
@@ -223,7 +222,6 @@ private:
                 }
             });
         }
-        if (&acc != &out) out = std::move(acc);
     }
 
     SubsurfaceParams params_;
