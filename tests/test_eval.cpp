@@ -87,6 +87,7 @@ EvalResult tiny_result() {
     r.calibration_ms = 28.5;
     r.series.push_back({"Zhang-Nayar & co", {{1.5, 25.0, 0.9, "1"}, {15.0, 28.0, 0.95, "10"}, {150.0, 30.0, 0.97, "100"}}, true});
     r.series.push_back({"none", {{0.0123, 20.5, 0.81, ""}}, false});
+    r.series[0].points[2].show_label = false;  // in the CSV, not next to the marker
     return r;
 }
 
@@ -306,6 +307,9 @@ TEST_CASE("eval: SVG plot") {
     CHECK(svg.find("Zhang-Nayar &amp; co") != std::string::npos);  // names escaped
     CHECK(svg.find("Zhang-Nayar & co") == std::string::npos);
     CHECK(svg.find(">none</text>") != std::string::npos);
+    CHECK(svg.find(">10</text>") != std::string::npos);  // a point label (and a tick label)
+    CHECK(svg.find("font-size=\"10\" fill=\"#1f77b4\">1</text>") != std::string::npos);  // the label of point 1
+    CHECK(svg.find("fill=\"#1f77b4\">100</text>") == std::string::npos);  // point 3's label is hidden
     // Log time axis from 0.01 to 1000 ms: a labelled tick per decade, minor ticks in between.
     for (const char* lab : {">0.01<", ">0.1<", ">1<", ">10<", ">100<", ">1000<"}) {
         CAPTURE(lab);

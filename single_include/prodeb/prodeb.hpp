@@ -9521,7 +9521,8 @@ struct MethodSummary {
 struct PlotPoint {
     double ms = not_available;
     double psnr = not_available, ssim = not_available;
-    std::string label;  ///< shown next to the point (e.g. the iteration count), may be empty
+    std::string label;     ///< the point's parameter (e.g. the iteration count), may be empty; always in the CSV
+    bool show_label = true;  ///< whether the plot writes the label next to the point
 };
 
 /// A plot series: a curve (connected) or a single marker.
@@ -10306,9 +10307,11 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
         PlotSeries zn{"Zhang-Nayar (1-" + std::to_string(o.zhang_nayar_sweep.empty() ? 0 : o.zhang_nayar_sweep.back()) + " it)", {}, true};
         for (std::size_t k = 0; k < zn_points.size(); ++k) zn.points.push_back(detail::summarise(zn_points[k], std::to_string(o.zhang_nayar_sweep[k])));
         PlotSeries wi{"Wiener (K sweep)", {}, true};
-        // Only the ends are labelled: K does not change the cost, so the points sit close together.
-        for (std::size_t k = 0; k < wiener_points.size(); ++k)
-            wi.points.push_back(detail::summarise(wiener_points[k], k == 0 || k + 1 == wiener_points.size() ? "K=" + detail::number_text(o.wiener_sweep[k]) : ""));
+        // The plot labels only the ends: K does not change the cost, so the points sit close together.
+        for (std::size_t k = 0; k < wiener_points.size(); ++k) {
+            wi.points.push_back(detail::summarise(wiener_points[k], "K=" + detail::number_text(o.wiener_sweep[k])));
+            wi.points.back().show_label = k == 0 || k + 1 == wiener_points.size();
+        }
         if (!zn.points.empty()) res.series.push_back(std::move(zn));
         if (!wi.points.empty()) res.series.push_back(std::move(wi));
     }
@@ -10671,7 +10674,7 @@ inline std::string render_svg_plot(const std::vector<PlotSeries>& series, const 
     int dec_lo = static_cast<int>(std::floor(std::log10(t_min))), dec_hi = static_cast<int>(std::ceil(std::log10(t_max)));
     if (dec_hi <= dec_lo) dec_hi = dec_lo + 1;
 
-    const double W = 1200, panel_w = 470, panel_h = 380, top = 70, left0 = 90, gap = 140;
+    const double W = 1200, panel_w = 470, panel_h = 380, top = 84, left0 = 90, gap = 140;
     const std::size_t legend_cols = 3;
     const std::size_t legend_rows = (series.size() + legend_cols - 1) / legend_cols;
     const double legend_top = top + panel_h + 70;
@@ -10762,7 +10765,7 @@ inline std::string render_svg_plot(const std::vector<PlotSeries>& series, const 
             for (const PlotPoint& p : s.points)
                 if (detail::plottable_time(p.ms) && std::isfinite(value(p))) {
                     pts.emplace_back(P.px(p.ms), P.py(value(p)));
-                    labels.push_back(p.label);
+                    labels.push_back(p.show_label ? p.label : std::string());
                 }
             o += "<g class=\"series\" data-name=\"" + xml_escape(s.name) + "\">\n";
             if (s.connected && pts.size() > 1) {

@@ -303,9 +303,11 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
         PlotSeries zn{"Zhang-Nayar (1-" + std::to_string(o.zhang_nayar_sweep.empty() ? 0 : o.zhang_nayar_sweep.back()) + " it)", {}, true};
         for (std::size_t k = 0; k < zn_points.size(); ++k) zn.points.push_back(detail::summarise(zn_points[k], std::to_string(o.zhang_nayar_sweep[k])));
         PlotSeries wi{"Wiener (K sweep)", {}, true};
-        // Only the ends are labelled: K does not change the cost, so the points sit close together.
-        for (std::size_t k = 0; k < wiener_points.size(); ++k)
-            wi.points.push_back(detail::summarise(wiener_points[k], k == 0 || k + 1 == wiener_points.size() ? "K=" + detail::number_text(o.wiener_sweep[k]) : ""));
+        // The plot labels only the ends: K does not change the cost, so the points sit close together.
+        for (std::size_t k = 0; k < wiener_points.size(); ++k) {
+            wi.points.push_back(detail::summarise(wiener_points[k], "K=" + detail::number_text(o.wiener_sweep[k])));
+            wi.points.back().show_label = k == 0 || k + 1 == wiener_points.size();
+        }
         if (!zn.points.empty()) res.series.push_back(std::move(zn));
         if (!wi.points.empty()) res.series.push_back(std::move(wi));
     }

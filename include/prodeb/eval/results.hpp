@@ -30,7 +30,8 @@ struct MethodSummary {
 struct PlotPoint {
     double ms = not_available;
     double psnr = not_available, ssim = not_available;
-    std::string label;  ///< shown next to the point (e.g. the iteration count), may be empty
+    std::string label;     ///< the point's parameter (e.g. the iteration count), may be empty; always in the CSV
+    bool show_label = true;  ///< whether the plot writes the label next to the point
 };
 
 /// A plot series: a curve (connected) or a single marker.

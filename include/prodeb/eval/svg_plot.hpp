@@ -116,7 +116,7 @@ inline std::string render_svg_plot(const std::vector<PlotSeries>& series, const 
     int dec_lo = static_cast<int>(std::floor(std::log10(t_min))), dec_hi = static_cast<int>(std::ceil(std::log10(t_max)));
     if (dec_hi <= dec_lo) dec_hi = dec_lo + 1;
 
-    const double W = 1200, panel_w = 470, panel_h = 380, top = 70, left0 = 90, gap = 140;
+    const double W = 1200, panel_w = 470, panel_h = 380, top = 84, left0 = 90, gap = 140;
     const std::size_t legend_cols = 3;
     const std::size_t legend_rows = (series.size() + legend_cols - 1) / legend_cols;
     const double legend_top = top + panel_h + 70;
@@ -207,7 +207,7 @@ inline std::string render_svg_plot(const std::vector<PlotSeries>& series, const 
             for (const PlotPoint& p : s.points)
                 if (detail::plottable_time(p.ms) && std::isfinite(value(p))) {
                     pts.emplace_back(P.px(p.ms), P.py(value(p)));
-                    labels.push_back(p.label);
+                    labels.push_back(p.show_label ? p.label : std::string());
                 }
             o += "<g class=\"series\" data-name=\"" + xml_escape(s.name) + "\">\n";
             if (s.connected && pts.size() > 1) {
