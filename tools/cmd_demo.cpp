@@ -49,7 +49,7 @@ const char* const usage_text =
 
 std::span<const unsigned char> embedded(const unsigned char* data, std::size_t size, const char* what) {
     if (size == 0)
-        throw std::runtime_error(std::string("prodeb demo: this build has no embedded sample ") + what +
+        throw std::runtime_error(std::string("prodeb: this build has no embedded sample ") + what +
                                  " (examples/data/ was missing when it was built)");
     return {data, size};
 }
@@ -64,7 +64,7 @@ std::string write_projection(const std::string& dir, const std::string& stem, co
     float peak = 0.0f;
     for (std::size_t i = 0; i < img.size(); ++i) {
         if (!(img[i] >= 0.0f) || !std::isfinite(img[i]))
-            throw std::runtime_error("prodeb demo: " + what + " has the value " + std::to_string(img[i]) + " at row " + std::to_string(i / img.width()) +
+            throw std::runtime_error("prodeb: " + what + " has the value " + std::to_string(img[i]) + " at row " + std::to_string(i / img.width()) +
                                      ", column " + std::to_string(i % img.width()) + ": not a valid light intensity");
         above += img[i] > 1.0f;
         peak = std::max(peak, img[i]);
@@ -92,7 +92,7 @@ int run_demo(const std::vector<std::string>& argv) {
     const Image target = read_image_from_memory(embedded(prodeb_sample_image, prodeb_sample_image_size, "image"), "(built-in sample image)");
     const Image depth = read_depth_from_memory(embedded(prodeb_sample_depth, prodeb_sample_depth_size, "depth map"), "(built-in sample depth map)");
     if (target.extent() != depth.extent())
-        throw std::runtime_error("prodeb demo: the built-in sample image is " + to_string(target.extent()) + " but its depth map is " + to_string(depth.extent()));
+        throw std::runtime_error("prodeb: the built-in sample image is " + to_string(target.extent()) + " but its depth map is " + to_string(depth.extent()));
 
     // The model: --model FILE, else the built-in one, else ProDebNet is skipped.
     std::optional<prodeb_cli::ModelBytes> model;
@@ -100,7 +100,7 @@ int run_demo(const std::vector<std::string>& argv) {
 
     std::error_code ec;
     std::filesystem::create_directories(out, ec);
-    if (!std::filesystem::is_directory(out)) throw std::runtime_error("prodeb demo: cannot create the folder '" + out + "'" + (ec ? ": " + ec.message() : ""));
+    if (!std::filesystem::is_directory(out)) throw std::runtime_error("prodeb: cannot create the folder '" + out + "'" + (ec ? ": " + ec.message() : ""));
     auto file = [&](const std::string& name) { return (std::filesystem::path(out) / name).string(); };
 
     const SceneParams params;

@@ -68,6 +68,12 @@ const char* const usage_text =
     "Progress goes to stderr. Exit codes: 0 success, 1 runtime error (unreadable folder or file, no image\n"
     "in a folder), 2 usage error (unknown method or option, bad value).\n";
 
+// A library message without its "prodeb: " prefix, for a usage error that names the option.
+std::string bare(const std::exception& e) {
+    const std::string m = e.what();
+    return m.rfind("prodeb: ", 0) == 0 ? m.substr(8) : m;
+}
+
 std::vector<std::string> split_list(const std::string& text, const std::string& option) {
     std::vector<std::string> out;
     std::size_t start = 0;
@@ -97,7 +103,7 @@ void check_output_folder(const std::string& path, const char* option) {
     const std::filesystem::path dir = std::filesystem::path(path).parent_path();
     std::error_code ec;
     if (!dir.empty() && !std::filesystem::is_directory(dir, ec))
-        throw std::runtime_error("prodeb eval: the folder of --" + std::string(option) + " '" + path + "' does not exist");
+        throw std::runtime_error("prodeb: the folder of --" + std::string(option) + " '" + path + "' does not exist");
 }
 
 // A loaded model as an evaluation method: the network is built and loaded once.
@@ -136,7 +142,7 @@ int run_eval(const std::vector<std::string>& argv) {
     try {
         so.focus = ev::parse_focus_choice(args.get("focus-values").value_or("auto"));
     } catch (const std::invalid_argument& e) {
-        throw prodeb_cli::UsageError(std::string("option --focus-values: ") + e.what());
+        throw prodeb_cli::UsageError("option --focus-values: " + bare(e));
     }
     so.seed = static_cast<std::uint64_t>(args.integer("seed", 0, 0, 9223372036854775807LL));
 
@@ -163,7 +169,7 @@ int run_eval(const std::vector<std::string>& argv) {
         try {
             (void)ev::parse_method_list(method_text, placeholder);
         } catch (const std::invalid_argument& e) {
-            throw prodeb_cli::UsageError(std::string("option --methods: ") + e.what());
+            throw prodeb_cli::UsageError("option --methods: " + bare(e));
         }
     }
     const std::vector<std::string> model_files = args.has("models") ? split_list(*args.get("models"), "models") : std::vector<std::string>{};
@@ -180,7 +186,7 @@ int run_eval(const std::vector<std::string>& argv) {
         try {
             return ev::parse_method_list(method_text, networks, {}, &notes);
         } catch (const std::invalid_argument& e) {  // only prodebnet, and no model to run
-            throw std::runtime_error(std::string("prodeb eval: ") + e.what() + " (no ProDebNet model is available; pass --models FILE)");
+            throw std::runtime_error(std::string(e.what()) + " (no ProDebNet model is available; pass --models FILE)");
         }
     }();
     for (const std::string& n : notes) std::fprintf(stderr, "prodeb eval: note: %s\n", n.c_str());

@@ -2758,6 +2758,128 @@ void load_parameters(Net& net, std::istream& is) {
 PRODEB_END_NAMESPACE
 // ---- end prodeb/nn/serialize.hpp ----
 // ---- end prodeb/nn.hpp ----
+// ---- begin prodeb/nn/adam.hpp ----
+// prodeb — the Adam optimiser (DESIGN §6: lr 1e-3, β = (0.9, 0.999)), with optional
+// gradient-norm clipping and a learning-rate schedule. Deterministic: the update of every
+// parameter depends only on its own history.
+
+
+#include <cmath>
+#include <cstdint>
+#include <functional>
+#include <istream>
+#include <ostream>
+#include <stdexcept>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+namespace nn {
+
+struct AdamOptions {
+    double lr = 1e-3;
+    double beta1 = 0.9, beta2 = 0.999, eps = 1e-8;
+    double clip_grad_norm = 0;  // 0 = no clipping; otherwise the global L2 norm is capped
+    /// Learning-rate multiplier as a function of the step (1-based); empty = constant.
+    std::function<double(std::uint64_t)> schedule;
+};
+
+/// Cosine decay from 1 to `floor` over `total` steps after a linear warm-up of `warmup` steps.
+inline std::function<double(std::uint64_t)> cosine_schedule(std::uint64_t total, std::uint64_t warmup = 0, double floor = 0.05) {
+    return [=](std::uint64_t step) {
+        if (warmup > 0 && step <= warmup) return double(step) / double(warmup);
+        if (step >= total) return floor;
+        const double t = double(step - warmup) / double(total > warmup ? total - warmup : 1);
+        return floor + (1.0 - floor) * 0.5 * (1.0 + std::cos(3.141592653589793 * t));
+    };
+}
+
+class Adam {
+public:
+    explicit Adam(AdamOptions o = {}) : opt_(std::move(o)) {
+        if (!(opt_.lr > 0) || !(opt_.beta1 >= 0 && opt_.beta1 < 1) || !(opt_.beta2 >= 0 && opt_.beta2 < 1) || !(opt_.eps > 0) ||
+            !(opt_.clip_grad_norm >= 0))
+            throw std::invalid_argument("prodeb: invalid Adam options");
+    }
+
+    /// One update from the accumulated gradients (multiplied by grad_scale first, e.g.
+    /// 1/batch). Returns the global gradient norm before clipping.
+    template <class Net>
+    double step(Net& net, double grad_scale = 1.0) {
+        using T = typename Net::scalar;
+        double norm2 = 0;
+        net.for_each_parameter([&](ParameterRef<T> p) {
+            for (auto g : p.grads) norm2 += (double(g) * grad_scale) * (double(g) * grad_scale);
+        });
+        const double norm = std::sqrt(norm2);
+        if (!std::isfinite(norm)) throw std::domain_error("prodeb: non-finite gradient (norm " + std::to_string(norm) + ")");
+        double scale = grad_scale;
+        if (opt_.clip_grad_norm > 0 && norm > opt_.clip_grad_norm) scale *= opt_.clip_grad_norm / norm;
+        ++t_;
+        const double lr = opt_.lr * (opt_.schedule ? opt_.schedule(t_) : 1.0);
+        const double bc1 = 1 - std::pow(opt_.beta1, double(t_)), bc2 = 1 - std::pow(opt_.beta2, double(t_));
+        std::size_t k = 0;
+        net.for_each_parameter([&](ParameterRef<T> p) {
+            if (k == m_.size()) {
+                m_.emplace_back(p.values.size(), 0.0);
+                v_.emplace_back(p.values.size(), 0.0);
+            }
+            auto& m = m_[k];
+            auto& v = v_[k];
+            if (m.size() != p.values.size()) throw std::logic_error("prodeb: Adam used with a different network");
+            for (std::size_t i = 0; i < p.values.size(); ++i) {
+                const double g = double(p.grads[i]) * scale;
+                m[i] = opt_.beta1 * m[i] + (1 - opt_.beta1) * g;
+                v[i] = opt_.beta2 * v[i] + (1 - opt_.beta2) * g * g;
+                const double update = lr * (m[i] / bc1) / (std::sqrt(v[i] / bc2) + opt_.eps);
+                p.values[i] = static_cast<T>(double(p.values[i]) - update);
+            }
+            ++k;
+        });
+        return norm;
+    }
+    std::uint64_t steps() const { return t_; }
+    const AdamOptions& options() const { return opt_; }
+
+    /// State for checkpoints (step count and moments), little-endian doubles.
+    void save(std::ostream& os) const {
+        const std::uint64_t n = m_.size();
+        os.write(reinterpret_cast<const char*>(&t_), 8);
+        os.write(reinterpret_cast<const char*>(&n), 8);
+        for (std::size_t k = 0; k < n; ++k) {
+            const std::uint64_t c = m_[k].size();
+            os.write(reinterpret_cast<const char*>(&c), 8);
+            os.write(reinterpret_cast<const char*>(m_[k].data()), static_cast<std::streamsize>(c * 8));
+            os.write(reinterpret_cast<const char*>(v_[k].data()), static_cast<std::streamsize>(c * 8));
+        }
+    }
+    void load(std::istream& is) {
+        std::uint64_t t = 0, n = 0;
+        if (!is.read(reinterpret_cast<char*>(&t), 8) || !is.read(reinterpret_cast<char*>(&n), 8) || n > (1u << 20))
+            throw std::runtime_error("prodeb: corrupt optimiser state");
+        std::vector<std::vector<double>> m(n), v(n);
+        for (std::size_t k = 0; k < n; ++k) {
+            std::uint64_t c = 0;
+            if (!is.read(reinterpret_cast<char*>(&c), 8) || c > (std::uint64_t(1) << 32)) throw std::runtime_error("prodeb: corrupt optimiser state");
+            m[k].resize(c);
+            v[k].resize(c);
+            if (!is.read(reinterpret_cast<char*>(m[k].data()), static_cast<std::streamsize>(c * 8)) ||
+                !is.read(reinterpret_cast<char*>(v[k].data()), static_cast<std::streamsize>(c * 8)))
+                throw std::runtime_error("prodeb: truncated optimiser state");
+        }
+        t_ = t;
+        m_ = std::move(m);
+        v_ = std::move(v);
+    }
+
+private:
+    AdamOptions opt_;
+    std::uint64_t t_ = 0;
+    std::vector<std::vector<double>> m_, v_;
+};
+
+}  // namespace nn
+PRODEB_END_NAMESPACE
+// ---- end prodeb/nn/adam.hpp ----
 // ---- begin prodeb/io/image_io.hpp ----
 // prodeb — reading and writing images (DESIGN §7 "Images in/out").
 //
@@ -10840,4 +10962,784 @@ inline Image montage(const std::vector<const Image*>& panels, float separator = 
 }  // namespace eval
 PRODEB_END_NAMESPACE
 // ---- end prodeb/eval/montage.hpp ----
+// ---- begin prodeb/prodebnet/network.hpp ----
+// prodeb — ProDebNet (DESIGN §2): the dual-generator U-Net, composed from the core layers.
+//
+// Sub generator S (input T) and main generator M (input R) have the same 13 layers; each M
+// layer's input is cat(M's own input, S's input to the same layer) (feature injection).
+// The graph is not a chain, so it is written out here, but every node is a prodeb::nn layer
+// and every concatenation is free: feature maps are written straight into channel slices of
+// a few "group" tensors laid out so that each cat(...) of §2 is a contiguous channel range:
+//
+//   gin [R, T]              H     m1 input (s1 reads T)
+//   g1  [m1, s1]            H     m2 input
+//   g2  [m10, m2, s10, s2]  H     m11 input; s11 reads [s10, s2]
+//   g3p [pool m2, pool s2]  H/2   m3 input;  s3 reads pool s2
+//   g3  [m3, s3]            H/2   m4 input
+//   g4  [m7, m4, s7, s4]    H/2   m8 input;  s8 reads [s7, s4]
+//   g5p [pool m4, pool s4]  H/4   m5 input;  s5 reads pool s4
+//   g5  [m5, s5]            H/4   m6 input
+//   g6  [m6, s6]            H/4   m7 input;  s7 reads s6
+//   g8  [m8, s8]            H/2   m9 input
+//   g9  [m9, s9]            H/2   m10 input; s10 reads s9
+//   g11 [m11, s11]          H     m12 input
+//   g12 [m12, s12]          H     P̂ input;  T̂ reads s12
+//
+// ProDebNetTraining<C> adds the T̂ head, keeps the groups for backward and owns gradient
+// buffers; ProDebNet<C> (deployment) has neither the T̂ head nor any backward machinery.
+
+
+#include <string>
+#include <type_traits>
+
+PRODEB_BEGIN_NAMESPACE
+namespace prodebnet {
+
+using nn::act::ReLU;
+using nn::act::Sigmoid;
+using nn::Conv3x3;
+using nn::UpConv2;
+
+struct NoHead {};
+
+/// Parameters and layers of ProDebNet at width C. `WithTargetHead` adds T̂ = sigmoid(conv3(s12)).
+template <std::size_t C, class T, bool WithTargetHead>
+struct Layers {
+    static_assert(C >= 1 && C <= 256, "prodeb: ProDebNet width must be in [1, 256]");
+    // Sub generator S.
+    Conv3x3<1, C, ReLU, T> s1;
+    Conv3x3<C, C, ReLU, T> s2;
+    Conv3x3<C, 2 * C, ReLU, T> s3;
+    Conv3x3<2 * C, 2 * C, ReLU, T> s4;
+    Conv3x3<2 * C, 4 * C, ReLU, T> s5;
+    Conv3x3<4 * C, 4 * C, ReLU, T> s6;
+    UpConv2<4 * C, 2 * C, ReLU, T> s7;
+    Conv3x3<4 * C, 2 * C, ReLU, T> s8;
+    Conv3x3<2 * C, 2 * C, ReLU, T> s9;
+    UpConv2<2 * C, C, ReLU, T> s10;
+    Conv3x3<2 * C, C, ReLU, T> s11;
+    Conv3x3<C, C, ReLU, T> s12;
+    [[no_unique_address]] std::conditional_t<WithTargetHead, Conv3x3<C, 1, Sigmoid, T>, NoHead> t_head;
+    // Main generator M (feature injection doubles every input).
+    Conv3x3<2, C, ReLU, T> m1;
+    Conv3x3<2 * C, C, ReLU, T> m2;
+    Conv3x3<2 * C, 2 * C, ReLU, T> m3;
+    Conv3x3<4 * C, 2 * C, ReLU, T> m4;
+    Conv3x3<4 * C, 4 * C, ReLU, T> m5;
+    Conv3x3<8 * C, 4 * C, ReLU, T> m6;
+    UpConv2<8 * C, 2 * C, ReLU, T> m7;
+    Conv3x3<8 * C, 2 * C, ReLU, T> m8;
+    Conv3x3<4 * C, 2 * C, ReLU, T> m9;
+    UpConv2<4 * C, C, ReLU, T> m10;
+    Conv3x3<4 * C, C, ReLU, T> m11;
+    Conv3x3<2 * C, C, ReLU, T> m12;
+    Conv3x3<2 * C, 1, Sigmoid, T> p_head;
+    nn::MaxPool2Of<C, T> pool_m2, pool_s2;
+    nn::MaxPool2Of<2 * C, T> pool_m4, pool_s4;
+
+    /// Visits every parameter tensor with a stable name ("s1.weight", ..., "p_head.bias").
+    /// The T̂ head comes last so a deployment model is a prefix-compatible subset.
+    template <class F>
+    void for_each_parameter(F&& f) {
+        auto visit = [&](const char* name, auto& layer) {
+            layer.for_each_parameter([&](nn::ParameterRef<T> p) {
+                p.name = std::string(name) + "." + p.name;
+                f(p);
+            });
+        };
+        visit("s1", s1); visit("s2", s2); visit("s3", s3); visit("s4", s4); visit("s5", s5); visit("s6", s6);
+        visit("s7", s7); visit("s8", s8); visit("s9", s9); visit("s10", s10); visit("s11", s11); visit("s12", s12);
+        visit("m1", m1); visit("m2", m2); visit("m3", m3); visit("m4", m4); visit("m5", m5); visit("m6", m6);
+        visit("m7", m7); visit("m8", m8); visit("m9", m9); visit("m10", m10); visit("m11", m11); visit("m12", m12);
+        visit("p_head", p_head);
+        if constexpr (WithTargetHead) visit("t_head", t_head);
+    }
+};
+
+/// Activation groups of one forward pass (see the header comment).
+template <std::size_t C, class T>
+struct Groups {
+    Tensor<2, T> gin;
+    Tensor<2 * C, T> g1;
+    Tensor<4 * C, T> g2;
+    Tensor<2 * C, T> g3p;
+    Tensor<4 * C, T> g3;
+    Tensor<8 * C, T> g4;
+    Tensor<4 * C, T> g5p;
+    Tensor<8 * C, T> g5;
+    Tensor<8 * C, T> g6;
+    Tensor<4 * C, T> g8;
+    Tensor<4 * C, T> g9;
+    Tensor<2 * C, T> g11;
+    Tensor<2 * C, T> g12;
+    Extent extent{};
+
+    void resize(Extent e) {
+        if (extent == e) return;
+        const Extent h2{e.h / 2, e.w / 2}, h4{e.h / 4, e.w / 4};
+        gin.resize(e); g1.resize(e); g2.resize(e); g11.resize(e); g12.resize(e);
+        g3p.resize(h2); g3.resize(h2); g4.resize(h2); g8.resize(h2); g9.resize(h2);
+        g5p.resize(h4); g5.resize(h4); g6.resize(h4);
+        extent = e;
+    }
+    /// Sets every interior value to 0 (gradient accumulators).
+    void clear() {
+        gin.fill(0); g1.fill(0); g2.fill(0); g3p.fill(0); g3.fill(0); g4.fill(0); g5p.fill(0);
+        g5.fill(0); g6.fill(0); g8.fill(0); g9.fill(0); g11.fill(0); g12.fill(0);
+    }
+};
+
+template <std::size_t B, std::size_t N, std::size_t C, class T>
+auto ch(Tensor<C, T>& t) { return t.view().template channels_view<B, N>(); }
+template <std::size_t B, std::size_t N, std::size_t C, class T>
+auto cch(const Tensor<C, T>& t) { return ConstView<N, T>(t.view().template channels_view<B, N>()); }
+
+template <std::size_t C, class T, bool Training>
+class Graph {
+public:
+    static constexpr std::size_t width = C;
+    static constexpr std::size_t input_multiple = 4;
+    using scalar = T;
+    using layers_type = Layers<C, T, Training>;
+
+    layers_type& layers() { return layers_; }
+    const layers_type& layers() const { return layers_; }
+    template <class F>
+    void for_each_parameter(F&& f) { layers_.for_each_parameter(std::forward<F>(f)); }
+    void zero_grad() { for_each_parameter([](nn::ParameterRef<T> p) { for (auto& g : p.grads) g = T(0); }); }
+
+    /// P̂ (and, in training, T̂) for target T and observation R; extents must be multiples of 4.
+    void forward(ConstView<1, T> target, ConstView<1, T> observed, TensorView<1, T> p_hat, TensorView<1, T> t_hat = {}) {
+        const Extent e = target.extent();
+        if (e.h % 4 != 0 || e.w % 4 != 0 || e.h == 0 || e.w == 0)
+            throw std::invalid_argument("prodeb: ProDebNet needs height and width that are multiples of 4, got " + to_string(e) +
+                                        " (prodeb::prodebnet::compensate pads any size >= 4x4)");
+        nn::require_extent(observed, e, "ProDebNet observation R");
+        nn::require_extent(p_hat, e, "ProDebNet output P");
+        g_.resize(e);
+        auto& L = layers_;
+        ::prodeb::copy<1, T>(observed, ch<0, 1>(g_.gin));
+        ::prodeb::copy<1, T>(target, ch<1, 1>(g_.gin));
+        constexpr std::size_t C2 = 2 * C, C3 = 3 * C, C4 = 4 * C, C6 = 6 * C;
+        L.s1.forward(cch<1, 1>(g_.gin), ch<C, C>(g_.g1));
+        L.m1.forward(g_.gin.cview(), ch<0, C>(g_.g1));
+        L.s2.forward(cch<C, C>(g_.g1), ch<C3, C>(g_.g2));
+        L.m2.forward(g_.g1.cview(), ch<C, C>(g_.g2));
+        L.pool_m2.forward(cch<C, C>(g_.g2), ch<0, C>(g_.g3p));
+        L.pool_s2.forward(cch<C3, C>(g_.g2), ch<C, C>(g_.g3p));
+        L.s3.forward(cch<C, C>(g_.g3p), ch<C2, C2>(g_.g3));
+        L.m3.forward(g_.g3p.cview(), ch<0, C2>(g_.g3));
+        L.s4.forward(cch<C2, C2>(g_.g3), ch<C6, C2>(g_.g4));
+        L.m4.forward(g_.g3.cview(), ch<C2, C2>(g_.g4));
+        L.pool_m4.forward(cch<C2, C2>(g_.g4), ch<0, C2>(g_.g5p));
+        L.pool_s4.forward(cch<C6, C2>(g_.g4), ch<C2, C2>(g_.g5p));
+        L.s5.forward(cch<C2, C2>(g_.g5p), ch<C4, C4>(g_.g5));
+        L.m5.forward(g_.g5p.cview(), ch<0, C4>(g_.g5));
+        L.s6.forward(cch<C4, C4>(g_.g5), ch<C4, C4>(g_.g6));
+        L.m6.forward(g_.g5.cview(), ch<0, C4>(g_.g6));
+        L.s7.forward(cch<C4, C4>(g_.g6), ch<C4, C2>(g_.g4));
+        L.m7.forward(g_.g6.cview(), ch<0, C2>(g_.g4));
+        L.s8.forward(cch<C4, C4>(g_.g4), ch<C2, C2>(g_.g8));
+        L.m8.forward(g_.g4.cview(), ch<0, C2>(g_.g8));
+        L.s9.forward(cch<C2, C2>(g_.g8), ch<C2, C2>(g_.g9));
+        L.m9.forward(g_.g8.cview(), ch<0, C2>(g_.g9));
+        L.s10.forward(cch<C2, C2>(g_.g9), ch<C2, C>(g_.g2));
+        L.m10.forward(g_.g9.cview(), ch<0, C>(g_.g2));
+        L.s11.forward(cch<C2, C2>(g_.g2), ch<C, C>(g_.g11));
+        L.m11.forward(g_.g2.cview(), ch<0, C>(g_.g11));
+        L.s12.forward(cch<C, C>(g_.g11), ch<C, C>(g_.g12));
+        L.m12.forward(g_.g11.cview(), ch<0, C>(g_.g12));
+        if constexpr (Training) {
+            if (!t_hat.empty()) {
+                nn::require_extent(t_hat, e, "ProDebNet output T-hat");
+                L.t_head.forward(cch<C, C>(g_.g12), t_hat);
+            }
+        }
+        L.p_head.forward(g_.g12.cview(), p_hat);
+    }
+
+    /// Accumulates parameter gradients for upstream gradients dP (and dT̂, may be empty) of the
+    /// last forward; p_hat / t_hat are that forward's outputs.
+    void backward(ConstView<1, T> p_hat, ConstView<1, T> d_p, ConstView<1, T> t_hat = {}, ConstView<1, T> d_t = {})
+        requires Training
+    {
+        auto& L = layers_;
+        d_.resize(g_.extent);
+        d_.clear();
+        constexpr std::size_t C2 = 2 * C, C3 = 3 * C, C4 = 4 * C, C6 = 6 * C;
+        back(L.p_head, g_.g12.cview(), p_hat, d_p, d_.g12.view());
+        if (!d_t.empty()) back(L.t_head, cch<C, C>(g_.g12), t_hat, d_t, ch<C, C>(d_.g12));
+        back(L.m12, g_.g11.cview(), cch<0, C>(g_.g12), cch<0, C>(d_.g12), d_.g11.view());
+        back(L.s12, cch<C, C>(g_.g11), cch<C, C>(g_.g12), cch<C, C>(d_.g12), ch<C, C>(d_.g11));
+        back(L.m11, g_.g2.cview(), cch<0, C>(g_.g11), cch<0, C>(d_.g11), d_.g2.view());
+        back(L.s11, cch<C2, C2>(g_.g2), cch<C, C>(g_.g11), cch<C, C>(d_.g11), ch<C2, C2>(d_.g2));
+        back(L.m10, g_.g9.cview(), cch<0, C>(g_.g2), cch<0, C>(d_.g2), d_.g9.view());
+        back(L.s10, cch<C2, C2>(g_.g9), cch<C2, C>(g_.g2), cch<C2, C>(d_.g2), ch<C2, C2>(d_.g9));
+        back(L.m9, g_.g8.cview(), cch<0, C2>(g_.g9), cch<0, C2>(d_.g9), d_.g8.view());
+        back(L.s9, cch<C2, C2>(g_.g8), cch<C2, C2>(g_.g9), cch<C2, C2>(d_.g9), ch<C2, C2>(d_.g8));
+        back(L.m8, g_.g4.cview(), cch<0, C2>(g_.g8), cch<0, C2>(d_.g8), d_.g4.view());
+        back(L.s8, cch<C4, C4>(g_.g4), cch<C2, C2>(g_.g8), cch<C2, C2>(d_.g8), ch<C4, C4>(d_.g4));
+        back(L.m7, g_.g6.cview(), cch<0, C2>(g_.g4), cch<0, C2>(d_.g4), d_.g6.view());
+        back(L.s7, cch<C4, C4>(g_.g6), cch<C4, C2>(g_.g4), cch<C4, C2>(d_.g4), ch<C4, C4>(d_.g6));
+        back(L.m6, g_.g5.cview(), cch<0, C4>(g_.g6), cch<0, C4>(d_.g6), d_.g5.view());
+        back(L.s6, cch<C4, C4>(g_.g5), cch<C4, C4>(g_.g6), cch<C4, C4>(d_.g6), ch<C4, C4>(d_.g5));
+        back(L.m5, g_.g5p.cview(), cch<0, C4>(g_.g5), cch<0, C4>(d_.g5), d_.g5p.view());
+        back(L.s5, cch<C2, C2>(g_.g5p), cch<C4, C4>(g_.g5), cch<C4, C4>(d_.g5), ch<C2, C2>(d_.g5p));
+        back(L.pool_m4, cch<C2, C2>(g_.g4), ConstView<C2, T>{}, cch<0, C2>(d_.g5p), ch<C2, C2>(d_.g4));
+        back(L.pool_s4, cch<C6, C2>(g_.g4), ConstView<C2, T>{}, cch<C2, C2>(d_.g5p), ch<C6, C2>(d_.g4));
+        back(L.m4, g_.g3.cview(), cch<C2, C2>(g_.g4), cch<C2, C2>(d_.g4), d_.g3.view());
+        back(L.s4, cch<C2, C2>(g_.g3), cch<C6, C2>(g_.g4), cch<C6, C2>(d_.g4), ch<C2, C2>(d_.g3));
+        back(L.m3, g_.g3p.cview(), cch<0, C2>(g_.g3), cch<0, C2>(d_.g3), d_.g3p.view());
+        back(L.s3, cch<C, C>(g_.g3p), cch<C2, C2>(g_.g3), cch<C2, C2>(d_.g3), ch<C, C>(d_.g3p));
+        back(L.pool_m2, cch<C, C>(g_.g2), ConstView<C, T>{}, cch<0, C>(d_.g3p), ch<C, C>(d_.g2));
+        back(L.pool_s2, cch<C3, C>(g_.g2), ConstView<C, T>{}, cch<C, C>(d_.g3p), ch<C3, C>(d_.g2));
+        back(L.m2, g_.g1.cview(), cch<C, C>(g_.g2), cch<C, C>(d_.g2), d_.g1.view());
+        back(L.s2, cch<C, C>(g_.g1), cch<C3, C>(g_.g2), cch<C3, C>(d_.g2), ch<C, C>(d_.g1));
+        back(L.m1, g_.gin.cview(), cch<0, C>(g_.g1), cch<0, C>(d_.g1), TensorView<2, T>{});
+        back(L.s1, cch<1, 1>(g_.gin), cch<C, C>(g_.g1), cch<C, C>(d_.g1), TensorView<1, T>{});
+    }
+
+private:
+    /// Runs layer.backward and adds its input gradient into `acc` (empty: not wanted).
+    template <class L>
+    void back(L& layer, ConstView<L::in_channels, T> x, ConstView<L::out_channels, T> y, ConstView<L::out_channels, T> dy,
+              TensorView<L::in_channels, T> acc) {
+        nn::NoCache cache;
+        if (acc.empty()) {
+            layer.backward(x, y, dy, acc, cache);
+            return;
+        }
+        auto tmp = tmp_.template view<L::in_channels>(x.extent());
+        layer.backward(x, y, dy, tmp, cache);
+        add_parallel<L::in_channels>(ConstView<L::in_channels, T>(tmp), acc);
+    }
+    template <std::size_t N>
+    static void add_parallel(ConstView<N, T> src, TensorView<N, T> dst) {
+        const std::size_t H = src.height(), W = src.width();
+        parallel_for(N * H, [&](std::size_t b, std::size_t e) {
+            for (std::size_t t = b; t < e; ++t) {
+                const T* s = src.row(t / H, static_cast<std::ptrdiff_t>(t % H));
+                T* d = dst.row(t / H, static_cast<std::ptrdiff_t>(t % H));
+                for (std::size_t i = 0; i < W; ++i) d[i] += s[i];
+            }
+        });
+    }
+
+    layers_type layers_;
+    Groups<C, T> g_;
+    [[no_unique_address]] std::conditional_t<Training, Groups<C, T>, NoHead> d_;
+    nn::Workspace<T> tmp_;
+};
+
+/// Deployment network: P = ProDebNet(T, R); no T̂ head, no backward.
+template <std::size_t C, class T = float>
+using ProDebNet = Graph<C, T, false>;
+/// Training network: also T̂, and backward.
+template <std::size_t C, class T = float>
+using ProDebNetTraining = Graph<C, T, true>;
+
+}  // namespace prodebnet
+PRODEB_END_NAMESPACE
+// ---- end prodeb/prodebnet/network.hpp ----
+// ---- begin prodeb/prodebnet/loss.hpp ----
+// prodeb — ProDebNet's training loss through the differentiable forward model (DESIGN §6):
+//
+//   L = L_A(T', F(P̂)) + λ·(1 − SSIM(T, T̂)),   T' = s·T
+//   L_A ∈ { 1 − SSIM,  L1 = mean|F(P̂) − T'|,  L1 + (1 − SSIM) }   (paper Table 2)
+//
+// F's backward is Fᵀ applied to the upstream gradient, so any forward-model type with
+// apply(p, out) and adjoint(u, out) on BasicImage<T> works (ForwardModel, a Scene, or an
+// exact double-precision operator in tests).
+
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+PRODEB_BEGIN_NAMESPACE
+namespace prodebnet {
+
+enum class ReconstructionLoss { ssim, l1, l1_ssim };
+
+inline const char* to_string(ReconstructionLoss l) {
+    switch (l) {
+        case ReconstructionLoss::ssim: return "ssim";
+        case ReconstructionLoss::l1: return "l1";
+        case ReconstructionLoss::l1_ssim: return "l1+ssim";
+    }
+    return "?";
+}
+inline ReconstructionLoss parse_reconstruction_loss(const std::string& s) {
+    if (s == "ssim") return ReconstructionLoss::ssim;
+    if (s == "l1") return ReconstructionLoss::l1;
+    if (s == "l1+ssim" || s == "l1_ssim") return ReconstructionLoss::l1_ssim;
+    throw std::invalid_argument("prodeb: unknown reconstruction loss '" + s + "' (ssim, l1, l1+ssim)");
+}
+
+struct LossOptions {
+    ReconstructionLoss reconstruction = ReconstructionLoss::ssim;
+    double lambda = 1.0;                        // weight of the T̂ term
+    double target_scale = 1.0 / (1.15 * 1.15);  // s in T' = s·T
+};
+
+template <class T>
+struct LossValue {
+    double total = 0, projection = 0, target = 0;  // L, L_A, (1 − SSIM(T, T̂))
+    double projection_ssim = 0;                    // SSIM(T', F(P̂)) (for progress reports)
+    BasicImage<T> d_p_hat, d_t_hat;                // ∂L/∂P̂, ∂L/∂T̂
+};
+
+/// Loss and its gradients with respect to P̂ and T̂ (t_hat may be empty when λ = 0).
+template <class T, class Forward>
+LossValue<T> loss_and_gradient(const Forward& F, const BasicImage<T>& p_hat, const BasicImage<T>& t_hat, const BasicImage<T>& target,
+                               const LossOptions& opt = {}) {
+    if (!(opt.lambda >= 0) || !std::isfinite(opt.lambda)) throw std::invalid_argument("prodeb: loss weight lambda must be finite and >= 0");
+    if (!(opt.target_scale > 0) || !std::isfinite(opt.target_scale)) throw std::invalid_argument("prodeb: target scale must be finite and > 0");
+    require_same_size(p_hat, target, "ProDebNet loss");
+    LossValue<T> out;
+    const std::size_t n = target.size();
+    BasicImage<T> scaled(target.extent());
+    for (std::size_t i = 0; i < n; ++i) scaled[i] = static_cast<T>(opt.target_scale * double(target[i]));
+    BasicImage<T> projected;
+    F.apply(p_hat, projected);
+    BasicImage<T> d_proj(target.extent());
+    if (opt.reconstruction != ReconstructionLoss::l1) {
+        BasicImage<T> g;
+        out.projection_ssim = ssim(scaled, projected, nullptr, &g);
+        out.projection += 1.0 - out.projection_ssim;
+        for (std::size_t i = 0; i < n; ++i) d_proj[i] = -g[i];
+    } else {
+        out.projection_ssim = ssim(scaled, projected);
+    }
+    if (opt.reconstruction != ReconstructionLoss::ssim) {
+        double l1 = 0;
+        const double inv = 1.0 / double(n);
+        for (std::size_t i = 0; i < n; ++i) {
+            const double d = double(projected[i]) - double(scaled[i]);
+            l1 += std::abs(d);
+            d_proj[i] = static_cast<T>(double(d_proj[i]) + (d > 0 ? inv : d < 0 ? -inv : 0.0));
+        }
+        out.projection += l1 * inv;
+    }
+    F.adjoint(d_proj, out.d_p_hat);
+    out.total = out.projection;
+    if (opt.lambda > 0) {
+        require_same_size(t_hat, target, "ProDebNet loss (T-hat)");
+        BasicImage<T> g;
+        out.target = 1.0 - ssim(target, t_hat, nullptr, &g);
+        out.d_t_hat = BasicImage<T>(target.extent());
+        for (std::size_t i = 0; i < n; ++i) out.d_t_hat[i] = static_cast<T>(-opt.lambda * double(g[i]));
+        out.total += opt.lambda * out.target;
+    }
+    return out;
+}
+
+}  // namespace prodebnet
+PRODEB_END_NAMESPACE
+// ---- end prodeb/prodebnet/loss.hpp ----
+// ---- begin prodeb/prodebnet/model_file.hpp ----
+// prodeb — ProDebNet model files (DESIGN §9), from a file or from memory.
+//
+// Little-endian layout:
+//   "PRODEBNM"            8 bytes magic
+//   u32 version           (1)
+//   u32 name length, name ("prodebnet")
+//   u32 width C
+//   u32 tensor count
+//   per parameter tensor: u32 name length, name, u32 rank (4), 4 × u32 shape, u64 count,
+//                         count × float32
+//   u64 checksum          FNV-1a 64 of every byte before it
+//   test vector:          u32 h, u32 w, f32 tolerance, h·w f32 T, h·w f32 R, h·w f32 expected P
+// Loading checks, in order, and names what is wrong: magic, version, name, width, every
+// tensor's name/shape/size, the checksum, then runs the test vector through the network.
+
+
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+namespace prodebnet {
+
+inline constexpr char model_magic[8] = {'P', 'R', 'O', 'D', 'E', 'B', 'N', 'M'};
+inline constexpr std::uint32_t model_version = 1;
+inline constexpr const char* model_name = "prodebnet";
+inline constexpr std::size_t test_vector_size = 16;
+
+inline std::uint64_t fnv1a64(std::span<const unsigned char> bytes) {
+    std::uint64_t h = 0xcbf29ce484222325ull;
+    for (unsigned char b : bytes) {
+        h ^= b;
+        h *= 0x100000001b3ull;
+    }
+    return h;
+}
+
+namespace detail {
+struct Writer {
+    std::vector<unsigned char> bytes;
+    void raw(const void* p, std::size_t n) {
+        const auto* c = static_cast<const unsigned char*>(p);
+        bytes.insert(bytes.end(), c, c + n);
+    }
+    void u32(std::uint32_t v) { raw(&v, 4); }
+    void u64(std::uint64_t v) { raw(&v, 8); }
+    void f32(float v) { raw(&v, 4); }
+    void str(const std::string& s) { u32(static_cast<std::uint32_t>(s.size())); raw(s.data(), s.size()); }
+};
+struct Reader {
+    std::span<const unsigned char> b;
+    std::size_t pos = 0;
+    std::string source;
+    [[noreturn]] void fail(const std::string& what) const { throw std::runtime_error("prodeb: model " + source + ": " + what); }
+    void need(std::size_t n, const char* what) const {
+        if (b.size() - pos < n) fail(std::string("truncated (while reading ") + what + ")");
+    }
+    void raw(void* p, std::size_t n, const char* what) { need(n, what); std::memcpy(p, b.data() + pos, n); pos += n; }
+    std::uint32_t u32(const char* what) { std::uint32_t v; raw(&v, 4, what); return v; }
+    std::uint64_t u64(const char* what) { std::uint64_t v; raw(&v, 8, what); return v; }
+    float f32(const char* what) { float v; raw(&v, 4, what); return v; }
+    std::string str(const char* what, std::size_t max = 256) {
+        const std::uint32_t n = u32(what);
+        if (n > max) fail(std::string("corrupt ") + what + " (length " + std::to_string(n) + ")");
+        need(n, what);
+        std::string s(reinterpret_cast<const char*>(b.data() + pos), n);
+        pos += n;
+        return s;
+    }
+};
+/// Deterministic inputs of the embedded test vector.
+inline void test_inputs(Tensor<1>& t, Tensor<1>& r) {
+    t.resize({test_vector_size, test_vector_size});
+    r.resize({test_vector_size, test_vector_size});
+    for (std::size_t y = 0; y < test_vector_size; ++y)
+        for (std::size_t x = 0; x < test_vector_size; ++x) {
+            t(0, y, x) = 0.5f + 0.45f * float(std::sin(0.7 * double(x) + 0.3 * double(y)));
+            r(0, y, x) = 0.8f * t(0, y, x) + 0.05f * float((x * 7 + y * 3) % 5) / 5.0f;
+        }
+}
+}  // namespace detail
+
+/// Width C of a model in memory (reads only the header; validates magic/version/name).
+inline std::size_t model_width(std::span<const unsigned char> bytes, const std::string& source = "(memory)") {
+    detail::Reader r{bytes, 0, source};
+    char magic[8];
+    r.raw(magic, 8, "magic");
+    if (std::memcmp(magic, model_magic, 8) != 0) r.fail("not a prodeb model file (bad magic)");
+    const std::uint32_t v = r.u32("version");
+    if (v != model_version) r.fail("unsupported format version " + std::to_string(v) + " (this build reads version " + std::to_string(model_version) + ")");
+    const std::string name = r.str("network name");
+    if (name != model_name) r.fail("network is '" + name + "', expected '" + model_name + "'");
+    return r.u32("width");
+}
+
+/// Serialises a deployment or training network (the T̂ head, if any, is not stored).
+template <class Net>
+std::vector<unsigned char> model_bytes(Net& net) {
+    constexpr std::size_t C = Net::width;
+    ProDebNet<C> deploy;
+    std::vector<nn::ParameterRef<float>> dst;
+    deploy.for_each_parameter([&](nn::ParameterRef<float> p) { dst.push_back(p); });
+    std::size_t k = 0;
+    net.for_each_parameter([&](nn::ParameterRef<typename Net::scalar> p) {
+        if (k < dst.size() && p.name == dst[k].name) {
+            for (std::size_t i = 0; i < p.values.size(); ++i) dst[k].values[i] = static_cast<float>(p.values[i]);
+            ++k;
+        }
+    });
+    if (k != dst.size()) throw std::logic_error("prodeb: network parameters do not match ProDebNet");
+    detail::Writer w;
+    w.raw(model_magic, 8);
+    w.u32(model_version);
+    w.str(model_name);
+    w.u32(static_cast<std::uint32_t>(C));
+    w.u32(static_cast<std::uint32_t>(dst.size()));
+    for (const auto& p : dst) {
+        w.str(p.name);
+        w.u32(4);
+        for (std::size_t s : p.shape) w.u32(static_cast<std::uint32_t>(s));
+        w.u64(p.values.size());
+        for (float v : p.values) w.f32(v);
+    }
+    w.u64(fnv1a64(w.bytes));
+    Tensor<1> t, r;
+    detail::test_inputs(t, r);
+    Tensor<1> p(t.extent());
+    deploy.forward(t.cview(), r.cview(), p.view());
+    w.u32(test_vector_size);
+    w.u32(test_vector_size);
+    w.f32(1e-4f);
+    for (const Tensor<1>* img : {&t, &r, &p})
+        for (std::size_t y = 0; y < test_vector_size; ++y)
+            for (std::size_t x = 0; x < test_vector_size; ++x) w.f32((*img)(0, y, x));
+    return w.bytes;
+}
+
+/// Loads a model of width C from memory into `net` (a ProDebNet<C> or ProDebNetTraining<C>;
+/// the T̂ head of a training network is left as it is).
+template <class Net>
+void load_model(Net& net, std::span<const unsigned char> bytes, const std::string& source = "(memory)") {
+    constexpr std::size_t C = Net::width;
+    const std::size_t width = model_width(bytes, source);
+    detail::Reader r{bytes, 0, source};
+    if (width != C) r.fail("has width " + std::to_string(width) + ", expected " + std::to_string(C));
+    r.pos = 8 + 4 + 4 + std::strlen(model_name) + 4;
+    ProDebNet<C> deploy;
+    std::vector<nn::ParameterRef<float>> dst;
+    deploy.for_each_parameter([&](nn::ParameterRef<float> p) { dst.push_back(p); });
+    const std::uint32_t count = r.u32("tensor count");
+    if (count != dst.size()) r.fail("has " + std::to_string(count) + " parameter tensors, expected " + std::to_string(dst.size()));
+    for (auto& p : dst) {
+        const std::string name = r.str("tensor name");
+        if (name != p.name) r.fail("tensor '" + name + "' found where '" + p.name + "' was expected");
+        if (r.u32("rank") != 4) r.fail("tensor " + name + " has a rank other than 4");
+        for (std::size_t d = 0; d < 4; ++d) {
+            const std::uint32_t s = r.u32("shape");
+            if (s != p.shape[d])
+                r.fail("tensor " + name + " dimension " + std::to_string(d) + " is " + std::to_string(s) + ", expected " + std::to_string(p.shape[d]));
+        }
+        const std::uint64_t n = r.u64("size");
+        if (n != p.values.size()) r.fail("tensor " + name + " has " + std::to_string(n) + " values, expected " + std::to_string(p.values.size()));
+        r.need(n * 4, "tensor data");
+        std::memcpy(p.values.data(), bytes.data() + r.pos, n * 4);
+        r.pos += n * 4;
+        for (float v : p.values)
+            if (!std::isfinite(v)) r.fail("tensor " + name + " holds a non-finite value");
+    }
+    const std::size_t body = r.pos;
+    const std::uint64_t sum = r.u64("checksum");
+    if (sum != fnv1a64(bytes.subspan(0, body))) r.fail("checksum mismatch (the file is corrupt)");
+    const std::uint32_t th = r.u32("test vector height"), tw = r.u32("test vector width");
+    if (th != test_vector_size || tw != test_vector_size) r.fail("test vector has an unexpected size");
+    const float tol = r.f32("test vector tolerance");
+    if (!(tol > 0 && tol < 1)) r.fail("test vector tolerance is invalid");
+    Tensor<1> t(th, tw), o(th, tw), expected(th, tw);
+    for (Tensor<1>* img : {&t, &o, &expected})
+        for (std::size_t y = 0; y < th; ++y)
+            for (std::size_t x = 0; x < tw; ++x) (*img)(0, y, x) = r.f32("test vector");
+    if (r.pos != bytes.size()) r.fail("has " + std::to_string(bytes.size() - r.pos) + " unexpected trailing bytes");
+    Tensor<1> p(t.extent());
+    deploy.forward(t.cview(), o.cview(), p.view());
+    const double err = max_abs_diff(p.cview(), expected.cview());
+    if (!(err <= tol)) r.fail("test vector mismatch (max error " + std::to_string(err) + " > " + std::to_string(tol) + ")");
+    // Copy into the destination network (same names, in order).
+    std::size_t k = 0;
+    net.for_each_parameter([&](nn::ParameterRef<typename Net::scalar> p2) {
+        if (k < dst.size() && p2.name == dst[k].name) {
+            for (std::size_t i = 0; i < p2.values.size(); ++i) p2.values[i] = static_cast<typename Net::scalar>(dst[k].values[i]);
+            ++k;
+        }
+    });
+}
+
+inline std::vector<unsigned char> read_model_file(const std::string& path) {
+    return io_detail::read_file_bytes(path, std::uint64_t(1) << 32);
+}
+
+template <class Net>
+void save_model(Net& net, const std::string& path) {
+    const auto bytes = model_bytes(net);
+    io_detail::write_file_atomic(path, bytes);
+}
+
+}  // namespace prodebnet
+PRODEB_END_NAMESPACE
+// ---- end prodeb/prodebnet/model_file.hpp ----
+// ---- begin prodeb/prodebnet/compensate.hpp ----
+// prodeb — ProDebNet inference for any image size (DESIGN §2, §7 `prodeb compensate`).
+//
+// P = ProDebNet(T, R) where T is the target and R = F(T) + n the observed projection of the
+// unscaled target. Inputs of any size >= 4x4 are reflect-padded to multiples of 4 and the
+// output is cropped back.
+
+
+#include <stdexcept>
+
+PRODEB_BEGIN_NAMESPACE
+namespace prodebnet {
+
+template <class Net>
+Image compensate(Net& net, const Image& target, const Image& observed) {
+    require_same_size(target, observed, "compensate (target vs observed)");
+    const Extent e = target.extent();
+    if (e.h < 4 || e.w < 4) throw std::invalid_argument("prodeb: compensate needs images of at least 4x4, got " + to_string(e));
+    check_finite(target, "target image");
+    check_finite(observed, "observed image");
+    const Extent padded{nn::round_up_to(e.h, 4), nn::round_up_to(e.w, 4)};
+    Tensor<1> t = to_tensor(target), r = to_tensor(observed);
+    Tensor<1> tp(padded), rp(padded), p(padded);
+    nn::reflect_pad<1, float>(t.cview(), tp.view());
+    nn::reflect_pad<1, float>(r.cview(), rp.view());
+    net.forward(tp.cview(), rp.cview(), p.view());
+    Image out(e);
+    for (std::size_t y = 0; y < e.h; ++y)
+        for (std::size_t x = 0; x < e.w; ++x) out(y, x) = p(0, y, x);
+    return out;
+}
+
+}  // namespace prodebnet
+PRODEB_END_NAMESPACE
+// ---- end prodeb/prodebnet/compensate.hpp ----
+// ---- begin prodeb/prodebnet/trainer.hpp ----
+// prodeb — training ProDebNet (DESIGN §6): batches of simulated scenes, the loss through F,
+// Adam, validation, and checkpoints that resume bit-identically.
+//
+// Samples come from any source with `TrainingSample sample(std::uint64_t index) const` that
+// is a pure function of the index (the scene sampler is). Step s uses samples
+// s·batch … s·batch + batch − 1, so a resumed run sees exactly the samples an uninterrupted
+// run would, and with the same thread count yields bit-identical weights.
+
+
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+namespace prodebnet {
+
+/// One simulated training scene: target T, observation R = F(T) + n, and F's maps.
+struct TrainingSample {
+    Image target, observed, sigma, atten;
+};
+
+struct TrainOptions {
+    std::size_t batch = 8;
+    LossOptions loss{};
+    nn::AdamOptions adam{};
+    std::uint64_t seed = 1;  // initialisation seed
+};
+
+struct StepResult {
+    double loss = 0, projection_ssim = 0, grad_norm = 0;
+};
+
+struct ValidationResult {
+    double psnr = 0, ssim = 0;  // means of metric(F(P), T')
+    double psnr_uncompensated = 0, ssim_uncompensated = 0;  // F(T') against T'
+};
+
+template <std::size_t C>
+class Trainer {
+public:
+    using Net = ProDebNetTraining<C>;
+    explicit Trainer(TrainOptions o = {}) : opt_(std::move(o)), adam_(opt_.adam) {
+        if (opt_.batch == 0 || opt_.batch > 4096) throw std::invalid_argument("prodeb: batch size must be in [1, 4096]");
+        nn::he_initialise(net_, opt_.seed);
+    }
+    Net& network() { return net_; }
+    std::uint64_t step() const { return adam_.steps(); }
+    const TrainOptions& options() const { return opt_; }
+
+    /// Loss, its gradient and the accumulated parameter gradient for one sample.
+    LossValue<float> accumulate(const TrainingSample& s) {
+        const Extent e = s.target.extent();
+        ForwardModel F(s.sigma, s.atten);
+        Tensor<1> t = to_tensor(s.target), r = to_tensor(s.observed), p(e), th(e);
+        net_.forward(t.cview(), r.cview(), p.view(), th.view());
+        auto lv = loss_and_gradient(F, from_tensor(p.cview()), from_tensor(th.cview()), s.target, opt_.loss);
+        if (!std::isfinite(lv.total)) throw std::domain_error("prodeb: training loss is not finite");
+        Tensor<1> dp = to_tensor(lv.d_p_hat);
+        Tensor<1> dt = lv.d_t_hat.empty() ? Tensor<1>() : to_tensor(lv.d_t_hat);
+        net_.backward(p.cview(), dp.cview(), th.cview(), lv.d_t_hat.empty() ? ConstView<1, float>{} : dt.cview());
+        return lv;
+    }
+
+    /// One optimisation step on samples [step·batch, (step+1)·batch) of `source`.
+    template <class Source>
+    StepResult train_step(const Source& source) {
+        net_.zero_grad();
+        StepResult res;
+        const std::uint64_t first = adam_.steps() * opt_.batch;
+        for (std::size_t i = 0; i < opt_.batch; ++i) {
+            const TrainingSample s = source.sample(first + i);
+            const auto lv = accumulate(s);
+            res.loss += lv.total / double(opt_.batch);
+            res.projection_ssim += lv.projection_ssim / double(opt_.batch);
+        }
+        res.grad_norm = adam_.step(net_, 1.0 / double(opt_.batch));
+        return res;
+    }
+
+    /// Mean PSNR/SSIM of F(P) against T' over validation samples (deployment path: P from
+    /// T and R only).
+    template <class Samples>
+    ValidationResult validate(const Samples& samples) {
+        ValidationResult v;
+        if (samples.empty()) return v;
+        for (const TrainingSample& s : samples) {
+            ForwardModel F(s.sigma, s.atten);
+            Image scaled(s.target.extent());
+            for (std::size_t i = 0; i < scaled.size(); ++i) scaled[i] = static_cast<float>(opt_.loss.target_scale * s.target[i]);
+            const Image p = compensate(net_, s.target, s.observed);
+            const Image fp = F.apply(p), f0 = F.apply(scaled);
+            v.psnr += psnr(fp, scaled);
+            v.ssim += ssim(fp, scaled);
+            v.psnr_uncompensated += psnr(f0, scaled);
+            v.ssim_uncompensated += ssim(f0, scaled);
+        }
+        const double n = double(samples.size());
+        v.psnr /= n; v.ssim /= n; v.psnr_uncompensated /= n; v.ssim_uncompensated /= n;
+        return v;
+    }
+
+    // ---- checkpoints: "PRODEBCK", u32 version, u32 width, u64 batch, parameters (incl. T̂),
+    // optimiser state, u64 FNV-1a checksum of everything before it. Written atomically.
+    std::vector<unsigned char> checkpoint_bytes() {
+        std::ostringstream os(std::ios::binary);
+        os.write("PRODEBCK", 8);
+        const std::uint32_t version = 1, width = static_cast<std::uint32_t>(C);
+        const std::uint64_t batch = opt_.batch;
+        os.write(reinterpret_cast<const char*>(&version), 4);
+        os.write(reinterpret_cast<const char*>(&width), 4);
+        os.write(reinterpret_cast<const char*>(&batch), 8);
+        nn::save_parameters(net_, os);
+        adam_.save(os);
+        const std::string s = os.str();
+        std::vector<unsigned char> b(s.begin(), s.end());
+        const std::uint64_t sum = fnv1a64(b);
+        const auto* p = reinterpret_cast<const unsigned char*>(&sum);
+        b.insert(b.end(), p, p + 8);
+        return b;
+    }
+    void save_checkpoint(const std::string& path) { io_detail::write_file_atomic(path, checkpoint_bytes()); }
+    void load_checkpoint(std::span<const unsigned char> b, const std::string& source) {
+        auto fail = [&](const std::string& what) { throw std::runtime_error("prodeb: checkpoint " + source + ": " + what); };
+        if (b.size() < 32 || std::memcmp(b.data(), "PRODEBCK", 8) != 0) fail("not a prodeb checkpoint (bad magic or too short)");
+        std::uint64_t sum = 0;
+        std::memcpy(&sum, b.data() + b.size() - 8, 8);
+        if (sum != fnv1a64(b.subspan(0, b.size() - 8))) fail("checksum mismatch (the file is corrupt or truncated)");
+        std::uint32_t version = 0, width = 0;
+        std::uint64_t batch = 0;
+        std::memcpy(&version, b.data() + 8, 4);
+        std::memcpy(&width, b.data() + 12, 4);
+        std::memcpy(&batch, b.data() + 16, 8);
+        if (version != 1) fail("unsupported version " + std::to_string(version));
+        if (width != C) fail("has width " + std::to_string(width) + ", expected " + std::to_string(C));
+        if (batch != opt_.batch) fail("was written with batch " + std::to_string(batch) + ", this run uses " + std::to_string(opt_.batch));
+        std::istringstream is(std::string(reinterpret_cast<const char*>(b.data()) + 24, b.size() - 32), std::ios::binary);
+        nn::load_parameters(net_, is);
+        adam_.load(is);
+    }
+    void load_checkpoint_file(const std::string& path) {
+        const auto b = io_detail::read_file_bytes(path, std::uint64_t(1) << 33);
+        load_checkpoint(b, path);
+    }
+
+private:
+    TrainOptions opt_;
+    Net net_;
+    nn::Adam adam_;
+};
+
+}  // namespace prodebnet
+PRODEB_END_NAMESPACE
+// ---- end prodeb/prodebnet/trainer.hpp ----
 // ---- end prodeb/prodeb.hpp ----
