@@ -5,6 +5,7 @@
 #include "prodeb/prodeb.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <limits>
 #include <map>
@@ -210,6 +211,48 @@ TEST_CASE("eval: folders without images are clear errors") {
     so.procedural_per_shape = 0;
     CHECK_THROWS_AS(load_scene_set(dir.string(), "", so), std::invalid_argument);  // no depth map at all
     fs::remove_all(dir);
+}
+
+TEST_CASE("eval: the training/validation split is the scene sampler's") {
+    namespace fs = std::filesystem;
+    const fs::path root = fs::temp_directory_path() / ("prodeb_test_eval_split_" + std::to_string(std::hash<std::string>{}(__FILE__) % 100000));
+    fs::remove_all(root);
+    fs::create_directories(root / "img");
+    fs::create_directories(root / "dep");
+    for (int i = 0; i < 12; ++i) {
+        char img_name[16], dep_name[16];
+        std::snprintf(img_name, sizeof img_name, "i%02d.png", i);
+        std::snprintf(dep_name, sizeof dep_name, "d%02d.png", i);
+        write_image((root / "img" / img_name).string(), Image(20, 20, 0.04f * float(i + 1)));
+        write_image((root / "dep" / dep_name).string(), Image(20, 20, 0.05f * float(i + 1)));
+    }
+    SamplerOptions sam;
+    sam.crop = {16, 16};
+    sam.validation_every = 5;
+    const SceneSampler sampler((root / "img").string(), (root / "dep").string(), sam);
+    SceneListOptions so;
+    so.crop = 16;
+    so.focus = FocusChoice::median_only();
+    so.validation_every = 5;
+    so.split = SceneListOptions::Split::validation;
+    const SceneSet val = load_scene_set((root / "img").string(), (root / "dep").string(), so);
+    REQUIRE(val.targets.size() == sampler.image_files(Split::validation).size());
+    REQUIRE(val.depths.size() == sampler.depth_files(Split::validation).size());
+    CHECK(val.targets.size() == 2);  // positions 4 and 9
+    for (std::size_t k = 0; k < val.targets.size(); ++k) {
+        CHECK(val.targets[k].name == sampler.image_files(Split::validation)[k]);
+        CHECK(val.depths[k].name == sampler.depth_files(Split::validation)[k]);
+    }
+    so.split = SceneListOptions::Split::training;
+    const SceneSet train = load_scene_set((root / "img").string(), (root / "dep").string(), so);
+    CHECK(train.targets.size() == 10);
+    CHECK(train.targets.front().name == sampler.image_files(Split::training).front());
+    so.validation_every = 20;  // nothing at position 19: the validation split is empty
+    so.split = SceneListOptions::Split::validation;
+    CHECK_THROWS_AS(load_scene_set((root / "img").string(), (root / "dep").string(), so), std::runtime_error);
+    so.validation_every = 0;
+    CHECK_THROWS_AS(load_scene_set((root / "img").string(), (root / "dep").string(), so), std::invalid_argument);
+    fs::remove_all(root);
 }
 
 TEST_CASE("eval: method lists") {

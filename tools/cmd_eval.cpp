@@ -22,7 +22,8 @@ const char* const usage_text =
     "                   [--csv F] [--plot F.svg] [--crop 256] [--random-crop] [--max-images N] [--max-depths N]\n"
     "                   [--focus-values auto|median|LIST] [--procedural N] [--noise S] [--seed N]\n"
     "                   [--threads-list 1,2] [--repeats 3] [--models FILE[,FILE...]] [--no-calibration]\n"
-    "                   [--target-scale S] [--blur-gain G] [--atten-gain L]\n\n"
+    "                   [--target-scale S] [--blur-gain G] [--atten-gain L]\n"
+    "                   [--split all|training|validation] [--validation-every 10]\n\n"
     "Compares the compensation methods on scenes = images x depth maps x focus values and prints a\n"
     "markdown table: for every method the mean PSNR and SSIM of F(P) against T' = S*T, without and\n"
     "with camera noise, and the median milliseconds per image of computing P on each thread count.\n\n"
@@ -32,6 +33,9 @@ const char* const usage_text =
     "  --crop N             scene size (default 256, >= 16)\n"
     "  --random-crop        a window drawn from --seed per image instead of the centre\n"
     "  --max-images N       only the first N images (default: all)\n"
+    "  --split S            all files (default), or the training / validation split of `prodeb train`:\n"
+    "                       with --validation-every K (default 10, as train's) the files at positions\n"
+    "                       K-1, 2K-1, ... of each folder sorted by name are the validation split\n"
     "  --depths DIR         depth maps of DIR (8/16-bit: value/maxval*255), each scaled (bilinear) so\n"
     "                       that its shorter side is CROP, then centre-cropped; 'procedural': none\n"
     "  --max-depths N       only the first N depth maps of DIR (default: all)\n"
@@ -123,7 +127,7 @@ ev::NetworkModel load_network(const prodeb_cli::ModelBytes& m, const std::string
 int run_eval(const std::vector<std::string>& argv) {
     const prodeb_cli::Args args(argv,
                                 {"images", "depths", "methods", "csv", "plot", "crop", "max-images", "max-depths", "focus-values", "procedural", "noise",
-                                 "seed", "threads-list", "repeats", "models", "target-scale", "blur-gain", "atten-gain"},
+                                 "seed", "threads-list", "repeats", "models", "target-scale", "blur-gain", "atten-gain", "split", "validation-every"},
                                 {"random-crop", "no-calibration"});
     // ---- usage checks (exit 2), before anything is read ----
     const std::string image_dir = args.required("images");
@@ -145,6 +149,14 @@ int run_eval(const std::vector<std::string>& argv) {
         throw prodeb_cli::UsageError("option --focus-values: " + bare(e));
     }
     so.seed = static_cast<std::uint64_t>(args.integer("seed", 0, 0, 9223372036854775807LL));
+    const std::string split = args.get("split").value_or("all");
+    if (split == "all") so.split = ev::SceneListOptions::Split::all;
+    else if (split == "training") so.split = ev::SceneListOptions::Split::training;
+    else if (split == "validation") so.split = ev::SceneListOptions::Split::validation;
+    else throw prodeb_cli::UsageError("option --split: '" + split + "' is not all, training or validation");
+    so.validation_every = static_cast<std::size_t>(args.integer("validation-every", 10, 1, 1000000));
+    if (args.has("validation-every") && so.split == ev::SceneListOptions::Split::all)
+        throw prodeb_cli::UsageError("--validation-every goes with --split training|validation");
 
     ev::EvalOptions eo;
     eo.seed = so.seed;

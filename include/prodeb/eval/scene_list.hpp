@@ -93,7 +93,28 @@ struct SceneListOptions {
     std::size_t procedural_per_shape = 0;   ///< procedural depth maps of every shape
     FocusChoice focus = FocusChoice::automatic();
     std::uint64_t seed = 0;
+    /// Which files of both folders: all, or the training / validation split of the scene sampler
+    /// (SamplerOptions::validation_every: positions k−1, 2k−1, … of the sorted list are validation),
+    /// so that a model can be evaluated on exactly the files its training held out.
+    enum class Split { all, training, validation } split = Split::all;
+    std::size_t validation_every = 10;      ///< k of the split (≥ 1 unless split is all)
 };
+
+namespace detail {
+/// Keeps the files of one split (see SceneListOptions::split); applied before max_images/max_depths.
+inline std::vector<std::filesystem::path> select_split(std::vector<std::filesystem::path> files, const SceneListOptions& o, const char* what) {
+    if (o.split == SceneListOptions::Split::all) return files;
+    if (o.validation_every == 0) throw std::invalid_argument("prodeb: a training/validation split needs validation_every >= 1");
+    const bool want_validation = o.split == SceneListOptions::Split::validation;
+    std::vector<std::filesystem::path> kept;
+    for (std::size_t k = 0; k < files.size(); ++k)
+        if ((k % o.validation_every == o.validation_every - 1) == want_validation) kept.push_back(files[k]);
+    if (kept.empty())
+        throw std::runtime_error(std::string("prodeb: the ") + (want_validation ? "validation" : "training") + " split of the " + what + " is empty (" +
+                                 std::to_string(files.size()) + " files, every " + std::to_string(o.validation_every) + "th held out)");
+    return kept;
+}
+}  // namespace detail
 
 /// One scene: indices into SceneSet's lists.
 struct SceneRef {
@@ -226,14 +247,14 @@ inline SceneSet make_scene_set(std::vector<NamedImage> targets, std::vector<Name
 /// only). std::runtime_error for unreadable folders or files, std::invalid_argument for no depth map.
 inline SceneSet load_scene_set(const std::string& image_dir, const std::string& depth_dir, const SceneListOptions& o) {
     detail::check_crop(o.crop);
-    std::vector<std::filesystem::path> files = list_image_files(image_dir, "image folder");
+    std::vector<std::filesystem::path> files = detail::select_split(list_image_files(image_dir, "image folder"), o, "image folder");
     if (o.max_images > 0 && files.size() > o.max_images) files.resize(o.max_images);
     std::vector<NamedImage> targets;
     for (std::size_t i = 0; i < files.size(); ++i)
         targets.push_back({files[i].filename().string(), target_crop(read_image(files[i].string()), o.crop, o.random_crop, o.seed, i)});
     std::vector<NamedImage> depths;
     if (!depth_dir.empty()) {
-        std::vector<std::filesystem::path> dfiles = list_image_files(depth_dir, "depth folder");
+        std::vector<std::filesystem::path> dfiles = detail::select_split(list_image_files(depth_dir, "depth folder"), o, "depth folder");
         if (o.max_depths > 0 && dfiles.size() > o.max_depths) dfiles.resize(o.max_depths);
         for (const auto& p : dfiles) depths.push_back({p.filename().string(), depth_fit(load_depth_map(p.string()), o.crop)});
     }
