@@ -188,7 +188,7 @@ TEST_CASE("wiener: matches a plain reference built from naive DFTs") {
     }
 }
 
-TEST_CASE("wiener: sigma = 0 everywhere returns T'/a (any size, any tile)") {
+TEST_CASE("wiener: sigma = 0 everywhere returns T'/a (unit DC gain) or T'/(a(1+K)) (literal filter)") {
     const std::size_t sizes[][2] = {{1, 1}, {5, 7}, {37, 53}, {64, 64}, {30, 100}};
     for (const auto& s : sizes)
         for (std::size_t tile : {4u, 16u, 64u}) {
@@ -200,13 +200,12 @@ TEST_CASE("wiener: sigma = 0 everywhere returns T'/a (any size, any tile)") {
             const prodeb::Image q = quotient(t, a);
             prodeb::WienerOptions o;
             o.tile = tile;
-            const prodeb::Image p = prodeb::wiener_precondition(t, constant(s[0], s[1], 0.0f), a, o);
-            CHECK(max_abs_diff(p, q) < 1e-6);
-            // The literal filter conj(H)/(|H|²+K) is 1/(1+K) at σ = 0.
-            o.unit_dc_gain = false;
+            // The default, literal filter conj(H)/(|H|²+K) is 1/(1+K) at σ = 0.
             prodeb::Image q_lit = q;
             for (std::size_t i = 0; i < q_lit.size(); ++i) q_lit[i] = float(double(q[i]) / (1.0 + o.K));
             CHECK(max_abs_diff(prodeb::wiener_precondition(t, constant(s[0], s[1], 0.0f), a, o), q_lit) < 1e-6);
+            o.unit_dc_gain = true;
+            CHECK(max_abs_diff(prodeb::wiener_precondition(t, constant(s[0], s[1], 0.0f), a, o), q) < 1e-6);
         }
 }
 
@@ -330,6 +329,7 @@ TEST_CASE("wiener: a larger K gives a smoother P, closer to T'/a") {
         prodeb::WienerOptions o;
         o.tile = 32;
         o.K = K;
+        o.unit_dc_gain = true;  // the literal filter also shrinks P towards 0 as K grows
         const prodeb::Image p = prodeb::wiener_precondition(ts, sig, a, o);
         const double g = gradient_energy(p), d = mse_interior(p, q, 0);
         CHECK(g < prev_grad);

@@ -1,7 +1,7 @@
 // prodeb — the Wiener pre-conditioning baseline (paper ref. 8, DESIGN §4).
 //
 // P = blend_t( w_t · clip[0,1]( IDFT( W_σt · DFT(q_t) ) ) ),   q = T'/a,
-// W = c·conj(H)/(|H|² + K),  c = (|H(0)|² + K)/H(0)  (unit_dc_gain, the default)  or  c = 1.
+// W = c·conj(H)/(|H|² + K),  c = 1 (the default: DESIGN §4 literally)  or  c = (|H(0)|² + K)/H(0)  (unit_dc_gain).
 //
 // Tiling: tiles of T×T (T even, default 64) on a grid of step T/2 (50% overlap); tile i of a
 // dimension covers pixels [i·T/2 − T/2, i·T/2 + T/2), i = 0 … (n−1)/(T/2) + 1, so every pixel of the
@@ -18,11 +18,10 @@
 // centred at the origin of a T×T array (taps beyond the tile wrap around and add). It is
 // separable and even, so H(u,v) = h(u)·h(v) is real (wiener_otf returns h). σ = 0 gives H = 1.
 //
-// Deviation from the literal formula (documented choice): by default the filter is scaled by c so
-// that its DC gain is exactly 1. The plain conj(H)/(|H|²+K) darkens every flat region by 1/(1+K)
-// and makes σ → 0 converge to q/(1+K) instead of q; with the scale, σ = 0 is the identity and a
-// larger K moves W towards H (smoother) instead of towards 0. unit_dc_gain = false gives the
-// literal formula.
+// The default is DESIGN §4's literal filter conj(H)/(|H|²+K), so that figures agree with any other
+// implementation of §4. It darkens every flat region by 1/(1+K): σ = 0 gives q/(1+K), not q. The
+// option unit_dc_gain scales the filter by c so that its DC gain is exactly 1: then σ = 0 is the
+// identity (P = T'/a) and a larger K moves W towards H (smoother) instead of towards 0.
 //
 // K = 0 is the (pseudo-)inverse filter 1/H. Frequencies where |H|² + K < 1e-20 (only possible for
 // K < 1e-20 and |H| < 1e-10, where a gain above 1e10 would only amplify rounding noise) are dropped:
@@ -56,7 +55,7 @@ PRODEB_BEGIN_NAMESPACE
 struct WienerOptions {
     std::size_t tile = 64;     ///< tile side T: an even number in [4, wiener_max_tile]
     double K = 0.01;           ///< noise-to-signal constant: finite and ≥ 0 (0: pseudo-inverse filter)
-    bool unit_dc_gain = true;  ///< scale the filter to DC gain 1 (σ = 0 → identity); false: literal conj(H)/(|H|²+K)
+    bool unit_dc_gain = false;  ///< false: literal conj(H)/(|H|²+K) (DESIGN §4); true: scaled to DC gain 1 (σ = 0 → identity)
 };
 
 /// Largest accepted tile side (a T×T tile of complex doubles is 16·T² bytes per thread).
