@@ -38,6 +38,8 @@ const char* const usage =
     "  --allow-partial    fill unusable dots (missing, merged, at the border, displaced, poorly fitted)\n"
     "                     from their neighbours instead of failing\n"
     "  --min-usable F     with --allow-partial: the smallest usable fraction of the dots (default 0.5)\n"
+    "  --target-scale S   accepted (and checked, S > 0) like every command that builds F (DESIGN\n"
+    "                     section 7); the calibration does not depend on it\n"
     "  --threads N        threads (default 0: all cores)\n\n"
     "Prints a summary to stdout: the dots used and why others were not, the time of each stage, and the\n"
     "error against the true sigma map (known here because the capture is simulated).\n"
@@ -58,8 +60,10 @@ bool is_pfm(const std::string& path) {
 
 int run_calibrate(const std::vector<std::string>& argv) {
     const prodeb_cli::Args args(argv,
-                                prodeb_cli::with_scene_options({"out", "atten-out", "noise", "seed", "dot-size", "spacing", "grid", "min-usable", "threads"}),
+                                prodeb_cli::with_target_scale_option(prodeb_cli::with_scene_options(
+                                    {"out", "atten-out", "noise", "seed", "dot-size", "spacing", "grid", "min-usable", "threads"})),
                                 {"allow-partial"});
+    (void)prodeb_cli::parse_target_scale(args);  // validated only: the calibration does not scale any target
     const std::string out_path = args.required("out");
     if (!is_pfm(out_path)) throw prodeb_cli::UsageError("option --out: the sigma map is written as .pfm (sigma is in pixels, not in [0,1])");
     const std::string atten_path = args.get("atten-out").value_or("");

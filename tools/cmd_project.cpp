@@ -19,7 +19,7 @@ using namespace prodeb;
 
 const char* const usage =
     "usage: prodeb project --image X (--depth D [--focus H] | --sigma-map S --atten-map A)\n"
-    "                      [--noise S] [--seed N] [--clip] --out R\n\n"
+    "                      [--noise S] [--seed N] [--clip] [--target-scale S] --out R\n\n"
     "Writes R = F(X) + n, what a coaxial camera sees when the projector shows X on the scene:\n"
     "F X = a * (A X) (DESIGN section 3: A the exact spatially varying Gaussian blur of the sigma map,\n"
     "a = 1/Ri^2 the inverse-square attenuation), n ~ N(0, S^2). X is used as given (no target scale).\n\n"
@@ -29,12 +29,15 @@ const char* const usage =
     "  --seed N       noise seed, an integer >= 0 (default 0; needs --noise)\n"
     "  --clip         clamp R into [0,1] before writing. Without it, a .png/.pgm output whose\n"
     "                 values leave [0,1] (noise; blur overlap; an attenuation map above 1) is an\n"
-    "                 error and nothing is written: use .pfm to keep every value.\n";
+    "                 error and nothing is written: use .pfm to keep every value.\n"
+    "  --target-scale S  accepted (and checked, S > 0) like every command that builds F (DESIGN\n"
+    "                 section 7); R does not depend on it because X is projected as given.\n";
 
 bool integer_format(const std::string& ext) { return ext == ".png" || ext == ".pgm"; }
 
 int run_project(const std::vector<std::string>& argv) {
-    const prodeb_cli::Args args(argv, prodeb_cli::with_scene_options({"image", "out", "noise", "seed"}), {"clip"});
+    const prodeb_cli::Args args(argv, prodeb_cli::with_target_scale_option(prodeb_cli::with_scene_options({"image", "out", "noise", "seed"})), {"clip"});
+    (void)prodeb_cli::parse_target_scale(args);  // validated only: see --help
     const std::string image_path = args.required("image"), out_path = args.required("out");
     std::string ext = std::filesystem::path(out_path).extension().string();
     for (char& c : ext) c = static_cast<char>(c >= 'A' && c <= 'Z' ? c - 'A' + 'a' : c);
