@@ -59,6 +59,14 @@ class ProDebNet(torch.nn.Module):
                 t = data.view(shape[0])
             self.p[k] = t
 
+    def channels_last(self):
+        """Weights in channels-last layout: Debian's PyTorch (1.13) runs NCHW float convolutions
+        through a slow fallback (about 18 GFLOP/s here) and channels-last ones through oneDNN."""
+        for k, t in self.p.items():
+            if t.dim() == 4:
+                self.p[k] = t.contiguous(memory_format=torch.channels_last)
+        return self
+
     def conv(self, name, x, act=True):
         y = Fn.conv2d(x, self.p[name + ".weight"], self.p[name + ".bias"], padding=1)
         return torch.relu(y) if act else torch.sigmoid(y)
@@ -96,6 +104,13 @@ def main():
     print(f"PyTorch vs prodeb on the model's test vector: max |difference| = {err:.2e} (tolerance {tol:g})")
     if not err <= tol:
         sys.exit("PyTorch and prodeb disagree")
+    net_cl = ProDebNet(params).channels_last()
+    cl = lambda x: x.contiguous(memory_format=torch.channels_last)
+    with torch.no_grad():
+        err_cl = (net_cl(cl(vec[0]), cl(vec[1])) - vec[2]).abs().max().item()
+    print(f"the same in channels-last layout: max |difference| = {err_cl:.2e}")
+    if not err_cl <= tol:
+        sys.exit("PyTorch (channels last) and prodeb disagree")
     ours = {}
     if a.prodeb:
         out = subprocess.run([a.prodeb], capture_output=True, text=True, check=True).stdout
@@ -103,24 +118,30 @@ def main():
             m = re.match(r"\|\s*(\d+)\s*\|\s*(\d+)x(\d+)\s*\|\s*([\d.]+)\s*\|\s*([\d.]+)\s*\|", line)
             if m and int(m.group(1)) == width:
                 ours[(int(m.group(2)), int(m.group(3)))] = (float(m.group(4)), float(m.group(5)))
-    print(f"\n| width C | size | threads | PyTorch ms | prodeb ms | prodeb / PyTorch |")
-    print("|---:|---|---:|---:|---:|---:|")
+
+    def median_ms(model, t, r):
+        with torch.no_grad():
+            model(t, r)
+            times = []
+            for _ in range(a.repeats):
+                t0 = time.perf_counter()
+                model(t, r)
+                times.append(time.perf_counter() - t0)
+        return 1e3 * sorted(times)[len(times) // 2]
+
+    print(f"\nPyTorch {torch.__version__}; median of {a.repeats} runs after a warm-up; ratio against the faster PyTorch layout")
+    print("\n| width C | size | threads | PyTorch NCHW ms | PyTorch channels-last ms | prodeb ms | prodeb / PyTorch |")
+    print("|---:|---|---:|---:|---:|---:|---:|")
     for h, w in [(256, 256), (512, 512), (608, 864)]:
         t = torch.full((1, 1, h, w), 0.5)
         r = torch.full((1, 1, h, w), 0.4)
         for threads in (1, 2):
             torch.set_num_threads(threads)
-            with torch.no_grad():
-                net(t, r)
-                times = []
-                for _ in range(a.repeats):
-                    t0 = time.perf_counter()
-                    net(t, r)
-                    times.append(time.perf_counter() - t0)
-            ms = 1e3 * sorted(times)[len(times) // 2]
+            ms = median_ms(net, t, r)
+            ms_cl = median_ms(net_cl, cl(t), cl(r))
             o = ours.get((h, w))
             om = o[threads - 1] if o else float("nan")
-            print(f"| {width} | {h}x{w} | {threads} | {ms:.1f} | {om:.1f} | {om / ms:.2f} |")
+            print(f"| {width} | {h}x{w} | {threads} | {ms:.1f} | {ms_cl:.1f} | {om:.1f} | {om / min(ms, ms_cl):.2f} |")
 
 
 if __name__ == "__main__":
