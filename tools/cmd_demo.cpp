@@ -40,7 +40,8 @@ const char* const usage_text =
     "  *_projected.pfm, projected_uncompensated.pfm      the projections' exact float values\n"
     "  montage.png                   target, uncompensated projection and each method's projection side\n"
     "                                by side, 1-px white separators\n"
-    "and prints a table of PSNR and SSIM of F(P) against T' and the milliseconds to compute P.\n"
+    "and prints a table of PSNR and SSIM of F(P) against T' and the milliseconds to compute P (the\n"
+    "second of two runs: the first pays one-time costs such as buffer allocation).\n"
     "  --threads N   threads (default 0: all cores)\n\n"
     "A projection F(P) can exceed 1 although P is in [0, 1]: at a depth edge the in-focus side also\n"
     "receives the light that its defocused neighbours scatter onto it. Such pixels are white in the\n"
@@ -135,6 +136,7 @@ int run_demo(const std::vector<std::string>& argv) {
     rows.push_back({"none (uncompensated)", "", uncompensated, 0.0});
 
     auto run = [&](const std::string& name, const std::string& stem, auto&& make_p) {
+        (void)make_p();  // warm-up: the first call pays one-time costs (buffers, page faults, thread start)
         const auto t0 = std::chrono::steady_clock::now();
         const Image p = make_p();
         const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
