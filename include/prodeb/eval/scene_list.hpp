@@ -19,6 +19,7 @@
 #include "prodeb/scene/augment.hpp"
 #include "prodeb/scene/depth_sources.hpp"
 #include "prodeb/scene/rng.hpp"
+#include "prodeb/scene/sampler.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -135,37 +136,6 @@ struct SceneSet {
         return targets.at(s.target).name + " x " + depths.at(s.depth).name + buf;
     }
 };
-
-/// File extensions the evaluation reads as images (case-insensitive).
-inline bool is_image_file_name(const std::filesystem::path& p) {
-    std::string ext = p.extension().string();
-    for (char& ch : ext) ch = static_cast<char>(ch >= 'A' && ch <= 'Z' ? ch - 'A' + 'a' : ch);
-    for (const char* e : {".png", ".jpg", ".jpeg", ".bmp", ".pgm", ".ppm", ".pnm", ".pfm"})
-        if (ext == e) return true;
-    return false;
-}
-
-/// The image files of a folder (regular files with an image extension, not hidden), sorted by name.
-/// std::runtime_error when the folder does not exist, is not a folder, or has no image file.
-inline std::vector<std::filesystem::path> list_image_files(const std::string& dir, const std::string& what = "image folder") {
-    namespace fs = std::filesystem;
-    std::error_code ec;
-    if (!fs::exists(dir, ec)) throw std::runtime_error("prodeb: " + what + " '" + dir + "' does not exist");
-    if (!fs::is_directory(dir, ec)) throw std::runtime_error("prodeb: " + what + " '" + dir + "' is not a folder");
-    std::vector<fs::path> files;
-    for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
-        const fs::path& p = it->path();
-        const std::string name = p.filename().string();
-        if (name.empty() || name[0] == '.') continue;
-        std::error_code ec2;
-        if (fs::is_regular_file(it->status(ec2)) && is_image_file_name(p)) files.push_back(p);
-    }
-    if (ec) throw std::runtime_error("prodeb: cannot list " + what + " '" + dir + "': " + ec.message());
-    if (files.empty())
-        throw std::runtime_error("prodeb: " + what + " '" + dir + "' has no image files (.png, .jpg, .jpeg, .bmp, .pgm, .ppm, .pnm, .pfm)");
-    std::sort(files.begin(), files.end(), [](const fs::path& a, const fs::path& b) { return a.filename().string() < b.filename().string(); });
-    return files;
-}
 
 namespace detail {
 /// Scales `img` up (bilinear) when a side is below `crop`, so that its shorter side is `crop`.

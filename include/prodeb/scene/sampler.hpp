@@ -101,38 +101,44 @@ struct SceneSample {
     const Image& attenuation() const { return scene.stage<Attenuation>().map(); }
 };
 
-namespace detail {
+/// File extensions read as images (case-insensitive): .png .jpg .jpeg .bmp .pgm .ppm .pnm .pfm.
 inline bool is_image_file_name(const std::filesystem::path& p) {
-    std::string e = p.extension().string();
-    for (char& c : e)
-        if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
-    static const char* const known[] = {".png", ".jpg", ".jpeg", ".bmp", ".pgm", ".ppm", ".pnm", ".pfm"};
-    for (const char* k : known)
-        if (e == k) return true;
+    std::string ext = p.extension().string();
+    for (char& ch : ext) ch = static_cast<char>(ch >= 'A' && ch <= 'Z' ? ch - 'A' + 'a' : ch);
+    for (const char* e : {".png", ".jpg", ".jpeg", ".bmp", ".pgm", ".ppm", ".pnm", ".pfm"})
+        if (ext == e) return true;
     return false;
 }
 
-/// The image files of a folder, sorted by file name; std::runtime_error when the folder is
-/// missing, not a folder, or has none.
-inline std::vector<std::filesystem::path> list_image_files(const std::string& dir, const std::string& what) {
+/// The image files of a folder (regular files with an image extension, not hidden), sorted by
+/// file name (byte order) — the one listing behind the sampler's split and `prodeb eval`'s, so
+/// both see the same files in the same order. `what` names the folder in errors ("image folder").
+/// std::runtime_error when the folder does not exist, is not a folder, or has no image file.
+inline std::vector<std::filesystem::path> list_image_files(const std::string& dir, const std::string& what = "image folder") {
     namespace fs = std::filesystem;
     std::error_code ec;
-    if (dir.empty()) throw std::runtime_error("prodeb: SceneSampler: no " + what + " folder given");
-    if (!fs::exists(dir, ec)) throw std::runtime_error("prodeb: SceneSampler: " + what + " folder '" + dir + "' does not exist");
-    if (!fs::is_directory(dir, ec)) throw std::runtime_error("prodeb: SceneSampler: " + what + " folder '" + dir + "' is not a folder");
+    if (!fs::exists(dir, ec)) throw std::runtime_error("prodeb: " + what + " '" + dir + "' does not exist");
+    if (!fs::is_directory(dir, ec)) throw std::runtime_error("prodeb: " + what + " '" + dir + "' is not a folder");
     std::vector<fs::path> files;
-    fs::directory_iterator it(dir, ec);
-    if (ec) throw std::runtime_error("prodeb: SceneSampler: cannot list " + what + " folder '" + dir + "': " + ec.message());
-    for (const fs::directory_entry& e : it) {
-        const std::string name = e.path().filename().string();
-        if (name.empty() || name[0] == '.' || !is_image_file_name(e.path())) continue;
-        if (!e.is_regular_file(ec)) continue;
-        files.push_back(e.path());
+    for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+        const fs::path& p = it->path();
+        const std::string name = p.filename().string();
+        if (name.empty() || name[0] == '.') continue;
+        std::error_code ec2;
+        if (fs::is_regular_file(it->status(ec2)) && is_image_file_name(p)) files.push_back(p);
     }
+    if (ec) throw std::runtime_error("prodeb: " + what + " '" + dir + "' cannot be listed: " + ec.message());
     if (files.empty())
-        throw std::runtime_error("prodeb: SceneSampler: " + what + " folder '" + dir + "' has no image files (.png .jpg .jpeg .bmp .pgm .ppm .pnm .pfm)");
+        throw std::runtime_error("prodeb: " + what + " '" + dir + "' has no image files (.png, .jpg, .jpeg, .bmp, .pgm, .ppm, .pnm, .pfm)");
     std::sort(files.begin(), files.end(), [](const fs::path& a, const fs::path& b) { return a.filename().string() < b.filename().string(); });
     return files;
+}
+
+namespace detail {
+/// The sampler's folders: an empty path is named as missing, the rest is list_image_files.
+inline std::vector<std::filesystem::path> sampler_files(const std::string& dir, const std::string& what) {
+    if (dir.empty()) throw std::runtime_error("prodeb: SceneSampler: no " + what + " folder given");
+    return list_image_files(dir, "SceneSampler: " + what + " folder");
 }
 
 /// Loads every file with `load` on all cores; the first failure in file order is rethrown.
@@ -167,7 +173,7 @@ public:
     /// procedural_probability is 1 (procedural depth maps only).
     SceneSampler(const std::string& image_dir, const std::string& depth_dir, SamplerOptions o = {}) : o_(std::move(o)) {
         validate_options();
-        const auto images = detail::list_image_files(image_dir, "image");
+        const auto images = detail::sampler_files(image_dir, "image");
         std::vector<Image> loaded = detail::load_all(images, [&](const std::string& p) { return read_image(p, o_.read); });
         for (std::size_t k = 0; k < images.size(); ++k) {
             if (loaded[k].height() < o_.crop.h || loaded[k].width() < o_.crop.w)
@@ -176,7 +182,7 @@ public:
         }
         assign(images, loaded, image_names_, images_);
         if (!depth_dir.empty() || o_.procedural_probability < 1.0) {
-            const auto depths = detail::list_image_files(depth_dir, "depth");
+            const auto depths = detail::sampler_files(depth_dir, "depth");
             std::vector<Image> dl = detail::load_all(depths, [&](const std::string& p) { return load_depth_map(p, o_.read); });
             assign(depths, dl, depth_names_, depths_);
         }
