@@ -3,7 +3,9 @@
 
 #include "prodeb/nn/activation.hpp"
 #include "prodeb/nn/layer.hpp"
-#include "prodeb/nn/workspace.hpp"
+#include "prodeb/nn/context.hpp"
+#include "prodeb/nn/leaf_layer.hpp"
+#include "prodeb/nn/activation_gradient.hpp"
 #include "prodeb/nn/kernels/planes.hpp"
 #include "prodeb/nn/kernels/conv3x3.hpp"
 #include "prodeb/nn/kernels/upconv2.hpp"

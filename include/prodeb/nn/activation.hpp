@@ -1,7 +1,8 @@
 // prodeb — activation policies, fusable into a layer's epilogue.
 //
 // Each policy gives the vector and scalar function and its derivative expressed through
-// the *output* y (so backward needs y, not the pre-activation).
+// the *output* y (so backward needs y, not the pre-activation): `gradient(y, dy)` is
+// dy ⊙ act'(y) on vectors, `derivative_from_output(y)` is act'(y) on scalars.
 #pragma once
 
 #include "prodeb/config.hpp"
@@ -22,6 +23,8 @@ struct Identity {
     static T apply_scalar(T v) { return v; }
     template <class T>
     static T derivative_from_output(T) { return T(1); }
+    template <class V>
+    static V gradient(const V&, const V& dy) { return dy; }
 };
 
 struct ReLU {
@@ -33,6 +36,8 @@ struct ReLU {
     static T apply_scalar(T v) { return v > T(0) ? v : T(0); }
     template <class T>
     static T derivative_from_output(T y) { return y > T(0) ? T(1) : T(0); }
+    template <class V>
+    static V gradient(const V& y, const V& dy) { return simd::keep_where_positive(y, dy); }
 };
 
 struct Sigmoid {
@@ -44,6 +49,8 @@ struct Sigmoid {
     static T apply_scalar(T v) { return T(1) / (T(1) + std::exp(-v)); }
     template <class T>
     static T derivative_from_output(T y) { return y * (T(1) - y); }
+    template <class V>
+    static V gradient(const V& y, const V& dy) { return dy * (y - y * y); }
 };
 
 template <class A>

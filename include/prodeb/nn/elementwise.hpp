@@ -5,7 +5,8 @@
 
 #include "prodeb/config.hpp"
 #include "prodeb/nn/activation.hpp"
-#include "prodeb/nn/layer.hpp"
+#include "prodeb/nn/activation_gradient.hpp"
+#include "prodeb/nn/leaf_layer.hpp"
 #include "prodeb/simd.hpp"
 #include "prodeb/tensor.hpp"
 #include "prodeb/thread_pool.hpp"
@@ -14,10 +15,8 @@ PRODEB_BEGIN_NAMESPACE
 namespace nn {
 
 template <std::size_t C, class Act, class T = float>
-class ActivationOf {
+class ActivationOf : public LeafLayer<ActivationOf<C, Act, T>, T> {
 public:
-    using scalar = T;
-    using Cache = NoCache;
     static constexpr std::size_t in_channels = C;
     static constexpr std::size_t out_channels = C;
     static constexpr bool backward_needs_input = false;
@@ -25,7 +24,7 @@ public:
     static constexpr std::size_t input_multiple = 1;
     static constexpr Extent out_extent(Extent e) { return e; }
 
-    void forward(ConstView<C, T> x, TensorView<C, T> y) const {
+    void forward(ConstView<C, T> x, TensorView<C, T> y, Context<T>&) const {
         require_extent(y, x.extent(), "activation output");
         constexpr std::size_t W = simd::width<T>;
         const std::size_t H = x.height(), Wd = x.width(), vec_end = Wd / W * W;
@@ -39,25 +38,10 @@ public:
             }
         });
     }
-    void forward_train(ConstView<C, T> x, TensorView<C, T> y, Cache&) { forward(x, y); }
-    void backward(ConstView<C, T>, ConstView<C, T> y, ConstView<C, T> dy, TensorView<C, T> dx, Cache&) {
+    void backward(ConstView<C, T>, ConstView<C, T> y, TensorView<C, T> dy, TensorView<C, T> dx, NoCache&, Context<T>&, GradMode mode) {
         if (dx.empty()) return;
-        const std::size_t H = dy.height(), Wd = dy.width();
-        for (std::size_t c = 0; c < C; ++c)
-            for (std::size_t r = 0; r < H; ++r) {
-                const T* g = dy.row(c, static_cast<std::ptrdiff_t>(r));
-                T* o = dx.row(c, static_cast<std::ptrdiff_t>(r));
-                if constexpr (Act::needs_output) {
-                    const T* yr = y.row(c, static_cast<std::ptrdiff_t>(r));
-                    for (std::size_t i = 0; i < Wd; ++i) o[i] = g[i] * Act::derivative_from_output(yr[i]);
-                } else {
-                    for (std::size_t i = 0; i < Wd; ++i) o[i] = g[i];
-                }
-            }
+        activation_gradient<Act, C, T>(y, dy, dx, mode == GradMode::accumulate);
     }
-    template <class F>
-    void for_each_parameter(F&&) {}
-    void zero_grad() {}
 };
 
 template <std::size_t C, class T = float>

@@ -1,32 +1,54 @@
 // prodeb — the layer contract every network building block follows.
 //
-// A layer is a type. Its channel counts are compile-time constants; sizes are runtime.
+// A layer is a type. Its channel counts are compile-time constants; sizes are runtime. A
+// layer object holds parameters only: every feature map a pass needs comes from the caller's
+// per-thread nn::Context, so one layer (one loaded model) serves many threads.
 //
-//   forward(x, y)                    inference: y = f(x); keeps nothing.
-//   forward_train(x, y, cache)       training: the same y, plus whatever backward needs that is
-//                                    neither x nor y (composite layers keep their inner
-//                                    activations in `cache`).
-//   backward(x, y, dy, dx, cache)    dx = (∂y/∂x)ᵀ dy; parameter gradients are *accumulated*.
-//                                    x is valid only if backward_needs_input, y only if
-//                                    backward_needs_output (otherwise they may be empty views),
-//                                    so a composite keeps exactly what its children need.
-//                                    An empty dx means "input gradient not wanted".
-//   for_each_parameter(f)            f(ParameterRef<T>) for every parameter tensor (for
-//                                    optimisers, initialisation and serialisation).
-//   zero_grad()                      clears the accumulated parameter gradients.
-//   out_extent(e)                    the output size for input size e (constexpr: a composed
-//                                    network's shapes are known at compile time).
-//   input_multiple                   input height and width must be multiples of this.
+//   forward(x, y, ctx) const          inference: y = f(x); keeps nothing; safe to call from
+//                                     several threads at once (one Context each).
+//   forward_train(x, y, cache, ctx)   training: the same y, plus whatever backward needs that
+//                                     is neither x nor y, kept in `cache` (composites keep
+//                                     their inner activations there).
+//   backward(x, y, dy, dx, cache, ctx, mode)
+//                                     dx = (∂y/∂x)ᵀ dy (GradMode::overwrite) or
+//                                     dx += (∂y/∂x)ᵀ dy (GradMode::accumulate: fan-out and
+//                                     skips add into one buffer without a temporary);
+//                                     parameter gradients are always *accumulated*.
+//                                     x is valid only if backward_needs_input, y only if
+//                                     backward_needs_output (otherwise they may be empty
+//                                     views), so a composite keeps exactly what its children
+//                                     need. dy is the caller's scratch: backward may overwrite
+//                                     it. An empty dx means "input gradient not wanted".
+//   for_each_parameter(f)             f(ParameterRef<T>) for every parameter tensor (optimisers,
+//                                     initialisation, serialisation). Handing out mutable
+//                                     values marks the layer's derived state (packed weights)
+//                                     stale until prepare().
+//   zero_grad()                       clears the accumulated parameter gradients.
+//   prepare()                         rebuilds derived state (packed weights) from the
+//                                     parameters; call it after changing them. A stale layer
+//                                     still computes correct results (it packs per call).
+//   out_extent(e)                     the output size for input size e (constexpr: a composed
+//                                     network's shapes are known at compile time).
+//   input_multiple                    input height and width must be multiples of this.
+//
+// Adding a layer: one header, deriving from nn::LeafLayer (leaf_layer.hpp), which writes the
+// boilerplate (Cache, forward_train, zero_grad, prepare, parameter visiting) once. Nothing
+// else has to be edited: composites (Sequential, Concat, the stream combinators) take any
+// type that satisfies the concept, and nn::check_gradients runs any of them.
 #pragma once
 
 #include "prodeb/config.hpp"
+#include "prodeb/nn/context.hpp"
 #include "prodeb/tensor.hpp"
 
 #include <concepts>
+#include <numeric>
 #include <cstddef>
 #include <span>
 #include <stdexcept>
 #include <string>
+#include <tuple>
+#include <utility>
 
 PRODEB_BEGIN_NAMESPACE
 namespace nn {
@@ -47,6 +69,9 @@ struct ParameterRef {
 /// Layers with nothing to keep beyond x and y use this cache.
 struct NoCache {};
 
+/// Whether backward overwrites the input gradient or adds into it.
+enum class GradMode { overwrite, accumulate };
+
 template <class T>
 using ParameterFn = void (*)(ParameterRef<T>);
 
@@ -61,15 +86,16 @@ concept Layer = requires {
     { L::backward_needs_output } -> std::convertible_to<bool>;
     { L::input_multiple } -> std::convertible_to<std::size_t>;
     { L::out_extent(Extent{}) } -> std::same_as<Extent>;
-} && requires(L& l, const L& cl, typename L::Cache& cache,
+} && requires(L& l, const L& cl, typename L::Cache& cache, Context<typename L::scalar>& ctx,
               ConstView<L::in_channels, typename L::scalar> x, TensorView<L::out_channels, typename L::scalar> y,
-              ConstView<L::out_channels, typename L::scalar> cy, TensorView<L::in_channels, typename L::scalar> dx,
-              ParameterFn<typename L::scalar> f) {
-    cl.forward(x, y);
-    l.forward_train(x, y, cache);
-    l.backward(x, cy, cy, dx, cache);
+              ConstView<L::out_channels, typename L::scalar> cy, TensorView<L::out_channels, typename L::scalar> dy,
+              TensorView<L::in_channels, typename L::scalar> dx, ParameterFn<typename L::scalar> f) {
+    cl.forward(x, y, ctx);
+    l.forward_train(x, y, cache, ctx);
+    l.backward(x, cy, dy, dx, cache, ctx, GradMode::overwrite);
     l.for_each_parameter(f);
     l.zero_grad();
+    l.prepare();
 };
 
 /// A channel-generic layer (ReLU, MaxPool2, ...) is a template that becomes a Layer once
@@ -90,6 +116,25 @@ struct scalar_check {
     static_assert(std::is_same_v<A, B>, "prodeb: all layers of a composed network must use the same scalar type");
     static constexpr bool ok = std::is_same_v<A, B>;
 };
+/// Smallest m such that an input extent multiple of m is valid for every layer (tracks the
+/// rational scale p/q of each layer's input relative to the network input).
+template <class Tuple, std::size_t... I>
+constexpr std::size_t chain_input_multiple(std::index_sequence<I...>) {
+    std::size_t m = 1, p = 1, q = 1;
+    auto step = [&]<class L>() {
+        const std::size_t mq = L::input_multiple * q;
+        m = std::lcm(m, mq / std::gcd(mq, p));
+        const std::size_t probe = L::input_multiple * 64;
+        const Extent out = L::out_extent(Extent{probe, probe});
+        p *= out.h;
+        q *= probe;
+        const std::size_t g = std::gcd(p, q);
+        p /= g;
+        q /= g;
+    };
+    (step.template operator()<std::tuple_element_t<I, Tuple>>(), ...);
+    return m;
+}
 }  // namespace detail
 
 /// The concrete layer that L becomes when fed Cin channels of T.
@@ -107,6 +152,20 @@ struct bind_layer<L, Cin, T> {
 template <class L, std::size_t Cin, class T>
 using bind_layer_t = typename bind_layer<L, Cin, T>::type;
 
+/// A layer template whose scalar type is left open until composition:
+/// `Typed<Conv3x3, 4, 8, act::ReLU>` becomes Conv3x3<4, 8, act::ReLU, T> when fed 4 channels of
+/// T, and stops the build with channel_check's message when fed any other count.
+template <class L, std::size_t Cin>
+struct ChannelChecked : L {
+    static_assert(detail::channel_check<Cin, L::in_channels>::ok);
+};
+template <template <std::size_t, std::size_t, class, class> class L, std::size_t In, std::size_t Out, class Act>
+struct Typed {
+    // Checked only when the bound type is used, so naming it (the ChannelGeneric probe) is free.
+    template <std::size_t Cin, class T>
+    using bind = ChannelChecked<L<In, Out, Act, T>, Cin>;
+};
+
 /// Throws a clear error when x's extent is not a multiple of what layer L needs.
 template <class L>
 void require_input_multiple(Extent e, const char* layer_name) {
@@ -122,9 +181,6 @@ void require_extent(const TensorView<C, T>& v, Extent expected, const char* what
         throw std::invalid_argument(std::string("prodeb: ") + what + " has extent " + to_string(v.extent()) + ", expected " +
                                     to_string(expected));
 }
-
-constexpr std::size_t gcd_size(std::size_t a, std::size_t b) { return b == 0 ? a : gcd_size(b, a % b); }
-constexpr std::size_t lcm_size(std::size_t a, std::size_t b) { return a / gcd_size(a, b) * b; }
 
 }  // namespace nn
 PRODEB_END_NAMESPACE

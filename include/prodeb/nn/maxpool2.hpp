@@ -5,7 +5,7 @@
 #pragma once
 
 #include "prodeb/config.hpp"
-#include "prodeb/nn/layer.hpp"
+#include "prodeb/nn/leaf_layer.hpp"
 #include "prodeb/thread_pool.hpp"
 
 #include <cstring>
@@ -14,10 +14,8 @@ PRODEB_BEGIN_NAMESPACE
 namespace nn {
 
 template <std::size_t C, class T = float>
-class MaxPool2Of {
+class MaxPool2Of : public LeafLayer<MaxPool2Of<C, T>, T> {
 public:
-    using scalar = T;
-    using Cache = NoCache;
     static constexpr std::size_t in_channels = C;
     static constexpr std::size_t out_channels = C;
     static constexpr bool backward_needs_input = true;
@@ -28,7 +26,7 @@ public:
         return {e.h / 2, e.w / 2};
     }
 
-    void forward(ConstView<C, T> x, TensorView<C, T> y) const {
+    void forward(ConstView<C, T> x, TensorView<C, T> y, Context<T>&) const {
         require_input_multiple<MaxPool2Of>(x.extent(), "MaxPool2");
         require_extent(y, out_extent(x.extent()), "MaxPool2 output");
         const std::size_t H = y.height(), W = y.width();
@@ -48,10 +46,10 @@ public:
             }
         });
     }
-    void forward_train(ConstView<C, T> x, TensorView<C, T> y, Cache&) { forward(x, y); }
-
-    void backward(ConstView<C, T> x, ConstView<C, T>, ConstView<C, T> dy, TensorView<C, T> dx, Cache&) {
+    /// Routes each dy to the first maximum of its 2×2 window (overwriting or adding into dx).
+    void backward(ConstView<C, T> x, ConstView<C, T>, TensorView<C, T> dy, TensorView<C, T> dx, NoCache&, Context<T>&, GradMode mode) {
         if (dx.empty()) return;
+        const bool add = mode == GradMode::accumulate;
         require_extent(dx, x.extent(), "MaxPool2 input gradient");
         const std::size_t H = dy.height(), W = dy.width();
         parallel_for(C * H, [&](std::size_t b, std::size_t e) {
@@ -62,22 +60,21 @@ public:
                 const T* g = dy.row(c, static_cast<std::ptrdiff_t>(r));
                 T* ga = dx.row(c, static_cast<std::ptrdiff_t>(2 * r));
                 T* gd = dx.row(c, static_cast<std::ptrdiff_t>(2 * r + 1));
-                std::memset(ga, 0, 2 * W * sizeof(T));
-                std::memset(gd, 0, 2 * W * sizeof(T));
+                if (!add) {
+                    std::memset(ga, 0, 2 * W * sizeof(T));
+                    std::memset(gd, 0, 2 * W * sizeof(T));
+                }
                 for (std::size_t i = 0; i < W; ++i) {
                     T m = a[2 * i];
                     T* slot = &ga[2 * i];
                     if (m < a[2 * i + 1]) { m = a[2 * i + 1]; slot = &ga[2 * i + 1]; }
                     if (m < d[2 * i]) { m = d[2 * i]; slot = &gd[2 * i]; }
                     if (m < d[2 * i + 1]) { slot = &gd[2 * i + 1]; }
-                    *slot = g[i];
+                    *slot += g[i];
                 }
             }
         });
     }
-    template <class F>
-    void for_each_parameter(F&&) {}
-    void zero_grad() {}
 };
 
 /// Channel-generic MaxPool2 for composition: `Sequential<..., MaxPool2, ...>`.

@@ -5,18 +5,20 @@
 // the channel count of whatever precedes them. The backward pass follows from the type:
 // backward of layer N-1, ..., 0, each given exactly the tensors it declared it needs.
 //
-// Memory: inference ping-pongs between two reusable buffers owned by the network and keeps
-// nothing. A training forward keeps activation i only if layer i needs its output or layer
-// i+1 needs its input for backward; everything else lives in the same two scratch buffers.
-// A Sequential object is not safe for concurrent calls (its buffers are reused).
+// Memory: inference borrows activation i from the Context while layer i+1 runs and gives it
+// back right after, so at most two activations of the chain (plus whatever a nested layer
+// borrows) are alive at once. A training forward keeps activation i in the Cache only if
+// layer i needs its output or layer i+1 needs its input for backward; the others are
+// borrowed like in inference. The network object itself holds parameters only.
 #pragma once
 
 #include "prodeb/config.hpp"
 #include "prodeb/nn/layer.hpp"
-#include "prodeb/nn/workspace.hpp"
+#include "prodeb/nn/context.hpp"
 #include "prodeb/tensor.hpp"
 
 #include <array>
+#include <numeric>
 #include <string>
 #include <tuple>
 #include <utility>
@@ -49,25 +51,6 @@ struct child_caches<Tuple, std::index_sequence<I...>> {
     using type = std::tuple<typename std::tuple_element_t<I, Tuple>::Cache...>;
 };
 
-/// Smallest m such that an input extent multiple of m is valid for every layer (tracks the
-/// rational scale p/q of each layer's input relative to the network input).
-template <class Tuple, std::size_t... I>
-constexpr std::size_t sequence_input_multiple(std::index_sequence<I...>) {
-    std::size_t m = 1, p = 1, q = 1;
-    auto step = [&]<class L>() {
-        const std::size_t mq = L::input_multiple * q;
-        m = lcm_size(m, mq / gcd_size(mq, p));
-        const std::size_t probe = L::input_multiple * 64;
-        const Extent out = L::out_extent(Extent{probe, probe});
-        p *= out.h;
-        q *= probe;
-        const std::size_t g = gcd_size(p, q);
-        p /= g;
-        q /= g;
-    };
-    (step.template operator()<std::tuple_element_t<I, Tuple>>(), ...);
-    return m;
-}
 }  // namespace detail
 
 template <std::size_t Cin, class T, class... Ls>
@@ -84,7 +67,7 @@ public:
     static constexpr std::size_t out_channels = layer_type<N - 1>::out_channels;
     static constexpr bool backward_needs_input = layer_type<0>::backward_needs_input;
     static constexpr bool backward_needs_output = layer_type<N - 1>::backward_needs_output;
-    static constexpr std::size_t input_multiple = detail::sequence_input_multiple<layers_type>(std::make_index_sequence<N>{});
+    static constexpr std::size_t input_multiple = detail::chain_input_multiple<layers_type>(std::make_index_sequence<N>{});
 
     static constexpr Extent out_extent(Extent e) { return extent_after<N>(e); }
     /// Extent of the output of layer I-1 (I = 0: the input).
@@ -100,7 +83,6 @@ public:
     struct Cache {
         typename detail::activation_tensors<layers_type, std::make_index_sequence<N - 1>>::type acts;
         typename detail::child_caches<layers_type, std::make_index_sequence<N>>::type children;
-        Workspace<T> scratch[2];
         /// Bytes of kept activations (for the memory report).
         std::size_t kept_elements() const {
             std::size_t n = 0;
@@ -114,19 +96,19 @@ public:
     template <std::size_t I>
     const layer_type<I>& layer() const { return std::get<I>(layers_); }
 
-    void forward(ConstView<Cin, T> x, TensorView<out_channels, T> y) const {
+    void forward(ConstView<Cin, T> x, TensorView<out_channels, T> y, Context<T>& ctx) const {
         require_input_multiple<SequentialOf>(x.extent(), "this network");
         require_extent(y, out_extent(x.extent()), "Sequential output");
-        forward_from<0>(x, y);
+        forward_from<0>(x, typename Context<T>::Lease{}, y, ctx);
     }
-    void forward_train(ConstView<Cin, T> x, TensorView<out_channels, T> y, Cache& c) {
+    void forward_train(ConstView<Cin, T> x, TensorView<out_channels, T> y, Cache& c, Context<T>& ctx) {
         require_input_multiple<SequentialOf>(x.extent(), "this network");
         require_extent(y, out_extent(x.extent()), "Sequential output");
-        train_from<0>(x, y, c);
+        train_from<0>(x, typename Context<T>::Lease{}, y, c, ctx);
     }
-    void backward(ConstView<Cin, T> x, ConstView<out_channels, T> y, ConstView<out_channels, T> dy, TensorView<Cin, T> dx,
-                  Cache& c) {
-        backward_from<N - 1>(x, y, dy, dx, c);
+    void backward(ConstView<Cin, T> x, ConstView<out_channels, T> y, TensorView<out_channels, T> dy, TensorView<Cin, T> dx, Cache& c,
+                  Context<T>& ctx, GradMode mode) {
+        backward_from<N - 1>(x, y, dy, typename Context<T>::Lease{}, dx, c, ctx, mode);
     }
     template <class F>
     void for_each_parameter(F&& f) {
@@ -135,36 +117,43 @@ public:
     void zero_grad() {
         std::apply([](auto&... l) { (l.zero_grad(), ...); }, layers_);
     }
+    void prepare() {
+        std::apply([](auto&... l) { (l.prepare(), ...); }, layers_);
+    }
 
 private:
+    using Lease = typename Context<T>::Lease;
+    /// Runs layer I on x (held by `held`, given back once layer I is done) and the rest.
     template <std::size_t I, class In>
-    void forward_from(In x, TensorView<out_channels, T> y) const {
+    void forward_from(In x, Lease held, TensorView<out_channels, T> y, Context<T>& ctx) const {
         if constexpr (I == N - 1) {
-            std::get<I>(layers_).forward(x, y);
+            std::get<I>(layers_).forward(x, y, ctx);
         } else {
             constexpr std::size_t C = layer_type<I>::out_channels;
-            auto buf = ws_[I % 2].template view<C>(layer_type<I>::out_extent(x.extent()));
-            std::get<I>(layers_).forward(x, buf);
-            forward_from<I + 1>(ConstView<C, T>(buf), y);
+            auto out = ctx.template map<C>(layer_type<I>::out_extent(x.extent()));
+            std::get<I>(layers_).forward(x, out.view, ctx);
+            held.reset();
+            forward_from<I + 1>(ConstView<C, T>(out.view), std::move(out.lease), y, ctx);
         }
     }
     template <std::size_t I, class In>
-    void train_from(In x, TensorView<out_channels, T> y, Cache& c) {
+    void train_from(In x, Lease held, TensorView<out_channels, T> y, Cache& c, Context<T>& ctx) {
         if constexpr (I == N - 1) {
-            std::get<I>(layers_).forward_train(x, y, std::get<I>(c.children));
+            std::get<I>(layers_).forward_train(x, y, std::get<I>(c.children), ctx);
         } else {
             constexpr std::size_t C = layer_type<I>::out_channels;
             const Extent e = layer_type<I>::out_extent(x.extent());
-            TensorView<C, T> buf;
+            typename Context<T>::template Map<C> out;
             if constexpr (keeps_activation<I>) {
                 auto& t = std::get<I>(c.acts);
                 if (!(t.extent() == e)) t.resize(e);
-                buf = t.view();
+                out.view = t.view();
             } else {
-                buf = c.scratch[I % 2].template view<C>(e);
+                out = ctx.template map<C>(e);
             }
-            std::get<I>(layers_).forward_train(x, buf, std::get<I>(c.children));
-            train_from<I + 1>(ConstView<C, T>(buf), y, c);
+            std::get<I>(layers_).forward_train(x, out.view, std::get<I>(c.children), ctx);
+            held.reset();
+            train_from<I + 1>(ConstView<C, T>(out.view), std::move(out.lease), y, c, ctx);
         }
     }
     /// Input of layer I as kept by the training forward (empty if not kept).
@@ -174,22 +163,23 @@ private:
         else if constexpr (keeps_activation<I - 1>) return std::get<I - 1>(c.acts).view();
         else return {};
     }
+    /// Backward of layer I given dy (held by `held`), then of the layers before it.
     template <std::size_t I>
-    void backward_from(ConstView<Cin, T> x, ConstView<out_channels, T> y, ConstView<layer_type<I>::out_channels, T> dy,
-                       TensorView<Cin, T> dx, Cache& c) {
+    void backward_from(ConstView<Cin, T> x, ConstView<out_channels, T> y, TensorView<layer_type<I>::out_channels, T> dy, Lease held,
+                       TensorView<Cin, T> dx, Cache& c, Context<T>& ctx, GradMode mode) {
         constexpr std::size_t CinI = layer_type<I>::in_channels;
         ConstView<layer_type<I>::out_channels, T> yI;
         if constexpr (I == N - 1) yI = y;
         else if constexpr (keeps_activation<I>) yI = std::get<I>(c.acts).view();
         const auto xI = kept_input<I>(x, c);
         if constexpr (I == 0) {
-            std::get<0>(layers_).backward(xI, yI, dy, dx, std::get<0>(c.children));
+            std::get<0>(layers_).backward(xI, yI, dy, dx, std::get<0>(c.children), ctx, mode);
         } else {
             // The input extent of layer I is the extent of activation I-1.
-            const Extent e = extent_after<I>(x.extent());
-            auto g = grad_ws_[I % 2].template view<CinI>(e);
-            std::get<I>(layers_).backward(xI, yI, dy, g, std::get<I>(c.children));
-            backward_from<I - 1>(x, y, ConstView<CinI, T>(g), dx, c);
+            auto g = ctx.template map<CinI>(extent_after<I>(x.extent()));
+            std::get<I>(layers_).backward(xI, yI, dy, g.view, std::get<I>(c.children), ctx, GradMode::overwrite);
+            held.reset();
+            backward_from<I - 1>(x, y, g.view, std::move(g.lease), dx, c, ctx, mode);
         }
     }
     template <std::size_t I, class F>
@@ -204,8 +194,6 @@ private:
     }
 
     layers_type layers_;
-    mutable Workspace<T> ws_[2];
-    Workspace<T> grad_ws_[2];
 };
 
 /// A network as a type: `Sequential<Conv3x3<1, 8, act::ReLU>, MaxPool2, ...>`. When the first

@@ -4,20 +4,20 @@
 #include "prodeb/aligned_buffer.hpp"
 #include "prodeb/config.hpp"
 #include "prodeb/nn/activation.hpp"
+#include "prodeb/nn/activation_gradient.hpp"
 #include "prodeb/nn/kernels/upconv2.hpp"
-#include "prodeb/nn/layer.hpp"
-#include "prodeb/nn/workspace.hpp"
+#include "prodeb/nn/leaf_layer.hpp"
+
+#include <array>
 
 PRODEB_BEGIN_NAMESPACE
 namespace nn {
 
 template <std::size_t In, std::size_t Out, class Act = act::Identity, class T = float>
-class UpConv2 {
+class UpConv2 : public LeafLayer<UpConv2<In, Out, Act, T>, T> {
 public:
     static_assert(In > 0 && Out > 0, "prodeb: UpConv2 needs at least one input and one output channel");
-    using scalar = T;
     using activation = Act;
-    using Cache = NoCache;
     static constexpr std::size_t in_channels = In;
     static constexpr std::size_t out_channels = Out;
     static constexpr bool backward_needs_input = true;
@@ -36,52 +36,33 @@ public:
     std::span<T> weight_grad() { return {gw_.data(), weight_count}; }
     std::span<T> bias_grad() { return {gb_.data(), Out}; }
 
-    void forward(ConstView<In, T> x, TensorView<Out, T> y) const {
+    std::array<ParameterRef<T>, 2> parameter_table() {
+        // Fan-in of a stride-2 2×2 transposed convolution: each output sees In inputs.
+        return {ParameterRef<T>{"weight", weights(), weight_grad(), {In, Out, 2, 2}, In, false},
+                ParameterRef<T>{"bias", bias(), bias_grad(), {Out, 1, 1, 1}, In, true}};
+    }
+
+    void forward(ConstView<In, T> x, TensorView<Out, T> y, Context<T>&) const {
         require_extent(y, out_extent(x.extent()), "UpConv2 output");
         kernels::upconv2_forward<T, Act>(kernels::Planes<const T>::of(x), kernels::Planes<T>::of(y), w_.data(), b_.data());
     }
-    void forward_train(ConstView<In, T> x, TensorView<Out, T> y, Cache&) { forward(x, y); }
 
-    void backward(ConstView<In, T> x, ConstView<Out, T> y, ConstView<Out, T> dy, TensorView<In, T> dx, Cache&) {
+    void backward(ConstView<In, T> x, ConstView<Out, T> y, TensorView<Out, T> dy, TensorView<In, T> dx, NoCache&, Context<T>& ctx,
+                  GradMode mode) {
         require_extent(dy, out_extent(x.extent()), "UpConv2 output gradient");
-        auto phases = ws_.template view<4 * Out>(x.extent());
-        if constexpr (std::is_same_v<Act, act::Identity>) {
-            kernels::split_phases(kernels::Planes<const T>::of(dy), kernels::Planes<T>::of(phases));
-        } else {
-            auto dz = dz_ws_.template view<Out>(dy.extent());
-            for (std::size_t c = 0; c < Out; ++c)
-                for (std::size_t r = 0; r < dy.height(); ++r) {
-                    const T* yr = y.row(c, static_cast<std::ptrdiff_t>(r));
-                    const T* gr = dy.row(c, static_cast<std::ptrdiff_t>(r));
-                    T* o = dz.row(c, static_cast<std::ptrdiff_t>(r));
-                    for (std::size_t i = 0; i < dy.width(); ++i) o[i] = gr[i] * Act::derivative_from_output(yr[i]);
-                }
-            kernels::split_phases(kernels::Planes<const T>::of(ConstView<Out, T>(dz)), kernels::Planes<T>::of(phases));
-        }
-        const auto ph = kernels::Planes<const T>::of(ConstView<4 * Out, T>(phases));
+        if constexpr (!std::is_same_v<Act, act::Identity>) activation_gradient<Act, Out, T>(y, dy, dy);
+        auto phases = ctx.template map<4 * Out>(x.extent());
+        kernels::split_phases(kernels::Planes<const T>::of(ConstView<Out, T>(dy)), kernels::Planes<T>::of(phases.view));
+        const auto ph = kernels::Planes<const T>::of(ConstView<4 * Out, T>(phases.view));
         kernels::upconv2_weight_grad(kernels::Planes<const T>::of(x), ph, gw_.data(), gb_.data());
         if (!dx.empty()) {
             require_extent(dx, x.extent(), "UpConv2 input gradient");
-            kernels::upconv2_input_grad(ph, kernels::Planes<T>::of(dx), w_.data());
+            kernels::upconv2_input_grad(ph, kernels::Planes<T>::of(dx), w_.data(), mode == GradMode::accumulate);
         }
-    }
-
-    template <class F>
-    void for_each_parameter(F&& f) {
-        // Fan-in of a stride-2 2×2 transposed convolution: each output sees In inputs.
-        ParameterRef<T> w{"weight", weights(), weight_grad(), {In, Out, 2, 2}, In, false};
-        f(w);
-        ParameterRef<T> b{"bias", bias(), bias_grad(), {Out, 1, 1, 1}, In, true};
-        f(b);
-    }
-    void zero_grad() {
-        std::fill(gw_.data(), gw_.data() + weight_count, T(0));
-        std::fill(gb_.data(), gb_.data() + Out, T(0));
     }
 
 private:
     AlignedBuffer<T> w_, b_, gw_, gb_;
-    Workspace<T> ws_, dz_ws_;
 };
 
 }  // namespace nn

@@ -39,12 +39,18 @@ struct Conv3x3Blocking {
 /// `transpose_flip`, packs the weights of the adjoint convolution instead (input and output
 /// channels swapped, taps rotated by 180°) — used for the input gradient.
 template <class T>
-void pack_conv3x3(const T* w, std::size_t out_c, std::size_t in_c, bool transpose_flip, AlignedBuffer<T>& packed) {
+constexpr std::size_t packed_conv3x3_size(std::size_t out_c, std::size_t in_c, bool transpose_flip) {
+    constexpr std::size_t OB = Conv3x3Blocking<T>::OB;
+    const std::size_t O = transpose_flip ? in_c : out_c, I = transpose_flip ? out_c : in_c;
+    return (O + OB - 1) / OB * I * 9 * OB;
+}
+
+/// Writes packed_conv3x3_size(out_c, in_c, transpose_flip) elements to p.
+template <class T>
+void pack_conv3x3(const T* w, std::size_t out_c, std::size_t in_c, bool transpose_flip, T* p) {
     constexpr std::size_t OB = Conv3x3Blocking<T>::OB;
     const std::size_t O = transpose_flip ? in_c : out_c, I = transpose_flip ? out_c : in_c;
     const std::size_t blocks = (O + OB - 1) / OB;
-    packed.reserve(blocks * I * 9 * OB);  // every element is written below
-    T* p = packed.data();
     for (std::size_t b = 0; b < blocks; ++b)
         for (std::size_t i = 0; i < I; ++i)
             for (std::size_t t = 0; t < 9; ++t)
@@ -60,14 +66,15 @@ namespace detail {
 
 template <class T, int NOC, int NX, class Act>
 inline void conv3x3_block(const T* in_base, std::size_t in_plane, std::size_t in_stride, std::size_t in_c, const T* wblk,
-                          const T* bias, T* out_base, std::size_t out_plane) {
+                          const T* bias, T* out_base, std::size_t out_plane, bool accumulate) {
     using V = simd::vec<T>;
     constexpr std::size_t W = simd::width<T>;
     constexpr std::size_t OB = Conv3x3Blocking<T>::OB;
     V acc[NOC][NX];
     for (int o = 0; o < NOC; ++o) {
         const V b = simd::broadcast(bias ? bias[o] : T(0));
-        for (int j = 0; j < NX; ++j) acc[o][j] = b;
+        for (int j = 0; j < NX; ++j)
+            acc[o][j] = accumulate ? simd::load(out_base + static_cast<std::size_t>(o) * out_plane + static_cast<std::size_t>(j) * W) + b : b;
     }
     const T* wp = wblk;
     for (std::size_t ic = 0; ic < in_c; ++ic) {
@@ -92,17 +99,17 @@ inline void conv3x3_block(const T* in_base, std::size_t in_plane, std::size_t in
 
 template <class T, int NOC, class Act>
 inline void conv3x3_row_block(const T* in_base, std::size_t in_plane, std::size_t in_stride, std::size_t in_c, const T* wblk,
-                              const T* bias, T* out_base, std::size_t out_plane, std::size_t vectors) {
+                              const T* bias, T* out_base, std::size_t out_plane, std::size_t vectors, bool accumulate) {
     constexpr std::size_t W = simd::width<T>;
     constexpr int NX = Conv3x3Blocking<T>::NX;
     std::size_t v = 0;
     for (; v + NX <= vectors; v += NX)
-        conv3x3_block<T, NOC, NX, Act>(in_base + v * W, in_plane, in_stride, in_c, wblk, bias, out_base + v * W, out_plane);
+        conv3x3_block<T, NOC, NX, Act>(in_base + v * W, in_plane, in_stride, in_c, wblk, bias, out_base + v * W, out_plane, accumulate);
     const std::size_t rest = vectors - v;
     if (rest == 0) return;
     // Remainder: dispatch on the number of vectors left (compile-time register blocks).
     auto tail = [&]<int N>() {
-        conv3x3_block<T, NOC, N, Act>(in_base + v * W, in_plane, in_stride, in_c, wblk, bias, out_base + v * W, out_plane);
+        conv3x3_block<T, NOC, N, Act>(in_base + v * W, in_plane, in_stride, in_c, wblk, bias, out_base + v * W, out_plane, accumulate);
     };
     if constexpr (NX > 1) {
         if (rest == 1) tail.template operator()<1>();
@@ -119,8 +126,9 @@ inline void conv3x3_row_block(const T* in_base, std::size_t in_plane, std::size_
 template <class T, class Act, std::size_t... N>
 inline void conv3x3_dispatch_oc(std::size_t noc, std::index_sequence<N...>, const T* in_base, std::size_t in_plane,
                                 std::size_t in_stride, std::size_t in_c, const T* wblk, const T* bias, T* out_base,
-                                std::size_t out_plane, std::size_t vectors) {
-    ((noc == N + 1 ? conv3x3_row_block<T, int(N + 1), Act>(in_base, in_plane, in_stride, in_c, wblk, bias, out_base, out_plane, vectors)
+                                std::size_t out_plane, std::size_t vectors, bool accumulate) {
+    ((noc == N + 1 ? conv3x3_row_block<T, int(N + 1), Act>(in_base, in_plane, in_stride, in_c, wblk, bias, out_base, out_plane, vectors,
+                                                           accumulate)
                    : void()),
      ...);
 }
@@ -128,9 +136,10 @@ inline void conv3x3_dispatch_oc(std::size_t noc, std::index_sequence<N...>, cons
 }  // namespace detail
 
 /// out = Act(conv3x3(in; packed) + bias). `in` and `out` share one extent; `bias` may be null
-/// (zero). `packed` comes from pack_conv3x3 for (out.channels, in.channels).
+/// (zero). `packed` comes from pack_conv3x3 for (out.channels, in.channels). With
+/// `accumulate` (Act must be Identity), out += conv3x3(in) + bias instead.
 template <class T, class Act = act::Identity>
-void conv3x3_forward(Planes<const T> in, Planes<T> out, const T* packed, const T* bias) {
+void conv3x3_forward(Planes<const T> in, Planes<T> out, const T* packed, const T* bias, bool accumulate = false) {
     constexpr std::size_t OB = Conv3x3Blocking<T>::OB;
     constexpr std::size_t W = simd::width<T>;
     if (!(in.extent == out.extent)) throw std::invalid_argument("prodeb: conv3x3: input and output extents differ");
@@ -148,7 +157,7 @@ void conv3x3_forward(Planes<const T> in, Planes<T> out, const T* packed, const T
             T* out_base = out.row(oc0, static_cast<std::ptrdiff_t>(y));
             detail::conv3x3_dispatch_oc<T, Act>(noc, std::make_index_sequence<OB>{}, in_base, in.plane, in.stride, in_c,
                                                 packed + b * in_c * 9 * OB, bias ? bias + oc0 : nullptr, out_base, out.plane,
-                                                vectors);
+                                                vectors, accumulate);
             const std::size_t spill = vectors * W - Wd;
             if (spill)
                 for (std::size_t o = 0; o < noc; ++o) std::memset(out_base + o * out.plane + Wd, 0, spill * sizeof(T));

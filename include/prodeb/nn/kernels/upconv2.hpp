@@ -75,9 +75,10 @@ void split_phases(Planes<const T> g, Planes<T> phases) {
     });
 }
 
-/// dx[i] = Σ_{o,dy,dx} w[i][o][dy][dx] · phase[4o+2dy+dx]   (overwrites dx)
+/// dx[i] = Σ_{o,dy,dx} w[i][o][dy][dx] · phase[4o+2dy+dx]   (overwrites dx, or adds into it
+/// with `accumulate`)
 template <class T>
-void upconv2_input_grad(Planes<const T> phases, Planes<T> dx, const T* w) {
+void upconv2_input_grad(Planes<const T> phases, Planes<T> dx, const T* w, bool accumulate = false) {
     using V = simd::vec<T>;
     constexpr std::size_t W = simd::width<T>;
     const std::size_t H = dx.extent.h, Wd = dx.extent.w, I = dx.channels, P = phases.channels;
@@ -87,7 +88,7 @@ void upconv2_input_grad(Planes<const T> phases, Planes<T> dx, const T* w) {
             const std::size_t y = t / I, i = t % I;
             T* orow = dx.row(i, static_cast<std::ptrdiff_t>(y));
             for (std::size_t v = 0; v < vectors; ++v) {
-                V acc = simd::broadcast(T(0));
+                V acc = accumulate ? simd::load(orow + v * W) : simd::broadcast(T(0));
                 for (std::size_t p = 0; p < P; ++p)
                     acc = simd::fma(simd::broadcast(w[i * P + p]), simd::load(phases.row(p, static_cast<std::ptrdiff_t>(y)) + v * W), acc);
                 simd::store(orow + v * W, acc);

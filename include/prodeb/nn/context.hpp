@@ -1,0 +1,158 @@
+// prodeb — nn::Context: the per-thread memory of a forward or backward pass.
+//
+// Layers hold parameters only; every feature map a pass needs beyond its input and output
+// comes from a Context. A Context is a pool of 64-byte aligned buffers: `acquire` hands out
+// a free buffer of at least the requested size (the smallest that fits, so equal-sized maps
+// reuse each other), and the handle gives it back when it goes out of scope. Composites hold
+// a handle exactly as long as the feature map is alive, so after the first call at a given
+// size the pool holds the largest set of maps alive at the same time (liveness falls out of
+// scopes) and later calls allocate nothing.
+//
+// One Context per thread: a Context is not safe for concurrent use, a layer or network is
+// (its const forward only reads parameters). Contexts are cheap to create; an empty one owns
+// no memory.
+#pragma once
+
+#include "prodeb/aligned_buffer.hpp"
+#include "prodeb/config.hpp"
+#include "prodeb/tensor.hpp"
+
+#include <cstddef>
+#include <cstring>
+#include <memory>
+#include <utility>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+namespace nn {
+
+/// Zeroes the halo (border rows and pad columns) of every plane of v.
+template <std::size_t C, class T>
+void zero_halo(const TensorView<C, T>& v) {
+    using L = Layout<T>;
+    const std::size_t s = v.stride(), h = v.height(), w = v.width();
+    for (std::size_t c = 0; c < C; ++c) {
+        T* p = v.plane(c);
+        std::memset(p, 0, s * sizeof(T));
+        std::memset(p + (h + 1) * s, 0, s * sizeof(T));
+        for (std::size_t y = 1; y <= h; ++y) {
+            std::memset(p + y * s, 0, L::pad * sizeof(T));
+            std::memset(p + y * s + L::pad + w, 0, (s - L::pad - w) * sizeof(T));
+        }
+    }
+}
+
+/// Elements of a C-channel map of extent e in the halo layout, rounded to whole cache lines.
+template <std::size_t C, class T>
+constexpr std::size_t map_elements(Extent e) {
+    const std::size_t n = C * Layout<T>::plane_stride(e);
+    const std::size_t per_line = alignment / sizeof(T);
+    return (n + per_line - 1) / per_line * per_line;
+}
+
+template <class T>
+class Context {
+    struct Slot {
+        AlignedBuffer<T> buf;
+        bool in_use = false;
+    };
+
+public:
+    /// A buffer borrowed from the pool; returned when the handle is destroyed or reset.
+    class Lease {
+    public:
+        Lease() = default;
+        Lease(const Lease&) = delete;
+        Lease& operator=(const Lease&) = delete;
+        Lease(Lease&& o) noexcept : slot_(std::exchange(o.slot_, nullptr)) {}
+        Lease& operator=(Lease&& o) noexcept {
+            if (this != &o) { reset(); slot_ = std::exchange(o.slot_, nullptr); }
+            return *this;
+        }
+        ~Lease() { reset(); }
+        void reset() noexcept {
+            if (slot_) slot_->in_use = false;
+            slot_ = nullptr;
+        }
+        T* data() const noexcept { return slot_ ? slot_->buf.data() : nullptr; }
+        std::size_t size() const noexcept { return slot_ ? slot_->buf.size() : 0; }
+
+    private:
+        friend class Context;
+        explicit Lease(Slot* s) : slot_(s) {}
+        Slot* slot_ = nullptr;
+    };
+
+    /// A C-channel feature map of extent e whose halo is zero (the interior is whatever the
+    /// buffer held before: kernels overwrite it).
+    template <std::size_t C>
+    struct Map {
+        Lease lease;
+        TensorView<C, T> view;
+    };
+
+    Context() = default;
+    Context(const Context&) = delete;
+    Context& operator=(const Context&) = delete;
+    Context(Context&&) noexcept = default;
+    Context& operator=(Context&&) noexcept = default;
+
+    /// Borrows a buffer of at least n elements (contents unspecified).
+    Lease acquire(std::size_t n) {
+        Slot* best = nullptr;
+        Slot* largest_free = nullptr;
+        for (auto& s : slots_) {
+            if (s->in_use) continue;
+            if (s->buf.size() >= n && (!best || s->buf.size() < best->buf.size())) best = s.get();
+            if (!largest_free || s->buf.size() > largest_free->buf.size()) largest_free = s.get();
+        }
+        if (!best) {
+            if (largest_free) {
+                // Grow a free buffer rather than keep a too-small one around.
+                largest_free->buf = AlignedBuffer<T>();
+                largest_free->buf = AlignedBuffer<T>(n);
+                best = largest_free;
+            } else {
+                slots_.push_back(std::make_unique<Slot>());
+                slots_.back()->buf = AlignedBuffer<T>(n);
+                best = slots_.back().get();
+            }
+        }
+        best->in_use = true;
+        return Lease(best);
+    }
+
+    /// Borrows a C-channel map of extent e with a zero halo.
+    template <std::size_t C>
+    Map<C> map(Extent e) {
+        Map<C> m{acquire(map_elements<C, T>(e)), {}};
+        m.view = TensorView<C, T>(m.lease.data(), e);
+        zero_halo(m.view);
+        return m;
+    }
+    /// The same, with the interior zeroed as well (gradient accumulators).
+    template <std::size_t C>
+    Map<C> zeroed_map(Extent e) {
+        Map<C> m{acquire(map_elements<C, T>(e)), {}};
+        m.view = TensorView<C, T>(m.lease.data(), e);
+        std::memset(m.lease.data(), 0, map_elements<C, T>(e) * sizeof(T));
+        return m;
+    }
+
+    /// Elements held by the pool (free or in use).
+    std::size_t held_elements() const {
+        std::size_t n = 0;
+        for (const auto& s : slots_) n += s->buf.size();
+        return n;
+    }
+    /// Releases every free buffer (buffers in use stay valid).
+    void shrink() {
+        std::erase_if(slots_, [](const std::unique_ptr<Slot>& s) { return !s->in_use; });
+    }
+
+private:
+    std::vector<std::unique_ptr<Slot>> slots_;
+};
+
+}  // namespace nn
+PRODEB_END_NAMESPACE

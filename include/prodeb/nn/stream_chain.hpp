@@ -1,0 +1,185 @@
+// prodeb — Chain<L...>: stream layers applied in order (the two-stream Sequential).
+//
+// Between layers I and I+1 the two streams live in one map [main | sub] (so an Inject that
+// follows reads cat(main, sub) without a copy). Inference borrows that map from the Context
+// while layer I+1 runs and gives it back right after; a training forward keeps it in the
+// Cache only when layer I needs its output or layer I+1 its input for backward. Backward
+// follows from the type: layer N-1, ..., 0, each given what it declared it needs, the
+// gradient between layers borrowed from the Context for as long as it is alive.
+#pragma once
+
+#include "prodeb/config.hpp"
+#include "prodeb/nn/streams.hpp"
+
+#include <numeric>
+#include <tuple>
+#include <utility>
+
+PRODEB_BEGIN_NAMESPACE
+namespace nn {
+
+namespace detail {
+template <std::size_t M, std::size_t S, class T, class... Ls>
+struct bind_stream_chain {
+    using type = std::tuple<>;
+};
+template <std::size_t M, std::size_t S, class T, class L, class... Rest>
+struct bind_stream_chain<M, S, T, L, Rest...> {
+    using first = bind_streams_t<L, M, S, T>;
+    using type = decltype(std::tuple_cat(std::declval<std::tuple<first>>(),
+                                         std::declval<typename bind_stream_chain<first::out_main, first::out_sub, T, Rest...>::type>()));
+};
+template <class Tuple, class Seq>
+struct stream_chain_storage;
+template <class Tuple, std::size_t... I>
+struct stream_chain_storage<Tuple, std::index_sequence<I...>> {
+    using T = typename std::tuple_element_t<0, Tuple>::scalar;
+    template <std::size_t K>
+    using L = std::tuple_element_t<K, Tuple>;
+    using acts = std::tuple<Tensor<L<I>::out_main + L<I>::out_sub, T>...>;
+};
+template <class Tuple, std::size_t... I>
+constexpr std::size_t sum_injections(std::index_sequence<I...>) {
+    return (std::size_t{0} + ... + std::tuple_element_t<I, Tuple>::injections);
+}
+template <class Tuple, std::size_t... I>
+auto stream_chain_caches(std::index_sequence<I...>) -> std::tuple<typename std::tuple_element_t<I, Tuple>::Cache...>;
+}  // namespace detail
+
+template <std::size_t M, std::size_t S, class T, class... Ls>
+class ChainOf {
+    static_assert(sizeof...(Ls) > 0, "prodeb: Chain needs at least one layer");
+
+public:
+    using layers_type = typename detail::bind_stream_chain<M, S, T, Ls...>::type;
+    static constexpr std::size_t N = sizeof...(Ls);
+    template <std::size_t I>
+    using layer_type = std::tuple_element_t<I, layers_type>;
+    using scalar = T;
+    static constexpr std::size_t in_main = M, in_sub = S;
+    static constexpr std::size_t out_main = layer_type<N - 1>::out_main, out_sub = layer_type<N - 1>::out_sub;
+    static constexpr std::size_t injections = detail::sum_injections<layers_type>(std::make_index_sequence<N>{});
+    static constexpr bool backward_needs_input = layer_type<0>::backward_needs_input;
+    static constexpr bool backward_needs_output = layer_type<N - 1>::backward_needs_output;
+    static constexpr Extent out_extent(Extent e) { return extent_after<N>(e); }
+    /// Extent of the output of layer I-1 (I = 0: the input).
+    template <std::size_t I>
+    static constexpr Extent extent_after(Extent e) {
+        if constexpr (I == 0) return e;
+        else return layer_type<I - 1>::out_extent(extent_after<I - 1>(e));
+    }
+    static constexpr std::size_t input_multiple = detail::chain_input_multiple<layers_type>(std::make_index_sequence<N>{});
+    /// Whether the training forward keeps the output of layer I (I < N-1).
+    template <std::size_t I>
+    static constexpr bool keeps_activation = layer_type<I>::backward_needs_output || layer_type<I + 1>::backward_needs_input;
+
+    struct Cache {
+        typename detail::stream_chain_storage<layers_type, std::make_index_sequence<N>>::acts acts;
+        decltype(detail::stream_chain_caches<layers_type>(std::make_index_sequence<N>{})) children;
+    };
+
+    void forward(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx) const {
+        forward_from<0>(x, Lease{}, y, ctx);
+    }
+    void forward_train(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, Cache& c, Context<T>& ctx) {
+        train_from<0>(x, Lease{}, y, c, ctx);
+    }
+    void backward(ConstStreams<M, S, T> x, ConstStreams<out_main, out_sub, T> y, Streams<out_main, out_sub, T> dy, Streams<M, S, T> dx,
+                  Cache& c, Context<T>& ctx, GradMode mode) {
+        backward_from<N - 1>(x, y, dy, Lease{}, dx, c, ctx, mode);
+    }
+    template <class F>
+    void for_each_parameter(F&& f, std::size_t first) {
+        each_param<0>(f, first);
+    }
+    void zero_grad() {
+        std::apply([](auto&... l) { (l.zero_grad(), ...); }, layers_);
+    }
+    void prepare() {
+        std::apply([](auto&... l) { (l.prepare(), ...); }, layers_);
+    }
+
+private:
+    using Lease = typename Context<T>::Lease;
+    template <std::size_t I>
+    using act_streams = Streams<layer_type<I>::out_main, layer_type<I>::out_sub, T>;
+
+    template <std::size_t I, class In>
+    void forward_from(In x, Lease held, Streams<out_main, out_sub, T> y, Context<T>& ctx) const {
+        if constexpr (I == N - 1) {
+            std::get<I>(layers_).forward(x, y, ctx);
+        } else {
+            constexpr std::size_t CM = layer_type<I>::out_main, CS = layer_type<I>::out_sub;
+            auto out = ctx.template map<CM + CS>(layer_type<I>::out_extent(x.extent()));
+            const auto o = act_streams<I>::split(out.view);
+            std::get<I>(layers_).forward(x, o, ctx);
+            held.reset();
+            forward_from<I + 1>(ConstStreams<CM, CS, T>(o), std::move(out.lease), y, ctx);
+        }
+    }
+    template <std::size_t I, class In>
+    void train_from(In x, Lease held, Streams<out_main, out_sub, T> y, Cache& c, Context<T>& ctx) {
+        if constexpr (I == N - 1) {
+            std::get<I>(layers_).forward_train(x, y, std::get<I>(c.children), ctx);
+        } else {
+            constexpr std::size_t CM = layer_type<I>::out_main, CS = layer_type<I>::out_sub;
+            const Extent e = layer_type<I>::out_extent(x.extent());
+            typename Context<T>::template Map<CM + CS> out;
+            if constexpr (keeps_activation<I>) {
+                auto& t = std::get<I>(c.acts);
+                if (!(t.extent() == e)) t.resize(e);
+                out.view = t.view();
+            } else {
+                out = ctx.template map<CM + CS>(e);
+            }
+            const auto o = act_streams<I>::split(out.view);
+            std::get<I>(layers_).forward_train(x, o, std::get<I>(c.children), ctx);
+            held.reset();
+            train_from<I + 1>(ConstStreams<CM, CS, T>(o), std::move(out.lease), y, c, ctx);
+        }
+    }
+    template <std::size_t I>
+    ConstStreams<layer_type<I>::in_main, layer_type<I>::in_sub, T> kept_input(ConstStreams<M, S, T> x, Cache& c) const {
+        if constexpr (I == 0) return x;
+        else if constexpr (keeps_activation<I - 1>) return act_streams<I - 1>::split(std::get<I - 1>(c.acts).view());
+        else return {};
+    }
+    template <std::size_t I>
+    void backward_from(ConstStreams<M, S, T> x, ConstStreams<out_main, out_sub, T> y, act_streams<I> dy, Lease held, Streams<M, S, T> dx,
+                       Cache& c, Context<T>& ctx, GradMode mode) {
+        using L = layer_type<I>;
+        ConstStreams<L::out_main, L::out_sub, T> yI;
+        if constexpr (I == N - 1) yI = y;
+        else if constexpr (keeps_activation<I>) yI = act_streams<I>::split(std::get<I>(c.acts).view());
+        const auto xI = kept_input<I>(x, c);
+        if constexpr (I == 0) {
+            std::get<0>(layers_).backward(xI, yI, dy, dx, std::get<0>(c.children), ctx, mode);
+        } else {
+            constexpr std::size_t GM = L::in_main, GS = L::in_sub;
+            auto g = ctx.template map<GM + GS>(extent_after<I>(x.extent()));
+            const auto gs = Streams<GM, GS, T>::split(g.view);
+            std::get<I>(layers_).backward(xI, yI, dy, gs, std::get<I>(c.children), ctx, GradMode::overwrite);
+            held.reset();
+            backward_from<I - 1>(x, y, gs, std::move(g.lease), dx, c, ctx, mode);
+        }
+    }
+    template <std::size_t I, class F>
+    void each_param(F& f, std::size_t first) {
+        if constexpr (I < N) {
+            std::get<I>(layers_).for_each_parameter(f, first);
+            each_param<I + 1>(f, first + layer_type<I>::injections);
+        }
+    }
+
+    layers_type layers_;
+};
+
+/// Stream layers in order, as one stream layer.
+template <class... Ls>
+struct Chain {
+    template <std::size_t M, std::size_t S, class T>
+    using bind = ChainOf<M, S, T, Ls...>;
+};
+
+}  // namespace nn
+PRODEB_END_NAMESPACE
