@@ -74,7 +74,7 @@ class ProDebNet(torch.nn.Module):
     def up(self, name, x):
         return torch.relu(Fn.conv_transpose2d(x, self.p[name + ".weight"], self.p[name + ".bias"], stride=2))
 
-    def forward(self, t, r):
+    def forward(self, t, r, with_t_hat=False):
         c, pool = torch.cat, lambda x: Fn.max_pool2d(x, 2)
         s1 = self.conv("s1", t); s2 = self.conv("s2", s1)
         s3 = self.conv("s3", pool(s2)); s4 = self.conv("s4", s3)
@@ -86,7 +86,10 @@ class ProDebNet(torch.nn.Module):
         m5 = self.conv("m5", c([pool(m4), pool(s4)], 1)); m6 = self.conv("m6", c([m5, s5], 1))
         m7 = self.up("m7", c([m6, s6], 1)); m8 = self.conv("m8", c([m7, m4, s7, s4], 1)); m9 = self.conv("m9", c([m8, s8], 1))
         m10 = self.up("m10", c([m9, s9], 1)); m11 = self.conv("m11", c([m10, m2, s10, s2], 1)); m12 = self.conv("m12", c([m11, s11], 1))
-        return self.conv("p_head", c([m12, s12], 1), act=False)
+        p = self.conv("p_head", c([m12, s12], 1), act=False)
+        if with_t_hat:
+            return p, self.conv("t_head", s12, act=False)
+        return p
 
 
 def main():

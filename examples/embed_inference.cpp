@@ -1,61 +1,81 @@
-// Embedding prodeb in an application: the single header only, the model loaded from memory.
+// Embedding prodeb's inference in an application: the inference single header only
+// (single_include/prodeb/prodeb_inference.hpp: no trainer, optimiser, evaluation or file
+// codecs), a model of any width loaded from memory, one model shared by two threads.
 //
 // The model bytes are linked into the program (here: the shipped default model, embedded at
 // build time by scripts/embed_model.py); an application can equally map or download them.
-// Without a shipped model the example serialises a freshly initialised network to memory,
-// so the load-from-memory path runs either way.
-#include <prodeb/prodeb.hpp>  // single_include/prodeb/prodeb.hpp: nothing else is needed
+// The width is read from the file: no switch over widths is needed.
+#include <prodeb/prodeb_inference.hpp>
 
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <span>
-#include <vector>
+#include <thread>
 
 extern const unsigned char prodeb_default_model[];
 extern const std::size_t prodeb_default_model_size;
 
+namespace {
+/// A stand-in for the camera: the target seen through a 5x5 box blur and 0.8 attenuation.
+prodeb::Image observe(const prodeb::Image& t) {
+    prodeb::Image r(t.extent());
+    const long h = long(t.height()), w = long(t.width());
+    for (long y = 0; y < h; ++y)
+        for (long x = 0; x < w; ++x) {
+            float s = 0;
+            int n = 0;
+            for (long dy = -2; dy <= 2; ++dy)
+                for (long dx = -2; dx <= 2; ++dx)
+                    if (y + dy >= 0 && y + dy < h && x + dx >= 0 && x + dx < w) {
+                        s += t(std::size_t(y + dy), std::size_t(x + dx));
+                        ++n;
+                    }
+            r(std::size_t(y), std::size_t(x)) = 0.8f * s / float(n);
+        }
+    return r;
+}
+}  // namespace
+
 int main() {
     using namespace prodeb;
-    std::vector<unsigned char> fallback;
-    std::span<const unsigned char> bytes(prodeb_default_model, prodeb_default_model_size);
-    if (bytes.empty()) {
-        prodebnet::ProDebNet<8> fresh;
-        nn::he_initialise(fresh, 1);
-        fallback = prodebnet::model_bytes(fresh);
-        bytes = fallback;
-        std::printf("no shipped model in this build: using a freshly initialised C=8 network\n");
-    }
-    const std::size_t width = prodebnet::model_width(bytes, "embedded");
-    std::printf("model: ProDebNet width %zu, %zu bytes (test vector checked on load)\n", width, bytes.size());
-
-    // A synthetic target T and its observed projection R = F(T): a tilted screen.
-    const std::size_t h = 200, w = 300;
-    Image target(h, w), depth(h, w);
-    for (std::size_t y = 0; y < h; ++y)
-        for (std::size_t x = 0; x < w; ++x) {
-            target(y, x) = 0.5f + 0.4f * float(std::sin(0.15 * double(x)) * std::cos(0.11 * double(y)));
-            depth(y, x) = 255.0f * float(x) / float(w - 1);
-        }
-    const ForwardModel F = forward_model_from_depth(depth, median(depth));
-    const Image observed = F.apply(target);
-
-    auto run = [&](auto net) {
-        prodebnet::load_model(net, bytes, "embedded");
-        const auto t0 = std::chrono::steady_clock::now();
-        const Image p = prodebnet::compensate(net, target, observed);
-        const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-        Image scaled(target.extent());
-        for (std::size_t i = 0; i < scaled.size(); ++i) scaled[i] = target[i] / (1.15f * 1.15f);
-        std::printf("compensated %zux%zu in %.1f ms: SSIM(F(P), T') = %.4f, uncompensated %.4f\n", w, h, ms, ssim(F.apply(p), scaled),
-                    ssim(F.apply(scaled), scaled));
+    if (prodeb_default_model_size == 0) {
+        std::printf("this build has no shipped model (models/prodebnet_default.pdnm was missing)\n");
         return 0;
-    };
-    switch (width) {
-        case 8: return run(prodebnet::ProDebNet<8>{});
-        case 16: return run(prodebnet::ProDebNet<16>{});
-        case 32: return run(prodebnet::ProDebNet<32>{});
-        case 64: return run(prodebnet::ProDebNet<64>{});
-        default: std::printf("unsupported width %zu\n", width); return 1;
     }
+    // Checks the file and its test vector, packs the weights once; immutable from here on.
+    const prodebnet::Model model = prodebnet::Model::load(std::span(prodeb_default_model, prodeb_default_model_size), "embedded");
+    std::printf("model: ProDebNet width %zu, %zu bytes (test vector checked on load)\n", model.width(), prodeb_default_model_size);
+
+    const std::size_t h = 200, w = 300;
+    Image target(h, w);
+    for (std::size_t y = 0; y < h; ++y)
+        for (std::size_t x = 0; x < w; ++x) target(y, x) = 0.5f + 0.4f * float(std::sin(0.15 * double(x)) * std::cos(0.11 * double(y)));
+    const Image observed = observe(target);
+
+    // One context per thread: it keeps the feature maps, so repeated calls allocate nothing.
+    prodebnet::Model::Context ctx;
+    Image p = model.compensate(target, observed, ctx);  // first call at this size allocates
+    const auto t0 = std::chrono::steady_clock::now();
+    p = model.compensate(target, observed, ctx);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    float lo = 1, hi = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        lo = std::min(lo, p[i]);
+        hi = std::max(hi, p[i]);
+    }
+    std::printf("compensated %zux%zu in %.1f ms: P in [%.3f, %.3f]\n", w, h, ms, lo, hi);
+
+    // The same model from a second thread at the same time gives the same P.
+    Image q;
+    std::thread other([&] {
+        prodebnet::Model::Context own;
+        q = model.compensate(target, observed, own);
+    });
+    const Image p2 = model.compensate(target, observed, ctx);
+    other.join();
+    bool same = true;
+    for (std::size_t i = 0; i < p.size(); ++i) same = same && p[i] == q[i] && p[i] == p2[i];
+    std::printf("two threads on one model: %s\n", same ? "identical results" : "DIFFERENT results");
+    return same ? 0 : 1;
 }

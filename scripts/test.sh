@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # The whole test suite: installs what is missing, checks the single header is fresh, then
-# builds and runs every test in four configurations (warnings are errors in all of them):
+# builds and runs every test in five configurations (warnings are errors in all of them):
 #   gcc   Release -march=native            (AVX-512 here)
 #   clang Release -march=x86-64            (SSE2)
 #   gcc   ASan+UBSan -march=native
+#   clang ThreadSanitizer -march=native    the concurrency tests (one model, many threads)
 #   gcc   scalar fallback (PRODEB_FORCE_SCALAR), core suites
 # `scripts/test.sh quick` runs only the first.
 set -euo pipefail
@@ -34,7 +35,11 @@ run_config build-test-clang-x86-64 'prodeb_tests prodeb_cli' '^unit$' -DCMAKE_BU
 # AddressSanitizer + UBSan on the unit tests (AVX-512 kernels).
 run_config build-test-asan prodeb_tests '^unit$' -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=g++ -DPRODEB_MARCH=native \
   -DPRODEB_SANITIZE=ON -DPRODEB_BUILD_BENCHMARKS=OFF -DPRODEB_BUILD_EXAMPLES=OFF -DPRODEB_BUILD_TOOLS=OFF
+# ThreadSanitizer (clang) on the tests that share one model between threads.
+run_config build-test-tsan prodeb_tests_concurrency '^unit_concurrency$' -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
+  -DPRODEB_MARCH=native -DPRODEB_SANITIZE_THREAD=ON -DPRODEB_BUILD_EXTRA_TESTS=ON -DPRODEB_BUILD_BENCHMARKS=OFF -DPRODEB_BUILD_EXAMPLES=OFF \
+  -DPRODEB_BUILD_TOOLS=OFF
 # The scalar fallback (no xsimd) on the core suites.
 run_config build-test-scalar prodeb_tests_core '^unit_core$' -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=g++ -DPRODEB_MARCH=x86-64 \
-  -DPRODEB_FORCE_SCALAR=ON -DPRODEB_BUILD_BENCHMARKS=OFF -DPRODEB_BUILD_EXAMPLES=OFF -DPRODEB_BUILD_TOOLS=OFF
+  -DPRODEB_FORCE_SCALAR=ON -DPRODEB_BUILD_EXTRA_TESTS=ON -DPRODEB_BUILD_BENCHMARKS=OFF -DPRODEB_BUILD_EXAMPLES=OFF -DPRODEB_BUILD_TOOLS=OFF
 echo "all test configurations passed" >&2

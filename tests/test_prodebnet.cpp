@@ -1,11 +1,15 @@
-// ProDebNet: the network of DESIGN §2 as a type, and its loss through the forward model.
+// ProDebNet: the network of docs/design.md §2 as a type, its loss through the forward model, model
+// files, the PyTorch golden output and concurrent use of one model.
 #include <doctest/doctest.h>
 #include "prodeb/prodeb.hpp"
 #include "prodeb/prodebnet/loss.hpp"
 #include "prodeb/prodebnet/network.hpp"
 
 #include <cmath>
+#include <fstream>
 #include <random>
+#include <sstream>
+#include <thread>
 
 using namespace prodeb;
 using namespace prodeb::prodebnet;
@@ -56,21 +60,37 @@ BasicImage<T> image_from(const Tensor<1, T>& t) { return from_tensor(t.cview());
 template <std::size_t C>
 void runs_at_width() {
     ProDebNet<C> net;
-    std::size_t n = 0;
-    net.for_each_parameter([&](nn::ParameterRef<float> p) { n += p.values.size(); });
     ProDebNetTraining<C> train;
-    std::size_t nt = 0;
-    train.for_each_parameter([&](nn::ParameterRef<float> p) { nt += p.values.size(); });
+    const std::size_t n = nn::parameter_count(net), nt = nn::parameter_count(train);
     CHECK(nt == n + C * 9 + 1);  // the training type adds only the T-hat head
+    static_assert(width_of<ProDebNet<C>> == C && width_of<ProDebNetTraining<C>> == C);
+    static_assert(ProDebNet<C>::in_channels == 2 && ProDebNet<C>::out_channels == 1 && ProDebNetTraining<C>::out_channels == 2);
     nn::he_initialise(net, 1);
-    Tensor<1> t(16, 20), r(16, 20), p(16, 20);
-    t.fill(0.5f);
-    r.fill(0.3f);
-    net.forward(t.cview(), r.cview(), p.view());
+    Tensor<2> x(16, 20);
+    Tensor<1> p(16, 20);
+    x.fill(0.5f);
+    nn::Context<float> ctx;
+    net.forward(x.cview(), p.view(), ctx);
     check_finite(p.cview(), "P");
     for (std::size_t y = 0; y < 16; ++y)
-        for (std::size_t x = 0; x < 20; ++x) CHECK((p(0, y, x) > 0.0f && p(0, y, x) < 1.0f));
+        for (std::size_t xx = 0; xx < 20; ++xx) CHECK((p(0, y, xx) > 0.0f && p(0, y, xx) < 1.0f));
 }
+
+/// A training forward + the loss through F, as one function of the parameters.
+struct EndToEnd {
+    ProDebNetTraining<8, double>& net;
+    const ExactForwardD& F;
+    const BasicImage<double>& target;
+    const Tensor<2, double>& x;
+    LossOptions opt;
+    typename ProDebNetTraining<8, double>::Cache cache{};
+    nn::Context<double> ctx;
+    Tensor<2, double> y{x.extent()};
+    LossValue<double> run() {
+        net.forward_train(x.cview(), y.view(), cache, ctx);
+        return loss_and_gradient(F, from_tensor(y.cview(), 0), from_tensor(y.cview(), 1), target, opt);
+    }
+};
 }  // namespace
 
 TEST_CASE("ProDebNet instantiates at widths 8, 16, 32, 64") {
@@ -79,13 +99,28 @@ TEST_CASE("ProDebNet instantiates at widths 8, 16, 32, 64") {
     runs_at_width<32>();
     runs_at_width<64>();
     ProDebNet<8> net;
-    Tensor<1> t(10, 12), r(10, 12), p(10, 12);
-    CHECK_THROWS_WITH_AS(net.forward(t.cview(), r.cview(), p.view()), doctest::Contains("multiples of 4"), std::invalid_argument);
+    Tensor<2> x(10, 12);
+    Tensor<1> p(10, 12);
+    nn::Context<float> ctx;
+    CHECK_THROWS_WITH_AS(net.forward(x.cview(), p.view(), ctx), doctest::Contains("multiples of 4"), std::invalid_argument);
 }
 
-TEST_CASE("ProDebNet loss gradient matches finite differences end to end (double, through F)") {
+TEST_CASE("parameter names follow the type: m1..m12, s1..s12, p_head, t_head") {
+    ProDebNetTraining<4> net;
+    std::vector<std::string> names;
+    net.for_each_parameter([&](nn::ParameterRef<float> p) { names.push_back(p.name); });
+    REQUIRE(names.size() == 2 * 26);
+    for (std::size_t k = 1; k <= 12; ++k) {
+        CHECK(names[4 * (k - 1) + 0] == "m" + std::to_string(k) + ".weight");
+        CHECK(names[4 * (k - 1) + 2] == "s" + std::to_string(k) + ".weight");
+    }
+    CHECK(names[48] == "p_head.weight");
+    CHECK(names[50] == "t_head.weight");
+}
+
+TEST_CASE("ProDebNetTraining<8>: loss gradient matches finite differences end to end (double, through F)") {
     const std::size_t n = 12;
-    ProDebNetTraining<2, double> net;
+    ProDebNetTraining<8, double> net;
     nn::he_initialise(net, 3);
     net.for_each_parameter([&](nn::ParameterRef<double> p) {
         if (p.is_bias)
@@ -102,20 +137,21 @@ TEST_CASE("ProDebNet loss gradient matches finite differences end to end (double
     }
     BasicImage<double> observed;
     F.apply(target, observed);
-    Tensor<1, double> tt = to_tensor(target), rt = to_tensor(observed), ph(n, n), th(n, n);
+    const Tensor<2, double> x = network_input(target, observed);
 
     for (auto la : {ReconstructionLoss::ssim, ReconstructionLoss::l1, ReconstructionLoss::l1_ssim}) {
         CAPTURE(to_string(la));
-        LossOptions opt;
-        opt.reconstruction = la;
-        auto loss_at = [&] {
-            net.forward(tt.cview(), rt.cview(), ph.view(), th.view());
-            return loss_and_gradient(F, image_from(ph), image_from(th), target, opt);
-        };
-        auto lv = loss_at();
+        EndToEnd e{net, F, target, x, {}};
+        e.opt.reconstruction = la;
+        auto lv = e.run();
         net.zero_grad();
-        Tensor<1, double> dp = to_tensor(lv.d_p_hat), dt = to_tensor(lv.d_t_hat);
-        net.backward(ph.cview(), dp.cview(), th.cview(), dt.cview());
+        Tensor<2, double> dy(x.extent());
+        for (std::size_t r = 0; r < n; ++r)
+            for (std::size_t q = 0; q < n; ++q) {
+                dy(0, r, q) = lv.d_p_hat(r, q);
+                dy(1, r, q) = lv.d_t_hat(r, q);
+            }
+        net.backward(x.cview(), e.y.cview(), dy.view(), {}, e.cache, e.ctx, nn::GradMode::overwrite);
         double worst = 0;
         std::size_t checked = 0;
         std::mt19937_64 pick(11);
@@ -124,9 +160,9 @@ TEST_CASE("ProDebNet loss gradient matches finite differences end to end (double
                 const std::size_t i = pick() % p.values.size();
                 const double saved = p.values[i], h = 1e-6;
                 p.values[i] = saved + h;
-                const double lp = loss_at().total;
+                const double lp = e.run().total;
                 p.values[i] = saved - h;
-                const double lm = loss_at().total;
+                const double lm = e.run().total;
                 p.values[i] = saved;
                 const double num = (lp - lm) / (2 * h), ana = p.grads[i];
                 const double err = std::abs(num - ana) / std::max(std::abs(num) + std::abs(ana), 1e-7);
@@ -140,7 +176,98 @@ TEST_CASE("ProDebNet loss gradient matches finite differences end to end (double
     }
 }
 
+TEST_CASE("the network is a Layer: check_gradients runs on ProDebNetTraining (inputs and parameters)") {
+    ProDebNetTraining<2, double> net;
+    nn::he_initialise(net, 7);
+    // Non-zero biases keep ReLUs off their kink where an input region is dead (finite
+    // differences would see half a slope there).
+    net.for_each_parameter([](nn::ParameterRef<double> p) {
+        if (p.is_bias)
+            for (std::size_t i = 0; i < p.values.size(); ++i) p.values[i] = 0.05 + 0.02 * double(i % 3);
+    });
+    Tensor<2, double> x(8, 12);
+    std::mt19937_64 g(9);
+    std::uniform_real_distribution<double> u(0, 1);
+    for (std::size_t c = 0; c < 2; ++c)
+        for (std::size_t r = 0; r < 8; ++r)
+            for (std::size_t q = 0; q < 12; ++q) x(c, r, q) = u(g);
+    const auto res = nn::check_gradients(net, x);
+    INFO(res.worst);
+    CHECK(res.inputs_checked > 0);
+    CHECK(res.parameters_checked > 0);
+    CHECK(res.max_error() < 1e-3);
+}
+
+namespace {
+/// The closed-form weights of scripts/make_prodebnet_golden.py.
+template <class Net>
+void golden_weights(Net& net) {
+    net.for_each_parameter([&](nn::ParameterRef<float> p) {
+        std::size_t seed = 0;
+        for (std::size_t j = 0; j < p.name.size(); ++j) seed += (j + 1) * static_cast<unsigned char>(p.name[j]);
+        for (std::size_t i = 0; i < p.values.size(); ++i) {
+            const double v = p.is_bias ? 0.1 * std::sin(1.37 * double(i) + 0.017 * double(seed))
+                                       : 2.0 / std::sqrt(double(p.fan_in)) * std::sin(0.7071 * double(i) + 0.013 * double(seed));
+            p.values[i] = static_cast<float>(v);
+        }
+    });
+    net.prepare();
+}
+std::vector<std::vector<float>> read_golden(const std::string& path) {
+    std::ifstream f(path);
+    REQUIRE(f.good());
+    std::string line;
+    std::vector<std::vector<float>> out;
+    while (std::getline(f, line)) {
+        if (line.empty() || line[0] == '#') continue;
+        std::istringstream is(line);
+        std::vector<float> v;
+        for (float x; is >> x;) v.push_back(x);
+        out.push_back(v);
+    }
+    return out;
+}
+}  // namespace
+
+TEST_CASE("the topology matches the PyTorch definition (golden P-hat and T-hat at C=8, 32x32)") {
+    const auto golden = read_golden(std::string(PRODEB_TEST_DATA_DIR) + "/prodebnet_golden_c8.txt");
+    REQUIRE(golden.size() == 2);
+    REQUIRE(golden[0].size() == 32 * 32);
+    REQUIRE(golden[1].size() == 32 * 32);
+    ProDebNetTraining<8> net;
+    golden_weights(net);
+    Tensor<2> x(32, 32);
+    for (std::size_t r = 0; r < 32; ++r)
+        for (std::size_t q = 0; q < 32; ++q) {
+            const double t = 0.5 + 0.4 * std::sin(0.31 * double(q) + 0.17 * double(r));
+            x(1, r, q) = static_cast<float>(t);
+            x(0, r, q) = static_cast<float>(0.75 * t + 0.1 * std::cos(0.23 * double(q) - 0.41 * double(r)));
+        }
+    Tensor<2> y(32, 32);
+    nn::Context<float> ctx;
+    net.forward(x.cview(), y.view(), ctx);
+    double err_p = 0, err_t = 0, mean = 0, var = 0;
+    for (std::size_t r = 0; r < 32; ++r)
+        for (std::size_t q = 0; q < 32; ++q) {
+            err_p = std::max(err_p, double(std::abs(y(0, r, q) - golden[0][r * 32 + q])));
+            err_t = std::max(err_t, double(std::abs(y(1, r, q) - golden[1][r * 32 + q])));
+            mean += golden[0][r * 32 + q] / 1024.0;
+        }
+    for (float v : golden[0]) var += (v - mean) * (v - mean) / 1024.0;
+    INFO("max |P - golden| " << err_p << ", max |T-hat - golden| " << err_t);
+    CHECK(std::sqrt(var) > 0.01);  // the golden output is not saturated: a wrong slice would show
+    CHECK(err_p < 1e-4);
+    CHECK(err_t < 1e-4);
+    // The deployment network computes the same P-hat.
+    ProDebNet<8> deploy;
+    copy_parameters_by_name(deploy, net);
+    Tensor<1> p(32, 32);
+    deploy.forward(x.cview(), p.view(), ctx);
+    CHECK(max_abs_diff(p.cview(), y.cview().channels_view<0, 1>()) == 0.0);
+}
+
 #include "prodeb/prodebnet/compensate.hpp"
+#include "prodeb/prodebnet/model.hpp"
 #include "prodeb/prodebnet/model_file.hpp"
 
 TEST_CASE("model files round-trip and report every kind of damage") {
@@ -154,12 +281,13 @@ TEST_CASE("model files round-trip and report every kind of damage") {
     train.for_each_parameter([&](nn::ParameterRef<float> p) { if (p.name.rfind("t_head", 0) != 0) a.insert(a.end(), p.values.begin(), p.values.end()); });
     net.for_each_parameter([&](nn::ParameterRef<float> p) { b.insert(b.end(), p.values.begin(), p.values.end()); });
     CHECK(a == b);
+    net.prepare();
     // Compensation with the loaded model equals the original network's.
     Image t(13, 9), r(13, 9);
     for (std::size_t i = 0; i < t.size(); ++i) { t[i] = float(i % 7) / 7.0f; r[i] = 0.7f * t[i]; }
-    const Image p1 = compensate(train, t, r), p2 = compensate(net, t, r);
+    const Image p1 = compensate(train, t, r), p2 = compensate(net, t, r), p3 = Model::load(bytes).compensate(t, r);
     CHECK(p1.extent() == t.extent());
-    for (std::size_t i = 0; i < p1.size(); ++i) CHECK(p1[i] == p2[i]);
+    for (std::size_t i = 0; i < p1.size(); ++i) CHECK((p1[i] == p2[i] && p1[i] == p3[i]));
 
     SUBCASE("truncation") {
         for (std::size_t cut : {std::size_t(0), std::size_t(5), std::size_t(20), bytes.size() / 2, bytes.size() - 1}) {
@@ -191,7 +319,84 @@ TEST_CASE("model files round-trip and report every kind of damage") {
         auto m = bytes;
         m[0] = 'X';
         CHECK_THROWS_WITH_AS(load_model(net, m), doctest::Contains("bad magic"), std::runtime_error);
+        CHECK_THROWS_WITH_AS(Model::load(m), doctest::Contains("bad magic"), std::runtime_error);
     }
+}
+
+TEST_CASE("the shipped model (format version 1) still loads and passes its test vector; re-saved as version 2 it gives the same P") {
+    const std::string path = std::string(PRODEB_SOURCE_DIR) + "/models/prodebnet_default.pdnm";
+    const auto bytes = read_model_file(path);
+    const ModelFileContents contents = parse_model(bytes, path);
+    CHECK(contents.version == 1);
+    const Model model = Model::load(bytes, path);  // throws on a test-vector mismatch
+    CHECK(model.width() == 16);
+    ProDebNet<16> net;
+    load_model(net, bytes, path);
+    const auto v2 = model_bytes(net);
+    CHECK(parse_model(v2).version == model_version);
+    const Model again = Model::load(v2);
+    Image t(37, 41), r(37, 41);
+    for (std::size_t i = 0; i < t.size(); ++i) {
+        t[i] = 0.5f + 0.4f * float(std::sin(0.1 * double(i)));
+        r[i] = 0.7f * t[i];
+    }
+    const Image a = model.compensate(t, r), b = again.compensate(t, r);
+    for (std::size_t i = 0; i < a.size(); ++i) CHECK(a[i] == b[i]);
+}
+
+TEST_CASE("one model serves 4 threads x 25 calls on different inputs and sizes, bit-identical to sequential calls") {
+    ProDebNet<8> fresh;
+    nn::he_initialise(fresh, 17);
+    const Model model = Model::from_network(fresh);
+    struct Job {
+        Image t, r, expected;
+    };
+    std::vector<Job> jobs(100);
+    std::mt19937 g(3);
+    std::uniform_int_distribution<int> size(4, 44);
+    std::uniform_real_distribution<float> u(0, 1);
+    Model::Context seq;
+    for (auto& j : jobs) {
+        const auto h = std::size_t(size(g)), w = std::size_t(size(g));
+        j.t = Image(h, w);
+        j.r = Image(h, w);
+        for (std::size_t i = 0; i < j.t.size(); ++i) {
+            j.t[i] = u(g);
+            j.r[i] = 0.8f * j.t[i] + 0.1f * u(g);
+        }
+        j.expected = model.compensate(j.t, j.r, seq);
+    }
+    std::vector<std::vector<Image>> got(4);
+    std::vector<std::thread> threads;
+    for (std::size_t k = 0; k < 4; ++k)
+        threads.emplace_back([&, k] {
+            Model::Context ctx;  // one per thread, reused across its calls
+            for (std::size_t c = 0; c < 25; ++c) got[k].push_back(model.compensate(jobs[k * 25 + c].t, jobs[k * 25 + c].r, ctx));
+        });
+    for (auto& t : threads) t.join();
+    std::size_t identical = 0;
+    for (std::size_t k = 0; k < 4; ++k)
+        for (std::size_t c = 0; c < 25; ++c) {
+            const Image& e = jobs[k * 25 + c].expected;
+            const Image& a = got[k][c];
+            bool same = a.extent() == e.extent();
+            for (std::size_t i = 0; same && i < e.size(); ++i) same = a[i] == e[i];
+            identical += same ? 1 : 0;
+        }
+    CHECK(identical == 100);
+}
+
+TEST_CASE("a reused context allocates nothing after the first call at a size") {
+    ProDebNet<8> net;
+    nn::he_initialise(net, 2);
+    Image t(64, 48, 0.5f), r(64, 48, 0.4f);
+    nn::Context<float> ctx;
+    (void)compensate(net, t, r, ctx);
+    const std::size_t held = ctx.held_elements();
+    const std::size_t before = memory::current_bytes();
+    (void)compensate(net, t, r, ctx);
+    CHECK(ctx.held_elements() == held);
+    CHECK(memory::current_bytes() == before);
 }
 
 TEST_CASE("compensate validates its inputs") {

@@ -13,14 +13,14 @@ int run(const std::vector<std::string>& argv) {
     prodeb_cli::Args args(argv, {"target", "observed", "model", "out", "threads"}, {});
     const std::string target_path = args.required("target"), observed_path = args.required("observed"), out = args.required("out");
     prodeb::set_num_threads(static_cast<std::size_t>(args.integer("threads", 0, 0, 1024)));
-    const auto model = prodeb_cli::model_bytes_from(args.get("model"));
+    const prodeb::prodebnet::Model model = prodeb_cli::load_model(prodeb_cli::model_bytes_from(args.get("model")));
     const prodeb::Image target = prodeb::read_image(target_path);
     const prodeb::Image observed = prodeb::read_image(observed_path);
     if (target.extent() != observed.extent())
         throw std::runtime_error("target " + target_path + " is " + prodeb::to_string(target.extent()) + " but observed " + observed_path +
                                  " is " + prodeb::to_string(observed.extent()));
     const auto t0 = std::chrono::steady_clock::now();
-    const prodeb::Image p = prodeb_cli::run_prodebnet(model, target, observed);
+    const prodeb::Image p = model.compensate(target, observed);
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     prodeb::write_image(out, p);
     std::cerr << "prodeb compensate: " << prodeb::to_string(p.extent()) << " in " << ms << " ms -> " << out << "\n";

@@ -148,12 +148,11 @@ int run_demo(const std::vector<std::string>& argv) {
     };
     if (model) {
         const Image observed = F.apply(target);  // R = F(T), the projection of the unscaled target
-        const std::size_t width = prodeb::prodebnet::model_width(model->bytes, model->source);
-        prodeb_cli::with_width(width, [&](auto c) {  // loaded before the clock starts: only P = ProDebNet(T, R) is timed
-            prodeb::prodebnet::ProDebNet<decltype(c)::value> net;
-            prodeb::prodebnet::load_model(net, model->bytes, model->source);
-            run("prodebnet-C" + std::to_string(width), "prodebnet", [&] { return prodeb::prodebnet::compensate(net, target, observed); });
-        });
+        // Loaded before the clock starts: only P = ProDebNet(T, R) is timed.
+        const prodeb::prodebnet::Model net = prodeb_cli::load_model(*model);
+        const std::size_t width = net.width();
+        prodeb::prodebnet::Model::Context ctx;
+        run("prodebnet-C" + std::to_string(width), "prodebnet", [&] { return net.compensate(target, observed, ctx); });
     } else {
         std::fprintf(stderr, "prodeb demo: note: no ProDebNet model is available (this build has no built-in model; pass --model FILE): skipping it\n");
     }

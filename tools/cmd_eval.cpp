@@ -110,17 +110,17 @@ void check_output_folder(const std::string& path, const char* option) {
         throw std::runtime_error("prodeb: the folder of --" + std::string(option) + " '" + path + "' does not exist");
 }
 
-// A loaded model as an evaluation method: the network is built and loaded once.
+// A loaded model as an evaluation method: the network is loaded once; the evaluation calls it
+// from one thread at a time, so one context serves every call.
 ev::NetworkModel load_network(const prodeb_cli::ModelBytes& m, const std::string& label) {
-    const std::size_t width = prodeb::prodebnet::model_width(m.bytes, m.source);
+    const auto model = std::make_shared<prodeb::prodebnet::Model>(prodeb_cli::load_model(m));
+    const std::size_t width = model->width();
     ev::NetworkModel nm;
     nm.width = width;
     nm.name = "prodebnet-C" + std::to_string(width) + " (" + label + ")";
-    nm.run = prodeb_cli::with_width(width, [&](auto c) -> std::function<Image(const Image&, const Image&)> {
-        auto net = std::make_shared<prodeb::prodebnet::ProDebNet<decltype(c)::value>>();
-        prodeb::prodebnet::load_model(*net, m.bytes, m.source);
-        return [net](const Image& t, const Image& r) { return prodeb::prodebnet::compensate(*net, t, r); };
-    });
+    nm.run = [model, ctx = std::make_shared<prodeb::prodebnet::Model::Context>()](const Image& t, const Image& r) {
+        return model->compensate(t, r, *ctx);
+    };
     return nm;
 }
 

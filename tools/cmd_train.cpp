@@ -150,12 +150,12 @@ int run(const std::vector<std::string>& argv) {
     set_num_threads(static_cast<std::size_t>(args.integer("threads", 0, 0, 1024)));
     const auto width = static_cast<std::size_t>(args.integer("width", 16, 1, 1024));
     bool known = false;
-    for (std::size_t w : prodeb_cli::supported_widths()) known = known || w == width;
+    for (std::size_t w : prodeb::prodebnet::supported_widths) known = known || w == width;
     if (!known) throw prodeb_cli::UsageError("--width must be one of 8, 16, 32, 64");
     (void)args.required("images");
     (void)args.required("depths");
     (void)args.required("out");
-    return prodeb_cli::with_width(width, [&](auto c) { return train<decltype(c)::value>(args); });
+    return prodeb::prodebnet::with_width(width, [&](auto c) { return train<decltype(c)::value>(args); });
 }
 
 const prodeb_cli::Registrar reg(

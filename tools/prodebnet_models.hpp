@@ -1,9 +1,8 @@
-// prodeb CLI — ProDebNet models: the embedded default, files, and the runtime width dispatch.
+// prodeb CLI — ProDebNet models: the embedded default or a file, loaded as a prodebnet::Model.
 #pragma once
 
 #include <prodeb/prodeb.hpp>
-#include <prodeb/prodebnet/compensate.hpp>
-#include <prodeb/prodebnet/model_file.hpp>
+#include <prodeb/prodebnet/model.hpp>
 
 #include <cstddef>
 #include <optional>
@@ -16,24 +15,6 @@ extern const unsigned char prodeb_default_model[];
 extern const std::size_t prodeb_default_model_size;
 
 namespace prodeb_cli {
-
-/// Widths this build instantiates (DESIGN §2: 8, 16, 32, 64).
-inline const std::vector<std::size_t>& supported_widths() {
-    static const std::vector<std::size_t> w{8, 16, 32, 64};
-    return w;
-}
-
-/// Calls f(std::integral_constant<std::size_t, C>{}) for the runtime width c.
-template <class F>
-decltype(auto) with_width(std::size_t c, F&& f) {
-    switch (c) {
-        case 8: return f(std::integral_constant<std::size_t, 8>{});
-        case 16: return f(std::integral_constant<std::size_t, 16>{});
-        case 32: return f(std::integral_constant<std::size_t, 32>{});
-        case 64: return f(std::integral_constant<std::size_t, 64>{});
-        default: throw std::invalid_argument("ProDebNet width " + std::to_string(c) + " is not built in (8, 16, 32, 64)");
-    }
-}
 
 struct ModelBytes {
     std::vector<unsigned char> owned;
@@ -57,14 +38,7 @@ inline ModelBytes model_bytes_from(const std::optional<std::string>& path) {
     return m;
 }
 
-/// P = ProDebNet(T, R) with the given model bytes (width read from the header).
-inline prodeb::Image run_prodebnet(const ModelBytes& m, const prodeb::Image& target, const prodeb::Image& observed) {
-    const std::size_t width = prodeb::prodebnet::model_width(m.bytes, m.source);
-    return with_width(width, [&](auto c) {
-        prodeb::prodebnet::ProDebNet<decltype(c)::value> net;
-        prodeb::prodebnet::load_model(net, m.bytes, m.source);
-        return prodeb::prodebnet::compensate(net, target, observed);
-    });
-}
+/// The loaded (and checked) model; its width is read from the file.
+inline prodeb::prodebnet::Model load_model(const ModelBytes& m) { return prodeb::prodebnet::Model::load(m.bytes, m.source); }
 
 }  // namespace prodeb_cli

@@ -41,7 +41,7 @@ inline std::size_t peak_bytes() { return detail::peak_counter().load(); }
 inline void reset_peak() { detail::peak_counter().store(detail::current_counter().load()); }
 }  // namespace memory
 
-/// Owning, move-only, 64-byte aligned array of trivially copyable T, zero-initialised.
+/// Owning, 64-byte aligned array of trivially copyable T, zero-initialised (copies are deep).
 template <class T>
 class AlignedBuffer {
 public:

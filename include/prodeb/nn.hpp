@@ -19,3 +19,4 @@
 #include "prodeb/nn/gradient_check.hpp"
 #include "prodeb/nn/run_padded.hpp"
 #include "prodeb/nn/serialize.hpp"
+#include "prodeb/nn/two_stream.hpp"

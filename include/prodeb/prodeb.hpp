@@ -51,4 +51,5 @@
 #include "prodeb/prodebnet/loss.hpp"
 #include "prodeb/prodebnet/model_file.hpp"
 #include "prodeb/prodebnet/compensate.hpp"
+#include "prodeb/prodebnet/model.hpp"
 #include "prodeb/prodebnet/trainer.hpp"

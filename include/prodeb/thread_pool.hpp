@@ -2,6 +2,9 @@
 //
 // parallel_for splits [0, n) into contiguous chunks, one per thread. Kernels make every output
 // element's value independent of the split, so results are identical for any thread count.
+// Several application threads may call parallel_for at once (one loaded model serving many
+// threads): one job at a time runs on the pool, a call that finds it busy runs its loop on
+// its own thread instead of waiting.
 #pragma once
 
 #include "prodeb/config.hpp"
@@ -45,6 +48,8 @@ public:
         if (n == 0) return;
         const std::size_t parts = std::min(threads_, n);
         if (parts <= 1 || inside_pool()) { body(std::size_t(0), n); return; }
+        std::unique_lock<std::mutex> busy(busy_m_, std::try_to_lock);
+        if (!busy.owns_lock()) { body(std::size_t(0), n); return; }
         std::function<void(std::size_t, std::size_t)> fn = body;
         std::unique_lock<std::mutex> lk(m_);
         job_ = &fn;
@@ -102,7 +107,7 @@ private:
 
     std::vector<std::thread> workers_;
     std::size_t threads_ = 0;
-    std::mutex m_, err_m_;
+    std::mutex m_, err_m_, busy_m_;
     std::condition_variable cv_, done_cv_;
     std::function<void(std::size_t, std::size_t)>* job_ = nullptr;
     std::size_t n_ = 0, parts_ = 0, pending_ = 0, generation_ = 0;

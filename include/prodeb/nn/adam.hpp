@@ -77,12 +77,14 @@ public:
             }
             ++k;
         });
+        net.prepare();
         return norm;
     }
     std::uint64_t steps() const { return t_; }
     const AdamOptions& options() const { return opt_; }
 
-    /// State for checkpoints (step count and moments), little-endian doubles.
+    /// State for checkpoints (step count and moments) as native doubles (prodeb assumes a
+    /// little-endian machine: see serialize.hpp).
     void save(std::ostream& os) const {
         const std::uint64_t n = m_.size();
         os.write(reinterpret_cast<const char*>(&t_), 8);

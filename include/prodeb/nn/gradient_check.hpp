@@ -50,8 +50,9 @@ GradientCheckResult check_gradients(L& layer, Tensor<L::in_channels, typename L:
         for (std::size_t i = 0; i < eo.h; ++i)
             for (std::size_t j = 0; j < eo.w; ++j) r(c, i, j) = static_cast<T>(u(rng));
 
+    Context<T> ctx;
     auto loss = [&] {
-        layer.forward(x.cview(), y.view());
+        layer.forward(x.cview(), y.view(), ctx);
         double s = 0;
         for (std::size_t c = 0; c < CO; ++c)
             for (std::size_t i = 0; i < eo.h; ++i)
@@ -62,9 +63,11 @@ GradientCheckResult check_gradients(L& layer, Tensor<L::in_channels, typename L:
     // Analytic gradients.
     typename L::Cache cache{};
     layer.zero_grad();
-    layer.forward_train(x.cview(), y.view(), cache);
+    layer.forward_train(x.cview(), y.view(), cache, ctx);
     Tensor<CI, T> dx(x.extent());
-    layer.backward(x.cview(), y.cview(), r.cview(), dx.view(), cache);
+    Tensor<CO, T> dy(eo);
+    copy<CO, T>(r.cview(), dy.view());  // backward may overwrite dy
+    layer.backward(x.cview(), y.cview(), dy.view(), dx.view(), cache, ctx, GradMode::overwrite);
     std::vector<std::vector<double>> grads;
     layer.for_each_parameter([&](ParameterRef<T> p) { grads.emplace_back(p.grads.begin(), p.grads.end()); });
 

@@ -29,6 +29,7 @@ void he_initialise(Net& net, std::uint64_t seed) {
             v = static_cast<typename Net::scalar>(sd * std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2));
         }
     });
+    net.prepare();
 }
 
 /// Total number of scalar parameters of a network.

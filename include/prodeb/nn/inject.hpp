@@ -20,9 +20,15 @@ PRODEB_BEGIN_NAMESPACE
 namespace nn {
 
 namespace detail {
+// Appended rather than "m" + to_string(k): GCC 12 reports a false -Wrestrict for the latter.
+inline std::string numbered(char prefix, std::size_t k) {
+    std::string s(1, prefix);
+    s += std::to_string(k);
+    return s;
+}
 struct NumberedNames {
-    static std::string main(std::size_t k) { return "m" + std::to_string(k); }
-    static std::string sub(std::size_t k) { return "s" + std::to_string(k); }
+    static std::string main(std::size_t k) { return numbered('m', k); }
+    static std::string sub(std::size_t k) { return numbered('s', k); }
     static constexpr std::size_t counts = 1;
 };
 struct HeadNames {

@@ -11,6 +11,7 @@
 #include "prodeb/tensor.hpp"
 
 #include <cstddef>
+#include <cstring>
 #include <stdexcept>
 
 PRODEB_BEGIN_NAMESPACE
@@ -39,9 +40,11 @@ void reflect_pad(ConstView<C, T> src, TensorView<C, T> dst) {
 inline std::size_t round_up_to(std::size_t v, std::size_t m) { return (v + m - 1) / m * m; }
 
 /// y = net(x) for any x of at least 4x4 (output extent = net's output for x's extent when
-/// that is defined, i.e. for size-preserving networks the input's extent).
+/// that is defined, i.e. for size-preserving networks the input's extent). The padded copy
+/// and the uncropped output are borrowed from ctx; only the returned tensor is allocated.
 template <Layer Net>
-Tensor<Net::out_channels, typename Net::scalar> run_padded(const Net& net, ConstView<Net::in_channels, typename Net::scalar> x) {
+Tensor<Net::out_channels, typename Net::scalar> run_padded(const Net& net, ConstView<Net::in_channels, typename Net::scalar> x,
+                                                            Context<typename Net::scalar>& ctx) {
     using T = typename Net::scalar;
     const Extent e = x.extent();
     if (e.h < 4 || e.w < 4) throw std::invalid_argument("prodeb: network input must be at least 4x4, got " + to_string(e));
@@ -51,19 +54,26 @@ Tensor<Net::out_channels, typename Net::scalar> run_padded(const Net& net, Const
     const Extent out_padded = Net::out_extent(padded);
     // Output size for the unpadded input, by the network's scale (exact for size-preserving nets).
     const Extent out{out_padded.h * e.h / padded.h, out_padded.w * e.w / padded.w};
-    Tensor<Net::out_channels, T> y(out_padded);
+    Tensor<Net::out_channels, T> result(out);
     if (padded == e) {
-        net.forward(x, y.view());
-        return y;
+        net.forward(x, result.view(), ctx);
+        return result;
     }
-    Tensor<Net::in_channels, T> xp(padded);
-    reflect_pad<Net::in_channels, T>(x, xp.view());
-    net.forward(xp.cview(), y.view());
-    Tensor<Net::out_channels, T> cropped(out);
+    auto xp = ctx.template map<Net::in_channels>(padded);
+    reflect_pad<Net::in_channels, T>(x, xp.view);
+    auto y = ctx.template map<Net::out_channels>(out_padded);
+    net.forward(ConstView<Net::in_channels, T>(xp.view), y.view, ctx);
     for (std::size_t c = 0; c < Net::out_channels; ++c)
         for (std::size_t r = 0; r < out.h; ++r)
-            for (std::size_t q = 0; q < out.w; ++q) cropped(c, r, q) = y(c, r, q);
-    return cropped;
+            std::memcpy(result.view().row(c, static_cast<std::ptrdiff_t>(r)), y.view.row(c, static_cast<std::ptrdiff_t>(r)), out.w * sizeof(T));
+    return result;
+}
+
+/// One-shot form with a context of its own (it allocates every feature map afresh).
+template <Layer Net>
+Tensor<Net::out_channels, typename Net::scalar> run_padded(const Net& net, ConstView<Net::in_channels, typename Net::scalar> x) {
+    Context<typename Net::scalar> ctx;
+    return run_padded(net, x, ctx);
 }
 
 }  // namespace nn

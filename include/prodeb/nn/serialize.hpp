@@ -72,6 +72,7 @@ void load_parameters(Net& net, std::istream& is) {
             throw std::runtime_error("prodeb: truncated parameter stream in " + name);
         for (std::size_t i = 0; i < count; ++i) p.values[i] = static_cast<typename Net::scalar>(buf[i]);
     });
+    net.prepare();
 }
 
 }  // namespace nn

@@ -1,8 +1,8 @@
-// prodeb — ProDebNet model files (DESIGN §9), from a file or from memory.
+// prodeb — ProDebNet model files (docs/design.md §9), from a file or from memory.
 //
 // Little-endian layout:
 //   "PRODEBNM"            8 bytes magic
-//   u32 version           (1)
+//   u32 version           2 (version 1 is read as well)
 //   u32 name length, name ("prodebnet")
 //   u32 width C
 //   u32 tensor count
@@ -10,8 +10,11 @@
 //                         count × float32
 //   u64 checksum          FNV-1a 64 of every byte before it
 //   test vector:          u32 h, u32 w, f32 tolerance, h·w f32 T, h·w f32 R, h·w f32 expected P
-// Loading checks, in order, and names what is wrong: magic, version, name, width, every
-// tensor's name/shape/size, the checksum, then runs the test vector through the network.
+// Version 2 writes the tensors in the network's visiting order (m1, s1, …, m12, s12,
+// p_head); version 1 wrote s1 … s12, m1 … m12, p_head. The byte layout is the same and the
+// reader matches tensors by name, so both load. Loading checks, in order, and names what is
+// wrong: magic, version, name, width, every tensor's name/shape/size (unknown, repeated or
+// missing names included), the checksum, then runs the test vector through the network.
 #pragma once
 
 #include "prodeb/config.hpp"
@@ -22,6 +25,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <map>
 #include <span>
 #include <stdexcept>
 #include <string>
@@ -31,7 +35,8 @@ PRODEB_BEGIN_NAMESPACE
 namespace prodebnet {
 
 inline constexpr char model_magic[8] = {'P', 'R', 'O', 'D', 'E', 'B', 'N', 'M'};
-inline constexpr std::uint32_t model_version = 1;
+inline constexpr std::uint32_t model_version = 2;
+inline constexpr std::uint32_t oldest_model_version = 1;
 inline constexpr const char* model_name = "prodebnet";
 inline constexpr std::size_t test_vector_size = 16;
 
@@ -87,7 +92,37 @@ inline void test_inputs(Tensor<1>& t, Tensor<1>& r) {
             r(0, y, x) = 0.8f * t(0, y, x) + 0.05f * float((x * 7 + y * 3) % 5) / 5.0f;
         }
 }
+/// P̂ of a deployment network for the test vector's inputs.
+template <class Net>
+Tensor<1> test_output(const Net& net) {
+    Tensor<1> t, r;
+    test_inputs(t, r);
+    Tensor<2> x(t.extent());
+    copy<1, float>(r.cview(), x.view().template channels_view<0, 1>());
+    copy<1, float>(t.cview(), x.view().template channels_view<1, 1>());
+    Tensor<1> p(t.extent());
+    nn::Context<float> ctx;
+    net.forward(x.cview(), p.view(), ctx);
+    return p;
+}
 }  // namespace detail
+
+/// One parameter tensor as stored in a model file.
+struct StoredTensor {
+    std::uint32_t shape[4] = {1, 1, 1, 1};
+    std::span<const unsigned char> data;  // count × float32, little-endian
+};
+
+/// A model file checked for structure and checksum (not yet against a network).
+struct ModelFileContents {
+    std::uint32_t version = 0;
+    std::size_t width = 0;
+    std::map<std::string, StoredTensor> tensors;
+    float tolerance = 0;
+    Tensor<1> test_target, test_observed, test_expected;
+    std::string source;
+    [[noreturn]] void fail(const std::string& what) const { throw std::runtime_error("prodeb: model " + source + ": " + what); }
+};
 
 /// Width C of a model in memory (reads only the header; validates magic/version/name).
 inline std::size_t model_width(std::span<const unsigned char> bytes, const std::string& source = "(memory)") {
@@ -96,109 +131,156 @@ inline std::size_t model_width(std::span<const unsigned char> bytes, const std::
     r.raw(magic, 8, "magic");
     if (std::memcmp(magic, model_magic, 8) != 0) r.fail("not a prodeb model file (bad magic)");
     const std::uint32_t v = r.u32("version");
-    if (v != model_version) r.fail("unsupported format version " + std::to_string(v) + " (this build reads version " + std::to_string(model_version) + ")");
+    if (v < oldest_model_version || v > model_version)
+        r.fail("unsupported format version " + std::to_string(v) + " (this build reads versions " + std::to_string(oldest_model_version) +
+               " to " + std::to_string(model_version) + ")");
     const std::string name = r.str("network name");
     if (name != model_name) r.fail("network is '" + name + "', expected '" + model_name + "'");
     return r.u32("width");
 }
 
-/// Serialises a deployment or training network (the T̂ head, if any, is not stored).
-template <class Net>
-std::vector<unsigned char> model_bytes(Net& net) {
-    constexpr std::size_t C = Net::width;
-    ProDebNet<C> deploy;
-    std::vector<nn::ParameterRef<float>> dst;
-    deploy.for_each_parameter([&](nn::ParameterRef<float> p) { dst.push_back(p); });
-    std::size_t k = 0;
-    net.for_each_parameter([&](nn::ParameterRef<typename Net::scalar> p) {
-        if (k < dst.size() && p.name == dst[k].name) {
-            for (std::size_t i = 0; i < p.values.size(); ++i) dst[k].values[i] = static_cast<float>(p.values[i]);
-            ++k;
-        }
-    });
-    if (k != dst.size()) throw std::logic_error("prodeb: network parameters do not match ProDebNet");
-    detail::Writer w;
-    w.raw(model_magic, 8);
-    w.u32(model_version);
-    w.str(model_name);
-    w.u32(static_cast<std::uint32_t>(C));
-    w.u32(static_cast<std::uint32_t>(dst.size()));
-    for (const auto& p : dst) {
-        w.str(p.name);
-        w.u32(4);
-        for (std::size_t s : p.shape) w.u32(static_cast<std::uint32_t>(s));
-        w.u64(p.values.size());
-        for (float v : p.values) w.f32(v);
-    }
-    w.u64(fnv1a64(w.bytes));
-    Tensor<1> t, r;
-    detail::test_inputs(t, r);
-    Tensor<1> p(t.extent());
-    deploy.forward(t.cview(), r.cview(), p.view());
-    w.u32(test_vector_size);
-    w.u32(test_vector_size);
-    w.f32(1e-4f);
-    for (const Tensor<1>* img : {&t, &r, &p})
-        for (std::size_t y = 0; y < test_vector_size; ++y)
-            for (std::size_t x = 0; x < test_vector_size; ++x) w.f32((*img)(0, y, x));
-    return w.bytes;
-}
-
-/// Loads a model of width C from memory into `net` (a ProDebNet<C> or ProDebNetTraining<C>;
-/// the T̂ head of a training network is left as it is).
-template <class Net>
-void load_model(Net& net, std::span<const unsigned char> bytes, const std::string& source = "(memory)") {
-    constexpr std::size_t C = Net::width;
-    const std::size_t width = model_width(bytes, source);
-    detail::Reader r{bytes, 0, source};
-    if (width != C) r.fail("has width " + std::to_string(width) + ", expected " + std::to_string(C));
-    r.pos = 8 + 4 + 4 + std::strlen(model_name) + 4;
-    ProDebNet<C> deploy;
-    std::vector<nn::ParameterRef<float>> dst;
-    deploy.for_each_parameter([&](nn::ParameterRef<float> p) { dst.push_back(p); });
+/// Parses and checks everything that does not need the network: header, tensor records,
+/// checksum, test vector, no trailing bytes.
+inline ModelFileContents parse_model(std::span<const unsigned char> bytes, const std::string& source = "(memory)") {
+    ModelFileContents m;
+    m.source = source;
+    m.width = model_width(bytes, source);
+    detail::Reader r{bytes, 8, source};
+    m.version = r.u32("version");
+    (void)r.str("network name");
+    (void)r.u32("width");
     const std::uint32_t count = r.u32("tensor count");
-    if (count != dst.size()) r.fail("has " + std::to_string(count) + " parameter tensors, expected " + std::to_string(dst.size()));
-    for (auto& p : dst) {
+    if (count > 4096) r.fail("claims " + std::to_string(count) + " parameter tensors");
+    for (std::uint32_t k = 0; k < count; ++k) {
         const std::string name = r.str("tensor name");
-        if (name != p.name) r.fail("tensor '" + name + "' found where '" + p.name + "' was expected");
         if (r.u32("rank") != 4) r.fail("tensor " + name + " has a rank other than 4");
-        for (std::size_t d = 0; d < 4; ++d) {
-            const std::uint32_t s = r.u32("shape");
-            if (s != p.shape[d])
-                r.fail("tensor " + name + " dimension " + std::to_string(d) + " is " + std::to_string(s) + ", expected " + std::to_string(p.shape[d]));
+        StoredTensor t;
+        std::uint64_t elements = 1;
+        for (auto& s : t.shape) {
+            s = r.u32("shape");
+            elements *= s;
         }
         const std::uint64_t n = r.u64("size");
-        if (n != p.values.size()) r.fail("tensor " + name + " has " + std::to_string(n) + " values, expected " + std::to_string(p.values.size()));
-        r.need(n * 4, "tensor data");
-        std::memcpy(p.values.data(), bytes.data() + r.pos, n * 4);
+        if (n != elements) r.fail("tensor " + name + " has " + std::to_string(n) + " values for its shape of " + std::to_string(elements));
+        if (n > (bytes.size() - r.pos) / 4) r.fail("truncated (while reading tensor data of " + name + ")");
+        t.data = bytes.subspan(r.pos, n * 4);
         r.pos += n * 4;
-        for (float v : p.values)
-            if (!std::isfinite(v)) r.fail("tensor " + name + " holds a non-finite value");
+        if (!m.tensors.emplace(name, t).second) r.fail("tensor '" + name + "' appears twice");
     }
     const std::size_t body = r.pos;
     const std::uint64_t sum = r.u64("checksum");
     if (sum != fnv1a64(bytes.subspan(0, body))) r.fail("checksum mismatch (the file is corrupt)");
     const std::uint32_t th = r.u32("test vector height"), tw = r.u32("test vector width");
     if (th != test_vector_size || tw != test_vector_size) r.fail("test vector has an unexpected size");
-    const float tol = r.f32("test vector tolerance");
-    if (!(tol > 0 && tol < 1)) r.fail("test vector tolerance is invalid");
-    Tensor<1> t(th, tw), o(th, tw), expected(th, tw);
-    for (Tensor<1>* img : {&t, &o, &expected})
+    m.tolerance = r.f32("test vector tolerance");
+    if (!(m.tolerance > 0 && m.tolerance < 1)) r.fail("test vector tolerance is invalid");
+    for (Tensor<1>* img : {&m.test_target, &m.test_observed, &m.test_expected}) {
+        img->resize({th, tw});
         for (std::size_t y = 0; y < th; ++y)
             for (std::size_t x = 0; x < tw; ++x) (*img)(0, y, x) = r.f32("test vector");
+    }
     if (r.pos != bytes.size()) r.fail("has " + std::to_string(bytes.size() - r.pos) + " unexpected trailing bytes");
-    Tensor<1> p(t.extent());
-    deploy.forward(t.cview(), o.cview(), p.view());
-    const double err = max_abs_diff(p.cview(), expected.cview());
-    if (!(err <= tol)) r.fail("test vector mismatch (max error " + std::to_string(err) + " > " + std::to_string(tol) + ")");
-    // Copy into the destination network (same names, in order).
-    std::size_t k = 0;
-    net.for_each_parameter([&](nn::ParameterRef<typename Net::scalar> p2) {
-        if (k < dst.size() && p2.name == dst[k].name) {
-            for (std::size_t i = 0; i < p2.values.size(); ++i) p2.values[i] = static_cast<typename Net::scalar>(dst[k].values[i]);
-            ++k;
-        }
+    return m;
+}
+
+/// Fills a deployment network from checked contents (every tensor by name, shapes checked)
+/// and runs the test vector.
+template <std::size_t C>
+void fill_model(ProDebNet<C>& net, const ModelFileContents& m) {
+    if (m.width != C) m.fail("has width " + std::to_string(m.width) + ", expected " + std::to_string(C));
+    std::size_t used = 0;
+    net.for_each_parameter([&](nn::ParameterRef<float> p) {
+        const auto it = m.tensors.find(p.name);
+        if (it == m.tensors.end()) m.fail("tensor '" + p.name + "' is missing");
+        for (std::size_t d = 0; d < 4; ++d)
+            if (it->second.shape[d] != p.shape[d])
+                m.fail("tensor " + p.name + " dimension " + std::to_string(d) + " is " + std::to_string(it->second.shape[d]) + ", expected " +
+                       std::to_string(p.shape[d]));
+        std::memcpy(p.values.data(), it->second.data.data(), p.values.size() * 4);
+        for (float v : p.values)
+            if (!std::isfinite(v)) m.fail("tensor " + p.name + " holds a non-finite value");
+        ++used;
     });
+    if (used != m.tensors.size())
+        for (const auto& [name, t] : m.tensors) {
+            bool known = false;
+            net.for_each_parameter([&](nn::ParameterRef<float> p) { known = known || p.name == name; });
+            if (!known) m.fail("tensor '" + name + "' is not a parameter of ProDebNet");
+        }
+    net.prepare();
+    Tensor<2> x(m.test_target.extent());
+    copy<1, float>(m.test_observed.cview(), x.view().template channels_view<0, 1>());
+    copy<1, float>(m.test_target.cview(), x.view().template channels_view<1, 1>());
+    Tensor<1> p(x.extent());
+    nn::Context<float> ctx;
+    net.forward(x.cview(), p.view(), ctx);
+    const double err = max_abs_diff(p.cview(), m.test_expected.cview());
+    if (!(err <= m.tolerance))
+        m.fail("test vector mismatch (max error " + std::to_string(err) + " > " + std::to_string(m.tolerance) + ")");
+}
+
+/// Copies the parameters that `dst` and `src` share by name (T̂ head and scalar type may differ).
+template <class Dst, class Src>
+std::size_t copy_parameters_by_name(Dst& dst, Src& src) {
+    std::map<std::string, nn::ParameterRef<typename Src::scalar>> from;
+    src.for_each_parameter([&](nn::ParameterRef<typename Src::scalar> p) { from.emplace(p.name, p); });
+    std::size_t copied = 0;
+    dst.for_each_parameter([&](nn::ParameterRef<typename Dst::scalar> p) {
+        const auto it = from.find(p.name);
+        if (it == from.end() || it->second.values.size() != p.values.size()) return;
+        for (std::size_t i = 0; i < p.values.size(); ++i) p.values[i] = static_cast<typename Dst::scalar>(it->second.values[i]);
+        ++copied;
+    });
+    dst.prepare();
+    return copied;
+}
+
+/// Serialises a deployment or training network of any scalar type (the T̂ head is not stored).
+template <class Net>
+std::vector<unsigned char> model_bytes(Net& net) {
+    constexpr std::size_t C = width_of<Net>;
+    ProDebNet<C> deploy;
+    const std::size_t copied = copy_parameters_by_name(deploy, net);
+    std::size_t expected = 0;
+    deploy.for_each_parameter([&](nn::ParameterRef<float>) { ++expected; });
+    if (copied != expected) throw std::logic_error("prodeb: network parameters do not match ProDebNet");
+    deploy.prepare();
+    detail::Writer w;
+    w.raw(model_magic, 8);
+    w.u32(model_version);
+    w.str(model_name);
+    w.u32(static_cast<std::uint32_t>(C));
+    w.u32(static_cast<std::uint32_t>(expected));
+    deploy.for_each_parameter([&](nn::ParameterRef<float> p) {
+        w.str(p.name);
+        w.u32(4);
+        for (std::size_t s : p.shape) w.u32(static_cast<std::uint32_t>(s));
+        w.u64(p.values.size());
+        for (float v : p.values) w.f32(v);
+    });
+    deploy.prepare();
+    w.u64(fnv1a64(w.bytes));
+    Tensor<1> t, r;
+    detail::test_inputs(t, r);
+    const Tensor<1> p = detail::test_output(deploy);
+    w.u32(test_vector_size);
+    w.u32(test_vector_size);
+    w.f32(1e-4f);
+    for (const Tensor<1>* img : std::initializer_list<const Tensor<1>*>{&t, &r, &p})
+        for (std::size_t y = 0; y < test_vector_size; ++y)
+            for (std::size_t x = 0; x < test_vector_size; ++x) w.f32((*img)(0, y, x));
+    return w.bytes;
+}
+
+/// Loads a model of width C from memory into `net` (a ProDebNet<C> or ProDebNetTraining<C>,
+/// of any scalar type; the T̂ head of a training network is left as it is).
+template <class Net>
+void load_model(Net& net, std::span<const unsigned char> bytes, const std::string& source = "(memory)") {
+    constexpr std::size_t C = width_of<Net>;
+    const ModelFileContents m = parse_model(bytes, source);
+    ProDebNet<C> deploy;
+    fill_model(deploy, m);
+    copy_parameters_by_name(net, deploy);
 }
 
 inline std::vector<unsigned char> read_model_file(const std::string& path) {

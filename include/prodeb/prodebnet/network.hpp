@@ -13,8 +13,10 @@
 #pragma once
 
 #include "prodeb/config.hpp"
-#include "prodeb/nn.hpp"
+#include "prodeb/nn/activation.hpp"
+#include "prodeb/nn/conv3x3.hpp"
 #include "prodeb/nn/two_stream.hpp"
+#include "prodeb/nn/upconv2.hpp"
 
 PRODEB_BEGIN_NAMESPACE
 namespace prodebnet {

@@ -68,14 +68,24 @@ public:
     /// Loss, its gradient and the accumulated parameter gradient for one sample.
     LossValue<float> accumulate(const TrainingSample& s) {
         const Extent e = s.target.extent();
+        if (e.h % Net::input_multiple != 0 || e.w % Net::input_multiple != 0)
+            throw std::invalid_argument("prodeb: training crops must be multiples of " + std::to_string(Net::input_multiple) + ", got " +
+                                        to_string(e));
         ForwardModel F(s.sigma, s.atten);
-        Tensor<1> t = to_tensor(s.target), r = to_tensor(s.observed), p(e), th(e);
-        net_.forward(t.cview(), r.cview(), p.view(), th.view());
-        auto lv = loss_and_gradient(F, from_tensor(p.cview()), from_tensor(th.cview()), s.target, opt_.loss);
+        const Tensor<2> x = network_input(s.target, s.observed);
+        if (!(y_.extent() == e)) {
+            y_.resize(e);
+            dy_.resize(e);
+        }
+        net_.forward_train(x.cview(), y_.view(), cache_, ctx_);
+        auto lv = loss_and_gradient(F, from_tensor(y_.cview(), 0), from_tensor(y_.cview(), 1), s.target, opt_.loss);
         if (!std::isfinite(lv.total)) throw std::domain_error("prodeb: training loss is not finite");
-        Tensor<1> dp = to_tensor(lv.d_p_hat);
-        Tensor<1> dt = lv.d_t_hat.empty() ? Tensor<1>() : to_tensor(lv.d_t_hat);
-        net_.backward(p.cview(), dp.cview(), th.cview(), lv.d_t_hat.empty() ? ConstView<1, float>{} : dt.cview());
+        dy_.fill(0);
+        for (std::size_t r = 0; r < e.h; ++r) {
+            std::memcpy(dy_.view().row(0, static_cast<std::ptrdiff_t>(r)), lv.d_p_hat.row(r), e.w * sizeof(float));
+            if (!lv.d_t_hat.empty()) std::memcpy(dy_.view().row(1, static_cast<std::ptrdiff_t>(r)), lv.d_t_hat.row(r), e.w * sizeof(float));
+        }
+        net_.backward(x.cview(), y_.cview(), dy_.view(), TensorView<2, float>{}, cache_, ctx_, nn::GradMode::overwrite);
         return lv;
     }
 
@@ -92,6 +102,7 @@ public:
             res.projection_ssim += lv.projection_ssim / double(opt_.batch);
         }
         res.grad_norm = adam_.step(net_, 1.0 / double(opt_.batch));
+        net_.prepare();
         return res;
     }
 
@@ -105,7 +116,7 @@ public:
             ForwardModel F(s.sigma, s.atten);
             Image scaled(s.target.extent());
             for (std::size_t i = 0; i < scaled.size(); ++i) scaled[i] = static_cast<float>(opt_.loss.target_scale * s.target[i]);
-            const Image p = compensate(net_, s.target, s.observed);
+            const Image p = compensate(net_, s.target, s.observed, ctx_);
             const Image fp = F.apply(p), f0 = F.apply(scaled);
             v.psnr += psnr(fp, scaled);
             v.ssim += ssim(fp, scaled);
@@ -117,12 +128,13 @@ public:
         return v;
     }
 
-    // ---- checkpoints: "PRODEBCK", u32 version, u32 width, u64 batch, parameters (incl. T̂),
+    // ---- checkpoints: "PRODEBCK", u32 version (2), u32 width, u64 batch, parameters (incl. T̂,
+    // in the network's visiting order),
     // optimiser state, u64 FNV-1a checksum of everything before it. Written atomically.
     std::vector<unsigned char> checkpoint_bytes() {
         std::ostringstream os(std::ios::binary);
         os.write("PRODEBCK", 8);
-        const std::uint32_t version = 1, width = static_cast<std::uint32_t>(C);
+        const std::uint32_t version = checkpoint_version, width = static_cast<std::uint32_t>(C);
         const std::uint64_t batch = opt_.batch;
         os.write(reinterpret_cast<const char*>(&version), 4);
         os.write(reinterpret_cast<const char*>(&width), 4);
@@ -148,22 +160,31 @@ public:
         std::memcpy(&version, b.data() + 8, 4);
         std::memcpy(&width, b.data() + 12, 4);
         std::memcpy(&batch, b.data() + 16, 8);
-        if (version != 1) fail("unsupported version " + std::to_string(version));
+        if (version == 1)
+            fail("was written by an earlier prodeb (checkpoint version 1, parameters in another order) and cannot be resumed; "
+                 "start a new run");
+        if (version != checkpoint_version) fail("unsupported version " + std::to_string(version));
         if (width != C) fail("has width " + std::to_string(width) + ", expected " + std::to_string(C));
         if (batch != opt_.batch) fail("was written with batch " + std::to_string(batch) + ", this run uses " + std::to_string(opt_.batch));
         std::istringstream is(std::string(reinterpret_cast<const char*>(b.data()) + 24, b.size() - 32), std::ios::binary);
         nn::load_parameters(net_, is);
         adam_.load(is);
+        net_.prepare();
     }
     void load_checkpoint_file(const std::string& path) {
         const auto b = io_detail::read_file_bytes(path, std::uint64_t(1) << 33);
         load_checkpoint(b, path);
     }
 
+    static constexpr std::uint32_t checkpoint_version = 2;
+
 private:
     TrainOptions opt_;
     Net net_;
     nn::Adam adam_;
+    typename Net::Cache cache_;
+    nn::Context<float> ctx_;
+    Tensor<2> y_, dy_;  // [P̂ | T̂] and its gradient
 };
 
 }  // namespace prodebnet

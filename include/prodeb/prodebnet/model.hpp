@@ -1,0 +1,98 @@
+// prodeb — prodebnet::Model: a loaded ProDebNet of any supported width behind one type.
+//
+// An application that only has a model file does not know the width C at compile time;
+// Model::load reads it from the file and instantiates the matching ProDebNet<C> (the widths
+// in `supported_widths`). The loaded model is immutable (weights packed once, at load) and
+// shared: copies of a Model share one network, and compensate() may be called from any
+// number of threads at once, each with its own Model::Context (the feature maps of a call;
+// reused across calls, so a thread that keeps its context allocates nothing after the first
+// call at a given size).
+#pragma once
+
+#include "prodeb/config.hpp"
+#include "prodeb/image.hpp"
+#include "prodeb/prodebnet/compensate.hpp"
+#include "prodeb/prodebnet/model_file.hpp"
+#include "prodeb/prodebnet/network.hpp"
+
+#include <array>
+#include <memory>
+#include <optional>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+PRODEB_BEGIN_NAMESPACE
+namespace prodebnet {
+
+/// The widths a Model can hold (docs/design.md §2: 8, 16, 32, 64).
+inline constexpr std::array<std::size_t, 4> supported_widths{8, 16, 32, 64};
+
+/// Calls f(std::integral_constant<std::size_t, C>{}) for the runtime width c, if supported.
+template <class F>
+decltype(auto) with_width(std::size_t c, F&& f) {
+    return [&]<std::size_t... I>(std::index_sequence<I...>) -> decltype(auto) {
+        using R = decltype(f(std::integral_constant<std::size_t, supported_widths[0]>{}));
+        if constexpr (std::is_void_v<R>) {
+            bool done = ((c == supported_widths[I] ? (f(std::integral_constant<std::size_t, supported_widths[I]>{}), true) : false) || ...);
+            if (!done) throw std::invalid_argument("prodeb: ProDebNet width " + std::to_string(c) + " is not supported (8, 16, 32, 64)");
+        } else {
+            std::optional<R> r;
+            ((c == supported_widths[I] ? (r.emplace(f(std::integral_constant<std::size_t, supported_widths[I]>{})), true) : false) || ...);
+            if (!r) throw std::invalid_argument("prodeb: ProDebNet width " + std::to_string(c) + " is not supported (8, 16, 32, 64)");
+            return R(std::move(*r));
+        }
+    }(std::make_index_sequence<supported_widths.size()>{});
+}
+
+class Model {
+public:
+    /// Per-thread memory of compensate() calls.
+    using Context = nn::Context<float>;
+
+    /// Loads and checks a model (see model_file.hpp; the test vector runs on load).
+    static Model load(std::span<const unsigned char> bytes, const std::string& source = "(memory)") {
+        const ModelFileContents contents = parse_model(bytes, source);
+        return with_width(contents.width, [&](auto c) {
+            auto impl = std::make_shared<Impl<decltype(c)::value>>();
+            fill_model(impl->net, contents);
+            return Model(std::move(impl));
+        });
+    }
+    static Model load_file(const std::string& path) { return load(read_model_file(path), path); }
+    /// Wraps an existing deployment network (its parameters are copied).
+    template <std::size_t C>
+    static Model from_network(ProDebNet<C>& net) {
+        auto impl = std::make_shared<Impl<C>>();
+        copy_parameters_by_name(impl->net, net);
+        return Model(std::move(impl));
+    }
+
+    std::size_t width() const { return impl_->width(); }
+    /// P for target T and observation R = F(T) + n (any size >= 4x4). Thread-safe for distinct contexts.
+    Image compensate(const Image& target, const Image& observed, Context& ctx) const { return impl_->compensate(target, observed, ctx); }
+    /// One-shot form with a fresh context.
+    Image compensate(const Image& target, const Image& observed) const {
+        Context ctx;
+        return compensate(target, observed, ctx);
+    }
+
+private:
+    struct Base {
+        virtual ~Base() = default;
+        virtual std::size_t width() const = 0;
+        virtual Image compensate(const Image&, const Image&, Context&) const = 0;
+    };
+    template <std::size_t C>
+    struct Impl final : Base {
+        ProDebNet<C> net;
+        std::size_t width() const override { return C; }
+        Image compensate(const Image& t, const Image& r, Context& ctx) const override { return prodebnet::compensate(net, t, r, ctx); }
+    };
+    explicit Model(std::shared_ptr<const Base> impl) : impl_(std::move(impl)) {}
+    std::shared_ptr<const Base> impl_;
+};
+
+}  // namespace prodebnet
+PRODEB_END_NAMESPACE
