@@ -1,4 +1,4 @@
-// Benchmark of the forward-model blur (DESIGN §3): the exact operator A, Aᵀ against the K-level
+// Benchmark of the forward-model blur (docs/design.md §3): the exact operator A, Aᵀ against the K-level
 // fast approximation (K = 4, 8, 13, 25), as an error-against-run-time table, on 1 and 2 threads.
 // "fast" rows use the default scheme (warped levels, variance-matched weights), "lin" rows the plain
 // one (uniform levels, weights linear in σ) for comparison.

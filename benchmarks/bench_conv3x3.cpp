@@ -32,6 +32,8 @@ Row measure(std::size_t hw, const char* used_by, int reps) {
     Tensor<I> dx(hw, hw);
     dy.fill(0.01f);
     NoCache cache;
+    Context<float> ctx;  // the prepared (packed) weights need nothing from it
+    const auto& cconv = conv;
     const double flops = 2.0 * double(I) * O * 9 * double(hw) * hw;
     Row row;
     char name[96];
@@ -40,10 +42,15 @@ Row measure(std::size_t hw, const char* used_by, int reps) {
     const std::size_t threads[2] = {1, 2};
     for (int t = 0; t < 2; ++t) {
         set_num_threads(threads[t]);
-        conv.forward(x.cview(), y.view());
-        row.fwd[t] = flops / bench::median_seconds([&] { conv.forward(x.cview(), y.view()); }, reps) / 1e9;
-        // Backward = weight gradient + input gradient: twice the forward's FLOPs.
-        row.bwd[t] = 2 * flops / bench::median_seconds([&] { conv.backward(x.cview(), y.cview(), dy.cview(), dx.view(), cache); }, reps) / 1e9;
+        cconv.forward(x.cview(), y.view(), ctx);
+        row.fwd[t] = flops / bench::median_seconds([&] { cconv.forward(x.cview(), y.view(), ctx); }, reps) / 1e9;
+        // Backward = weight gradient + input gradient: twice the forward's FLOPs. dy is scratch:
+        // backward turns it into dz = dy ⊙ relu'(y) in place, which maps dz to itself, so
+        // every timed call does the same work without a copy.
+        row.bwd[t] = 2 * flops /
+                     bench::median_seconds(
+                         [&] { conv.backward(x.cview(), y.cview(), dy.view(), dx.view(), cache, ctx, GradMode::overwrite); }, reps) /
+                     1e9;
     }
     return row;
 }

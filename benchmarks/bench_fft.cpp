@@ -1,5 +1,5 @@
 // Benchmark of the FFT plans (1-D and 2-D, float and double) and of the Wiener pre-conditioning
-// baseline (DESIGN §4) at 256×256 and 1024×768 with 64×64 tiles, on 1 and 2 threads.
+// baseline (docs/design.md §4) at 256×256 and 1024×768 with 64×64 tiles, on 1 and 2 threads.
 //
 // FFT times are per transform (median of repeated batches, wall and process CPU time; plan
 // construction excluded, reported separately); "GFLOP/s" uses the usual 5·N·log2(N) nominal count

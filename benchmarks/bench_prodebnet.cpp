@@ -21,13 +21,19 @@ void latency(bool quick) {
     const Extent sizes[] = {{256, 256}, {512, 512}, {608, 864}};
     for (Extent e : sizes) {
         if (quick && e.h > 256) continue;
-        Tensor<1> t(e), r(e), p(e);
-        t.fill(0.5f);
-        r.fill(0.4f);
+        Tensor<2> x(e);  // [R | T]
+        for (std::size_t r = 0; r < e.h; ++r)
+            for (std::size_t q = 0; q < e.w; ++q) {
+                x(0, r, q) = 0.4f;  // R, the observation
+                x(1, r, q) = 0.5f;  // T, the target
+            }
+        Tensor<1> p(e);
+        nn::Context<float> ctx;  // one per thread, reused: no allocation after the first call
+        const ProDebNet<C>& cnet = net;
         double ms[2];
         for (std::size_t th = 1; th <= 2; ++th) {
             set_num_threads(th);
-            ms[th - 1] = 1e3 * bench::median_seconds([&] { net.forward(t.cview(), r.cview(), p.view()); }, quick ? 1 : 3);
+            ms[th - 1] = 1e3 * bench::median_seconds([&] { cnet.forward(x.cview(), p.view(), ctx); }, quick ? 1 : 3);
         }
         const double gflop = (C / 32.0) * (C / 32.0) * 38.0 * double(e.h * e.w) / (256.0 * 256.0);
         std::printf("| %zu | %zux%zu | %.1f | %.1f | %.2f | %.0f |\n", C, e.h, e.w, ms[0], ms[1], ms[0] / ms[1], gflop / (ms[1] * 1e-3));

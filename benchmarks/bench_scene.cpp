@@ -1,5 +1,5 @@
-// Cost of scenes composed from stages (DESIGN §3: "a stage it does not use costs nothing") and the
-// scene sampler's throughput (DESIGN §6).
+// Cost of scenes composed from stages (docs/design.md §3: "a stage it does not use costs nothing") and the
+// scene sampler's throughput (docs/design.md §6).
 //
 //   bench_scene [IMAGE_DIR DEPTH_DIR]
 //

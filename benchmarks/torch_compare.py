@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """ProDebNet in PyTorch (Debian's python3-torch), side by side with prodeb.
 
-Builds the identical network of DESIGN §2 in PyTorch, loads the weights of a prodeb model
+Builds the identical network of docs/design.md §2 in PyTorch, loads the weights of a prodeb model
 file, checks that PyTorch reproduces the model's embedded test vector (the output prodeb
 computed when it wrote the file), then times inference at 256x256, 512x512 and 608x864 on
 1 and 2 threads. With --prodeb BENCH (build/benchmarks/bench_prodebnet) it also runs prodeb's
@@ -46,7 +46,7 @@ def read_model(path):
 
 
 class ProDebNet(torch.nn.Module):
-    """DESIGN §2 with prodeb's parameter names (s1..s12, m1..m12, p_head)."""
+    """docs/design.md §2 with prodeb's parameter names (s1..s12, m1..m12, p_head)."""
 
     def __init__(self, params):
         super().__init__()

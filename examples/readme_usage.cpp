@@ -14,14 +14,16 @@ static_assert(Net::out_extent({256, 256}) == prodeb::Extent{256, 256});
 int main() {
     Net net;
     he_initialise(net, /*seed=*/1);
-    prodeb::Tensor<1> x(300, 200);        // any size >= 4x4
-    auto y = run_padded(net, x.cview());  // reflect-pads to a multiple of 2, crops back
+    Context<float> ctx;                        // per-thread feature maps, reused across calls
+    prodeb::Tensor<1> x(300, 200);             // any size >= 4x4
+    auto y = run_padded(net, x.cview(), ctx);  // reflect-pads to a multiple of 2, crops back
 
     Net::Cache cache;  // training: keeps exactly what backward needs
     prodeb::Tensor<1> xt(64, 64), yt(64, 64), dy(64, 64), dx(64, 64);
-    net.forward_train(xt.cview(), yt.view(), cache);
+    net.forward_train(xt.cview(), yt.view(), cache, ctx);
     net.zero_grad();
-    net.backward(xt.cview(), yt.cview(), dy.cview(), dx.view(), cache);
+    dy.fill(1.0f);  // dL/dy; backward may overwrite it
+    net.backward(xt.cview(), yt.cview(), dy.view(), dx.view(), cache, ctx, GradMode::overwrite);
     std::printf("output %zux%zu, %zu parameters\n", y.height(), y.width(), parameter_count(net));
     return 0;
 }

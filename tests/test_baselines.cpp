@@ -1,4 +1,4 @@
-// Tests of the classical methods (DESIGN §4): Zhang–Nayar, the least-squares upper limit, the
+// Tests of the classical methods (docs/design.md §4): Zhang–Nayar, the least-squares upper limit, the
 // closed-form edge intensification and the uncompensated projection. The optimised code is checked
 // against plain double-precision transcriptions that build F as a dense matrix straight from the
 // §3 formula (scatter form), plus the stiff and extreme cases: σ = 0, σ = 20, all-0 / all-1 /
@@ -67,7 +67,7 @@ Image scaled(const Image& x, float s) {
     return y;
 }
 
-// Dense F (row = destination, column = source) from DESIGN §3, in double: source y with s = σ(y)
+// Dense F (row = destination, column = source) from docs/design.md §3, in double: source y with s = σ(y)
 // sends g(di)g(dj)/Z(y) to y + (di, dj), |di|, |dj| ≤ ceil(3s), Z over the in-image part; then a.
 struct Dense {
     std::size_t n = 0;
@@ -123,7 +123,7 @@ double sq_dist(const std::vector<double>& a, const std::vector<double>& b) {
 }
 std::vector<double> as_vec(const Image& x) { return std::vector<double>(x.data(), x.data() + x.size()); }
 
-// Plain Zhang–Nayar (DESIGN §4 as written, no safeguard) in double with the dense F.
+// Plain Zhang–Nayar (docs/design.md §4 as written, no safeguard) in double with the dense F.
 std::vector<double> reference_zhang_nayar(const Dense& f, const std::vector<double>& t, int iters) {
     std::vector<double> p(t);
     for (double& v : p) v = std::clamp(v, 0.0, 1.0);

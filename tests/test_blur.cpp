@@ -1,5 +1,5 @@
 // Tests of the exact spatially varying blur (SpatialBlur) and its K-level approximation
-// (FastSpatialBlur), DESIGN §3. Optimised code is checked against a plain double-precision
+// (FastSpatialBlur), docs/design.md §3. Optimised code is checked against a plain double-precision
 // transcription of the scatter loop.
 #include <doctest/doctest.h>
 #include "prodeb/prodeb.hpp"
@@ -40,7 +40,7 @@ Image smooth_sigma(std::size_t h, std::size_t w, float smax) {
     return s;
 }
 
-// DESIGN §3 verbatim, in double: source y with s = σ(y) sends x(y)·g(di)g(dj)/Z(y) to y+(di,dj),
+// docs/design.md §3 verbatim, in double: source y with s = σ(y) sends x(y)·g(di)g(dj)/Z(y) to y+(di,dj),
 // g(d) = exp(−d²/2s²), |di|,|dj| ≤ ceil(3s), outside destinations dropped, Z over the in-image part.
 // adjoint = true gives the gather form out(y) = Σ g(di)g(dj)/Z(y)·u(y+(di,dj)).
 std::vector<double> reference(const Image& sigma, const Image& x, bool adjoint) {

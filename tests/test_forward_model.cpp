@@ -1,5 +1,5 @@
 // Tests of the scene maps (σ, attenuation), the forward model F = diag(a)·A and the noise model
-// (DESIGN §3).
+// (docs/design.md §3).
 #include <doctest/doctest.h>
 #include "prodeb/prodeb.hpp"
 
@@ -36,7 +36,7 @@ bool bit_identical(const Image& a, const Image& b) {
 
 }  // namespace
 
-TEST_CASE("maps: sigma and attenuation follow DESIGN section 3") {
+TEST_CASE("maps: sigma and attenuation follow docs/design.md §3") {
     Image depth(1, 5);
     const float d[5] = {0.0f, 51.0f, 127.5f, 200.0f, 255.0f};
     for (std::size_t j = 0; j < 5; ++j) depth(0, j) = d[j];

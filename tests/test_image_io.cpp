@@ -1,4 +1,4 @@
-// Image I/O (DESIGN §7): formats in and out, exact value mappings, strict headers, and
+// Image I/O (docs/design.md §7): formats in and out, exact value mappings, strict headers, and
 // robustness against truncated and corrupted files. All files live in a fresh temporary
 // directory; samples are generated here (stb_image_write for JPEG/BMP/PNG, hand-made bytes
 // for PGM/PPM/PFM and 16-bit PNG).

@@ -1,4 +1,4 @@
-// Tests of the image quality metrics (DESIGN.md §5): PSNR and SSIM with its gradient.
+// Tests of the image quality metrics (docs/design.md §5): PSNR and SSIM with its gradient.
 #include <doctest/doctest.h>
 #include "prodeb/prodeb.hpp"
 
@@ -160,7 +160,7 @@ TEST_CASE("metrics: ssim and psnr match the pinned scikit-image values") {
         const Image& y = ref.images.at(c.y);
         const double s = ssim(x, y);
         worst = std::max(worst, std::abs(s - c.ssim));
-        CHECK(std::abs(s - c.ssim) < 1e-5);   // the contract (DESIGN.md §5)
+        CHECK(std::abs(s - c.ssim) < 1e-5);   // the contract (docs/design.md §5)
         CHECK(std::abs(s - c.ssim) < 1e-10);  // what double accumulation achieves
         CHECK(std::abs(ssim(y, x) - c.ssim) < 1e-10);
         const double p = psnr(x, y);

@@ -4,6 +4,7 @@
 #include "prodeb/prodeb.hpp"
 
 #include <random>
+#include <utility>
 
 using namespace prodeb;
 using namespace prodeb::nn;
@@ -51,12 +52,19 @@ void check_conv(Extent e) {
     randomise(conv.bias(), 12, 0.5);
     Tensor<I> x(e);
     randomise(x, 13);
-    Tensor<O> y(e), yr(e);
-    conv.forward(x.cview(), y.view());
+    Tensor<O> y(e), yr(e), yp(e);
+    Context<float> ctx;
+    REQUIRE(!conv.prepared());  // randomise(weights()) marked the packs stale: packs per call
+    conv.forward(x.cview(), y.view(), ctx);
     kernels::conv3x3_forward_reference<float, Act>(kernels::Planes<const float>::of(x.cview()), kernels::Planes<float>::of(yr.view()),
                                                    conv.weights().data(), conv.bias().data());
     CHECK(max_abs_diff(y.cview(), yr.cview()) <= tol(9 * I));
     CHECK(halo_is_zero(y));
+    // Prepared (packed once) and stale (packed per call) weights give the same output.
+    conv.prepare();
+    REQUIRE(conv.prepared());
+    conv.forward(x.cview(), yp.view(), ctx);
+    CHECK(max_abs_diff(y.cview(), yp.cview()) == 0.0);
 
     // Backward: weight/bias gradient and input gradient against references.
     Tensor<O> dy(e);
@@ -64,7 +72,9 @@ void check_conv(Extent e) {
     NoCache c;
     conv.zero_grad();
     Tensor<I> dx(e);
-    conv.backward(x.cview(), y.cview(), dy.cview(), dx.view(), c);
+    Tensor<O> dy_scratch(e);  // backward may overwrite dy: hand it a copy
+    copy<O, float>(dy.cview(), dy_scratch.view());
+    conv.backward(x.cview(), y.cview(), dy_scratch.view(), dx.view(), c, ctx, GradMode::overwrite);
     // Reference dz = dy * act'(y)
     Tensor<O> dz(e);
     for (std::size_t ch = 0; ch < O; ++ch)
@@ -80,7 +90,7 @@ void check_conv(Extent e) {
     CHECK(berr <= tol(e.h * e.w));
     // Reference dx: the adjoint convolution computed directly.
     Tensor<I> dxr(e);
-    const auto W = conv.weights();
+    const auto W = std::as_const(conv).weights();
     for (std::size_t i = 0; i < I; ++i)
         for (std::ptrdiff_t r = 0; r < static_cast<std::ptrdiff_t>(e.h); ++r)
             for (std::ptrdiff_t q = 0; q < static_cast<std::ptrdiff_t>(e.w); ++q) {
@@ -111,7 +121,8 @@ void check_upconv(Extent e) {
     randomise(x, 23);
     const Extent eo{2 * e.h, 2 * e.w};
     Tensor<O> y(eo), yr(eo);
-    up.forward(x.cview(), y.view());
+    Context<float> ctx;
+    up.forward(x.cview(), y.view(), ctx);
     kernels::upconv2_forward_reference<float, act::ReLU>(kernels::Planes<const float>::of(x.cview()), kernels::Planes<float>::of(yr.view()),
                                                          up.weights().data(), up.bias().data());
     CHECK(max_abs_diff(y.cview(), yr.cview()) <= tol(I));
@@ -121,7 +132,9 @@ void check_upconv(Extent e) {
     Tensor<I> dx(e);
     NoCache c;
     up.zero_grad();
-    up.backward(x.cview(), y.cview(), dy.cview(), dx.view(), c);
+    Tensor<O> dy_scratch(eo);  // backward may overwrite dy: hand it a copy
+    copy<O, float>(dy.cview(), dy_scratch.view());
+    up.backward(x.cview(), y.cview(), dy_scratch.view(), dx.view(), c, ctx, GradMode::overwrite);
     const auto W = up.weights();
     // Reference gradients, written from the definition.
     std::vector<double> gw(I * O * 4, 0.0), gb(O, 0.0);
@@ -178,7 +191,8 @@ TEST_CASE("maxpool2 and activations match plain loops") {
         randomise(x, 31);
         MaxPool2Of<17> pool;
         Tensor<17> y(e.h / 2, e.w / 2);
-        pool.forward(x.cview(), y.view());
+        Context<float> ctx;
+        pool.forward(x.cview(), y.view(), ctx);
         bool ok = true;
         for (std::size_t c = 0; c < 17; ++c)
             for (std::size_t r = 0; r < e.h / 2; ++r)
@@ -190,7 +204,7 @@ TEST_CASE("maxpool2 and activations match plain loops") {
         CHECK(halo_is_zero(y));
         SigmoidOf<17> sig;
         Tensor<17> s(e);
-        sig.forward(x.cview(), s.view());
+        sig.forward(x.cview(), s.view(), ctx);
         double err = 0;
         for (std::size_t c = 0; c < 17; ++c)
             for (std::size_t r = 0; r < e.h; ++r)
@@ -199,5 +213,6 @@ TEST_CASE("maxpool2 and activations match plain loops") {
     }
     MaxPool2Of<3> pool;
     Tensor<3> odd(5, 7), out(2, 3);
-    CHECK_THROWS_AS(pool.forward(odd.cview(), out.view()), std::invalid_argument);
+    Context<float> ctx;
+    CHECK_THROWS_AS(pool.forward(odd.cview(), out.view(), ctx), std::invalid_argument);
 }

@@ -6,6 +6,7 @@
 #include <limits>
 #include <random>
 #include <sstream>
+#include <utility>
 
 using namespace prodeb;
 using namespace prodeb::nn;
@@ -102,7 +103,8 @@ TEST_CASE("training forward keeps exactly what backward needs") {
     Net net;
     Net::Cache c;
     Tensor<1> x(8, 8), y(8, 8);
-    net.forward_train(x.cview(), y.view(), c);
+    Context<float> ctx;
+    net.forward_train(x.cview(), y.view(), c, ctx);
     CHECK(c.kept_elements() == 2 * 8 * 8);
 }
 
@@ -112,20 +114,24 @@ TEST_CASE("forward_train and forward agree; inference is identical for 1 and N t
     Tensor<1> x(36, 44);
     randomise(x, 3, 0, 1);
     Tensor<1> y1(36, 44), y2(36, 44), yt(36, 44);
+    Context<float> ctx;
+    const TinyUNet<float>& cnet = net;  // inference is const
     set_num_threads(1);
-    net.forward(x.cview(), y1.view());
+    cnet.forward(x.cview(), y1.view(), ctx);
     TinyUNet<float>::Cache c;
-    net.forward_train(x.cview(), yt.view(), c);
-    Tensor<1> dy(36, 44), dx1(36, 44), dx2(36, 44);
+    net.forward_train(x.cview(), yt.view(), c, ctx);
+    Tensor<1> dy(36, 44), dx1(36, 44), dx2(36, 44), dy_scratch(36, 44);
     randomise(dy, 4);
     net.zero_grad();
-    net.backward(x.cview(), yt.cview(), dy.cview(), dx1.view(), c);
+    copy<1, float>(dy.cview(), dy_scratch.view());  // backward may overwrite dy
+    net.backward(x.cview(), yt.cview(), dy_scratch.view(), dx1.view(), c, ctx, GradMode::overwrite);
     std::vector<float> g1;
     net.for_each_parameter([&](ParameterRef<float> p) { g1.insert(g1.end(), p.grads.begin(), p.grads.end()); });
     set_num_threads(2);
-    net.forward(x.cview(), y2.view());
+    cnet.forward(x.cview(), y2.view(), ctx);
     net.zero_grad();
-    net.backward(x.cview(), yt.cview(), dy.cview(), dx2.view(), c);
+    copy<1, float>(dy.cview(), dy_scratch.view());
+    net.backward(x.cview(), yt.cview(), dy_scratch.view(), dx2.view(), c, ctx, GradMode::overwrite);
     std::vector<float> g2;
     net.for_each_parameter([&](ParameterRef<float> p) { g2.insert(g2.end(), p.grads.begin(), p.grads.end()); });
     set_num_threads(0);
@@ -146,25 +152,30 @@ TEST_CASE("float network agrees with the double network") {
     randomise(xd, 6, 0, 1);
     Tensor<1> yf(16, 20);
     Tensor<1, double> yd(16, 20);
-    nf.forward(xf.cview(), yf.view());
-    nd.forward(xd.cview(), yd.view());
+    Context<float> cf;
+    Context<double> cd;
+    nf.forward(xf.cview(), yf.view(), cf);
+    nd.forward(xd.cview(), yd.view(), cd);
     CHECK(max_abs_diff(yf.cview(), yd.cview()) < 1e-5);
 }
 
 TEST_CASE("run_padded accepts any size >= 4x4 by reflect padding") {
     TinyUNet<float> net;
     he_initialise(net, 8);
+    Context<float> ctx;  // reused across sizes and calls
     for (Extent e : {Extent{4, 4}, Extent{5, 7}, Extent{13, 6}, Extent{4, 9}}) {
         Tensor<1> x(e);
         randomise(x, 9, 0, 1);
         auto y = run_padded(net, x.cview());
         CHECK(y.extent() == e);
+        auto yc = run_padded(net, x.cview(), ctx);
+        CHECK(max_abs_diff(y.cview(), yc.cview()) == 0.0);
         const Extent p{round_up_to(e.h, 4), round_up_to(e.w, 4)};
         Tensor<1> xp(p), yp(p);
         for (std::size_t r = 0; r < p.h; ++r)
             for (std::size_t q = 0; q < p.w; ++q)
                 xp(0, r, q) = x(0, reflect_index(std::ptrdiff_t(r), e.h), reflect_index(std::ptrdiff_t(q), e.w));
-        net.forward(xp.cview(), yp.view());
+        net.forward(xp.cview(), yp.view(), ctx);
         double err = 0;
         for (std::size_t r = 0; r < e.h; ++r)
             for (std::size_t q = 0; q < e.w; ++q) err = std::max(err, double(std::abs(y(0, r, q) - yp(0, r, q))));
@@ -178,13 +189,14 @@ TEST_CASE("run_padded accepts any size >= 4x4 by reflect padding") {
     CHECK_THROWS_AS(run_padded(net, small.cview()), std::invalid_argument);
     Tensor<1> odd(5, 7);
     Tensor<1> out(5, 7);
-    CHECK_THROWS_WITH_AS(net.forward(odd.cview(), out.view()), doctest::Contains("multiples of"), std::invalid_argument);
+    CHECK_THROWS_WITH_AS(net.forward(odd.cview(), out.view(), ctx), doctest::Contains("multiples of"), std::invalid_argument);
 }
 
 TEST_CASE("extreme values: zeros, denormals, huge magnitudes, NaN/Inf") {
     Conv3x3<3, 4, act::Identity> conv;
     he_initialise(conv, 1);
     for (std::size_t i = 0; i < 4; ++i) conv.bias()[i] = 0.25f * float(i);
+    Context<float> ctx;
     auto run_ref = [&](const Tensor<3>& x) {
         Tensor<4> yr(x.extent());
         kernels::conv3x3_forward_reference<float>(kernels::Planes<const float>::of(x.cview()), kernels::Planes<float>::of(yr.view()),
@@ -194,14 +206,14 @@ TEST_CASE("extreme values: zeros, denormals, huge magnitudes, NaN/Inf") {
     SUBCASE("zeros give the bias") {
         Tensor<3> x(5, 7);
         Tensor<4> y(5, 7);
-        conv.forward(x.cview(), y.view());
+        conv.forward(x.cview(), y.view(), ctx);
         for (std::size_t c = 0; c < 4; ++c) CHECK(y(c, 2, 3) == 0.25f * float(c));
     }
     SUBCASE("denormal inputs stay finite and match the reference") {
         Tensor<3> x(8, 8);
         randomise(x, 2, 1e-40, 2e-40);
         Tensor<4> y(8, 8);
-        conv.forward(x.cview(), y.view());
+        conv.forward(x.cview(), y.view(), ctx);
         CHECK(max_abs_diff(y.cview(), run_ref(x).cview()) < 1e-6);
         check_finite(y.cview(), "output");
     }
@@ -209,13 +221,13 @@ TEST_CASE("extreme values: zeros, denormals, huge magnitudes, NaN/Inf") {
         Tensor<3> x(8, 8);
         randomise(x, 3, -1e30, 1e30);
         Tensor<4> y(8, 8);
-        conv.forward(x.cview(), y.view());
+        conv.forward(x.cview(), y.view(), ctx);
         check_finite(y.cview(), "output");
         auto yr = run_ref(x);
         CHECK(max_abs_diff(y.cview(), yr.cview()) <= 1e-5 * 1e31);
         SigmoidOf<4> s;
         Tensor<4> z(8, 8);
-        s.forward(y.cview(), z.view());
+        s.forward(y.cview(), z.view(), ctx);
         check_finite(z.cview(), "sigmoid output");
         for (std::size_t c = 0; c < 4; ++c) CHECK((z(c, 3, 3) == 0.0f || z(c, 3, 3) == 1.0f || y(c, 3, 3) == 0.0f));
     }
@@ -238,10 +250,11 @@ TEST_CASE("a 4096x4096 forward has no index overflow") {
     for (std::size_t r = 0; r < n; ++r)
         for (std::size_t q = 0; q < n; ++q) x(0, r, q) = float((r * 7 + q * 13) % 101) / 101.0f;
     Tensor<1> y(n, n);
-    net.forward(x.cview(), y.view());
+    Context<float> ctx;
+    std::as_const(net).forward(x.cview(), y.view(), ctx);
     // Recompute a few outputs (corners and far-end pixels) from the definition, in double.
-    auto& c1 = net.layer<0>();
-    auto& c2 = net.layer<1>();
+    const auto& c1 = std::as_const(net).layer<0>();
+    const auto& c2 = std::as_const(net).layer<1>();
     auto xin = [&](std::ptrdiff_t r, std::ptrdiff_t q) -> double {
         if (r < 0 || q < 0 || r >= std::ptrdiff_t(n) || q >= std::ptrdiff_t(n)) return 0;
         return x(0, std::size_t(r), std::size_t(q));

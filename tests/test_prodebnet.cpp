@@ -15,7 +15,7 @@ using namespace prodeb;
 using namespace prodeb::prodebnet;
 
 namespace {
-/// DESIGN §3's F in double, written directly from the definition (scatter form).
+/// docs/design.md §3's F in double, written directly from the definition (scatter form).
 struct ExactForwardD {
     BasicImage<double> sigma, atten;
     void apply(const BasicImage<double>& p, BasicImage<double>& out) const {
@@ -78,6 +78,8 @@ void runs_at_width() {
 
 /// A training forward + the loss through F, as one function of the parameters.
 struct EndToEnd {
+    EndToEnd(ProDebNetTraining<8, double>& n, const ExactForwardD& f, const BasicImage<double>& t, const Tensor<2, double>& in, LossOptions o)
+        : net(n), F(f), target(t), x(in), opt(o), y(in.extent()) {}
     ProDebNetTraining<8, double>& net;
     const ExactForwardD& F;
     const BasicImage<double>& target;
@@ -85,7 +87,7 @@ struct EndToEnd {
     LossOptions opt;
     typename ProDebNetTraining<8, double>::Cache cache{};
     nn::Context<double> ctx;
-    Tensor<2, double> y{x.extent()};
+    Tensor<2, double> y;
     LossValue<double> run() {
         net.forward_train(x.cview(), y.view(), cache, ctx);
         return loss_and_gradient(F, from_tensor(y.cview(), 0), from_tensor(y.cview(), 1), target, opt);
@@ -141,8 +143,9 @@ TEST_CASE("ProDebNetTraining<8>: loss gradient matches finite differences end to
 
     for (auto la : {ReconstructionLoss::ssim, ReconstructionLoss::l1, ReconstructionLoss::l1_ssim}) {
         CAPTURE(to_string(la));
-        EndToEnd e{net, F, target, x, {}};
-        e.opt.reconstruction = la;
+        LossOptions opt;
+        opt.reconstruction = la;
+        EndToEnd e(net, F, target, x, opt);
         auto lv = e.run();
         net.zero_grad();
         Tensor<2, double> dy(x.extent());

@@ -1,4 +1,4 @@
-// Tests of scenes as types (DESIGN §3): every stage against a plain reference, adjoint dot-product
+// Tests of scenes as types (docs/design.md §3): every stage against a plain reference, adjoint dot-product
 // tests of the linear stages and of composed scenes, identity skipping, noise statistics, the
 // equivalence Scene<Defocus, Attenuation> == ForwardModel, and the CLI's scene-option helper.
 #include <doctest/doctest.h>
@@ -67,7 +67,7 @@ double adjoint_error(Extent e, Fwd fwd, Adj adj, std::uint32_t seed) {
     return rel_err(dot(fwd(x), u), dot(x, adj(u)));
 }
 
-// DESIGN §3 scatter form in double: source y with s = σ(y) sends x(y)·g(di)g(dj)/Z(y) to y+(di,dj).
+// docs/design.md §3 scatter form in double: source y with s = σ(y) sends x(y)·g(di)g(dj)/Z(y) to y+(di,dj).
 std::vector<double> reference_blur(const Image& sigma, const Image& x) {
     const long H = long(sigma.height()), W = long(sigma.width());
     std::vector<double> out(sigma.size(), 0.0);
@@ -159,7 +159,7 @@ static_assert(detail::stages_in_order<Defocus, Subsurface, Attenuation, Misregis
 static_assert(!detail::stages_in_order<Attenuation, Defocus>() && !detail::stages_in_order<Noise, Noise>());
 static_assert(Misregistration::training_only && !Defocus::training_only && !Noise::training_only);
 
-TEST_CASE("scene stages: Defocus matches the DESIGN scatter loop and SpatialBlur") {
+TEST_CASE("scene stages: Defocus matches the scatter loop of docs/design.md §3 and SpatialBlur") {
     const Image depth = test_depth(23, 31), x = random_image(23, 31, 5);
     Defocus d;
     CHECK(d.is_identity());

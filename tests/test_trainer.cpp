@@ -4,6 +4,7 @@
 #include "prodeb/prodebnet/trainer.hpp"
 
 #include <cmath>
+#include <vector>
 
 using namespace prodeb;
 using namespace prodeb::prodebnet;
@@ -73,6 +74,29 @@ TEST_CASE("training is reproducible and resumes bit-identically (1 thread)") {
     CHECK_THROWS_AS(e.load_checkpoint(cut, "x"), std::runtime_error);
     set_num_threads(0);
     MESSAGE("loss " << first << " -> " << last);
+}
+
+TEST_CASE("the loss decreases over a short run (1 thread, deterministic)") {
+    // 12 steps of batch 2 on ToySource at a constant learning rate of 5e-3 (small_options'
+    // seed 5 and gradient clipping, no schedule). The per-step loss depends on the samples
+    // (step 10's are harder), so compare the means of the first and the last 3 steps.
+    // Measured (AVX-512 build): first 1.984, last 1.394, ratio 0.70; the same ratio is 0.89
+    // at lr 3e-3, 0.41 at 7e-3 and 0.36 at 1e-2, and 0.51-0.70 for init seeds 2, 3, 4 at
+    // 5e-3 (seed 1 is an outlier that barely moves, 0.95), so requiring < 0.85 leaves a
+    // margin of 0.15 for rounding differences between instruction sets.
+    set_num_threads(1);
+    ToySource src;
+    auto o = small_options();
+    o.adam.lr = 5e-3;
+    o.adam.schedule = nullptr;
+    Trainer<4> t(o);
+    std::vector<double> loss;
+    for (int s = 0; s < 12; ++s) loss.push_back(t.train_step(src).loss);
+    set_num_threads(0);
+    const double first = (loss[0] + loss[1] + loss[2]) / 3, last = (loss[9] + loss[10] + loss[11]) / 3;
+    MESSAGE("mean loss of steps 1-3 " << first << ", of steps 10-12 " << last << " (ratio " << last / first << ")");
+    CHECK(std::isfinite(first));
+    CHECK(last < 0.85 * first);
 }
 
 TEST_CASE("the loss stays finite on extreme batches") {

@@ -1,4 +1,4 @@
-// prodeb baseline — the classical methods (DESIGN §4, §7): P from the target T and a known scene.
+// prodeb baseline — the classical methods (docs/design.md §4, §7): P from the target T and a known scene.
 #include "command.hpp"
 #include "scene_args.hpp"
 

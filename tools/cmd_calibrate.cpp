@@ -1,4 +1,4 @@
-// prodeb calibrate — the classical methods' calibration step, simulated (DESIGN §4 last bullet, §7):
+// prodeb calibrate — the classical methods' calibration step, simulated (docs/design.md §4 last bullet, §7):
 // dot pattern → captured through F (+ noise) → fitted dots → σ-map.
 #include "command.hpp"
 #include "scene_args.hpp"
@@ -23,7 +23,7 @@ const char* const usage =
     "                        [--noise S] [--seed N] [--dot-size N] [--spacing N] [--grid N]\n"
     "                        [--allow-partial [--min-usable F]] [--atten-out A.pfm] [--threads N] --out S.pfm\n\n"
     "Simulates the calibration capture of the classical methods and recovers the sigma map from it: a\n"
-    "grid of small square dots is projected through the scene's forward model F (DESIGN section 3) with\n"
+    "grid of small square dots is projected through the scene's forward model F (docs/design.md §3) with\n"
     "camera noise N(0, S^2), each dot's blur sigma is fitted (least squares against the forward model's\n"
     "own sampled Gaussian, background subtracted, neighbouring dots' tails removed), and the dots are\n"
     "interpolated to every pixel (bilinear between dots, linear beyond the outer ones).\n\n"
@@ -38,8 +38,8 @@ const char* const usage =
     "  --allow-partial    fill unusable dots (missing, merged, at the border, displaced, poorly fitted)\n"
     "                     from their neighbours instead of failing\n"
     "  --min-usable F     with --allow-partial: the smallest usable fraction of the dots (default 0.5)\n"
-    "  --target-scale S   accepted (and checked, S > 0) like every command that builds F (DESIGN\n"
-    "                     section 7); the calibration does not depend on it\n"
+    "  --target-scale S   accepted (and checked, S > 0) like every command that builds F (docs/design.md\n"
+    "                     §7); the calibration does not depend on it\n"
     "  --threads N        threads (default 0: all cores)\n\n"
     "Prints a summary to stdout: the dots used and why others were not, the time of each stage, and the\n"
     "error against the true sigma map (known here because the capture is simulated).\n"

@@ -1,4 +1,4 @@
-// prodeb eval — the comparison harness (DESIGN §4, §5, §7; issue 4): every method on every scene,
+// prodeb eval — the comparison harness (docs/design.md §4, §5, §7; issue 4): every method on every scene,
 // a markdown table on stdout, optionally a CSV and an SVG plot of quality against run time.
 #include "command.hpp"
 #include "prodebnet_models.hpp"

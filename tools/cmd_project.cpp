@@ -1,4 +1,4 @@
-// prodeb project — R = F(X) (+ noise): what the camera sees when the projector shows X (DESIGN §7).
+// prodeb project — R = F(X) (+ noise): what the camera sees when the projector shows X (docs/design.md §7).
 #include "command.hpp"
 #include "scene_args.hpp"
 
@@ -21,7 +21,7 @@ const char* const usage =
     "usage: prodeb project --image X (--depth D [--focus H] | --sigma-map S --atten-map A)\n"
     "                      [--noise S] [--seed N] [--clip] [--target-scale S] --out R\n\n"
     "Writes R = F(X) + n, what a coaxial camera sees when the projector shows X on the scene:\n"
-    "F X = a * (A X) (DESIGN section 3: A the exact spatially varying Gaussian blur of the sigma map,\n"
+    "F X = a * (A X) (docs/design.md §3: A the exact spatially varying Gaussian blur of the sigma map,\n"
     "a = 1/Ri^2 the inverse-square attenuation), n ~ N(0, S^2). X is used as given (no target scale).\n\n"
     "  --image X      the projected image (any readable format; colour becomes luma)\n"
     "  --out R        .png (8-bit), .pgm (16-bit) or .pfm (float32), written atomically\n"
@@ -30,8 +30,8 @@ const char* const usage =
     "  --clip         clamp R into [0,1] before writing. Without it, a .png/.pgm output whose\n"
     "                 values leave [0,1] (noise; blur overlap; an attenuation map above 1) is an\n"
     "                 error and nothing is written: use .pfm to keep every value.\n"
-    "  --target-scale S  accepted (and checked, S > 0) like every command that builds F (DESIGN\n"
-    "                 section 7); R does not depend on it because X is projected as given.\n";
+    "  --target-scale S  accepted (and checked, S > 0) like every command that builds F (docs/design.md\n"
+    "                 §7); R does not depend on it because X is projected as given.\n";
 
 bool integer_format(const std::string& ext) { return ext == ".png" || ext == ".pgm"; }
 

@@ -1,4 +1,4 @@
-// prodeb CLI — the options that describe a scene's forward model F (DESIGN §7), shared by every
+// prodeb CLI — the options that describe a scene's forward model F (docs/design.md §7), shared by every
 // command that builds F (project, baseline, calibrate, compensate, ...):
 //
 //     --depth D [--focus H] [--blur-gain G] [--atten-gain L]     F from a depth map, or

@@ -1,4 +1,4 @@
-# Independent numpy implementation of DESIGN section 3 (scatter-form blur, attenuation), for cross-checking
+# Independent numpy implementation of docs/design.md §3 (scatter-form blur, attenuation), for cross-checking
 # `prodeb project`: forward_model.py IMAGE DEPTH R.pfm [FOCUS] prints the PSNR of R against it.
 # Needs python3-numpy and python3-pil; not a test dependency.
 import sys, numpy as np

@@ -746,7 +746,7 @@ void parallel_for(std::size_t n, F&& body) { default_pool().parallel_for(n, std:
 PRODEB_END_NAMESPACE
 // ---- end prodeb/thread_pool.hpp ----
 // ---- begin prodeb/metrics/psnr.hpp ----
-// prodeb — peak signal-to-noise ratio (DESIGN.md §5): PSNR = 10·log10(1/MSE), data range 1.
+// prodeb — peak signal-to-noise ratio (docs/design.md §5): PSNR = 10·log10(1/MSE), data range 1.
 
 
 #include <cmath>
@@ -794,7 +794,7 @@ double psnr(const BasicImage<T>& x, const BasicImage<T>& y) {
 PRODEB_END_NAMESPACE
 // ---- end prodeb/metrics/psnr.hpp ----
 // ---- begin prodeb/metrics/ssim.hpp ----
-// prodeb — structural similarity (DESIGN.md §5) and its exact gradient.
+// prodeb — structural similarity (docs/design.md §5) and its exact gradient.
 //
 // SSIM as Wang et al. with a Gaussian window: 11 taps, σ = 1.5 (radius 5), population
 // (co)variances, C1 = 0.01², C2 = 0.03², mean of the SSIM map over the image cropped by 5 px
@@ -1091,7 +1091,7 @@ double ssim_impl(const BasicImage<T>& x, const BasicImage<T>& y, BasicImage<T>* 
 
 }  // namespace ssim_detail
 
-/// Mean SSIM of x and y (DESIGN.md §5), in [−1, 1]; 1 for identical images. Both images must
+/// Mean SSIM of x and y (docs/design.md §5), in [−1, 1]; 1 for identical images. Both images must
 /// have the same size, at least 11×11. Throws std::invalid_argument for bad sizes and
 /// std::domain_error for NaN/Inf pixels. Symmetric in x and y.
 template <class T>
@@ -1316,24 +1316,15 @@ public:
 
     /// Borrows a buffer of at least n elements (contents unspecified).
     Lease acquire(std::size_t n) {
+        // The smallest free buffer that fits; otherwise a new one (a too-small free buffer is
+        // kept: a later request of its size reuses it, so the pool is stable from the first call).
         Slot* best = nullptr;
-        Slot* largest_free = nullptr;
-        for (auto& s : slots_) {
-            if (s->in_use) continue;
-            if (s->buf.size() >= n && (!best || s->buf.size() < best->buf.size())) best = s.get();
-            if (!largest_free || s->buf.size() > largest_free->buf.size()) largest_free = s.get();
-        }
+        for (auto& s : slots_)
+            if (!s->in_use && s->buf.size() >= n && (!best || s->buf.size() < best->buf.size())) best = s.get();
         if (!best) {
-            if (largest_free) {
-                // Grow a free buffer rather than keep a too-small one around.
-                largest_free->buf = AlignedBuffer<T>();
-                largest_free->buf = AlignedBuffer<T>(n);
-                best = largest_free;
-            } else {
-                slots_.push_back(std::make_unique<Slot>());
-                slots_.back()->buf = AlignedBuffer<T>(n);
-                best = slots_.back().get();
-            }
+            slots_.push_back(std::make_unique<Slot>());
+            slots_.back()->buf = AlignedBuffer<T>(n);
+            best = slots_.back().get();
         }
         best->in_use = true;
         return Lease(best);
@@ -2361,7 +2352,7 @@ PRODEB_END_NAMESPACE
 // ---- end prodeb/nn/elementwise.hpp ----
 // ---- begin prodeb/nn/concat.hpp ----
 // prodeb — Concat<A, B>: runs two branches on the same input and concatenates their outputs
-// along channels, A first (DESIGN §2's cat(a, b)).
+// along channels, A first (docs/design.md §2's cat(a, b)).
 //
 // No copy: each branch writes straight into its channel range of the output, and in backward
 // the second branch adds its input gradient into the first's (GradMode::accumulate), so
@@ -2713,7 +2704,7 @@ PRODEB_END_NAMESPACE
 // backward are compared against central finite differences
 //   (L(θ + h) − L(θ − h)) / 2h
 // for a sample of input elements and parameters. Run the layer in double for a meaningful
-// check (DESIGN: relative error < 1e-3); the error measure is
+// check (docs/design.md: relative error < 1e-3); the error measure is
 //   |analytic − numeric| / max(|analytic| + |numeric|, floor).
 
 
@@ -2824,7 +2815,7 @@ GradientCheckResult check_gradients(L& layer, Tensor<L::in_channels, typename L:
 PRODEB_END_NAMESPACE
 // ---- end prodeb/nn/gradient_check.hpp ----
 // ---- begin prodeb/nn/run_padded.hpp ----
-// prodeb — the public inference entry point for any input size (DESIGN §2).
+// prodeb — the public inference entry point for any input size (docs/design.md §2).
 //
 // Inside a network, H and W must be multiples of Net::input_multiple (4 for ProDebNet's two
 // poolings). run_padded accepts any size >= 4x4: it checks the input for NaN/Inf, pads by
@@ -2906,7 +2897,7 @@ PRODEB_END_NAMESPACE
 //
 // Stream format (little-endian): for every parameter tensor in for_each_parameter order:
 // u32 name length, name bytes, 4 × u64 shape, u64 element count, float32 values. The model
-// file of DESIGN §9 (magic, version, checksum, test vector) wraps this stream.
+// file of docs/design.md §9 (magic, version, checksum, test vector) wraps this stream.
 
 
 #include <bit>
@@ -3643,7 +3634,7 @@ PRODEB_END_NAMESPACE
 // ---- end prodeb/nn/two_stream.hpp ----
 // ---- end prodeb/nn.hpp ----
 // ---- begin prodeb/nn/adam.hpp ----
-// prodeb — the Adam optimiser (DESIGN §6: lr 1e-3, β = (0.9, 0.999)), with optional
+// prodeb — the Adam optimiser (docs/design.md §6: lr 1e-3, β = (0.9, 0.999)), with optional
 // gradient-norm clipping and a learning-rate schedule. Deterministic: the update of every
 // parameter depends only on its own history.
 
@@ -3767,7 +3758,7 @@ private:
 PRODEB_END_NAMESPACE
 // ---- end prodeb/nn/adam.hpp ----
 // ---- begin prodeb/io/image_io.hpp ----
-// prodeb — reading and writing images (DESIGN §7 "Images in/out").
+// prodeb — reading and writing images (docs/design.md §7 "Images in/out").
 //
 // In: PNG, JPEG, BMP (through stb_image), binary PGM/PPM with 8- or 16-bit samples, PFM.
 // The format is recognised by the file's first bytes, not its name. Integer samples become
@@ -4927,7 +4918,7 @@ inline void write_image_rgb(const std::string& path, const RgbImage& rgb, const 
 PRODEB_END_NAMESPACE
 // ---- end prodeb/io/image_io.hpp ----
 // ---- begin prodeb/scene/gaussian_taps.hpp ----
-// prodeb — Gaussian tap weights and σ-map checks shared by the exact and the fast blur (DESIGN §3).
+// prodeb — Gaussian tap weights and σ-map checks shared by the exact and the fast blur (docs/design.md §3).
 //
 // Both operators, and the normalisers Z they divide by, take every tap from gaussian_taps(), so a
 // tap g(d) has the same float value wherever it is used: that is what makes Aᵀ1 = 1 hold to
@@ -5065,7 +5056,7 @@ inline std::size_t band_boundary(const std::vector<double>& prefix, std::size_t 
 PRODEB_END_NAMESPACE
 // ---- end prodeb/scene/gaussian_taps.hpp ----
 // ---- begin prodeb/scene/maps.hpp ----
-// prodeb — scene parameters and the per-pixel maps of the forward model (DESIGN §3, paper Eqs. 4–6).
+// prodeb — scene parameters and the per-pixel maps of the forward model (docs/design.md §3, paper Eqs. 4–6).
 //
 // σ-map (blur, pixels): σ = λg·|D − h| with D and the focus h in [0, 255] and λg = blur_gain/255.
 // Attenuation (inverse-square law): Ri = λi·D/255 + α, a = 1/Ri².
@@ -5158,7 +5149,7 @@ inline double median(const Image& img) {
 PRODEB_END_NAMESPACE
 // ---- end prodeb/scene/maps.hpp ----
 // ---- begin prodeb/scene/blur_exact.hpp ----
-// prodeb — the exact spatially varying Gaussian blur A of the forward model and its adjoint (DESIGN §3).
+// prodeb — the exact spatially varying Gaussian blur A of the forward model and its adjoint (docs/design.md §3).
 //
 // Scatter form: source pixel y with s = σ(y) sends x(y)·g(di)·g(dj)/Z(y) to y + (di, dj),
 // g(d) = exp(−d²/2s²), |di|, |dj| ≤ r = ceil(3s); destinations outside the image are dropped and
@@ -5423,7 +5414,7 @@ private:
 PRODEB_END_NAMESPACE
 // ---- end prodeb/scene/blur_exact.hpp ----
 // ---- begin prodeb/scene/blur_fast.hpp ----
-// prodeb — fast approximation of the spatially varying blur: σ quantised to K levels (DESIGN §3).
+// prodeb — fast approximation of the spatially varying blur: σ quantised to K levels (docs/design.md §3).
 //
 //     A x  = Σk Gk(wk ⊙ x / Zk),      Aᵀ u = Σk (wk / Zk) ⊙ Gk(u)
 //
@@ -5432,7 +5423,7 @@ PRODEB_END_NAMESPACE
 // operator for a constant σ = σk), and wk(y) ≥ 0, Σk wk(y) = 1 the interpolation weights of source y
 // between the two levels around σ(y). Aᵀ1 = 1 holds as for the exact operator.
 //
-// Levels and weights (better than linear-in-σ on uniform levels, which is what DESIGN §3 measured):
+// Levels and weights (better than linear-in-σ on uniform levels, which is what docs/design.md §3 measured):
 //  * If the map has at most K distinct σ values, they are the levels: the result is then the exact
 //    operator up to float rounding (e.g. depth maps with few depths).
 //  * Otherwise the K levels are uniform in the warp φ(σ) = ∫₀^σ (1 − exp(−(t/0.4)⁴)) dt/t,
@@ -5987,7 +5978,7 @@ private:
 PRODEB_END_NAMESPACE
 // ---- end prodeb/scene/blur_fast.hpp ----
 // ---- begin prodeb/scene/noise.hpp ----
-// prodeb — additive Gaussian camera noise n ~ N(0, σn²) (DESIGN §3). Results are not clipped.
+// prodeb — additive Gaussian camera noise n ~ N(0, σn²) (docs/design.md §3). Results are not clipped.
 //
 // Counter-based: the normal deviate of pixel i depends only on (seed, i) — a SplitMix64 hash of the
 // pair index feeds one Box–Muller transform for pixels 2m and 2m+1 — so the noise is reproducible,
@@ -6063,7 +6054,7 @@ inline void add_gaussian_noise(Image& img, const Image& sigma_n_map, std::uint64
 PRODEB_END_NAMESPACE
 // ---- end prodeb/scene/noise.hpp ----
 // ---- begin prodeb/scene/forward_model.hpp ----
-// prodeb — the forward model F of a scene (DESIGN §3): F p = a ⊙ (A p), Fᵀ u = Aᵀ (a ⊙ u).
+// prodeb — the forward model F of a scene (docs/design.md §3): F p = a ⊙ (A p), Fᵀ u = Aᵀ (a ⊙ u).
 //
 // A is the spatially varying Gaussian blur of the σ-map (exact: SpatialBlur, the default; or the
 // K-level FastSpatialBlur for training), a = 1/Ri² the per-pixel attenuation. Noise is added
@@ -6592,10 +6583,10 @@ private:
 PRODEB_END_NAMESPACE
 // ---- end prodeb/fft.hpp ----
 // ---- begin prodeb/baselines/wiener.hpp ----
-// prodeb — the Wiener pre-conditioning baseline (paper ref. 8, DESIGN §4).
+// prodeb — the Wiener pre-conditioning baseline (paper ref. 8, docs/design.md §4).
 //
 // P = blend_t( w_t · clip[0,1]( IDFT( W_σt · DFT(q_t) ) ) ),   q = T'/a,
-// W = c·conj(H)/(|H|² + K),  c = 1 (the default: DESIGN §4 literally)  or  c = (|H(0)|² + K)/H(0)  (unit_dc_gain).
+// W = c·conj(H)/(|H|² + K),  c = 1 (the default: docs/design.md §4 literally)  or  c = (|H(0)|² + K)/H(0)  (unit_dc_gain).
 //
 // Tiling: tiles of T×T (T even, default 64) on a grid of step T/2 (50% overlap); tile i of a
 // dimension covers pixels [i·T/2 − T/2, i·T/2 + T/2), i = 0 … (n−1)/(T/2) + 1, so every pixel of the
@@ -6607,12 +6598,12 @@ PRODEB_END_NAMESPACE
 // the summed weights, so rounding cannot bias it.
 //
 // Each tile uses the OTF of the σ at its centre pixel (row i·T/2, column j·T/2 of the image,
-// reflected like the data when outside): H = DFT of the discrete Gaussian of DESIGN §3,
+// reflected like the data when outside): H = DFT of the discrete Gaussian of docs/design.md §3,
 // g(d) = exp(−d²/2σ²), square window |d| ≤ r = ceil(3σ), normalised to sum 1, placed circularly
 // centred at the origin of a T×T array (taps beyond the tile wrap around and add). It is
 // separable and even, so H(u,v) = h(u)·h(v) is real (wiener_otf returns h). σ = 0 gives H = 1.
 //
-// The default is DESIGN §4's literal filter conj(H)/(|H|²+K), so that figures agree with any other
+// The default is docs/design.md §4's literal filter conj(H)/(|H|²+K), so that figures agree with any other
 // implementation of §4. It darkens every flat region by 1/(1+K): σ = 0 gives q/(1+K), not q. The
 // option unit_dc_gain scales the filter by c so that its DC gain is exactly 1: then σ = 0 is the
 // identity (P = T'/a) and a larger K moves W towards H (smoother) instead of towards 0.
@@ -6643,7 +6634,7 @@ PRODEB_BEGIN_NAMESPACE
 struct WienerOptions {
     std::size_t tile = 64;     ///< tile side T: an even number in [4, wiener_max_tile]
     double K = 0.01;           ///< noise-to-signal constant: finite and ≥ 0 (0: pseudo-inverse filter)
-    bool unit_dc_gain = false;  ///< false: literal conj(H)/(|H|²+K) (DESIGN §4); true: scaled to DC gain 1 (σ = 0 → identity)
+    bool unit_dc_gain = false;  ///< false: literal conj(H)/(|H|²+K) (docs/design.md §4); true: scaled to DC gain 1 (σ = 0 → identity)
 };
 
 /// Largest accepted tile side (a T×T tile of complex doubles is 16·T² bytes per thread).
@@ -6710,7 +6701,7 @@ inline std::vector<double> wiener_window_coverage(std::size_t n, std::size_t til
     return cov;
 }
 
-/// h(u), u < T: the 1-D DFT of the normalised discrete Gaussian of DESIGN §3 for σ, placed
+/// h(u), u < T: the 1-D DFT of the normalised discrete Gaussian of docs/design.md §3 for σ, placed
 /// circularly centred at 0 in a length-T array (real because the kernel is even). The tile OTF is
 /// H(u,v) = h(u)·h(v). σ = 0 gives h = 1. σ must be finite and in [0, max_blur_sigma].
 inline std::vector<double> wiener_otf(double sigma, std::size_t tile) {
@@ -6978,7 +6969,7 @@ private:
 PRODEB_END_NAMESPACE
 // ---- end prodeb/scene/rng.hpp ----
 // ---- begin prodeb/scene/stage_traits.hpp ----
-// prodeb — what a scene stage is (DESIGN §3 "each an optional stage").
+// prodeb — what a scene stage is (docs/design.md §3 "each an optional stage").
 //
 // A stage is a type with run-time parameters that transforms an image in place or out of place:
 //
@@ -6996,7 +6987,7 @@ PRODEB_END_NAMESPACE
 // cheap stages (attenuation, shift, noise) do not check it again; the blurs do.
 //
 // Scenes list their stages in StageOrder, the order light meets them: the projector's defocus,
-// scattering under the surface, the inverse-square attenuation (DESIGN §3 F = a ⊙ (A p), the
+// scattering under the surface, the inverse-square attenuation (docs/design.md §3 F = a ⊙ (A p), the
 // uniform scattering kernel joining the blur), then what happens between surface and sensor:
 // projector–camera misregistration and sensor noise.
 
@@ -7049,7 +7040,7 @@ PRODEB_END_NAMESPACE
 // ---- end prodeb/scene/stage_traits.hpp ----
 // ---- begin prodeb/scene/subsurface.hpp ----
 // prodeb — uniform subsurface scattering: a spatially invariant blur with heavier tails than a
-// Gaussian (DESIGN §3 "other scene effects"), as a scene stage.
+// Gaussian (docs/design.md §3 "other scene effects"), as a scene stage.
 //
 // Light entering the surface at a point leaves it again spread around that point. The kernel is
 //
@@ -7061,7 +7052,7 @@ PRODEB_END_NAMESPACE
 // default profile (σ = 1, 3, 8 px with weights 0.6, 0.3, 0.1) is a three-term sum-of-Gaussians
 // fit of the kind used for translucent materials.
 //
-// Each lobe uses the scatter form and the in-image normalisation of the defocus blur A (DESIGN §3):
+// Each lobe uses the scatter form and the in-image normalisation of the defocus blur A (docs/design.md §3):
 // source y sends x(y)·g(di)g(dj)/Zm(y) to y + (di, dj) within |di|, |dj| ≤ ceil(3σm), Zm(y) the
 // in-image sum, so every source keeps its energy (Kᵀ1 = 1, like Aᵀ1 = 1). The in-image window is a
 // rectangle, so Zm(i, j) = zrow(i)·zcol(j) and a lobe is
@@ -7275,7 +7266,7 @@ private:
 PRODEB_END_NAMESPACE
 // ---- end prodeb/scene/subsurface.hpp ----
 // ---- begin prodeb/scene/misregistration.hpp ----
-// prodeb — small projector–camera misregistration as a scene stage (training only, DESIGN §3).
+// prodeb — small projector–camera misregistration as a scene stage (training only, docs/design.md §3).
 //
 // A coaxial set-up is registered only up to a fraction of a pixel. Training on slightly shifted
 // observations keeps the network from relying on exact alignment. The camera image is the
@@ -7380,7 +7371,7 @@ private:
 PRODEB_END_NAMESPACE
 // ---- end prodeb/scene/misregistration.hpp ----
 // ---- begin prodeb/scene/stages.hpp ----
-// prodeb — the stages a scene is composed from (DESIGN §3; the stage contract: stage_traits.hpp).
+// prodeb — the stages a scene is composed from (docs/design.md §3; the stage contract: stage_traits.hpp).
 //
 //   Defocus          A, the spatially varying Gaussian blur of a σ-map (exact SpatialBlur);
 //   FastDefocus      the same with the K-level FastSpatialBlur (an option for training);
@@ -7410,7 +7401,7 @@ namespace detail {
 /// What a defocus stage's blur needs besides the σ-map: nothing for the exact blur.
 template <class Blur>
 struct DefocusOptions {};
-/// The fast blur's level count K (DESIGN §3: an option for training; error vs K in blur_fast.hpp).
+/// The fast blur's level count K (docs/design.md §3: an option for training; error vs K in blur_fast.hpp).
 template <>
 struct DefocusOptions<FastSpatialBlur> {
     int levels = 8;
@@ -7487,7 +7478,7 @@ private:
     std::optional<Blur> blur_;
 };
 
-/// Defocus with the exact blur (the reference, DESIGN §3).
+/// Defocus with the exact blur (the reference, docs/design.md §3).
 using Defocus = BasicDefocus<SpatialBlur>;
 /// Defocus with the K-level approximation (K = options().levels, default 8).
 using FastDefocus = BasicDefocus<FastSpatialBlur>;
@@ -7633,7 +7624,7 @@ private:
 PRODEB_END_NAMESPACE
 // ---- end prodeb/scene/stages.hpp ----
 // ---- begin prodeb/scene/scene.hpp ----
-// prodeb — a scene as a type: the stages it lists, applied in order (DESIGN §1, §3).
+// prodeb — a scene as a type: the stages it lists, applied in order (docs/design.md §1, §3).
 //
 //     Scene<Defocus, Attenuation> s;                       // F p = a ⊙ (A p), as ForwardModel
 //     s.set_from_depth(depth, h);                          // σ-map and a from D and h
@@ -7866,7 +7857,7 @@ using TrainingScene = BasicScene<SceneUse::training, Stages...>;
 PRODEB_END_NAMESPACE
 // ---- end prodeb/scene/scene.hpp ----
 // ---- begin prodeb/scene/augment.hpp ----
-// prodeb — geometric augmentations of images and depth maps for scene sampling (DESIGN §6).
+// prodeb — geometric augmentations of images and depth maps for scene sampling (docs/design.md §6).
 //
 // Flips and quarter turns are exact permutations of the pixels (flipping twice or turning four
 // times gives back the input bit for bit); crops copy a window. resample() scales bilinearly:
@@ -7985,7 +7976,7 @@ inline Image resize(const Image& in, std::size_t h, std::size_t w) {
 PRODEB_END_NAMESPACE
 // ---- end prodeb/scene/augment.hpp ----
 // ---- begin prodeb/scene/depth_sources.hpp ----
-// prodeb — where the depth maps of training scenes come from (DESIGN §6): files, procedural
+// prodeb — where the depth maps of training scenes come from (docs/design.md §6): files, procedural
 // surfaces, augmentations of either, and the random focus.
 //
 // Every depth map is in [0, 255] (0 nearest). A procedural map is a surface drawn with random
@@ -8221,7 +8212,7 @@ inline double random_focus(const Image& depth, SceneRng& rng, FocusRange range =
 PRODEB_END_NAMESPACE
 // ---- end prodeb/scene/depth_sources.hpp ----
 // ---- begin prodeb/scene/sampler.hpp ----
-// prodeb — the training-scene sampler (DESIGN §1 "images × depth maps ─► scene sampler", §6).
+// prodeb — the training-scene sampler (docs/design.md §1 "images × depth maps ─► scene sampler", §6).
 //
 // SceneSampler loads an image folder (as luma, once) and a depth folder (once), then draws samples
 // {T, depth, h, σ-map, a, R = F(T) + n} on the fly. A sample is a pure function of (seed, split,
@@ -8273,7 +8264,7 @@ struct SamplerOptions {
     double noise_min = 0.0;                 ///< σn range (images in [0, 1])
     double noise_max = 0.02;
     double noise_variation = 0.5;           ///< in [0, 1]: 0 = spatially uniform σn
-    double blur_gain_min = 3.0;             ///< λg·255 range (DESIGN §3 default 3)
+    double blur_gain_min = 3.0;             ///< λg·255 range (docs/design.md §3 default 3)
     double blur_gain_max = 3.0;
     double atten_gain = 0.15;               ///< λi
     double atten_offset = 1.0;              ///< α
@@ -8293,7 +8284,7 @@ struct SamplerOptions {
 
 enum class Split : std::uint64_t { training = 0, validation = 1 };
 
-/// The scene a sampler draws: everything DESIGN §3 and §6 name.
+/// The scene a sampler draws: everything docs/design.md §3 and §6 name.
 using SamplerScene = TrainingScene<Defocus, Subsurface, Attenuation, Misregistration, Noise>;
 
 struct SceneSample {
@@ -8532,7 +8523,7 @@ private:
 PRODEB_END_NAMESPACE
 // ---- end prodeb/scene/sampler.hpp ----
 // ---- begin prodeb/baselines/result.hpp ----
-// prodeb — what every classical method returns (DESIGN §4): P, the least-squares objective, how the
+// prodeb — what every classical method returns (docs/design.md §4): P, the least-squares objective, how the
 // solver stopped, and how much the projector's range [0, 1] limited the result.
 //
 // The baselines never clip silently: the bound report says which fraction of P sits at 0 or 1, which
@@ -8752,7 +8743,7 @@ double projected_gradient_max(const Model& model, const Image& p, const Image& t
 PRODEB_END_NAMESPACE
 // ---- end prodeb/baselines/result.hpp ----
 // ---- begin prodeb/baselines/zhang_nayar.hpp ----
-// prodeb — the Zhang–Nayar baseline (DESIGN §4, paper ref. 7): minimise ‖F p − T'‖² subject to
+// prodeb — the Zhang–Nayar baseline (docs/design.md §4, paper ref. 7): minimise ‖F p − T'‖² subject to
 // 0 ≤ p ≤ 1 by projected steepest descent from p0 = T' (clipped into [0, 1] should T' exceed 1, e.g.
 // with a target scale above 1; the paper runs 10 iterations).
 //
@@ -8943,7 +8934,7 @@ BaselineResult zhang_nayar(const Image& target_scaled, const Model& model, const
 PRODEB_END_NAMESPACE
 // ---- end prodeb/baselines/zhang_nayar.hpp ----
 // ---- begin prodeb/baselines/upper_limit.hpp ----
-// prodeb — the least-squares quality ceiling (DESIGN §4 "upper limit"): the Zhang–Nayar problem
+// prodeb — the least-squares quality ceiling (docs/design.md §4 "upper limit"): the Zhang–Nayar problem
 // min ‖F p − T'‖², 0 ≤ p ≤ 1, solved to convergence.
 //
 // Solver: FISTA (Beck & Teboulle) with gradient-based adaptive restart (O'Donoghue & Candès):
@@ -9140,7 +9131,7 @@ BaselineResult upper_limit(const Image& target_scaled, const Model& model, const
 PRODEB_END_NAMESPACE
 // ---- end prodeb/baselines/upper_limit.hpp ----
 // ---- begin prodeb/baselines/closed_form.hpp ----
-// prodeb — the closed-form "edge intensification" baseline (DESIGN §4):
+// prodeb — the closed-form "edge intensification" baseline (docs/design.md §4):
 //
 //   P = clip(T'² / (A T') / a, 0, 1),   P = 0 where T' = 0 or A T' = 0,
 //
@@ -9189,7 +9180,7 @@ BaselineResult closed_form(const Image& target_scaled, const Model& model) {
 PRODEB_END_NAMESPACE
 // ---- end prodeb/baselines/closed_form.hpp ----
 // ---- begin prodeb/baselines/method.hpp ----
-// prodeb — the classical methods behind one name (DESIGN §4, §7 `prodeb baseline <method>`):
+// prodeb — the classical methods behind one name (docs/design.md §4, §7 `prodeb baseline <method>`):
 // none, closed-form, zhang-nayar, upper-limit, wiener.
 //
 // "none" is the uncompensated projection P = T' (clipped into [0, 1] where T' exceeds it, which the
@@ -9305,7 +9296,7 @@ BaselineResult run_baseline(Baseline m, const Image& target_scaled, const Model&
 PRODEB_END_NAMESPACE
 // ---- end prodeb/baselines/method.hpp ----
 // ---- begin prodeb/calibration/dot_pattern.hpp ----
-// prodeb — the calibration dot pattern (DESIGN §4, last bullet): a grid of small square dots the
+// prodeb — the calibration dot pattern (docs/design.md §4, last bullet): a grid of small square dots the
 // projector shows so that the camera can measure the blur σ at each dot.
 //
 // Geometry. grid × grid dots (default 17 × 17, the paper's pattern), each dot_size × dot_size pixels
@@ -9435,7 +9426,7 @@ PRODEB_END_NAMESPACE
 // ---- end prodeb/calibration/dot_pattern.hpp ----
 // ---- begin prodeb/calibration/dot_fit.hpp ----
 // prodeb — finding the dots of a captured calibration pattern and fitting each one's blur σ
-// (DESIGN §4, last bullet).
+// (docs/design.md §4, last bullet).
 //
 // The model. The forward model (§3) blurs every source pixel with the sampled, window-normalised
 // Gaussian t(d) = g(d)/Z, g(d) = exp(−d²/2σ²), |d| ≤ ceil(3σ), and scales by the attenuation a. A
@@ -10046,7 +10037,7 @@ inline DotFitReport fit_dots(const Image& captured, const DotPattern& pattern, c
 PRODEB_END_NAMESPACE
 // ---- end prodeb/calibration/dot_fit.hpp ----
 // ---- begin prodeb/calibration/grid_interpolation.hpp ----
-// prodeb — from values measured at the dots of the calibration grid to a dense map (DESIGN §4, last
+// prodeb — from values measured at the dots of the calibration grid to a dense map (docs/design.md §4, last
 // bullet: "interpolate to every pixel").
 //
 // 1. Unusable dots are filled first: the grid's missing node values solve the discrete Laplace
@@ -10163,7 +10154,7 @@ inline Image interpolate_grid_nodes(const DotPattern& p, const std::vector<doubl
 PRODEB_END_NAMESPACE
 // ---- end prodeb/calibration/grid_interpolation.hpp ----
 // ---- begin prodeb/calibration/calibrate.hpp ----
-// prodeb — the calibration step of the classical methods (DESIGN §4, last bullet; §7 `prodeb
+// prodeb — the calibration step of the classical methods (docs/design.md §4, last bullet; §7 `prodeb
 // calibrate`): dot pattern → captured through F → σ-map.
 //
 //   estimate_sigma_map(captured, pattern, options)   the real-world step: fit the dots of a capture
@@ -10400,7 +10391,7 @@ CalibrationResult calibrate_sigma_map(const Model& model, const CalibrationOptio
 }
 
 /// calibrate_sigma_map for the scene of a depth map in [0, 255] and focus h in [0, 255] (the exact
-/// forward model of DESIGN §3; std::domain_error for NaN or out-of-range depth, std::invalid_argument
+/// forward model of docs/design.md §3; std::domain_error for NaN or out-of-range depth, std::invalid_argument
 /// for an invalid focus or parameters). The time to build the model counts as projection time.
 inline CalibrationResult calibrate_sigma_map(const Image& depth, double focus_h, const SceneParams& params = {}, const CalibrationOptions& o = {}) {
     validate(o);
@@ -10432,7 +10423,7 @@ inline double sigma_map_rms_error(const Image& estimate, const Image& truth, dou
 PRODEB_END_NAMESPACE
 // ---- end prodeb/calibration/calibrate.hpp ----
 // ---- begin prodeb/eval/statistics.hpp ----
-// prodeb — the summary statistics of the evaluation (DESIGN §5: "median of repeated runs", means
+// prodeb — the summary statistics of the evaluation (docs/design.md §5: "median of repeated runs", means
 // over scenes) and the percentiles that choose the default focus values.
 //
 // All inputs must be non-empty and finite: a NaN in a timing or a metric is a bug upstream, and
@@ -10792,7 +10783,7 @@ inline SceneSet load_scene_set(const std::string& image_dir, const std::string& 
 PRODEB_END_NAMESPACE
 // ---- end prodeb/eval/scene_list.hpp ----
 // ---- begin prodeb/eval/methods.hpp ----
-// prodeb — the methods an evaluation compares (DESIGN §4; `prodeb eval --methods LIST`) and how
+// prodeb — the methods an evaluation compares (docs/design.md §4; `prodeb eval --methods LIST`) and how
 // one of them produces P for one scene.
 //
 // Names in a method list (comma-separated):
@@ -11021,8 +11012,8 @@ PRODEB_END_NAMESPACE
 // prodeb — the comparison harness behind `prodeb eval` (issue 4): every method on every scene, the
 // quality of what lands on the surface and the time it takes to compute P.
 //
-// Per scene (target T, depth map D, focus h): F from D and h (DESIGN §3, exact blur), T' = s·T.
-//   quality            PSNR and SSIM (DESIGN §5) of F(P) against T', mean over the scenes;
+// Per scene (target T, depth map D, focus h): F from D and h (docs/design.md §3, exact blur), T' = s·T.
+//   quality            PSNR and SSIM (docs/design.md §5) of F(P) against T', mean over the scenes;
 //   "with noise"       camera noise n ~ N(0, σn²) on every capture: ProDebNet gets R = F(T) + n1
 //                      instead of F(T), and every method is scored on F(P) + n2 against T' (n2 the
 //                      same for all methods of a scene; n1, n2 seeded from (seed, scene)). The
@@ -11525,7 +11516,7 @@ inline std::string format_eval_table(const EvalResult& r) {
     std::string out;
     std::snprintf(buf, sizeof buf,
                   "Evaluation on %zu scene%s of %zux%zu px. Quality: mean over the scenes of PSNR (dB) and SSIM of F(P) against T' = %.4g*T "
-                  "(DESIGN section 5).\n",
+                  "(docs/design.md §5).\n",
                   r.scenes, r.scenes == 1 ? "" : "s", r.height, r.width, r.target_scale);
     out += buf;
     std::snprintf(buf, sizeof buf,
@@ -11907,7 +11898,7 @@ inline constexpr std::size_t width_of = Net::body_type::template layer_type<0>::
 PRODEB_END_NAMESPACE
 // ---- end prodeb/prodebnet/network.hpp ----
 // ---- begin prodeb/prodebnet/loss.hpp ----
-// prodeb — ProDebNet's training loss through the differentiable forward model (DESIGN §6):
+// prodeb — ProDebNet's training loss through the differentiable forward model (docs/design.md §6):
 //
 //   L = L_A(T', F(P̂)) + λ·(1 − SSIM(T, T̂)),   T' = s·T
 //   L_A ∈ { 1 − SSIM,  L1 = mean|F(P̂) − T'|,  L1 + (1 − SSIM) }   (paper Table 2)
@@ -12266,7 +12257,7 @@ std::vector<unsigned char> model_bytes(Net& net) {
     w.u32(test_vector_size);
     w.u32(test_vector_size);
     w.f32(1e-4f);
-    for (const Tensor<1>* img : {&t, &r, &p})
+    for (const Tensor<1>* img : std::initializer_list<const Tensor<1>*>{&t, &r, &p})
         for (std::size_t y = 0; y < test_vector_size; ++y)
             for (std::size_t x = 0; x < test_vector_size; ++x) w.f32((*img)(0, y, x));
     return w.bytes;
@@ -12445,7 +12436,7 @@ private:
 PRODEB_END_NAMESPACE
 // ---- end prodeb/prodebnet/model.hpp ----
 // ---- begin prodeb/prodebnet/trainer.hpp ----
-// prodeb — training ProDebNet (DESIGN §6): batches of simulated scenes, the loss through F,
+// prodeb — training ProDebNet (docs/design.md §6): batches of simulated scenes, the loss through F,
 // Adam, validation, and checkpoints that resume bit-identically.
 //
 // Samples come from any source with `TrainingSample sample(std::uint64_t index) const` that

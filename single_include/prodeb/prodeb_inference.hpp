@@ -609,7 +609,7 @@ PRODEB_END_NAMESPACE
 // size >= 4x4 to a multiple of 4 and crops back.
 
 // ---- begin prodeb/nn/run_padded.hpp ----
-// prodeb — the public inference entry point for any input size (DESIGN §2).
+// prodeb — the public inference entry point for any input size (docs/design.md §2).
 //
 // Inside a network, H and W must be multiples of Net::input_multiple (4 for ProDebNet's two
 // poolings). run_padded accepts any size >= 4x4: it checks the input for NaN/Inf, pads by
@@ -753,24 +753,15 @@ public:
 
     /// Borrows a buffer of at least n elements (contents unspecified).
     Lease acquire(std::size_t n) {
+        // The smallest free buffer that fits; otherwise a new one (a too-small free buffer is
+        // kept: a later request of its size reuses it, so the pool is stable from the first call).
         Slot* best = nullptr;
-        Slot* largest_free = nullptr;
-        for (auto& s : slots_) {
-            if (s->in_use) continue;
-            if (s->buf.size() >= n && (!best || s->buf.size() < best->buf.size())) best = s.get();
-            if (!largest_free || s->buf.size() > largest_free->buf.size()) largest_free = s.get();
-        }
+        for (auto& s : slots_)
+            if (!s->in_use && s->buf.size() >= n && (!best || s->buf.size() < best->buf.size())) best = s.get();
         if (!best) {
-            if (largest_free) {
-                // Grow a free buffer rather than keep a too-small one around.
-                largest_free->buf = AlignedBuffer<T>();
-                largest_free->buf = AlignedBuffer<T>(n);
-                best = largest_free;
-            } else {
-                slots_.push_back(std::make_unique<Slot>());
-                slots_.back()->buf = AlignedBuffer<T>(n);
-                best = slots_.back().get();
-            }
+            slots_.push_back(std::make_unique<Slot>());
+            slots_.back()->buf = AlignedBuffer<T>(n);
+            best = slots_.back().get();
         }
         best->in_use = true;
         return Lease(best);
@@ -3206,7 +3197,7 @@ std::vector<unsigned char> model_bytes(Net& net) {
     w.u32(test_vector_size);
     w.u32(test_vector_size);
     w.f32(1e-4f);
-    for (const Tensor<1>* img : {&t, &r, &p})
+    for (const Tensor<1>* img : std::initializer_list<const Tensor<1>*>{&t, &r, &p})
         for (std::size_t y = 0; y < test_vector_size; ++y)
             for (std::size_t x = 0; x < test_vector_size; ++x) w.f32((*img)(0, y, x));
     return w.bytes;

@@ -1,4 +1,4 @@
-// prodeb — the classical methods behind one name (DESIGN §4, §7 `prodeb baseline <method>`):
+// prodeb — the classical methods behind one name (docs/design.md §4, §7 `prodeb baseline <method>`):
 // none, closed-form, zhang-nayar, upper-limit, wiener.
 //
 // "none" is the uncompensated projection P = T' (clipped into [0, 1] where T' exceeds it, which the

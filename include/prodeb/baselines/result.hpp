@@ -1,4 +1,4 @@
-// prodeb — what every classical method returns (DESIGN §4): P, the least-squares objective, how the
+// prodeb — what every classical method returns (docs/design.md §4): P, the least-squares objective, how the
 // solver stopped, and how much the projector's range [0, 1] limited the result.
 //
 // The baselines never clip silently: the bound report says which fraction of P sits at 0 or 1, which

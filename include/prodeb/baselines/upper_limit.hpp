@@ -1,4 +1,4 @@
-// prodeb — the least-squares quality ceiling (DESIGN §4 "upper limit"): the Zhang–Nayar problem
+// prodeb — the least-squares quality ceiling (docs/design.md §4 "upper limit"): the Zhang–Nayar problem
 // min ‖F p − T'‖², 0 ≤ p ≤ 1, solved to convergence.
 //
 // Solver: FISTA (Beck & Teboulle) with gradient-based adaptive restart (O'Donoghue & Candès):

@@ -1,7 +1,7 @@
-// prodeb — the Wiener pre-conditioning baseline (paper ref. 8, DESIGN §4).
+// prodeb — the Wiener pre-conditioning baseline (paper ref. 8, docs/design.md §4).
 //
 // P = blend_t( w_t · clip[0,1]( IDFT( W_σt · DFT(q_t) ) ) ),   q = T'/a,
-// W = c·conj(H)/(|H|² + K),  c = 1 (the default: DESIGN §4 literally)  or  c = (|H(0)|² + K)/H(0)  (unit_dc_gain).
+// W = c·conj(H)/(|H|² + K),  c = 1 (the default: docs/design.md §4 literally)  or  c = (|H(0)|² + K)/H(0)  (unit_dc_gain).
 //
 // Tiling: tiles of T×T (T even, default 64) on a grid of step T/2 (50% overlap); tile i of a
 // dimension covers pixels [i·T/2 − T/2, i·T/2 + T/2), i = 0 … (n−1)/(T/2) + 1, so every pixel of the
@@ -13,12 +13,12 @@
 // the summed weights, so rounding cannot bias it.
 //
 // Each tile uses the OTF of the σ at its centre pixel (row i·T/2, column j·T/2 of the image,
-// reflected like the data when outside): H = DFT of the discrete Gaussian of DESIGN §3,
+// reflected like the data when outside): H = DFT of the discrete Gaussian of docs/design.md §3,
 // g(d) = exp(−d²/2σ²), square window |d| ≤ r = ceil(3σ), normalised to sum 1, placed circularly
 // centred at the origin of a T×T array (taps beyond the tile wrap around and add). It is
 // separable and even, so H(u,v) = h(u)·h(v) is real (wiener_otf returns h). σ = 0 gives H = 1.
 //
-// The default is DESIGN §4's literal filter conj(H)/(|H|²+K), so that figures agree with any other
+// The default is docs/design.md §4's literal filter conj(H)/(|H|²+K), so that figures agree with any other
 // implementation of §4. It darkens every flat region by 1/(1+K): σ = 0 gives q/(1+K), not q. The
 // option unit_dc_gain scales the filter by c so that its DC gain is exactly 1: then σ = 0 is the
 // identity (P = T'/a) and a larger K moves W towards H (smoother) instead of towards 0.
@@ -55,7 +55,7 @@ PRODEB_BEGIN_NAMESPACE
 struct WienerOptions {
     std::size_t tile = 64;     ///< tile side T: an even number in [4, wiener_max_tile]
     double K = 0.01;           ///< noise-to-signal constant: finite and ≥ 0 (0: pseudo-inverse filter)
-    bool unit_dc_gain = false;  ///< false: literal conj(H)/(|H|²+K) (DESIGN §4); true: scaled to DC gain 1 (σ = 0 → identity)
+    bool unit_dc_gain = false;  ///< false: literal conj(H)/(|H|²+K) (docs/design.md §4); true: scaled to DC gain 1 (σ = 0 → identity)
 };
 
 /// Largest accepted tile side (a T×T tile of complex doubles is 16·T² bytes per thread).
@@ -122,7 +122,7 @@ inline std::vector<double> wiener_window_coverage(std::size_t n, std::size_t til
     return cov;
 }
 
-/// h(u), u < T: the 1-D DFT of the normalised discrete Gaussian of DESIGN §3 for σ, placed
+/// h(u), u < T: the 1-D DFT of the normalised discrete Gaussian of docs/design.md §3 for σ, placed
 /// circularly centred at 0 in a length-T array (real because the kernel is even). The tile OTF is
 /// H(u,v) = h(u)·h(v). σ = 0 gives h = 1. σ must be finite and in [0, max_blur_sigma].
 inline std::vector<double> wiener_otf(double sigma, std::size_t tile) {

@@ -1,4 +1,4 @@
-// prodeb — the Zhang–Nayar baseline (DESIGN §4, paper ref. 7): minimise ‖F p − T'‖² subject to
+// prodeb — the Zhang–Nayar baseline (docs/design.md §4, paper ref. 7): minimise ‖F p − T'‖² subject to
 // 0 ≤ p ≤ 1 by projected steepest descent from p0 = T' (clipped into [0, 1] should T' exceed 1, e.g.
 // with a target scale above 1; the paper runs 10 iterations).
 //

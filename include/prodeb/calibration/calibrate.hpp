@@ -1,4 +1,4 @@
-// prodeb — the calibration step of the classical methods (DESIGN §4, last bullet; §7 `prodeb
+// prodeb — the calibration step of the classical methods (docs/design.md §4, last bullet; §7 `prodeb
 // calibrate`): dot pattern → captured through F → σ-map.
 //
 //   estimate_sigma_map(captured, pattern, options)   the real-world step: fit the dots of a capture
@@ -244,7 +244,7 @@ CalibrationResult calibrate_sigma_map(const Model& model, const CalibrationOptio
 }
 
 /// calibrate_sigma_map for the scene of a depth map in [0, 255] and focus h in [0, 255] (the exact
-/// forward model of DESIGN §3; std::domain_error for NaN or out-of-range depth, std::invalid_argument
+/// forward model of docs/design.md §3; std::domain_error for NaN or out-of-range depth, std::invalid_argument
 /// for an invalid focus or parameters). The time to build the model counts as projection time.
 inline CalibrationResult calibrate_sigma_map(const Image& depth, double focus_h, const SceneParams& params = {}, const CalibrationOptions& o = {}) {
     validate(o);

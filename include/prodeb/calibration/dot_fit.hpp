@@ -1,5 +1,5 @@
 // prodeb — finding the dots of a captured calibration pattern and fitting each one's blur σ
-// (DESIGN §4, last bullet).
+// (docs/design.md §4, last bullet).
 //
 // The model. The forward model (§3) blurs every source pixel with the sampled, window-normalised
 // Gaussian t(d) = g(d)/Z, g(d) = exp(−d²/2σ²), |d| ≤ ceil(3σ), and scales by the attenuation a. A

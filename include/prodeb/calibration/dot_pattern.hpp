@@ -1,4 +1,4 @@
-// prodeb — the calibration dot pattern (DESIGN §4, last bullet): a grid of small square dots the
+// prodeb — the calibration dot pattern (docs/design.md §4, last bullet): a grid of small square dots the
 // projector shows so that the camera can measure the blur σ at each dot.
 //
 // Geometry. grid × grid dots (default 17 × 17, the paper's pattern), each dot_size × dot_size pixels

@@ -1,4 +1,4 @@
-// prodeb — from values measured at the dots of the calibration grid to a dense map (DESIGN §4, last
+// prodeb — from values measured at the dots of the calibration grid to a dense map (docs/design.md §4, last
 // bullet: "interpolate to every pixel").
 //
 // 1. Unusable dots are filled first: the grid's missing node values solve the discrete Laplace

@@ -1,8 +1,8 @@
 // prodeb — the comparison harness behind `prodeb eval` (issue 4): every method on every scene, the
 // quality of what lands on the surface and the time it takes to compute P.
 //
-// Per scene (target T, depth map D, focus h): F from D and h (DESIGN §3, exact blur), T' = s·T.
-//   quality            PSNR and SSIM (DESIGN §5) of F(P) against T', mean over the scenes;
+// Per scene (target T, depth map D, focus h): F from D and h (docs/design.md §3, exact blur), T' = s·T.
+//   quality            PSNR and SSIM (docs/design.md §5) of F(P) against T', mean over the scenes;
 //   "with noise"       camera noise n ~ N(0, σn²) on every capture: ProDebNet gets R = F(T) + n1
 //                      instead of F(T), and every method is scored on F(P) + n2 against T' (n2 the
 //                      same for all methods of a scene; n1, n2 seeded from (seed, scene)). The

@@ -97,7 +97,7 @@ inline std::string format_eval_table(const EvalResult& r) {
     std::string out;
     std::snprintf(buf, sizeof buf,
                   "Evaluation on %zu scene%s of %zux%zu px. Quality: mean over the scenes of PSNR (dB) and SSIM of F(P) against T' = %.4g*T "
-                  "(DESIGN section 5).\n",
+                  "(docs/design.md §5).\n",
                   r.scenes, r.scenes == 1 ? "" : "s", r.height, r.width, r.target_scale);
     out += buf;
     std::snprintf(buf, sizeof buf,

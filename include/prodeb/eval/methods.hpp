@@ -1,4 +1,4 @@
-// prodeb — the methods an evaluation compares (DESIGN §4; `prodeb eval --methods LIST`) and how
+// prodeb — the methods an evaluation compares (docs/design.md §4; `prodeb eval --methods LIST`) and how
 // one of them produces P for one scene.
 //
 // Names in a method list (comma-separated):

@@ -1,4 +1,4 @@
-// prodeb — the summary statistics of the evaluation (DESIGN §5: "median of repeated runs", means
+// prodeb — the summary statistics of the evaluation (docs/design.md §5: "median of repeated runs", means
 // over scenes) and the percentiles that choose the default focus values.
 //
 // All inputs must be non-empty and finite: a NaN in a timing or a metric is a bug upstream, and

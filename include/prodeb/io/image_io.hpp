@@ -1,4 +1,4 @@
-// prodeb — reading and writing images (DESIGN §7 "Images in/out").
+// prodeb — reading and writing images (docs/design.md §7 "Images in/out").
 //
 // In: PNG, JPEG, BMP (through stb_image), binary PGM/PPM with 8- or 16-bit samples, PFM.
 // The format is recognised by the file's first bytes, not its name. Integer samples become

@@ -1,4 +1,4 @@
-// prodeb — peak signal-to-noise ratio (DESIGN.md §5): PSNR = 10·log10(1/MSE), data range 1.
+// prodeb — peak signal-to-noise ratio (docs/design.md §5): PSNR = 10·log10(1/MSE), data range 1.
 #pragma once
 
 #include "prodeb/config.hpp"

@@ -1,4 +1,4 @@
-// prodeb — structural similarity (DESIGN.md §5) and its exact gradient.
+// prodeb — structural similarity (docs/design.md §5) and its exact gradient.
 //
 // SSIM as Wang et al. with a Gaussian window: 11 taps, σ = 1.5 (radius 5), population
 // (co)variances, C1 = 0.01², C2 = 0.03², mean of the SSIM map over the image cropped by 5 px
@@ -301,7 +301,7 @@ double ssim_impl(const BasicImage<T>& x, const BasicImage<T>& y, BasicImage<T>* 
 
 }  // namespace ssim_detail
 
-/// Mean SSIM of x and y (DESIGN.md §5), in [−1, 1]; 1 for identical images. Both images must
+/// Mean SSIM of x and y (docs/design.md §5), in [−1, 1]; 1 for identical images. Both images must
 /// have the same size, at least 11×11. Throws std::invalid_argument for bad sizes and
 /// std::domain_error for NaN/Inf pixels. Symmetric in x and y.
 template <class T>

@@ -1,5 +1,5 @@
 // prodeb — Concat<A, B>: runs two branches on the same input and concatenates their outputs
-// along channels, A first (DESIGN §2's cat(a, b)).
+// along channels, A first (docs/design.md §2's cat(a, b)).
 //
 // No copy: each branch writes straight into its channel range of the output, and in backward
 // the second branch adds its input gradient into the first's (GradMode::accumulate), so

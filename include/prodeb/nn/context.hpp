@@ -99,24 +99,15 @@ public:
 
     /// Borrows a buffer of at least n elements (contents unspecified).
     Lease acquire(std::size_t n) {
+        // The smallest free buffer that fits; otherwise a new one (a too-small free buffer is
+        // kept: a later request of its size reuses it, so the pool is stable from the first call).
         Slot* best = nullptr;
-        Slot* largest_free = nullptr;
-        for (auto& s : slots_) {
-            if (s->in_use) continue;
-            if (s->buf.size() >= n && (!best || s->buf.size() < best->buf.size())) best = s.get();
-            if (!largest_free || s->buf.size() > largest_free->buf.size()) largest_free = s.get();
-        }
+        for (auto& s : slots_)
+            if (!s->in_use && s->buf.size() >= n && (!best || s->buf.size() < best->buf.size())) best = s.get();
         if (!best) {
-            if (largest_free) {
-                // Grow a free buffer rather than keep a too-small one around.
-                largest_free->buf = AlignedBuffer<T>();
-                largest_free->buf = AlignedBuffer<T>(n);
-                best = largest_free;
-            } else {
-                slots_.push_back(std::make_unique<Slot>());
-                slots_.back()->buf = AlignedBuffer<T>(n);
-                best = slots_.back().get();
-            }
+            slots_.push_back(std::make_unique<Slot>());
+            slots_.back()->buf = AlignedBuffer<T>(n);
+            best = slots_.back().get();
         }
         best->in_use = true;
         return Lease(best);

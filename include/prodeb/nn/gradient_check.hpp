@@ -4,7 +4,7 @@
 // backward are compared against central finite differences
 //   (L(θ + h) − L(θ − h)) / 2h
 // for a sample of input elements and parameters. Run the layer in double for a meaningful
-// check (DESIGN: relative error < 1e-3); the error measure is
+// check (docs/design.md: relative error < 1e-3); the error measure is
 //   |analytic − numeric| / max(|analytic| + |numeric|, floor).
 #pragma once
 

@@ -1,4 +1,4 @@
-// prodeb — the public inference entry point for any input size (DESIGN §2).
+// prodeb — the public inference entry point for any input size (docs/design.md §2).
 //
 // Inside a network, H and W must be multiples of Net::input_multiple (4 for ProDebNet's two
 // poolings). run_padded accepts any size >= 4x4: it checks the input for NaN/Inf, pads by

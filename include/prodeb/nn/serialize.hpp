@@ -2,7 +2,7 @@
 //
 // Stream format (little-endian): for every parameter tensor in for_each_parameter order:
 // u32 name length, name bytes, 4 × u64 shape, u64 element count, float32 values. The model
-// file of DESIGN §9 (magic, version, checksum, test vector) wraps this stream.
+// file of docs/design.md §9 (magic, version, checksum, test vector) wraps this stream.
 #pragma once
 
 #include "prodeb/config.hpp"

@@ -1,4 +1,4 @@
-// prodeb — ProDebNet's training loss through the differentiable forward model (DESIGN §6):
+// prodeb — ProDebNet's training loss through the differentiable forward model (docs/design.md §6):
 //
 //   L = L_A(T', F(P̂)) + λ·(1 − SSIM(T, T̂)),   T' = s·T
 //   L_A ∈ { 1 − SSIM,  L1 = mean|F(P̂) − T'|,  L1 + (1 − SSIM) }   (paper Table 2)

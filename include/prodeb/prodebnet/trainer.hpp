@@ -1,4 +1,4 @@
-// prodeb — training ProDebNet (DESIGN §6): batches of simulated scenes, the loss through F,
+// prodeb — training ProDebNet (docs/design.md §6): batches of simulated scenes, the loss through F,
 // Adam, validation, and checkpoints that resume bit-identically.
 //
 // Samples come from any source with `TrainingSample sample(std::uint64_t index) const` that

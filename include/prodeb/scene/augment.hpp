@@ -1,4 +1,4 @@
-// prodeb — geometric augmentations of images and depth maps for scene sampling (DESIGN §6).
+// prodeb — geometric augmentations of images and depth maps for scene sampling (docs/design.md §6).
 //
 // Flips and quarter turns are exact permutations of the pixels (flipping twice or turning four
 // times gives back the input bit for bit); crops copy a window. resample() scales bilinearly:

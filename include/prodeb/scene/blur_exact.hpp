@@ -1,4 +1,4 @@
-// prodeb — the exact spatially varying Gaussian blur A of the forward model and its adjoint (DESIGN §3).
+// prodeb — the exact spatially varying Gaussian blur A of the forward model and its adjoint (docs/design.md §3).
 //
 // Scatter form: source pixel y with s = σ(y) sends x(y)·g(di)·g(dj)/Z(y) to y + (di, dj),
 // g(d) = exp(−d²/2s²), |di|, |dj| ≤ r = ceil(3s); destinations outside the image are dropped and

@@ -1,4 +1,4 @@
-// prodeb — fast approximation of the spatially varying blur: σ quantised to K levels (DESIGN §3).
+// prodeb — fast approximation of the spatially varying blur: σ quantised to K levels (docs/design.md §3).
 //
 //     A x  = Σk Gk(wk ⊙ x / Zk),      Aᵀ u = Σk (wk / Zk) ⊙ Gk(u)
 //
@@ -7,7 +7,7 @@
 // operator for a constant σ = σk), and wk(y) ≥ 0, Σk wk(y) = 1 the interpolation weights of source y
 // between the two levels around σ(y). Aᵀ1 = 1 holds as for the exact operator.
 //
-// Levels and weights (better than linear-in-σ on uniform levels, which is what DESIGN §3 measured):
+// Levels and weights (better than linear-in-σ on uniform levels, which is what docs/design.md §3 measured):
 //  * If the map has at most K distinct σ values, they are the levels: the result is then the exact
 //    operator up to float rounding (e.g. depth maps with few depths).
 //  * Otherwise the K levels are uniform in the warp φ(σ) = ∫₀^σ (1 − exp(−(t/0.4)⁴)) dt/t,

@@ -1,4 +1,4 @@
-// prodeb — where the depth maps of training scenes come from (DESIGN §6): files, procedural
+// prodeb — where the depth maps of training scenes come from (docs/design.md §6): files, procedural
 // surfaces, augmentations of either, and the random focus.
 //
 // Every depth map is in [0, 255] (0 nearest). A procedural map is a surface drawn with random

@@ -1,4 +1,4 @@
-// prodeb — the forward model F of a scene (DESIGN §3): F p = a ⊙ (A p), Fᵀ u = Aᵀ (a ⊙ u).
+// prodeb — the forward model F of a scene (docs/design.md §3): F p = a ⊙ (A p), Fᵀ u = Aᵀ (a ⊙ u).
 //
 // A is the spatially varying Gaussian blur of the σ-map (exact: SpatialBlur, the default; or the
 // K-level FastSpatialBlur for training), a = 1/Ri² the per-pixel attenuation. Noise is added

@@ -1,4 +1,4 @@
-// prodeb — Gaussian tap weights and σ-map checks shared by the exact and the fast blur (DESIGN §3).
+// prodeb — Gaussian tap weights and σ-map checks shared by the exact and the fast blur (docs/design.md §3).
 //
 // Both operators, and the normalisers Z they divide by, take every tap from gaussian_taps(), so a
 // tap g(d) has the same float value wherever it is used: that is what makes Aᵀ1 = 1 hold to

@@ -1,4 +1,4 @@
-// prodeb — scene parameters and the per-pixel maps of the forward model (DESIGN §3, paper Eqs. 4–6).
+// prodeb — scene parameters and the per-pixel maps of the forward model (docs/design.md §3, paper Eqs. 4–6).
 //
 // σ-map (blur, pixels): σ = λg·|D − h| with D and the focus h in [0, 255] and λg = blur_gain/255.
 // Attenuation (inverse-square law): Ri = λi·D/255 + α, a = 1/Ri².

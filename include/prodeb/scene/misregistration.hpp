@@ -1,4 +1,4 @@
-// prodeb — small projector–camera misregistration as a scene stage (training only, DESIGN §3).
+// prodeb — small projector–camera misregistration as a scene stage (training only, docs/design.md §3).
 //
 // A coaxial set-up is registered only up to a fraction of a pixel. Training on slightly shifted
 // observations keeps the network from relying on exact alignment. The camera image is the

@@ -1,4 +1,4 @@
-// prodeb — additive Gaussian camera noise n ~ N(0, σn²) (DESIGN §3). Results are not clipped.
+// prodeb — additive Gaussian camera noise n ~ N(0, σn²) (docs/design.md §3). Results are not clipped.
 //
 // Counter-based: the normal deviate of pixel i depends only on (seed, i) — a SplitMix64 hash of the
 // pair index feeds one Box–Muller transform for pixels 2m and 2m+1 — so the noise is reproducible,

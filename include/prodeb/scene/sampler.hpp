@@ -1,4 +1,4 @@
-// prodeb — the training-scene sampler (DESIGN §1 "images × depth maps ─► scene sampler", §6).
+// prodeb — the training-scene sampler (docs/design.md §1 "images × depth maps ─► scene sampler", §6).
 //
 // SceneSampler loads an image folder (as luma, once) and a depth folder (once), then draws samples
 // {T, depth, h, σ-map, a, R = F(T) + n} on the fly. A sample is a pure function of (seed, split,
@@ -61,7 +61,7 @@ struct SamplerOptions {
     double noise_min = 0.0;                 ///< σn range (images in [0, 1])
     double noise_max = 0.02;
     double noise_variation = 0.5;           ///< in [0, 1]: 0 = spatially uniform σn
-    double blur_gain_min = 3.0;             ///< λg·255 range (DESIGN §3 default 3)
+    double blur_gain_min = 3.0;             ///< λg·255 range (docs/design.md §3 default 3)
     double blur_gain_max = 3.0;
     double atten_gain = 0.15;               ///< λi
     double atten_offset = 1.0;              ///< α
@@ -81,7 +81,7 @@ struct SamplerOptions {
 
 enum class Split : std::uint64_t { training = 0, validation = 1 };
 
-/// The scene a sampler draws: everything DESIGN §3 and §6 name.
+/// The scene a sampler draws: everything docs/design.md §3 and §6 name.
 using SamplerScene = TrainingScene<Defocus, Subsurface, Attenuation, Misregistration, Noise>;
 
 struct SceneSample {

@@ -1,4 +1,4 @@
-// prodeb — a scene as a type: the stages it lists, applied in order (DESIGN §1, §3).
+// prodeb — a scene as a type: the stages it lists, applied in order (docs/design.md §1, §3).
 //
 //     Scene<Defocus, Attenuation> s;                       // F p = a ⊙ (A p), as ForwardModel
 //     s.set_from_depth(depth, h);                          // σ-map and a from D and h

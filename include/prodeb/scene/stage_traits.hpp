@@ -1,4 +1,4 @@
-// prodeb — what a scene stage is (DESIGN §3 "each an optional stage").
+// prodeb — what a scene stage is (docs/design.md §3 "each an optional stage").
 //
 // A stage is a type with run-time parameters that transforms an image in place or out of place:
 //
@@ -16,7 +16,7 @@
 // cheap stages (attenuation, shift, noise) do not check it again; the blurs do.
 //
 // Scenes list their stages in StageOrder, the order light meets them: the projector's defocus,
-// scattering under the surface, the inverse-square attenuation (DESIGN §3 F = a ⊙ (A p), the
+// scattering under the surface, the inverse-square attenuation (docs/design.md §3 F = a ⊙ (A p), the
 // uniform scattering kernel joining the blur), then what happens between surface and sensor:
 // projector–camera misregistration and sensor noise.
 #pragma once

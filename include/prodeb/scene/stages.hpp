@@ -1,4 +1,4 @@
-// prodeb — the stages a scene is composed from (DESIGN §3; the stage contract: stage_traits.hpp).
+// prodeb — the stages a scene is composed from (docs/design.md §3; the stage contract: stage_traits.hpp).
 //
 //   Defocus          A, the spatially varying Gaussian blur of a σ-map (exact SpatialBlur);
 //   FastDefocus      the same with the K-level FastSpatialBlur (an option for training);
@@ -40,7 +40,7 @@ namespace detail {
 /// What a defocus stage's blur needs besides the σ-map: nothing for the exact blur.
 template <class Blur>
 struct DefocusOptions {};
-/// The fast blur's level count K (DESIGN §3: an option for training; error vs K in blur_fast.hpp).
+/// The fast blur's level count K (docs/design.md §3: an option for training; error vs K in blur_fast.hpp).
 template <>
 struct DefocusOptions<FastSpatialBlur> {
     int levels = 8;
@@ -117,7 +117,7 @@ private:
     std::optional<Blur> blur_;
 };
 
-/// Defocus with the exact blur (the reference, DESIGN §3).
+/// Defocus with the exact blur (the reference, docs/design.md §3).
 using Defocus = BasicDefocus<SpatialBlur>;
 /// Defocus with the K-level approximation (K = options().levels, default 8).
 using FastDefocus = BasicDefocus<FastSpatialBlur>;

@@ -1,5 +1,5 @@
 // prodeb — uniform subsurface scattering: a spatially invariant blur with heavier tails than a
-// Gaussian (DESIGN §3 "other scene effects"), as a scene stage.
+// Gaussian (docs/design.md §3 "other scene effects"), as a scene stage.
 //
 // Light entering the surface at a point leaves it again spread around that point. The kernel is
 //
@@ -11,7 +11,7 @@
 // default profile (σ = 1, 3, 8 px with weights 0.6, 0.3, 0.1) is a three-term sum-of-Gaussians
 // fit of the kind used for translucent materials.
 //
-// Each lobe uses the scatter form and the in-image normalisation of the defocus blur A (DESIGN §3):
+// Each lobe uses the scatter form and the in-image normalisation of the defocus blur A (docs/design.md §3):
 // source y sends x(y)·g(di)g(dj)/Zm(y) to y + (di, dj) within |di|, |dj| ≤ ceil(3σm), Zm(y) the
 // in-image sum, so every source keeps its energy (Kᵀ1 = 1, like Aᵀ1 = 1). The in-image window is a
 // rectangle, so Zm(i, j) = zrow(i)·zcol(j) and a lobe is
