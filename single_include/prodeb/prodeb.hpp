@@ -3003,7 +3003,9 @@ PRODEB_END_NAMESPACE
 //
 //   in_main, in_sub, out_main, out_sub, input_multiple, out_extent(e),
 //   backward_needs_input, backward_needs_output, Cache, scalar,
-//   forward(x, y, ctx) const, forward_train(x, y, cache, ctx),
+//   forward(x, y, ctx[, input]) const   `input`, when given, is the Lease holding x's memory:
+//                                  the layer may give it back as soon as x is dead,
+//   forward_train(x, y, cache, ctx),
 //   backward(x, y, dy, dx, cache, ctx, mode), zero_grad(), prepare(),
 //   for_each_parameter(f, first)   parameters named after the injection they belong to:
 //                                  the k-th Inject of a network (k = first + 1, ...) names its
@@ -3156,7 +3158,7 @@ public:
         Tensor<M + S, T> joined;  // only when the input was not adjacent
     };
 
-    void forward(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx) const {
+    void forward(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx, typename Context<T>::Lease&& = {}) const {
         typename Context<T>::template Map<M + S> tmp;
         lm_.forward(joined_input(x, tmp, ctx), y.main, ctx);
         if constexpr (has_sub) ls_.forward(x.sub, y.sub, ctx);
@@ -3323,6 +3325,7 @@ public:
     template <std::size_t I>
     using layer_type = std::tuple_element_t<I, layers_type>;
     using scalar = T;
+    using Lease = typename Context<T>::Lease;
     static constexpr std::size_t in_main = M, in_sub = S;
     static constexpr std::size_t out_main = layer_type<N - 1>::out_main, out_sub = layer_type<N - 1>::out_sub;
     static constexpr std::size_t injections = detail::sum_injections<layers_type>(std::make_index_sequence<N>{});
@@ -3345,8 +3348,9 @@ public:
         decltype(detail::stream_chain_caches<layers_type>(std::make_index_sequence<N>{})) children;
     };
 
-    void forward(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx) const {
-        forward_from<0>(x, Lease{}, y, ctx);
+    /// `input` (if given) holds x's memory and is given back once x is dead.
+    void forward(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx, Lease&& input = {}) const {
+        forward_from<0>(x, std::move(input), y, ctx);
     }
     void forward_train(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, Cache& c, Context<T>& ctx) {
         train_from<0>(x, Lease{}, y, c, ctx);
@@ -3367,19 +3371,21 @@ public:
     }
 
 private:
-    using Lease = typename Context<T>::Lease;
     template <std::size_t I>
     using act_streams = Streams<layer_type<I>::out_main, layer_type<I>::out_sub, T>;
 
+    /// Runs layer I on x and the rest; `held` owns x's memory and goes to layer I, which may
+    /// give it back early (a Skip does, once its kept maps are computed), else it is given back
+    /// when layer I is done.
     template <std::size_t I, class In>
     void forward_from(In x, Lease held, Streams<out_main, out_sub, T> y, Context<T>& ctx) const {
         if constexpr (I == N - 1) {
-            std::get<I>(layers_).forward(x, y, ctx);
+            std::get<I>(layers_).forward(x, y, ctx, std::move(held));
         } else {
             constexpr std::size_t CM = layer_type<I>::out_main, CS = layer_type<I>::out_sub;
             auto out = ctx.template map<CM + CS>(layer_type<I>::out_extent(x.extent()));
             const auto o = act_streams<I>::split(out.view);
-            std::get<I>(layers_).forward(x, o, ctx);
+            std::get<I>(layers_).forward(x, o, ctx, std::move(held));
             held.reset();
             forward_from<I + 1>(ConstStreams<CM, CS, T>(o), std::move(out.lease), y, ctx);
         }
@@ -3482,9 +3488,14 @@ public:
         typename B::Cache body;
     };
 
-    void forward(ConstStreams<in_main, in_sub, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx) const {
+    /// `input` (if given) holds x's memory: it is given back as soon as Keep has run, so x is
+    /// not alive while Body runs.
+    void forward(ConstStreams<in_main, in_sub, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx,
+                 typename Context<T>::Lease&& input = {}) const {
+        typename Context<T>::Lease mine = std::move(input);
         const auto a = kept(y);
         keep_.forward(x, a, ctx);
+        mine.reset();
         body_.forward(a, front(y), ctx);
     }
     void forward_train(ConstStreams<in_main, in_sub, T> x, Streams<out_main, out_sub, T> y, Cache& c, Context<T>& ctx) {
@@ -3551,7 +3562,7 @@ public:
     static constexpr std::size_t input_multiple = 2;
     static constexpr Extent out_extent(Extent e) { return MaxPool2Of<M, T>::out_extent(e); }
 
-    void forward(ConstStreams<M, S, T> x, Streams<M, S, T> y, Context<T>& ctx) const {
+    void forward(ConstStreams<M, S, T> x, Streams<M, S, T> y, Context<T>& ctx, typename Context<T>::Lease&& = {}) const {
         pm_.forward(x.main, y.main, ctx);
         ps_.forward(x.sub, y.sub, ctx);
     }
@@ -4754,6 +4765,15 @@ using RgbImage = std::array<Image, 3>;
 /// png: 8-bit; pnm16: P5 (grey) / P6 (RGB) with maxval 65535; pfm: float32.
 enum class OutputFormat { png, pnm16, pfm };
 
+/// The extension of `path` with its dot, ASCII letters lower-cased (".PNG" → ".png"; "" when there
+/// is none): the one way prodeb compares file extensions (case-insensitively).
+inline std::string lower_extension(const std::string& path) {
+    std::string e = std::filesystem::path(path).extension().string();
+    for (char& c : e)
+        if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
+    return e;
+}
+
 namespace io_detail {
 
 inline void check_read_options(const ReadOptions& o) {
@@ -4784,13 +4804,6 @@ inline Raster decode_any(std::span<const unsigned char> b, const std::string& na
 
 inline double unit_scale(const Raster& r) { return is_float(r.type) ? 1.0 : 1.0 / r.maxval; }
 inline double depth_scale(const Raster& r) { return is_float(r.type) ? 1.0 : 255.0 / r.maxval; }
-
-inline std::string lower_extension(const std::string& path) {
-    std::string e = std::filesystem::path(path).extension().string();
-    for (char& c : e)
-        if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
-    return e;
-}
 
 inline OutputFormat format_for_path(const std::string& path, bool colour) {
     const std::string e = lower_extension(path);
@@ -5061,10 +5074,76 @@ PRODEB_END_NAMESPACE
 // σ-map (blur, pixels): σ = λg·|D − h| with D and the focus h in [0, 255] and λg = blur_gain/255.
 // Attenuation (inverse-square law): Ri = λi·D/255 + α, a = 1/Ri².
 
+// ---- begin prodeb/median.hpp ----
+// prodeb — the median, the one definition behind every median in the library, the CLI and the
+// benchmarks: the middle value, or the mean of the two middle values for an even count.
+//
+// The input must be non-empty (std::invalid_argument) and finite (std::domain_error naming the
+// first bad value): a NaN in a timing, a residual or a depth map is a bug upstream, and a median
+// would hide it (std::nth_element on NaN does not even give a well-defined order).
+
 
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <ranges>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+
+/// A range of arithmetic values (std::vector<double>, std::span<const float>, ...).
+template <class R>
+concept ArithmeticRange = std::ranges::input_range<R> && std::is_arithmetic_v<std::ranges::range_value_t<R>>;
+
+/// The median of `values`, reordering them (std::nth_element; no allocation). Throws
+/// std::invalid_argument when empty, std::domain_error on a NaN or infinite value; `what` names
+/// the sample in those messages ("prodeb: <what> of an empty sample").
+template <class T>
+    requires std::is_arithmetic_v<T>
+double median_in_place(std::span<T> values, const char* what = "median") {
+    if (values.empty()) throw std::invalid_argument(std::string("prodeb: ") + what + " of an empty sample");
+    if constexpr (std::is_floating_point_v<T>)
+        for (std::size_t i = 0; i < values.size(); ++i)
+            if (!std::isfinite(values[i]))
+                throw std::domain_error(std::string("prodeb: ") + what + ": sample value " + std::to_string(i) + " is " +
+                                        (std::isnan(values[i]) ? "NaN" : "infinite"));
+    const std::size_t mid = values.size() / 2;
+    const auto m = values.begin() + static_cast<std::ptrdiff_t>(mid);
+    std::nth_element(values.begin(), m, values.end());
+    const double hi = static_cast<double>(*m);
+    if (values.size() % 2 == 1) return hi;
+    const double lo = static_cast<double>(*std::max_element(values.begin(), m));
+    return 0.5 * (lo + hi);
+}
+
+template <class T>
+    requires std::is_arithmetic_v<T>
+double median_in_place(std::vector<T>& values, const char* what = "median") {
+    return median_in_place(std::span<T>(values), what);
+}
+
+/// The median of a range of arithmetic values (copied: the input is left as it is); errors as
+/// median_in_place.
+template <ArithmeticRange R>
+double median(const R& values, const char* what = "median") {
+    using T = std::remove_cv_t<std::ranges::range_value_t<R>>;
+    std::vector<T> copy;
+    if constexpr (std::ranges::sized_range<const R>) copy.reserve(static_cast<std::size_t>(std::ranges::size(values)));
+    for (const auto& v : values) copy.push_back(v);
+    return median_in_place(std::span<T>(copy), what);
+}
+
+PRODEB_END_NAMESPACE
+// ---- end prodeb/median.hpp ----
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -5132,18 +5211,13 @@ inline Image attenuation_from_depth(const Image& depth, const SceneParams& p = {
     return a;
 }
 
-/// Median of all pixels (the mean of the two middle values for an even count), e.g. the default
-/// focus of a depth map. Throws std::domain_error on NaN/Inf, std::invalid_argument when empty.
+/// Median of all pixels (prodeb::median of prodeb/median.hpp: the mean of the two middle values
+/// for an even count), e.g. the default focus of a depth map. Throws std::domain_error on NaN/Inf
+/// (naming the pixel), std::invalid_argument when empty.
 inline double median(const Image& img) {
     if (img.empty()) throw std::invalid_argument("prodeb: median of an empty image");
     check_finite(img, "median input");
-    std::vector<float> v(img.data(), img.data() + img.size());
-    const std::size_t mid = v.size() / 2;
-    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid), v.end());
-    const double hi = v[mid];
-    if (v.size() % 2 == 1) return hi;
-    const double lo = *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid));
-    return 0.5 * (lo + hi);
+    return median(std::span<const float>(img.data(), img.size()));
 }
 
 PRODEB_END_NAMESPACE
@@ -9671,16 +9745,6 @@ inline DotWindow dot_window(const DotPattern& p, std::size_t gr, std::size_t gc)
     return w;
 }
 
-inline double median_of(std::vector<double>& v) {
-    if (v.empty()) return 0.0;
-    const std::size_t mid = v.size() / 2;
-    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid), v.end());
-    const double hi = v[mid];
-    if (v.size() % 2 == 1) return hi;
-    const double lo = *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid));
-    return 0.5 * (lo + hi);
-}
-
 /// The value at dot k of the least-squares plane through the values of k's 3×3 neighbourhood in
 /// the grid (dots with clipped windows left out); the mean when the points are collinear.
 inline double local_plane(const std::vector<double>& v, const std::vector<char>& skip, std::size_t g, std::size_t k) {
@@ -9834,9 +9898,10 @@ public:
                 out.offset_x = sx / w - out.x;
             }
         }
-        const double med = median_of(scratch_);
+        // The window has at least one pixel and the captured image is finite (checked by fit_dots).
+        const double med = median_in_place(scratch_, "fit_dots: window residuals");
         for (double& e : scratch_) e = std::fabs(e - med);
-        return 1.4826 * median_of(scratch_);
+        return 1.4826 * median_in_place(scratch_, "fit_dots: window residuals");
     }
 
 private:
@@ -9999,7 +10064,7 @@ inline DotFitReport fit_dots(const Image& captured, const DotPattern& pattern, c
     std::vector<double> noise_dots;
     for (std::size_t k = 0; k < n; ++k)
         if (!clipped[k]) noise_dots.push_back(noise_part[k]);
-    rep.noise_estimate = detail::median_of(noise_dots);
+    rep.noise_estimate = noise_dots.empty() ? 0.0 : median_in_place(noise_dots, "fit_dots: noise estimate");
 
     const double noise = rep.noise_estimate;
     // Var(σ) = 2·noise²/R''(σ) for the least-squares residual R (linear parameters profiled out).
@@ -10014,8 +10079,8 @@ inline DotFitReport fit_dots(const Image& captured, const DotPattern& pattern, c
             ref_bg.push_back(rep.dots[k].background);
             ref_amp.push_back(rep.dots[k].amplitude);
         }
-    const double bg_ref = ref_bg.empty() ? pattern.background_level : detail::median_of(ref_bg);
-    const double amp_ref = ref_amp.empty() ? level : detail::median_of(ref_amp);
+    const double bg_ref = ref_bg.empty() ? pattern.background_level : median_in_place(ref_bg);
+    const double amp_ref = ref_amp.empty() ? level : median_in_place(ref_amp);
     const double flat_level = amp_ref * static_cast<double>(pattern.dot_size) * pattern.dot_size /
                               (static_cast<double>(pattern.spacing_y) * static_cast<double>(pattern.spacing_x));
     for (std::size_t k = 0; k < n; ++k) {
@@ -10472,17 +10537,9 @@ inline double percentile(std::span<const double> v, double q) {
     return t == 0.0 ? s[lo] : s[lo] + t * (s[hi] - s[lo]);
 }
 
-/// The median: the middle value, or the mean of the two middle values for an even count.
-inline double median(std::span<const double> v) {
-    detail::check_sample(v, "median");
-    std::vector<double> s(v.begin(), v.end());
-    const std::size_t mid = s.size() / 2;
-    std::nth_element(s.begin(), s.begin() + static_cast<std::ptrdiff_t>(mid), s.end());
-    const double hi = s[mid];
-    if (s.size() % 2 == 1) return hi;
-    const double lo = *std::max_element(s.begin(), s.begin() + static_cast<std::ptrdiff_t>(mid));
-    return 0.5 * (lo + hi);
-}
+/// The median (the middle value, or the mean of the two middle values for an even count):
+/// prodeb::median of prodeb/median.hpp, the library's one definition.
+using prodeb::median;
 
 /// The q-th percentile of an image's pixels (e.g. of a depth map, for its focus values).
 inline double percentile(const Image& img, double q) {

@@ -1767,7 +1767,9 @@ PRODEB_END_NAMESPACE
 //
 //   in_main, in_sub, out_main, out_sub, input_multiple, out_extent(e),
 //   backward_needs_input, backward_needs_output, Cache, scalar,
-//   forward(x, y, ctx) const, forward_train(x, y, cache, ctx),
+//   forward(x, y, ctx[, input]) const   `input`, when given, is the Lease holding x's memory:
+//                                  the layer may give it back as soon as x is dead,
+//   forward_train(x, y, cache, ctx),
 //   backward(x, y, dy, dx, cache, ctx, mode), zero_grad(), prepare(),
 //   for_each_parameter(f, first)   parameters named after the injection they belong to:
 //                                  the k-th Inject of a network (k = first + 1, ...) names its
@@ -1920,7 +1922,7 @@ public:
         Tensor<M + S, T> joined;  // only when the input was not adjacent
     };
 
-    void forward(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx) const {
+    void forward(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx, typename Context<T>::Lease&& = {}) const {
         typename Context<T>::template Map<M + S> tmp;
         lm_.forward(joined_input(x, tmp, ctx), y.main, ctx);
         if constexpr (has_sub) ls_.forward(x.sub, y.sub, ctx);
@@ -2087,6 +2089,7 @@ public:
     template <std::size_t I>
     using layer_type = std::tuple_element_t<I, layers_type>;
     using scalar = T;
+    using Lease = typename Context<T>::Lease;
     static constexpr std::size_t in_main = M, in_sub = S;
     static constexpr std::size_t out_main = layer_type<N - 1>::out_main, out_sub = layer_type<N - 1>::out_sub;
     static constexpr std::size_t injections = detail::sum_injections<layers_type>(std::make_index_sequence<N>{});
@@ -2109,8 +2112,9 @@ public:
         decltype(detail::stream_chain_caches<layers_type>(std::make_index_sequence<N>{})) children;
     };
 
-    void forward(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx) const {
-        forward_from<0>(x, Lease{}, y, ctx);
+    /// `input` (if given) holds x's memory and is given back once x is dead.
+    void forward(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx, Lease&& input = {}) const {
+        forward_from<0>(x, std::move(input), y, ctx);
     }
     void forward_train(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, Cache& c, Context<T>& ctx) {
         train_from<0>(x, Lease{}, y, c, ctx);
@@ -2131,19 +2135,21 @@ public:
     }
 
 private:
-    using Lease = typename Context<T>::Lease;
     template <std::size_t I>
     using act_streams = Streams<layer_type<I>::out_main, layer_type<I>::out_sub, T>;
 
+    /// Runs layer I on x and the rest; `held` owns x's memory and goes to layer I, which may
+    /// give it back early (a Skip does, once its kept maps are computed), else it is given back
+    /// when layer I is done.
     template <std::size_t I, class In>
     void forward_from(In x, Lease held, Streams<out_main, out_sub, T> y, Context<T>& ctx) const {
         if constexpr (I == N - 1) {
-            std::get<I>(layers_).forward(x, y, ctx);
+            std::get<I>(layers_).forward(x, y, ctx, std::move(held));
         } else {
             constexpr std::size_t CM = layer_type<I>::out_main, CS = layer_type<I>::out_sub;
             auto out = ctx.template map<CM + CS>(layer_type<I>::out_extent(x.extent()));
             const auto o = act_streams<I>::split(out.view);
-            std::get<I>(layers_).forward(x, o, ctx);
+            std::get<I>(layers_).forward(x, o, ctx, std::move(held));
             held.reset();
             forward_from<I + 1>(ConstStreams<CM, CS, T>(o), std::move(out.lease), y, ctx);
         }
@@ -2246,9 +2252,14 @@ public:
         typename B::Cache body;
     };
 
-    void forward(ConstStreams<in_main, in_sub, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx) const {
+    /// `input` (if given) holds x's memory: it is given back as soon as Keep has run, so x is
+    /// not alive while Body runs.
+    void forward(ConstStreams<in_main, in_sub, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx,
+                 typename Context<T>::Lease&& input = {}) const {
+        typename Context<T>::Lease mine = std::move(input);
         const auto a = kept(y);
         keep_.forward(x, a, ctx);
+        mine.reset();
         body_.forward(a, front(y), ctx);
     }
     void forward_train(ConstStreams<in_main, in_sub, T> x, Streams<out_main, out_sub, T> y, Cache& c, Context<T>& ctx) {
@@ -2400,7 +2411,7 @@ public:
     static constexpr std::size_t input_multiple = 2;
     static constexpr Extent out_extent(Extent e) { return MaxPool2Of<M, T>::out_extent(e); }
 
-    void forward(ConstStreams<M, S, T> x, Streams<M, S, T> y, Context<T>& ctx) const {
+    void forward(ConstStreams<M, S, T> x, Streams<M, S, T> y, Context<T>& ctx, typename Context<T>::Lease&& = {}) const {
         pm_.forward(x.main, y.main, ctx);
         ps_.forward(x.sub, y.sub, ctx);
     }

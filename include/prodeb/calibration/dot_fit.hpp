@@ -53,6 +53,7 @@
 #include "prodeb/calibration/dot_pattern.hpp"
 #include "prodeb/config.hpp"
 #include "prodeb/image.hpp"
+#include "prodeb/median.hpp"
 #include "prodeb/thread_pool.hpp"
 
 #include <algorithm>
@@ -249,16 +250,6 @@ inline DotWindow dot_window(const DotPattern& p, std::size_t gr, std::size_t gc)
     return w;
 }
 
-inline double median_of(std::vector<double>& v) {
-    if (v.empty()) return 0.0;
-    const std::size_t mid = v.size() / 2;
-    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid), v.end());
-    const double hi = v[mid];
-    if (v.size() % 2 == 1) return hi;
-    const double lo = *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid));
-    return 0.5 * (lo + hi);
-}
-
 /// The value at dot k of the least-squares plane through the values of k's 3×3 neighbourhood in
 /// the grid (dots with clipped windows left out); the mean when the points are collinear.
 inline double local_plane(const std::vector<double>& v, const std::vector<char>& skip, std::size_t g, std::size_t k) {
@@ -412,9 +403,10 @@ public:
                 out.offset_x = sx / w - out.x;
             }
         }
-        const double med = median_of(scratch_);
+        // The window has at least one pixel and the captured image is finite (checked by fit_dots).
+        const double med = median_in_place(scratch_, "fit_dots: window residuals");
         for (double& e : scratch_) e = std::fabs(e - med);
-        return 1.4826 * median_of(scratch_);
+        return 1.4826 * median_in_place(scratch_, "fit_dots: window residuals");
     }
 
 private:
@@ -577,7 +569,7 @@ inline DotFitReport fit_dots(const Image& captured, const DotPattern& pattern, c
     std::vector<double> noise_dots;
     for (std::size_t k = 0; k < n; ++k)
         if (!clipped[k]) noise_dots.push_back(noise_part[k]);
-    rep.noise_estimate = detail::median_of(noise_dots);
+    rep.noise_estimate = noise_dots.empty() ? 0.0 : median_in_place(noise_dots, "fit_dots: noise estimate");
 
     const double noise = rep.noise_estimate;
     // Var(σ) = 2·noise²/R''(σ) for the least-squares residual R (linear parameters profiled out).
@@ -592,8 +584,8 @@ inline DotFitReport fit_dots(const Image& captured, const DotPattern& pattern, c
             ref_bg.push_back(rep.dots[k].background);
             ref_amp.push_back(rep.dots[k].amplitude);
         }
-    const double bg_ref = ref_bg.empty() ? pattern.background_level : detail::median_of(ref_bg);
-    const double amp_ref = ref_amp.empty() ? level : detail::median_of(ref_amp);
+    const double bg_ref = ref_bg.empty() ? pattern.background_level : median_in_place(ref_bg);
+    const double amp_ref = ref_amp.empty() ? level : median_in_place(ref_amp);
     const double flat_level = amp_ref * static_cast<double>(pattern.dot_size) * pattern.dot_size /
                               (static_cast<double>(pattern.spacing_y) * static_cast<double>(pattern.spacing_x));
     for (std::size_t k = 0; k < n; ++k) {

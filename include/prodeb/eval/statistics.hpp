@@ -7,6 +7,7 @@
 
 #include "prodeb/config.hpp"
 #include "prodeb/image.hpp"
+#include "prodeb/median.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -50,17 +51,9 @@ inline double percentile(std::span<const double> v, double q) {
     return t == 0.0 ? s[lo] : s[lo] + t * (s[hi] - s[lo]);
 }
 
-/// The median: the middle value, or the mean of the two middle values for an even count.
-inline double median(std::span<const double> v) {
-    detail::check_sample(v, "median");
-    std::vector<double> s(v.begin(), v.end());
-    const std::size_t mid = s.size() / 2;
-    std::nth_element(s.begin(), s.begin() + static_cast<std::ptrdiff_t>(mid), s.end());
-    const double hi = s[mid];
-    if (s.size() % 2 == 1) return hi;
-    const double lo = *std::max_element(s.begin(), s.begin() + static_cast<std::ptrdiff_t>(mid));
-    return 0.5 * (lo + hi);
-}
+/// The median (the middle value, or the mean of the two middle values for an even count):
+/// prodeb::median of prodeb/median.hpp, the library's one definition.
+using prodeb::median;
 
 /// The q-th percentile of an image's pixels (e.g. of a depth map, for its focus values).
 inline double percentile(const Image& img, double q) {

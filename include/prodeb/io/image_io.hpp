@@ -57,6 +57,15 @@ using RgbImage = std::array<Image, 3>;
 /// png: 8-bit; pnm16: P5 (grey) / P6 (RGB) with maxval 65535; pfm: float32.
 enum class OutputFormat { png, pnm16, pfm };
 
+/// The extension of `path` with its dot, ASCII letters lower-cased (".PNG" → ".png"; "" when there
+/// is none): the one way prodeb compares file extensions (case-insensitively).
+inline std::string lower_extension(const std::string& path) {
+    std::string e = std::filesystem::path(path).extension().string();
+    for (char& c : e)
+        if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
+    return e;
+}
+
 namespace io_detail {
 
 inline void check_read_options(const ReadOptions& o) {
@@ -87,13 +96,6 @@ inline Raster decode_any(std::span<const unsigned char> b, const std::string& na
 
 inline double unit_scale(const Raster& r) { return is_float(r.type) ? 1.0 : 1.0 / r.maxval; }
 inline double depth_scale(const Raster& r) { return is_float(r.type) ? 1.0 : 255.0 / r.maxval; }
-
-inline std::string lower_extension(const std::string& path) {
-    std::string e = std::filesystem::path(path).extension().string();
-    for (char& c : e)
-        if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
-    return e;
-}
 
 inline OutputFormat format_for_path(const std::string& path, bool colour) {
     const std::string e = lower_extension(path);

@@ -71,7 +71,7 @@ public:
         Tensor<M + S, T> joined;  // only when the input was not adjacent
     };
 
-    void forward(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx) const {
+    void forward(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx, typename Context<T>::Lease&& = {}) const {
         typename Context<T>::template Map<M + S> tmp;
         lm_.forward(joined_input(x, tmp, ctx), y.main, ctx);
         if constexpr (has_sub) ls_.forward(x.sub, y.sub, ctx);

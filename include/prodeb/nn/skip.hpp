@@ -45,9 +45,14 @@ public:
         typename B::Cache body;
     };
 
-    void forward(ConstStreams<in_main, in_sub, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx) const {
+    /// `input` (if given) holds x's memory: it is given back as soon as Keep has run, so x is
+    /// not alive while Body runs.
+    void forward(ConstStreams<in_main, in_sub, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx,
+                 typename Context<T>::Lease&& input = {}) const {
+        typename Context<T>::Lease mine = std::move(input);
         const auto a = kept(y);
         keep_.forward(x, a, ctx);
+        mine.reset();
         body_.forward(a, front(y), ctx);
     }
     void forward_train(ConstStreams<in_main, in_sub, T> x, Streams<out_main, out_sub, T> y, Cache& c, Context<T>& ctx) {

@@ -56,6 +56,7 @@ public:
     template <std::size_t I>
     using layer_type = std::tuple_element_t<I, layers_type>;
     using scalar = T;
+    using Lease = typename Context<T>::Lease;
     static constexpr std::size_t in_main = M, in_sub = S;
     static constexpr std::size_t out_main = layer_type<N - 1>::out_main, out_sub = layer_type<N - 1>::out_sub;
     static constexpr std::size_t injections = detail::sum_injections<layers_type>(std::make_index_sequence<N>{});
@@ -78,8 +79,9 @@ public:
         decltype(detail::stream_chain_caches<layers_type>(std::make_index_sequence<N>{})) children;
     };
 
-    void forward(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx) const {
-        forward_from<0>(x, Lease{}, y, ctx);
+    /// `input` (if given) holds x's memory and is given back once x is dead.
+    void forward(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx, Lease&& input = {}) const {
+        forward_from<0>(x, std::move(input), y, ctx);
     }
     void forward_train(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, Cache& c, Context<T>& ctx) {
         train_from<0>(x, Lease{}, y, c, ctx);
@@ -100,19 +102,21 @@ public:
     }
 
 private:
-    using Lease = typename Context<T>::Lease;
     template <std::size_t I>
     using act_streams = Streams<layer_type<I>::out_main, layer_type<I>::out_sub, T>;
 
+    /// Runs layer I on x and the rest; `held` owns x's memory and goes to layer I, which may
+    /// give it back early (a Skip does, once its kept maps are computed), else it is given back
+    /// when layer I is done.
     template <std::size_t I, class In>
     void forward_from(In x, Lease held, Streams<out_main, out_sub, T> y, Context<T>& ctx) const {
         if constexpr (I == N - 1) {
-            std::get<I>(layers_).forward(x, y, ctx);
+            std::get<I>(layers_).forward(x, y, ctx, std::move(held));
         } else {
             constexpr std::size_t CM = layer_type<I>::out_main, CS = layer_type<I>::out_sub;
             auto out = ctx.template map<CM + CS>(layer_type<I>::out_extent(x.extent()));
             const auto o = act_streams<I>::split(out.view);
-            std::get<I>(layers_).forward(x, o, ctx);
+            std::get<I>(layers_).forward(x, o, ctx, std::move(held));
             held.reset();
             forward_from<I + 1>(ConstStreams<CM, CS, T>(o), std::move(out.lease), y, ctx);
         }

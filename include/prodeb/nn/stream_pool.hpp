@@ -19,7 +19,7 @@ public:
     static constexpr std::size_t input_multiple = 2;
     static constexpr Extent out_extent(Extent e) { return MaxPool2Of<M, T>::out_extent(e); }
 
-    void forward(ConstStreams<M, S, T> x, Streams<M, S, T> y, Context<T>& ctx) const {
+    void forward(ConstStreams<M, S, T> x, Streams<M, S, T> y, Context<T>& ctx, typename Context<T>::Lease&& = {}) const {
         pm_.forward(x.main, y.main, ctx);
         ps_.forward(x.sub, y.sub, ctx);
     }

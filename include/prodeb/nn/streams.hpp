@@ -11,7 +11,9 @@
 //
 //   in_main, in_sub, out_main, out_sub, input_multiple, out_extent(e),
 //   backward_needs_input, backward_needs_output, Cache, scalar,
-//   forward(x, y, ctx) const, forward_train(x, y, cache, ctx),
+//   forward(x, y, ctx[, input]) const   `input`, when given, is the Lease holding x's memory:
+//                                  the layer may give it back as soon as x is dead,
+//   forward_train(x, y, cache, ctx),
 //   backward(x, y, dy, dx, cache, ctx, mode), zero_grad(), prepare(),
 //   for_each_parameter(f, first)   parameters named after the injection they belong to:
 //                                  the k-th Inject of a network (k = first + 1, ...) names its

@@ -6,10 +6,12 @@
 
 #include "prodeb/config.hpp"
 #include "prodeb/image.hpp"
+#include "prodeb/median.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -77,18 +79,13 @@ inline Image attenuation_from_depth(const Image& depth, const SceneParams& p = {
     return a;
 }
 
-/// Median of all pixels (the mean of the two middle values for an even count), e.g. the default
-/// focus of a depth map. Throws std::domain_error on NaN/Inf, std::invalid_argument when empty.
+/// Median of all pixels (prodeb::median of prodeb/median.hpp: the mean of the two middle values
+/// for an even count), e.g. the default focus of a depth map. Throws std::domain_error on NaN/Inf
+/// (naming the pixel), std::invalid_argument when empty.
 inline double median(const Image& img) {
     if (img.empty()) throw std::invalid_argument("prodeb: median of an empty image");
     check_finite(img, "median input");
-    std::vector<float> v(img.data(), img.data() + img.size());
-    const std::size_t mid = v.size() / 2;
-    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid), v.end());
-    const double hi = v[mid];
-    if (v.size() % 2 == 1) return hi;
-    const double lo = *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid));
-    return 0.5 * (lo + hi);
+    return median(std::span<const float>(img.data(), img.size()));
 }
 
 PRODEB_END_NAMESPACE
