@@ -41,8 +41,8 @@ Timing time_ms(int reps, const std::function<void()>& f) {
         const auto b = std::chrono::steady_clock::now();
         t.push_back(std::chrono::duration<double, std::milli>(b - a).count());
     }
-    std::sort(t.begin(), t.end());
-    return {t[t.size() / 2], t.front()};
+    const double best = *std::min_element(t.begin(), t.end());
+    return {median_in_place(t), best};
 }
 
 Image smooth_depth(std::size_t h, std::size_t w) {

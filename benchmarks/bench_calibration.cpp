@@ -58,8 +58,7 @@ Row measure(const Image& depth, double focus, int reps) {
     auto med = [&](double CalibrationTimes::*m) {
         std::vector<double> v;
         for (const auto& x : t) v.push_back(x.*m);
-        std::sort(v.begin(), v.end());
-        return v[v.size() / 2];
+        return median(v);
     };
     Row r;
     r.median.render = med(&CalibrationTimes::render);

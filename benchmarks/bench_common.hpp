@@ -3,7 +3,6 @@
 
 #include <prodeb/prodeb.hpp>
 
-#include <algorithm>
 #include <chrono>
 #include <vector>
 
@@ -19,8 +18,7 @@ double median_seconds(F&& f, int reps = 7) {
         f();
         t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count());
     }
-    std::sort(t.begin(), t.end());
-    return t[t.size() / 2];
+    return prodeb::median_in_place(t);
 }
 
 /// Measured float FMA peak in GFLOP/s on `threads` threads: independent FMA chains in

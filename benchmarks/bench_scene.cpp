@@ -52,11 +52,6 @@ double thread_cpu_ms() {
     return 1e3 * double(ts.tv_sec) + 1e-6 * double(ts.tv_nsec);
 }
 
-double median_of(std::vector<double> v) {
-    std::sort(v.begin(), v.end());
-    return v[v.size() / 2];
-}
-
 // Medians of `reps` runs per row, the rows interleaved run by run so that a change in the machine's
 // load during the measurement affects every row alike. With one thread all work runs on the calling
 // thread, so its CPU time is also reported: unlike wall time it leaves out the time the process
@@ -75,8 +70,8 @@ void time_rows(std::vector<Row>& rows, int reps) {
                 cpu[q].push_back(thread_cpu_ms() - c0);
             }
         for (std::size_t q = 0; q < rows.size(); ++q) {
-            rows[q].ms[t - 1] = median_of(wall[q]);
-            if (t == 1) rows[q].cpu_ms = median_of(cpu[q]);
+            rows[q].ms[t - 1] = median(wall[q]);
+            if (t == 1) rows[q].cpu_ms = median(cpu[q]);
         }
     }
 }

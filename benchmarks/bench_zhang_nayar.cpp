@@ -45,9 +45,7 @@ Times median_ms(int reps, const std::function<void()>& f, bool warm_up = true) {
         wall.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count());
         cpu.push_back(1000.0 * static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC);
     }
-    std::sort(wall.begin(), wall.end());
-    std::sort(cpu.begin(), cpu.end());
-    return {wall[wall.size() / 2], cpu[cpu.size() / 2]};
+    return {median(wall), median(cpu)};
 }
 
 Image smooth_depth(std::size_t h, std::size_t w) {

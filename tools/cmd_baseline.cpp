@@ -7,43 +7,37 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
 #include <string>
 #include <vector>
 
 namespace {
 using namespace prodeb;
 
-const char* const usage =
-    "usage: prodeb baseline none|closed-form|zhang-nayar|upper-limit|wiener --target T\n"
-    "                       (--depth D [--focus H] [--blur-gain G] [--atten-gain L] | --sigma-map S --atten-map A)\n"
-    "                       [--target-scale S] [--iters N] [--tol X] [--tile 64] [--wiener-k 0.01]\n"
-    "                       [--threads N] --out P\n\n"
-    "Computes the projector image P in [0,1] whose projection F(P) comes closest to T' = S*T (T scaled\n"
-    "into the achievable range, default S = 1/1.15^2) with the scene's forward model F known:\n"
-    "  none          P = T' (no compensation: the reference)\n"
-    "  closed-form   edge intensification P = clip(T'^2 / (A T') / a)\n"
-    "  zhang-nayar   projected steepest descent on |F P - T'|^2 from P = T' (Zhang & Nayar), N iterations\n"
-    "  upper-limit   the same problem solved to convergence (FISTA with restart): the least-squares ceiling\n"
-    "  wiener        tiled Wiener deconvolution of T'/a with the OTF of each tile's centre sigma\n\n"
-    "  --target T        the unscaled target (any readable image; colour becomes luma)\n"
-    "  --target-scale S  T' = S*T, S > 0 (default 1/1.15^2 = 0.7561)\n"
+const std::string usage =
+    std::string("usage: prodeb baseline none|closed-form|zhang-nayar|upper-limit|wiener --target T\n"
+                "                       (--depth D [--focus H] [--blur-gain G] [--atten-gain L] | --sigma-map S --atten-map A)\n"
+                "                       [--target-scale S] [--iters N] [--tol X] [--tile 64] [--wiener-k 0.01]\n"
+                "                       [--threads N] --out P\n\n"
+                "Computes the projector image P in [0,1] whose projection F(P) comes closest to T' = S*T (T scaled\n"
+                "into the achievable range, default S = 1/1.15^2) with the scene's forward model F known:\n"
+                "  none          P = T' (no compensation: the reference)\n"
+                "  closed-form   edge intensification P = clip(T'^2 / (A T') / a)\n"
+                "  zhang-nayar   projected steepest descent on |F P - T'|^2 from P = T' (Zhang & Nayar), N iterations\n"
+                "  upper-limit   the same problem solved to convergence (FISTA with restart): the least-squares ceiling\n"
+                "  wiener        tiled Wiener deconvolution of T'/a with the OTF of each tile's centre sigma\n\n"
+                "  --target T        the unscaled target (any readable image; colour becomes luma)\n") +
+    prodeb_cli::target_scale_help(20) +
     "  --out P           .png (8-bit), .pgm (16-bit) or .pfm (float32), written atomically\n"
     "  --iters N         zhang-nayar: iterations (default 10); upper-limit: iteration cap (default 2000)\n"
     "  --tol X           zhang-nayar: stop early when the relative change or gradient norm is below X\n"
     "                    (default 0: run all N); upper-limit: relative change to stop at (default 1e-7)\n"
     "  --tile T          wiener: tile side, even, in [4, 4096] (default 64; tiles overlap by half)\n"
-    "  --wiener-k K      wiener: noise-to-signal constant K >= 0 (default 0.01)\n"
-    "  --threads N       threads (default 0: all cores)\n\n"
+    "  --wiener-k K      wiener: noise-to-signal constant K >= 0 (default 0.01)\n" +
+    prodeb_cli::threads_option_help(20) +
+    "\n"
     "Prints one line to stdout: the method, iterations, ||F P - T'||^2 and the PSNR of F(P) against T'.\n"
     "When T' asks for more light than the projector has at some pixel (T' > a), the target is\n"
     "unattainable there: P is still written, and a warning on stderr says how much of it is affected.\n";
-
-std::string lower_extension(const std::string& path) {
-    std::string ext = std::filesystem::path(path).extension().string();
-    for (char& c : ext) c = static_cast<char>(c >= 'A' && c <= 'Z' ? c - 'A' + 'a' : c);
-    return ext;
-}
 
 std::string percent(double fraction) {
     char buf[32];
@@ -52,17 +46,16 @@ std::string percent(double fraction) {
 }
 
 int run_baseline_command(const std::vector<std::string>& argv) {
-    const prodeb_cli::Args args(
-        argv, prodeb_cli::with_target_scale_option(prodeb_cli::with_scene_options({"target", "out", "iters", "tol", "tile", "wiener-k", "threads"})), {},
-        1);
+    const prodeb_cli::Args args(argv,
+                                prodeb_cli::with_threads_option(
+                                    prodeb_cli::with_target_scale_option(prodeb_cli::with_scene_options({"target", "out", "iters", "tol", "tile", "wiener-k"}))),
+                                {}, 1);
     if (args.positional().empty()) throw prodeb_cli::UsageError("missing the method: one of " + baseline_names(", "));
     const std::optional<Baseline> method = find_baseline(args.positional()[0]);
     if (!method) throw prodeb_cli::UsageError("unknown method '" + args.positional()[0] + "' (expected one of " + baseline_names(", ") + ")");
     const std::string name = baseline_name(*method);
     const std::string target_path = args.required("target"), out_path = args.required("out");
-    const std::string ext = lower_extension(out_path);
-    if (ext != ".png" && ext != ".pgm" && ext != ".pfm")
-        throw prodeb_cli::UsageError("option --out: unknown image extension '" + ext + "' (use .png, .pgm or .pfm)");
+    (void)prodeb_cli::require_image_extension(out_path, "out");
     const bool iterative = *method == Baseline::zhang_nayar || *method == Baseline::upper_limit;
     for (const char* opt : {"iters", "tol"})
         if (args.has(opt) && !iterative)
@@ -82,7 +75,7 @@ int run_baseline_command(const std::vector<std::string>& argv) {
     if (opt.wiener.tile % 2 != 0) throw prodeb_cli::UsageError("option --tile: '" + *args.get("tile") + "' must be even");
     opt.wiener.K = args.number("wiener-k", opt.wiener.K, 0.0, 1e300);
     const double scale = prodeb_cli::parse_target_scale(args);
-    const std::size_t threads = static_cast<std::size_t>(args.integer("threads", 0, 0, 1024));
+    const std::size_t threads = prodeb_cli::parse_threads_option(args);
     const prodeb_cli::SceneOptions scene_opts = prodeb_cli::parse_scene_options(args);
 
     // Usage is valid; from here on errors are runtime errors (exit 1).
@@ -117,7 +110,7 @@ int run_baseline_command(const std::vector<std::string>& argv) {
 }
 
 const prodeb_cli::Registrar reg({"baseline", "classical compensation (Zhang-Nayar, upper limit, Wiener, closed form, none)",
-                                 std::string(usage) + "\n" + prodeb_cli::scene_options_help() +
+                                 usage + "\n" + prodeb_cli::scene_options_help() +
                                      "\nExit codes: 0 success (also for an unattainable target, with the warning), 1 runtime error\n"
                                      "(unreadable file, size mismatch, invalid map values), 2 usage error.\n",
                                  run_baseline_command});

@@ -10,7 +10,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
-#include <filesystem>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -18,9 +17,9 @@
 namespace {
 using namespace prodeb;
 
-const char* const usage =
-    "usage: prodeb calibrate (--depth D [--focus H] [--blur-gain G] [--atten-gain L] | --sigma-map S --atten-map A)\n"
-    "                        [--noise S] [--seed N] [--dot-size N] [--spacing N] [--grid N]\n"
+const std::string usage =
+    std::string("usage: prodeb calibrate (--depth D [--focus H] [--blur-gain G] [--atten-gain L] | --sigma-map S --atten-map A)\n"
+    "                        [--noise S] [--seed N] [--dot-size N] [--spacing N] [--grid N] [--target-scale S]\n"
     "                        [--allow-partial [--min-usable F]] [--atten-out A.pfm] [--threads N] --out S.pfm\n\n"
     "Simulates the calibration capture of the classical methods and recovers the sigma map from it: a\n"
     "grid of small square dots is projected through the scene's forward model F (docs/design.md §3) with\n"
@@ -37,37 +36,27 @@ const char* const usage =
     "  --grid N           dots per row and column (default 17, the paper's 17x17 pattern)\n"
     "  --allow-partial    fill unusable dots (missing, merged, at the border, displaced, poorly fitted)\n"
     "                     from their neighbours instead of failing\n"
-    "  --min-usable F     with --allow-partial: the smallest usable fraction of the dots (default 0.5)\n"
-    "  --target-scale S   accepted (and checked, S > 0) like every command that builds F (docs/design.md\n"
-    "                     §7); the calibration does not depend on it\n"
-    "  --threads N        threads (default 0: all cores)\n\n"
+    "  --min-usable F     with --allow-partial: the smallest usable fraction of the dots (default 0.5)\n") +
+    prodeb_cli::target_scale_help(21) +
+    "                     accepted (and checked) like every command that builds F (docs/design.md §7);\n"
+    "                     the calibration does not depend on it\n" +
+    prodeb_cli::threads_option_help(21) +
+    "\n"
     "Prints a summary to stdout: the dots used and why others were not, the time of each stage, and the\n"
     "error against the true sigma map (known here because the capture is simulated).\n"
     "A dot is merged when its blur is too large for the spacing (sqrt(sigma^2 + (size^2-1)/12) > spacing/4):\n"
     "use a larger --spacing (or a smaller --grid) for strongly blurred scenes.\n";
 
-// A library message without its "prodeb: " prefix (the CLI adds its own).
-std::string bare(const std::exception& e) {
-    const std::string m = e.what();
-    return m.rfind("prodeb: ", 0) == 0 ? m.substr(8) : m;
-}
-
-bool is_pfm(const std::string& path) {
-    std::string ext = std::filesystem::path(path).extension().string();
-    for (char& c : ext) c = static_cast<char>(c >= 'A' && c <= 'Z' ? c - 'A' + 'a' : c);
-    return ext == ".pfm";
-}
-
 int run_calibrate(const std::vector<std::string>& argv) {
     const prodeb_cli::Args args(argv,
-                                prodeb_cli::with_target_scale_option(prodeb_cli::with_scene_options(
-                                    {"out", "atten-out", "noise", "seed", "dot-size", "spacing", "grid", "min-usable", "threads"})),
+                                prodeb_cli::with_threads_option(prodeb_cli::with_target_scale_option(prodeb_cli::with_scene_options(
+                                    {"out", "atten-out", "noise", "seed", "dot-size", "spacing", "grid", "min-usable"}))),
                                 {"allow-partial"});
     (void)prodeb_cli::parse_target_scale(args);  // validated only: the calibration does not scale any target
     const std::string out_path = args.required("out");
-    if (!is_pfm(out_path)) throw prodeb_cli::UsageError("option --out: the sigma map is written as .pfm (sigma is in pixels, not in [0,1])");
+    prodeb_cli::require_extension(out_path, ".pfm", "out", "the sigma map is written as .pfm (sigma is in pixels, not in [0,1])");
     const std::string atten_path = args.get("atten-out").value_or("");
-    if (args.has("atten-out") && !is_pfm(atten_path)) throw prodeb_cli::UsageError("option --atten-out: the attenuation map is written as .pfm");
+    if (args.has("atten-out")) prodeb_cli::require_extension(atten_path, ".pfm", "atten-out", "the attenuation map is written as .pfm");
     CalibrationOptions o;
     o.noise_sigma = args.number("noise", 0.0, 0.0, 1e6);
     if (args.has("seed") && !args.has("noise")) throw prodeb_cli::UsageError("option --seed goes with --noise");
@@ -78,11 +67,11 @@ int run_calibrate(const std::vector<std::string>& argv) {
     o.allow_partial = args.flag("allow-partial");
     if (args.has("min-usable") && !o.allow_partial) throw prodeb_cli::UsageError("option --min-usable goes with --allow-partial");
     o.min_usable_fraction = args.number("min-usable", o.min_usable_fraction, 0.0, 1.0);
-    const std::size_t threads = static_cast<std::size_t>(args.integer("threads", 0, 0, 1024));
+    const std::size_t threads = prodeb_cli::parse_threads_option(args);
     try {
         validate(o.pattern);
     } catch (const std::invalid_argument& e) {
-        throw prodeb_cli::UsageError(bare(e));
+        throw prodeb_cli::UsageError(prodeb_cli::bare(e));
     }
     const prodeb_cli::SceneOptions scene_opts = prodeb_cli::parse_scene_options(args);
 
@@ -98,7 +87,7 @@ int run_calibrate(const std::vector<std::string>& argv) {
     try {
         pattern = make_dot_pattern(extent, o.pattern);
     } catch (const std::invalid_argument& e) {
-        throw prodeb_cli::UsageError(bare(e) + " (image " + to_string(extent) + ")");
+        throw prodeb_cli::UsageError(prodeb_cli::bare(e) + " (image " + to_string(extent) + ")");
     }
     const ForwardModel model = maps.forward_model();
     const CalibrationResult r = calibrate_sigma_map(model, o);
@@ -113,13 +102,20 @@ int run_calibrate(const std::vector<std::string>& argv) {
                 o.noise_sigma > 0.0 ? (" (seed " + std::to_string(o.seed) + ")").c_str() : "");
     std::printf("  dots: %zu used, %zu missing, %zu merged, %zu border, %zu displaced, %zu poor fit (of %zu)%s\n", c.ok, c.missing, c.merged, c.border,
                 c.displaced, c.poor_fit, c.total, c.ok < c.total ? "; the unusable ones were filled from their neighbours" : "");
+    // The median standard error over the used dots whose error is determined (finite: a dot whose
+    // residual has no curvature in sigma has an infinite one, counted separately).
     std::vector<double> se;
+    std::size_t se_undetermined = 0;
     for (const DotFit& d : r.dots)
-        if (d.usable()) se.push_back(d.sigma_stderr);
-    std::sort(se.begin(), se.end());
+        if (d.usable()) {
+            if (std::isfinite(d.sigma_stderr)) se.push_back(d.sigma_stderr);
+            else ++se_undetermined;
+        }
+    const double se_median = !se.empty() ? median(se) : se_undetermined > 0 ? INFINITY : 0.0;
+    const std::string se_note = se_undetermined > 0 && !se.empty() ? " (" + std::to_string(se_undetermined) + " dots with an undetermined error left out)" : "";
     const auto [lo, hi] = std::minmax_element(r.sigma_map.data(), r.sigma_map.data() + r.sigma_map.size());
-    std::printf("  recovered sigma %.4g..%.4g px; noise estimate %.4g; median sigma standard error %.3g px%s\n", static_cast<double>(*lo),
-                static_cast<double>(*hi), r.noise_estimate, se.empty() ? 0.0 : se[se.size() / 2],
+    std::printf("  recovered sigma %.4g..%.4g px; noise estimate %.4g; median sigma standard error %.3g px%s%s\n", static_cast<double>(*lo),
+                static_cast<double>(*hi), r.noise_estimate, se_median, se_note.c_str(),
                 r.sigma_clamped ? (", " + std::to_string(r.sigma_clamped) + " extrapolated pixels clamped to sigma 0").c_str() : "");
     double max_err = 0.0;
     for (std::size_t i = 0; i < r.sigma_map.size(); ++i) max_err = std::max(max_err, std::fabs(static_cast<double>(r.sigma_map[i]) - maps.sigma[i]));
@@ -139,7 +135,7 @@ int run_calibrate(const std::vector<std::string>& argv) {
 }
 
 const prodeb_cli::Registrar reg({"calibrate", "simulate the dot-pattern calibration: projected dots -> captured -> sigma map",
-                                 std::string(usage) + "\n" + prodeb_cli::scene_options_help() +
+                                 usage + "\n" + prodeb_cli::scene_options_help() +
                                      "\nExit codes: 0 success, 1 runtime error (unreadable file, too many unusable dots: the message\n"
                                      "says how many and why), 2 usage error (also a pattern that does not fit the image).\n",
                                  run_calibrate});

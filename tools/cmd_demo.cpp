@@ -26,23 +26,28 @@ namespace {
 using namespace prodeb;
 namespace ev = prodeb::eval;
 
-const char* const usage_text =
-    "usage: prodeb demo [--out DIR] [--model FILE] [--threads N]\n\n"
-    "Runs the compensation methods on the built-in 256x256 sample scene (a Kodak photograph and an\n"
-    "ICL-NUIM depth map, focus at the depth map's median, default forward model) and writes to DIR\n"
-    "(default prodeb-demo; created if needed), all 8-bit PNG:\n"
-    "  target.png                    T' = T/1.15^2, the scaled target every projection is compared with\n"
-    "  projected_uncompensated.png   F(T'): what projecting the target itself looks like\n"
-    "  prodebnet_P.png, prodebnet_projected.png          ProDebNet's P (from T and R = F(T)) and F(P)\n"
-    "                                (only when a model is available: --model FILE or the built-in one)\n"
-    "  zhang_nayar10_P.png, zhang_nayar10_projected.png  Zhang-Nayar, 10 iterations\n"
-    "  wiener_P.png, wiener_projected.png                Wiener pre-conditioning (tile 64, K 0.01)\n"
-    "  *_projected.pfm, projected_uncompensated.pfm      the projections' exact float values\n"
-    "  montage.png                   target, uncompensated projection and each method's projection side\n"
-    "                                by side, 1-px white separators\n"
-    "and prints a table of PSNR and SSIM of F(P) against T' and the milliseconds to compute P (the\n"
-    "second of two runs: the first pays one-time costs such as buffer allocation).\n"
-    "  --threads N   threads (default 0: all cores)\n\n"
+const std::string usage_text =
+    std::string("usage: prodeb demo [--out DIR] [--model FILE] [--threads N]\n\n"
+                "Runs the compensation methods on the built-in 256x256 sample scene (a Kodak photograph and an\n"
+                "ICL-NUIM depth map) with the default forward model, fixed: focus at the depth map's median,\n"
+                "blur gain 3, attenuation gain 0.15, target scale 1/1.15^2 (the demo takes no --focus,\n"
+                "--blur-gain, --atten-gain or --target-scale; `prodeb baseline` and `prodeb eval` do), and\n"
+                "writes to DIR, all 8-bit PNG:\n"
+                "  target.png                    T' = T/1.15^2, the scaled target every projection is compared with\n"
+                "  projected_uncompensated.png   F(T'): what projecting the target itself looks like\n"
+                "  prodebnet_P.png, prodebnet_projected.png          ProDebNet's P (from T and R = F(T)) and F(P)\n"
+                "                                (only when a model is available: --model FILE or the built-in one)\n"
+                "  zhang_nayar10_P.png, zhang_nayar10_projected.png  Zhang-Nayar, 10 iterations\n"
+                "  wiener_P.png, wiener_projected.png                Wiener pre-conditioning (tile 64, K 0.01)\n"
+                "  *_projected.pfm, projected_uncompensated.pfm      the projections' exact float values\n"
+                "  montage.png                   target, uncompensated projection and each method's projection side\n"
+                "                                by side, 1-px white separators\n"
+                "and prints a table of PSNR and SSIM of F(P) against T' and the milliseconds to compute P (the\n"
+                "second of two runs: the first pays one-time costs such as buffer allocation).\n\n"
+                "  --out DIR     the output folder (default prodeb-demo; created if needed)\n"
+                "  --model FILE  the ProDebNet model (default: the built-in one; without either ProDebNet is skipped)\n") +
+    prodeb_cli::threads_option_help(16) +
+    "\n"
     "A projection F(P) can exceed 1 although P is in [0, 1]: at a depth edge the in-focus side also\n"
     "receives the light that its defocused neighbours scatter onto it. Such pixels are white in the\n"
     "PNGs and the montage; a note on stderr says how many there are and how bright the brightest is,\n"
@@ -84,9 +89,9 @@ std::string write_projection(const std::string& dir, const std::string& stem, co
 }
 
 int run_demo(const std::vector<std::string>& argv) {
-    const prodeb_cli::Args args(argv, {"out", "model", "threads"}, {});
+    const prodeb_cli::Args args(argv, prodeb_cli::with_threads_option({"out", "model"}), {});
     const std::string out = args.get("out").value_or("prodeb-demo");
-    const std::size_t threads = static_cast<std::size_t>(args.integer("threads", 0, 0, 1024));
+    const std::size_t threads = prodeb_cli::parse_threads_option(args);
     if (out.empty()) throw prodeb_cli::UsageError("option --out: empty folder name");
 
     set_num_threads(threads);

@@ -17,8 +17,8 @@ namespace {
 using namespace prodeb;
 namespace ev = prodeb::eval;
 
-const char* const usage_text =
-    "usage: prodeb eval --images DIR (--depths DIR | --depths procedural | --procedural N) [--methods LIST]\n"
+const std::string usage_text =
+    std::string("usage: prodeb eval --images DIR (--depths DIR | --depths procedural | --procedural N) [--methods LIST]\n"
     "                   [--csv F] [--plot F.svg] [--crop 256] [--random-crop] [--max-images N] [--max-depths N]\n"
     "                   [--focus-values auto|median|LIST] [--procedural N] [--noise S] [--seed N]\n"
     "                   [--threads-list 1,2] [--repeats 3] [--models FILE[,FILE...]] [--no-calibration]\n"
@@ -44,8 +44,9 @@ const char* const usage_text =
     "                       (default 1 with --depths procedural, else 0)\n"
     "  --focus-values V     per depth map: 'auto' (default) = its 25th, 50th (median) and 75th\n"
     "                       percentile; 'median'; or a list of focus values in [0,255] such as 64,128\n"
-    "  --target-scale S     T' = S*T (default 1/1.15^2); --blur-gain G (default 3), --atten-gain L\n"
-    "                       (default 0.15): the forward model, as for every command\n\n"
+    "the forward model (the same rules as every command's):\n") +
+    prodeb_cli::target_scale_help(23) + prodeb_cli::blur_gain_help(23) + prodeb_cli::atten_gain_help(23) +
+    "\n"
     "methods (--methods, comma-separated; default none,closed-form,zhang-nayar,wiener,upper-limit,prodebnet):\n"
     "  none                 P = T' (uncompensated)\n"
     "  closed-form          edge intensification\n"
@@ -54,8 +55,10 @@ const char* const usage_text =
     "  wiener[:K]           tiled Wiener pre-conditioning, tile 64, constant K (default 0.01)\n"
     "  prodebnet            one row per model: the built-in default model (when this build has one) and\n"
     "                       every --models FILE; without any model it is skipped with a note\n"
+    "  --models F1,F2,...   ProDebNet model files to evaluate besides the built-in one\n"
     "  The classical methods get the true sigma-map; the time to calibrate it from the 17x17 dot\n"
-    "  pattern (fit + interpolation, median per scene; --no-calibration skips it) is its own column.\n\n"
+    "  pattern (fit + interpolation, median per scene) is its own column.\n"
+    "  --no-calibration     skip the calibration timing\n\n"
     "measurement:\n"
     "  --noise S            camera noise sigma of the \"+noise\" columns (default 0.01): ProDebNet gets\n"
     "                       R = F(T) + n1 instead of F(T), and every method is scored on F(P) + n2\n"
@@ -71,12 +74,6 @@ const char* const usage_text =
     "                       upper limit and none (the sweeps run only with --plot)\n\n"
     "Progress goes to stderr. Exit codes: 0 success, 1 runtime error (unreadable folder or file, no image\n"
     "in a folder), 2 usage error (unknown method or option, bad value).\n";
-
-// A library message without its "prodeb: " prefix, for a usage error that names the option.
-std::string bare(const std::exception& e) {
-    const std::string m = e.what();
-    return m.rfind("prodeb: ", 0) == 0 ? m.substr(8) : m;
-}
 
 std::vector<std::string> split_list(const std::string& text, const std::string& option) {
     std::vector<std::string> out;
@@ -146,7 +143,7 @@ int run_eval(const std::vector<std::string>& argv) {
     try {
         so.focus = ev::parse_focus_choice(args.get("focus-values").value_or("auto"));
     } catch (const std::invalid_argument& e) {
-        throw prodeb_cli::UsageError("option --focus-values: " + bare(e));
+        throw prodeb_cli::UsageError("option --focus-values: " + prodeb_cli::bare(e));
     }
     so.seed = static_cast<std::uint64_t>(args.integer("seed", 0, 0, 9223372036854775807LL));
     const std::string split = args.get("split").value_or("all");
@@ -165,15 +162,10 @@ int run_eval(const std::vector<std::string>& argv) {
     eo.threads = parse_threads(args.get("threads-list").value_or("1,2"));
     eo.calibration = !args.flag("no-calibration");
     eo.params.target_scale = prodeb_cli::parse_target_scale(args);
-    eo.params.blur_gain = args.number("blur-gain", 3.0, 0.0, prodeb::max_blur_sigma);
-    eo.params.atten_gain = args.number("atten-gain", 0.15);
-    if (!(eo.params.atten_gain > -1.0)) throw prodeb_cli::UsageError("option --atten-gain must be > -1 (so that Ri = L*D/255 + 1 stays positive)");
+    eo.params.blur_gain = prodeb_cli::parse_blur_gain(args);
+    eo.params.atten_gain = prodeb_cli::parse_atten_gain(args);
     const std::optional<std::string> csv_path = args.get("csv"), plot_path = args.get("plot");
-    if (plot_path) {
-        std::string ext = std::filesystem::path(*plot_path).extension().string();
-        for (char& ch : ext) ch = static_cast<char>(ch >= 'A' && ch <= 'Z' ? ch - 'A' + 'a' : ch);
-        if (ext != ".svg") throw prodeb_cli::UsageError("option --plot: '" + *plot_path + "' must end in .svg");
-    }
+    if (plot_path) prodeb_cli::require_extension(*plot_path, ".svg", "plot", "'" + *plot_path + "' must end in .svg");
     eo.sweeps = plot_path.has_value();
     const std::string method_text = args.get("methods").value_or(ev::default_method_list);
     {  // the method names, checked before any model is read (networks stand-ins: names only)
@@ -181,7 +173,7 @@ int run_eval(const std::vector<std::string>& argv) {
         try {
             (void)ev::parse_method_list(method_text, placeholder);
         } catch (const std::invalid_argument& e) {
-            throw prodeb_cli::UsageError("option --methods: " + bare(e));
+            throw prodeb_cli::UsageError("option --methods: " + prodeb_cli::bare(e));
         }
     }
     const std::vector<std::string> model_files = args.has("models") ? split_list(*args.get("models"), "models") : std::vector<std::string>{};

@@ -9,7 +9,6 @@
 #include <climits>
 #include <cstdint>
 #include <cstdio>
-#include <filesystem>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -17,21 +16,22 @@
 namespace {
 using namespace prodeb;
 
-const char* const usage =
-    "usage: prodeb project --image X (--depth D [--focus H] | --sigma-map S --atten-map A)\n"
-    "                      [--noise S] [--seed N] [--clip] [--target-scale S] --out R\n\n"
-    "Writes R = F(X) + n, what a coaxial camera sees when the projector shows X on the scene:\n"
-    "F X = a * (A X) (docs/design.md §3: A the exact spatially varying Gaussian blur of the sigma map,\n"
-    "a = 1/Ri^2 the inverse-square attenuation), n ~ N(0, S^2). X is used as given (no target scale).\n\n"
-    "  --image X      the projected image (any readable format; colour becomes luma)\n"
-    "  --out R        .png (8-bit), .pgm (16-bit) or .pfm (float32), written atomically\n"
-    "  --noise S      camera noise sigma >= 0 (default 0: none)\n"
-    "  --seed N       noise seed, an integer >= 0 (default 0; needs --noise)\n"
-    "  --clip         clamp R into [0,1] before writing. Without it, a .png/.pgm output whose\n"
-    "                 values leave [0,1] (noise; blur overlap; an attenuation map above 1) is an\n"
-    "                 error and nothing is written: use .pfm to keep every value.\n"
-    "  --target-scale S  accepted (and checked, S > 0) like every command that builds F (docs/design.md\n"
-    "                 §7); R does not depend on it because X is projected as given.\n";
+const std::string usage =
+    std::string("usage: prodeb project --image X (--depth D [--focus H] [--blur-gain G] [--atten-gain L] | --sigma-map S --atten-map A)\n"
+                "                      [--noise S] [--seed N] [--clip] [--target-scale S] --out R\n\n"
+                "Writes R = F(X) + n, what a coaxial camera sees when the projector shows X on the scene:\n"
+                "F X = a * (A X) (docs/design.md §3: A the exact spatially varying Gaussian blur of the sigma map,\n"
+                "a = 1/Ri^2 the inverse-square attenuation), n ~ N(0, S^2). X is used as given (no target scale).\n\n"
+                "  --image X      the projected image (any readable format; colour becomes luma)\n"
+                "  --out R        .png (8-bit), .pgm (16-bit) or .pfm (float32), written atomically\n"
+                "  --noise S      camera noise sigma >= 0 (default 0: none)\n"
+                "  --seed N       noise seed, an integer >= 0 (default 0; needs --noise)\n"
+                "  --clip         clamp R into [0,1] before writing. Without it, a .png/.pgm output whose\n"
+                "                 values leave [0,1] (noise; blur overlap; an attenuation map above 1) is an\n"
+                "                 error and nothing is written: use .pfm to keep every value.\n") +
+    prodeb_cli::target_scale_help(20) +
+    "                    accepted (and checked) like every command that builds F (docs/design.md\n"
+    "                    §7); R does not depend on it because X is projected as given.\n";
 
 bool integer_format(const std::string& ext) { return ext == ".png" || ext == ".pgm"; }
 
@@ -39,10 +39,7 @@ int run_project(const std::vector<std::string>& argv) {
     const prodeb_cli::Args args(argv, prodeb_cli::with_target_scale_option(prodeb_cli::with_scene_options({"image", "out", "noise", "seed"})), {"clip"});
     (void)prodeb_cli::parse_target_scale(args);  // validated only: see --help
     const std::string image_path = args.required("image"), out_path = args.required("out");
-    std::string ext = std::filesystem::path(out_path).extension().string();
-    for (char& c : ext) c = static_cast<char>(c >= 'A' && c <= 'Z' ? c - 'A' + 'a' : c);
-    if (ext != ".png" && ext != ".pgm" && ext != ".pfm")
-        throw prodeb_cli::UsageError("option --out: unknown image extension '" + ext + "' (use .png, .pgm or .pfm)");
+    const std::string ext = prodeb_cli::require_image_extension(out_path, "out");
     const double noise = args.number("noise", 0.0, 0.0, 1e6);
     if (args.has("seed") && !args.has("noise")) throw prodeb_cli::UsageError("option --seed goes with --noise");
     const auto seed = static_cast<std::uint64_t>(args.integer("seed", 0, 0, LLONG_MAX));
@@ -76,7 +73,7 @@ int run_project(const std::vector<std::string>& argv) {
 }
 
 const prodeb_cli::Registrar reg({"project", "apply the forward model: R = F(X) + noise, what the camera sees",
-                                 std::string(usage) + "\n" + prodeb_cli::scene_options_help() +
+                                 usage + "\n" + prodeb_cli::scene_options_help() +
                                      "\nExit codes: 0 success, 1 runtime error (unreadable file, size mismatch, values\n"
                                      "a .png/.pgm cannot hold), 2 usage error.\n",
                                  run_project});

@@ -25,8 +25,8 @@ using SelfcheckNet = Sequential<                                //
     Conv3x3<16, 8, act::ReLU, T>, Conv3x3<8, 1, act::Sigmoid, T>>;
 
 int run(const std::vector<std::string>& argv) {
-    prodeb_cli::Args args(argv, {"threads", "size", "model"}, {});
-    set_num_threads(static_cast<std::size_t>(args.integer("threads", 0, 0, 1024)));
+    prodeb_cli::Args args(argv, prodeb_cli::with_threads_option({"size", "model"}), {});
+    prodeb_cli::apply_threads_option(args);
     const std::size_t n = static_cast<std::size_t>(args.integer("size", 128, 4, 4096));
     bool ok = true;
     auto report = [&](const char* what, bool pass, const std::string& detail) {
@@ -155,12 +155,16 @@ int run(const std::vector<std::string>& argv) {
 }
 
 const prodeb_cli::Registrar reg({"selfcheck", "check the model, ProDebNet and the framework",
-                                 "usage: prodeb selfcheck [--model FILE] [--threads N] [--size N]\n\n"
-                                 "Loads the model (built-in default without --model; its test vector is checked), compensates an\n"
-                                 "N x N+3 image (default N 128) and checks P's size and range and that two threads on one model\n"
-                                 "agree bit for bit; checks that ProDebNet's training and deployment forwards agree and its\n"
-                                 "gradients against finite differences in double precision; the same for a plain composed U-Net,\n"
-                                 "plus odd sizes and NaN detection. Prints each check.\n"
-                                 "Exit code 0 when every check passes, 1 otherwise.\n",
+                                 std::string("usage: prodeb selfcheck [--model FILE] [--threads N] [--size N]\n\n"
+                                             "Loads the model (built-in default without --model; its test vector is checked), compensates an\n"
+                                             "N x N+3 image and checks P's size and range and that two threads on one model agree bit for\n"
+                                             "bit; checks that ProDebNet's training and deployment forwards agree and its gradients against\n"
+                                             "finite differences in double precision; the same for a plain composed U-Net, plus odd sizes\n"
+                                             "and NaN detection. Prints each check.\n\n"
+                                             "  --model FILE   the model file to check (default: the built-in model; without either, the\n"
+                                             "                 model checks are skipped)\n"
+                                             "  --size N       side of the compensated test image, 4 to 4096 (default 128)\n") +
+                                     prodeb_cli::threads_option_help(17) +
+                                     "\nExit code 0 when every check passes, 1 otherwise.\n",
                                  run});
 }  // namespace

@@ -1,6 +1,7 @@
 // prodeb train — trains ProDebNet on simulated scenes drawn from image and depth folders.
 #include "command.hpp"
 #include "prodebnet_models.hpp"
+#include "scene_args.hpp"
 
 #include <prodeb/prodeb.hpp>
 #include <prodeb/prodebnet/trainer.hpp>
@@ -57,9 +58,13 @@ int train(const prodeb_cli::Args& args) {
     to.adam.lr = args.number("lr", 1e-3, 1e-8, 1.0);
     to.adam.clip_grad_norm = args.number("clip", 1.0, 0.0, 1e6);
     if (schedule == "cosine") to.adam.schedule = nn::cosine_schedule(steps, std::min<std::uint64_t>(100, steps / 20));
-    to.loss.reconstruction = parse_reconstruction_loss(args.get("loss").value_or("ssim"));
+    try {
+        to.loss.reconstruction = parse_reconstruction_loss(args.get("loss").value_or("ssim"));
+    } catch (const std::invalid_argument& e) {
+        throw prodeb_cli::UsageError("option --loss: " + prodeb_cli::bare(e));
+    }
     to.loss.lambda = args.number("lambda", 1.0, 0.0, 1e6);
-    to.loss.target_scale = args.number("target-scale", 1.0 / (1.15 * 1.15), 1e-6, 1.0);
+    to.loss.target_scale = prodeb_cli::parse_target_scale(args);
 
     SamplerOptions so;
     const auto crop = static_cast<std::size_t>(args.integer("crop", 128, 12, 4096));
@@ -68,9 +73,8 @@ int train(const prodeb_cli::Args& args) {
     so.noise_max = args.number("noise-max", 0.02, 0.0, 1.0);
     so.procedural_probability = args.number("procedural", 0.5, 0.0, 1.0);
     so.validation_every = static_cast<std::size_t>(args.integer("validation-every", 10, 0, 1000000));
-    const double gain = args.number("blur-gain", 3.0, 0.0, 255.0);
-    so.blur_gain_min = so.blur_gain_max = gain;
-    so.atten_gain = args.number("atten-gain", 0.15, 0.0, 100.0);
+    so.blur_gain_min = so.blur_gain_max = prodeb_cli::parse_blur_gain(args);
+    so.atten_gain = prodeb_cli::parse_atten_gain(args);
     std::cerr << "prodeb train: loading images from " << args.required("images") << " and depth maps from " << args.required("depths") << "\n";
     const SceneSampler sampler(args.required("images"), args.required("depths"), so);
     std::cerr << "  " << sampler.image_files().size() << " training images, " << sampler.image_files(Split::validation).size()
@@ -143,11 +147,12 @@ int train(const prodeb_cli::Args& args) {
 
 int run(const std::vector<std::string>& argv) {
     prodeb_cli::Args args(argv,
-                          {"images", "depths", "width", "steps", "out", "batch", "crop", "lr", "clip", "schedule", "loss", "lambda", "seed",
-                           "checkpoint-every", "validate-every", "validation-samples", "validation-every", "log", "threads", "noise-max",
-                           "procedural", "blur-gain", "atten-gain", "target-scale"},
+                          prodeb_cli::with_threads_option(prodeb_cli::with_target_scale_option(
+                              {"images", "depths", "width", "steps", "out", "batch", "crop", "lr", "clip", "schedule", "loss", "lambda", "seed",
+                               "checkpoint-every", "validate-every", "validation-samples", "validation-every", "log", "noise-max", "procedural",
+                               "blur-gain", "atten-gain"})),
                           {"resume"});
-    set_num_threads(static_cast<std::size_t>(args.integer("threads", 0, 0, 1024)));
+    prodeb_cli::apply_threads_option(args);
     const auto width = static_cast<std::size_t>(args.integer("width", 16, 1, 1024));
     bool known = false;
     for (std::size_t w : prodeb::prodebnet::supported_widths) known = known || w == width;
@@ -158,17 +163,46 @@ int run(const std::vector<std::string>& argv) {
     return prodeb::prodebnet::with_width(width, [&](auto c) { return train<decltype(c)::value>(args); });
 }
 
-const prodeb_cli::Registrar reg(
-    {"train", "train ProDebNet on simulated scenes from image and depth folders",
-     "usage: prodeb train --images DIR --depths DIR [--width 8|16|32|64] [--steps N] --out MODEL [--resume]\n"
-     "                    [--batch 8] [--crop 128] [--lr 1e-3] [--clip 1] [--schedule cosine|constant]\n"
-     "                    [--loss ssim|l1|l1+ssim] [--lambda 1] [--seed 1] [--checkpoint-every 100]\n"
-     "                    [--validate-every 250] [--validation-samples 16] [--validation-every 10] [--log F.csv]\n"
-     "                    [--noise-max 0.02] [--procedural 0.5] [--blur-gain 3] [--atten-gain 0.15] [--threads N]\n\n"
-     "Draws (target crop, depth map, focus, noise) scenes reproducibly from --seed; every --validation-every-th\n"
-     "file (by name) is held out for validation. Progress goes to stderr, the log (default MODEL.log.csv) gets\n"
-     "one row per step with validation PSNR/SSIM of F(P) against T' every --validate-every steps. The model and\n"
-     "a checkpoint MODEL.ckpt are written atomically every --checkpoint-every steps and on SIGINT/SIGTERM;\n"
-     "--resume continues from MODEL.ckpt and gives the same weights as an uninterrupted run.\n",
-     run});
+const std::string usage =
+    std::string(
+        "usage: prodeb train --images DIR --depths DIR [--width 8|16|32|64] [--steps N] --out MODEL [--resume]\n"
+        "                    [--batch 8] [--crop 128] [--lr 1e-3] [--clip 1] [--schedule cosine|constant]\n"
+        "                    [--loss ssim|l1|l1+ssim] [--lambda 1] [--seed 1] [--checkpoint-every 100]\n"
+        "                    [--validate-every 250] [--validation-samples 16] [--validation-every 10] [--log F.csv]\n"
+        "                    [--noise-max 0.02] [--procedural 0.5] [--blur-gain 3] [--atten-gain 0.15]\n"
+        "                    [--target-scale S] [--threads N]\n\n"
+        "Draws (target crop, depth map, focus, noise) scenes reproducibly from --seed; every --validation-every-th\n"
+        "file (by name) is held out for validation. Progress goes to stderr, the log (default MODEL.log.csv) gets\n"
+        "one row per step with validation PSNR/SSIM of F(P) against T' every --validate-every steps. The model and\n"
+        "a checkpoint MODEL.ckpt are written atomically every --checkpoint-every steps and on SIGINT/SIGTERM;\n"
+        "--resume continues from MODEL.ckpt and gives the same weights as an uninterrupted run.\n\n"
+        "data:\n"
+        "  --images DIR             the target images (every readable image file of DIR)\n"
+        "  --depths DIR             the depth maps (8/16-bit: value/maxval*255; PFM: as stored, in [0,255])\n"
+        "  --crop N                 side of the square training crops, 12 to 4096 (default 128)\n"
+        "  --procedural P           share of scenes with a procedural depth map, in [0,1] (default 0.5)\n"
+        "  --noise-max S            camera noise sigma drawn from [0, S], S in [0,1] (default 0.02)\n"
+        "  --validation-every K     every K-th file of each folder (by name) is validation; 0: none (default 10)\n"
+        "  --validation-samples N   validation scenes scored every --validate-every steps (default 16; 0: none)\n"
+        "the forward model (the same rules as every command's):\n") +
+    prodeb_cli::blur_gain_help(27) + prodeb_cli::atten_gain_help(27) + prodeb_cli::target_scale_help(27) +
+    "training:\n"
+    "  --width C                network width C: 8, 16, 32 or 64 (default 16)\n"
+    "  --steps N                optimiser steps in all, also when resuming (default 1000)\n"
+    "  --batch N                scenes per step, 1 to 4096 (default 8)\n"
+    "  --lr X                   Adam learning rate in [1e-8, 1] (default 1e-3)\n"
+    "  --clip X                 cap on the global gradient L2 norm; 0: none (default 1)\n"
+    "  --schedule S             learning rate: cosine (default; warm-up of min(100, N/20) steps) or constant\n"
+    "  --loss L                 the projection term: ssim (1 - SSIM, default), l1, or l1+ssim\n"
+    "  --lambda X               weight of the 1 - SSIM(T, T-hat) term, >= 0 (default 1)\n"
+    "  --seed N                 seeds the scenes and the initial weights (default 1)\n"
+    "output:\n"
+    "  --out MODEL              the model file (checkpoint: MODEL.ckpt)\n"
+    "  --log F.csv              the training log (default MODEL.log.csv; appended to with --resume)\n"
+    "  --checkpoint-every N     write model and checkpoint every N steps (default 100)\n"
+    "  --validate-every N       score the validation scenes every N steps (default 250)\n"
+    "  --resume                 continue from MODEL.ckpt\n" +
+    prodeb_cli::threads_option_help(27);
+
+const prodeb_cli::Registrar reg({"train", "train ProDebNet on simulated scenes from image and depth folders", usage, run});
 }  // namespace

@@ -3,9 +3,18 @@
 // Each subcommand lives in its own tools/cmd_<name>.cpp and registers itself with a static
 // `Registrar`. Usage errors throw UsageError (exit code 2); anything else thrown is a runtime
 // error (exit code 1).
+//
+// Every option a command declares (the names passed to Args) must appear as `--name` in its usage
+// text: builds without NDEBUG (or with PRODEB_CLI_CHECK_USAGE defined) check that whenever a command
+// constructs its Args, and abort naming the undocumented options.
 #pragma once
 
+#include <prodeb/io/image_io.hpp>
+#include <prodeb/thread_pool.hpp>
+
+#include <cstdio>
 #include <cstdlib>
+#include <exception>
 #include <functional>
 #include <map>
 #include <optional>
@@ -20,6 +29,46 @@ struct UsageError : std::runtime_error {
     using std::runtime_error::runtime_error;
 };
 
+/// A library message without its "prodeb: " prefix (the CLI adds its own), e.g. for a usage error
+/// that names the option.
+inline std::string bare(const std::exception& e) {
+    const std::string m = e.what();
+    return m.rfind("prodeb: ", 0) == 0 ? m.substr(8) : m;
+}
+
+/// One line of an option list in a usage text: "  " + `left` padded to `column`, then `text`.
+inline std::string option_line(const std::string& left, const std::string& text, std::size_t column) {
+    std::string line = "  " + left;
+    line.append(line.size() < column ? column - line.size() : 1, ' ');
+    return line + text + "\n";
+}
+
+/// The options of `valued` and `flags` that `usage` never mentions as `--name` (followed by
+/// something other than a letter, digit or '-', so --target does not count for --target-scale).
+inline std::vector<std::string> undocumented_options(const std::string& usage, const std::set<std::string>& valued,
+                                                     const std::set<std::string>& flags) {
+    auto mentioned = [&](const std::string& name) {
+        const std::string key = "--" + name;
+        for (std::size_t at = usage.find(key); at != std::string::npos; at = usage.find(key, at + 1)) {
+            const std::size_t end = at + key.size();
+            const char c = end < usage.size() ? usage[end] : ' ';
+            if (!((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '-')) return true;
+        }
+        return false;
+    };
+    std::vector<std::string> out;
+    for (const std::set<std::string>* names : {&valued, &flags})
+        for (const std::string& n : *names)
+            if (!mentioned(n)) out.push_back(n);
+    return out;
+}
+
+/// The usage text of the command now running (set by Registrar around Command::run; null outside).
+inline const std::string*& running_usage() {
+    static const std::string* usage = nullptr;
+    return usage;
+}
+
 /// Parsed `--name value` options and `--flag` switches; rejects anything not declared.
 class Args {
 public:
@@ -27,6 +76,17 @@ public:
     /// many bare words are allowed.
     Args(const std::vector<std::string>& argv, const std::set<std::string>& valued, const std::set<std::string>& flags,
          std::size_t positional = 0) {
+#if !defined(NDEBUG) || defined(PRODEB_CLI_CHECK_USAGE)
+        if (const std::string* usage = running_usage()) {
+            const std::vector<std::string> missing = undocumented_options(*usage, valued, flags);
+            if (!missing.empty()) {
+                std::string list;
+                for (const std::string& n : missing) list += " --" + n;
+                std::fprintf(stderr, "prodeb: internal error: options missing from the usage text:%s\n", list.c_str());
+                std::abort();
+            }
+        }
+#endif
         for (std::size_t i = 0; i < argv.size(); ++i) {
             const std::string& a = argv[i];
             if (a.rfind("--", 0) == 0) {
@@ -113,8 +173,62 @@ inline std::map<std::string, Command>& registry() {
     return r;
 }
 
+/// Registers a command; its run() sees its own usage text as running_usage() (for Args' check).
 struct Registrar {
-    explicit Registrar(Command c) { registry()[c.name] = std::move(c); }
+    explicit Registrar(Command c) {
+        c.run = [run = std::move(c.run), usage = c.usage](const std::vector<std::string>& argv) {
+            struct Scope {
+                const std::string* previous;
+                ~Scope() { running_usage() = previous; }
+            } scope{running_usage()};
+            running_usage() = &usage;
+            return run(argv);
+        };
+        registry()[c.name] = std::move(c);
+    }
 };
+
+// ---- --threads: one option, one rule, one help text for every command that has it ----
+
+inline constexpr long long max_threads_option = 1024;
+
+/// Adds --threads to a set of option names.
+inline std::set<std::string> with_threads_option(std::set<std::string> own) {
+    own.insert("threads");
+    return own;
+}
+
+/// The usage line of --threads, its text starting at `column`.
+inline std::string threads_option_help(std::size_t column) {
+    return option_line("--threads N", "threads, 0 to " + std::to_string(max_threads_option) + " (default 0: all cores)", column);
+}
+
+/// --threads N, N in [0, 1024] (0: all cores); UsageError otherwise. Only reads it.
+inline std::size_t parse_threads_option(const Args& args) {
+    return static_cast<std::size_t>(args.integer("threads", 0, 0, max_threads_option));
+}
+
+/// parse_threads_option, then sets the default pool to it; returns the thread count in use.
+inline std::size_t apply_threads_option(const Args& args) {
+    prodeb::set_num_threads(parse_threads_option(args));
+    return prodeb::num_threads();
+}
+
+/// `path`'s extension, lower-cased, must be one write_image writes for a grey image (.png, .pgm,
+/// .pfm); UsageError naming `option` otherwise. Returns the extension.
+inline std::string require_image_extension(const std::string& path, const std::string& option) {
+    try {
+        (void)prodeb::io_detail::format_for_path(path, false);
+    } catch (const std::invalid_argument& e) {
+        throw UsageError("option --" + option + ": " + bare(e));
+    }
+    return prodeb::lower_extension(path);
+}
+
+/// `path` must end in `ext` (lower-case, e.g. ".pfm"; compared case-insensitively); UsageError
+/// `option --<option>: <why>` otherwise.
+inline void require_extension(const std::string& path, const std::string& ext, const std::string& option, const std::string& why) {
+    if (prodeb::lower_extension(path) != ext) throw UsageError("option --" + option + ": " + why);
+}
 
 }  // namespace prodeb_cli

@@ -15,9 +15,15 @@
 // Rules: exactly one of --depth and --sigma-map; --sigma-map needs --atten-map and the other way
 // round; --focus, --blur-gain and --atten-gain only go with --depth (with maps they would be
 // ignored, so they are refused); --focus in [0, 255], default the depth map's median;
-// --blur-gain (λg·255, σ at |D − h| = 255) in [0, 1000], default 3; --atten-gain (λi) > −1 (so that
-// Ri = λi·D/255 + 1 > 0), default 0.15. --target-scale (for commands that scale the target,
-// default 1/1.15²) is separate: with_target_scale_option / parse_target_scale.
+// --blur-gain and --atten-gain as parse_blur_gain / parse_atten_gain below. --target-scale (for
+// commands that scale the target) is separate: with_target_scale_option / parse_target_scale.
+//
+// The forward model's three parameters have one rule each, here, for every command (also `prodeb
+// train` and `prodeb eval`, which take them without a depth file):
+//   --blur-gain G    λg·255, σ = G/255·|D − h| px: finite, in [0, max_blur_sigma = 1000], default 3;
+//   --atten-gain L   λi in Ri = L·D/255 + 1: finite and > −1, so that Ri > 0 for every D in
+//                    [0, 255] (a = 1/Ri² stays finite), default 0.15;
+//   --target-scale S s in T' = s·T: finite, in (0, 1e6] (max_target_scale), default 1/1.15².
 // Runtime errors (exit 1, std::runtime_error naming the file): unreadable files, depth values
 // outside [0, 255], maps whose size differs from the command's image; invalid σ (negative, NaN) or
 // attenuation (≤ 0) values are reported by the forward model (std::domain_error).
@@ -55,13 +61,65 @@ inline std::set<std::string> with_target_scale_option(std::set<std::string> own)
     return own;
 }
 
+namespace scene_args_detail {
+inline void require_extent(const prodeb::Image& m, prodeb::Extent e, const std::string& what, const std::string& path, const std::string& for_what) {
+    if (m.extent() != e)
+        throw std::runtime_error("prodeb: " + what + " '" + path + "' is " + prodeb::to_string(m.extent()) + " but " + for_what + " is " +
+                                 prodeb::to_string(e));
+}
+inline std::string number(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%g", v);
+    return buf;
+}
+}  // namespace scene_args_detail
+
+// ---- the forward model's parameters: one rule and one help text each ----
+
+/// --blur-gain G: λg·255, the blur σ in px at |D − h| = 255; finite, in [0, max_blur_sigma].
+inline double parse_blur_gain(const Args& args) { return args.number("blur-gain", prodeb::SceneParams{}.blur_gain, 0.0, prodeb::max_blur_sigma); }
+
+/// --atten-gain L: λi in Ri = L·D/255 + 1; finite and > −1 (Ri > 0 for every D in [0, 255]).
+inline double parse_atten_gain(const Args& args) {
+    const double l = args.number("atten-gain", prodeb::SceneParams{}.atten_gain);
+    if (!(l > -1.0)) throw UsageError("option --atten-gain: '" + *args.get("atten-gain") + "' must be > -1 (so that Ri = L*D/255 + 1 stays positive)");
+    return l;
+}
+
+/// The largest --target-scale (any finite s > 0 is a valid forward model; this only catches typos).
+inline constexpr double max_target_scale = 1e6;
+
+/// --target-scale S: s in T' = s·T; finite, in (0, max_target_scale] (default 1/1.15²); UsageError
+/// otherwise.
+inline double parse_target_scale(const Args& args) {
+    const double s = args.number("target-scale", prodeb::SceneParams{}.target_scale, 0.0, max_target_scale);
+    if (!(s > 0.0)) throw UsageError("option --target-scale: '" + *args.get("target-scale") + "' must be > 0 (T' = S*T)");
+    return s;
+}
+
+/// Help lines of the three parameters (`indent` before the option, its text from `column`), for
+/// every usage text that has them.
+inline std::string blur_gain_help(std::size_t column, const std::string& indent = "") {
+    return option_line(indent + "--blur-gain G", "lambda_g*255, the blur sigma in px at |D-h| = 255: in [0, " + scene_args_detail::number(prodeb::max_blur_sigma) +
+                           "] (default " + scene_args_detail::number(prodeb::SceneParams{}.blur_gain) + ")",
+                       column);
+}
+inline std::string atten_gain_help(std::size_t column, const std::string& indent = "") {
+    return option_line(indent + "--atten-gain L", "lambda_i in Ri = L*D/255 + 1, a = 1/Ri^2: > -1, so that Ri > 0 (default " +
+                           scene_args_detail::number(prodeb::SceneParams{}.atten_gain) + ")",
+                       column);
+}
+inline std::string target_scale_help(std::size_t column, const std::string& indent = "") {
+    return option_line(indent + "--target-scale S", "T' = S*T, S in (0, " + std::to_string(static_cast<long long>(max_target_scale)) + "] (default 1/1.15^2 = " + scene_args_detail::number(prodeb::SceneParams{}.target_scale) + ")",
+                       column);
+}
+
 /// Help text for the scene options (for a command's usage string).
-inline const char* scene_options_help() {
+inline std::string scene_options_help() {
     return "scene (exactly one of):\n"
            "  --depth D          depth map (8/16-bit image: value/maxval*255; PFM: as stored, in [0,255])\n"
-           "    --focus H        focus h in [0,255] (default: the depth map's median)\n"
-           "    --blur-gain G    lambda_g*255, the blur sigma in px at |D-h| = 255 (default 3)\n"
-           "    --atten-gain L   lambda_i in Ri = L*D/255 + 1, a = 1/Ri^2 (default 0.15, > -1)\n"
+           "    --focus H        focus h in [0,255] (default: the depth map's median)\n" +
+           blur_gain_help(21, "  ") + atten_gain_help(21, "  ") +
            "  --sigma-map S --atten-map A\n"
            "                     the forward model's maps: sigma in px and the factor a = 1/Ri^2 (use PFM;\n"
            "                     an 8/16-bit file is read as value/maxval)\n";
@@ -85,10 +143,8 @@ inline SceneOptions parse_scene_options(const Args& args) {
         o.source = SceneOptions::Source::depth;
         o.depth_path = args.required("depth");
         if (args.has("focus")) o.focus = args.number("focus", 0.0, 0.0, 255.0);
-        o.params.blur_gain = args.number("blur-gain", 3.0, 0.0, prodeb::max_blur_sigma);
-        o.params.atten_gain = args.number("atten-gain", 0.15);
-        if (!(o.params.atten_gain > -1.0))
-            throw UsageError("option --atten-gain: '" + *args.get("atten-gain") + "' must be > -1 (so that Ri = L*D/255 + 1 stays positive)");
+        o.params.blur_gain = parse_blur_gain(args);
+        o.params.atten_gain = parse_atten_gain(args);
         return o;
     }
     if (!sigma) throw UsageError("--atten-map needs --sigma-map");
@@ -101,13 +157,6 @@ inline SceneOptions parse_scene_options(const Args& args) {
     return o;
 }
 
-/// --target-scale s > 0 (default 1/1.15²); UsageError otherwise.
-inline double parse_target_scale(const Args& args) {
-    const double s = args.number("target-scale", prodeb::SceneParams{}.target_scale, 0.0, 1e6);
-    if (!(s > 0.0)) throw UsageError("option --target-scale must be > 0");
-    return s;
-}
-
 /// The forward model's maps, read and checked.
 struct SceneMaps {
     prodeb::Image sigma, attenuation;
@@ -117,19 +166,6 @@ struct SceneMaps {
     /// The exact forward model (checks σ and a; std::domain_error naming the problem).
     prodeb::ForwardModel forward_model() const { return prodeb::ForwardModel(sigma, attenuation); }
 };
-
-namespace scene_args_detail {
-inline void require_extent(const prodeb::Image& m, prodeb::Extent e, const std::string& what, const std::string& path, const std::string& for_what) {
-    if (m.extent() != e)
-        throw std::runtime_error("prodeb: " + what + " '" + path + "' is " + prodeb::to_string(m.extent()) + " but " + for_what + " is " +
-                                 prodeb::to_string(e));
-}
-inline std::string number(double v) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%g", v);
-    return buf;
-}
-}  // namespace scene_args_detail
 
 /// Reads the scene's files and builds σ-map and a; every map must be `expected` (the size of
 /// `expected_what`, e.g. "image 'x.png'"). std::runtime_error for I/O problems and size

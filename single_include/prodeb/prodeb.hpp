@@ -8380,8 +8380,7 @@ struct SceneSample {
 
 /// File extensions read as images (case-insensitive): .png .jpg .jpeg .bmp .pgm .ppm .pnm .pfm.
 inline bool is_image_file_name(const std::filesystem::path& p) {
-    std::string ext = p.extension().string();
-    for (char& ch : ext) ch = static_cast<char>(ch >= 'A' && ch <= 'Z' ? ch - 'A' + 'a' : ch);
+    const std::string ext = lower_extension(p.string());
     for (const char* e : {".png", ".jpg", ".jpeg", ".bmp", ".pgm", ".ppm", ".pnm", ".pfm"})
         if (ext == e) return true;
     return false;
@@ -12250,7 +12249,8 @@ void fill_model(ProDebNet<C>& net, const ModelFileContents& m) {
         ++used;
     });
     if (used != m.tensors.size())
-        for (const auto& [name, t] : m.tensors) {
+        for (const auto& entry : m.tensors) {
+            const std::string& name = entry.first;
             bool known = false;
             net.for_each_parameter([&](nn::ParameterRef<float> p) { known = known || p.name == name; });
             if (!known) m.fail("tensor '" + name + "' is not a parameter of ProDebNet");
@@ -12434,7 +12434,7 @@ decltype(auto) with_width(std::size_t c, F&& f) {
             if (!done) throw std::invalid_argument("prodeb: ProDebNet width " + std::to_string(c) + " is not supported (8, 16, 32, 64)");
         } else {
             std::optional<R> r;
-            ((c == supported_widths[I] ? (r.emplace(f(std::integral_constant<std::size_t, supported_widths[I]>{})), true) : false) || ...);
+            (void)((c == supported_widths[I] ? (r.emplace(f(std::integral_constant<std::size_t, supported_widths[I]>{})), true) : false) || ...);
             if (!r) throw std::invalid_argument("prodeb: ProDebNet width " + std::to_string(c) + " is not supported (8, 16, 32, 64)");
             return R(std::move(*r));
         }

@@ -39,7 +39,7 @@ decltype(auto) with_width(std::size_t c, F&& f) {
             if (!done) throw std::invalid_argument("prodeb: ProDebNet width " + std::to_string(c) + " is not supported (8, 16, 32, 64)");
         } else {
             std::optional<R> r;
-            ((c == supported_widths[I] ? (r.emplace(f(std::integral_constant<std::size_t, supported_widths[I]>{})), true) : false) || ...);
+            (void)((c == supported_widths[I] ? (r.emplace(f(std::integral_constant<std::size_t, supported_widths[I]>{})), true) : false) || ...);
             if (!r) throw std::invalid_argument("prodeb: ProDebNet width " + std::to_string(c) + " is not supported (8, 16, 32, 64)");
             return R(std::move(*r));
         }

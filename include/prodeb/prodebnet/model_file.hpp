@@ -202,7 +202,8 @@ void fill_model(ProDebNet<C>& net, const ModelFileContents& m) {
         ++used;
     });
     if (used != m.tensors.size())
-        for (const auto& [name, t] : m.tensors) {
+        for (const auto& entry : m.tensors) {
+            const std::string& name = entry.first;
             bool known = false;
             net.for_each_parameter([&](nn::ParameterRef<float> p) { known = known || p.name == name; });
             if (!known) m.fail("tensor '" + name + "' is not a parameter of ProDebNet");

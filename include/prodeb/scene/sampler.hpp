@@ -103,8 +103,7 @@ struct SceneSample {
 
 /// File extensions read as images (case-insensitive): .png .jpg .jpeg .bmp .pgm .ppm .pnm .pfm.
 inline bool is_image_file_name(const std::filesystem::path& p) {
-    std::string ext = p.extension().string();
-    for (char& ch : ext) ch = static_cast<char>(ch >= 'A' && ch <= 'Z' ? ch - 'A' + 'a' : ch);
+    const std::string ext = lower_extension(p.string());
     for (const char* e : {".png", ".jpg", ".jpeg", ".bmp", ".pgm", ".ppm", ".pnm", ".pfm"})
         if (ext == e) return true;
     return false;
