@@ -34,6 +34,7 @@ void check_layer_gradients(L& layer, Extent e, std::uint64_t seed) {
     auto r = check_gradients(layer, x);
     INFO("worst: " << r.worst);
     CHECK(r.inputs_checked > 0);
+    if (parameter_count(layer) > 0) CHECK(r.parameters_checked > 0);  // a layer with parameters had them checked
     CHECK(r.max_input_error < 1e-3);
     CHECK(r.max_parameter_error < 1e-3);
 }

@@ -64,9 +64,9 @@ void pack_conv3x3(const T* w, std::size_t out_c, std::size_t in_c, bool transpos
 
 namespace detail {
 
-template <class T, int NOC, int NX, class Act>
+template <class T, int NOC, int NX, class Act, bool Accumulate>
 inline void conv3x3_block(const T* in_base, std::size_t in_plane, std::size_t in_stride, std::size_t in_c, const T* wblk,
-                          const T* bias, T* out_base, std::size_t out_plane, bool accumulate) {
+                          const T* bias, T* out_base, std::size_t out_plane) {
     using V = simd::vec<T>;
     constexpr std::size_t W = simd::width<T>;
     constexpr std::size_t OB = Conv3x3Blocking<T>::OB;
@@ -74,7 +74,8 @@ inline void conv3x3_block(const T* in_base, std::size_t in_plane, std::size_t in
     for (int o = 0; o < NOC; ++o) {
         const V b = simd::broadcast(bias ? bias[o] : T(0));
         for (int j = 0; j < NX; ++j)
-            acc[o][j] = accumulate ? simd::load(out_base + static_cast<std::size_t>(o) * out_plane + static_cast<std::size_t>(j) * W) + b : b;
+            if constexpr (Accumulate) acc[o][j] = simd::load(out_base + static_cast<std::size_t>(o) * out_plane + static_cast<std::size_t>(j) * W) + b;
+            else acc[o][j] = b;
     }
     const T* wp = wblk;
     for (std::size_t ic = 0; ic < in_c; ++ic) {
@@ -97,19 +98,19 @@ inline void conv3x3_block(const T* in_base, std::size_t in_plane, std::size_t in
             simd::store(out_base + static_cast<std::size_t>(o) * out_plane + static_cast<std::size_t>(j) * W, Act::apply(acc[o][j]));
 }
 
-template <class T, int NOC, class Act>
+template <class T, int NOC, class Act, bool Accumulate>
 inline void conv3x3_row_block(const T* in_base, std::size_t in_plane, std::size_t in_stride, std::size_t in_c, const T* wblk,
-                              const T* bias, T* out_base, std::size_t out_plane, std::size_t vectors, bool accumulate) {
+                              const T* bias, T* out_base, std::size_t out_plane, std::size_t vectors) {
     constexpr std::size_t W = simd::width<T>;
     constexpr int NX = Conv3x3Blocking<T>::NX;
     std::size_t v = 0;
     for (; v + NX <= vectors; v += NX)
-        conv3x3_block<T, NOC, NX, Act>(in_base + v * W, in_plane, in_stride, in_c, wblk, bias, out_base + v * W, out_plane, accumulate);
+        conv3x3_block<T, NOC, NX, Act, Accumulate>(in_base + v * W, in_plane, in_stride, in_c, wblk, bias, out_base + v * W, out_plane);
     const std::size_t rest = vectors - v;
     if (rest == 0) return;
     // Remainder: dispatch on the number of vectors left (compile-time register blocks).
     auto tail = [&]<int N>() {
-        conv3x3_block<T, NOC, N, Act>(in_base + v * W, in_plane, in_stride, in_c, wblk, bias, out_base + v * W, out_plane, accumulate);
+        conv3x3_block<T, NOC, N, Act, Accumulate>(in_base + v * W, in_plane, in_stride, in_c, wblk, bias, out_base + v * W, out_plane);
     };
     if constexpr (NX > 1) {
         if (rest == 1) tail.template operator()<1>();
@@ -123,12 +124,12 @@ inline void conv3x3_row_block(const T* in_base, std::size_t in_plane, std::size_
     }
 }
 
-template <class T, class Act, std::size_t... N>
+template <class T, class Act, bool Accumulate, std::size_t... N>
 inline void conv3x3_dispatch_oc(std::size_t noc, std::index_sequence<N...>, const T* in_base, std::size_t in_plane,
                                 std::size_t in_stride, std::size_t in_c, const T* wblk, const T* bias, T* out_base,
-                                std::size_t out_plane, std::size_t vectors, bool accumulate) {
-    ((noc == N + 1 ? conv3x3_row_block<T, int(N + 1), Act>(in_base, in_plane, in_stride, in_c, wblk, bias, out_base, out_plane, vectors,
-                                                           accumulate)
+                                std::size_t out_plane, std::size_t vectors) {
+    ((noc == N + 1 ? conv3x3_row_block<T, int(N + 1), Act, Accumulate>(in_base, in_plane, in_stride, in_c, wblk, bias, out_base, out_plane,
+                                                                       vectors)
                    : void()),
      ...);
 }
@@ -155,9 +156,15 @@ void conv3x3_forward(Planes<const T> in, Planes<T> out, const T* packed, const T
             // Row y-1, column -1 of input channel 0: the top-left tap of output (y, 0).
             const T* in_base = in.row(0, static_cast<std::ptrdiff_t>(y) - 1) - 1;
             T* out_base = out.row(oc0, static_cast<std::ptrdiff_t>(y));
-            detail::conv3x3_dispatch_oc<T, Act>(noc, std::make_index_sequence<OB>{}, in_base, in.plane, in.stride, in_c,
-                                                packed + b * in_c * 9 * OB, bias ? bias + oc0 : nullptr, out_base, out.plane,
-                                                vectors, accumulate);
+            const T* wblk = packed + b * in_c * 9 * OB;
+            const T* bb = bias ? bias + oc0 : nullptr;
+            // Accumulation is a compile-time variant: the plain forward keeps its exact code.
+            if (accumulate)
+                detail::conv3x3_dispatch_oc<T, Act, true>(noc, std::make_index_sequence<OB>{}, in_base, in.plane, in.stride, in_c, wblk, bb,
+                                                          out_base, out.plane, vectors);
+            else
+                detail::conv3x3_dispatch_oc<T, Act, false>(noc, std::make_index_sequence<OB>{}, in_base, in.plane, in.stride, in_c, wblk, bb,
+                                                           out_base, out.plane, vectors);
             const std::size_t spill = vectors * W - Wd;
             if (spill)
                 for (std::size_t o = 0; o < noc; ++o) std::memset(out_base + o * out.plane + Wd, 0, spill * sizeof(T));
