@@ -12146,11 +12146,9 @@ inline void test_inputs(Tensor<1>& t, Tensor<1>& r) {
             r(0, y, x) = 0.8f * t(0, y, x) + 0.05f * float((x * 7 + y * 3) % 5) / 5.0f;
         }
 }
-/// P̂ of a deployment network for the test vector's inputs.
+/// P̂ of a deployment network for target t and observation r (the test vector's check).
 template <class Net>
-Tensor<1> test_output(const Net& net) {
-    Tensor<1> t, r;
-    test_inputs(t, r);
+Tensor<1> run_on(const Net& net, const Tensor<1>& t, const Tensor<1>& r) {
     Tensor<2> x(t.extent());
     copy<1, float>(r.cview(), x.view().template channels_view<0, 1>());
     copy<1, float>(t.cview(), x.view().template channels_view<1, 1>());
@@ -12263,12 +12261,7 @@ void fill_model(ProDebNet<C>& net, const ModelFileContents& m) {
             if (!known) m.fail("tensor '" + name + "' is not a parameter of ProDebNet");
         }
     net.prepare();
-    Tensor<2> x(m.test_target.extent());
-    copy<1, float>(m.test_observed.cview(), x.view().template channels_view<0, 1>());
-    copy<1, float>(m.test_target.cview(), x.view().template channels_view<1, 1>());
-    Tensor<1> p(x.extent());
-    nn::Context<float> ctx;
-    net.forward(x.cview(), p.view(), ctx);
+    const Tensor<1> p = detail::run_on(net, m.test_target, m.test_observed);
     const double err = max_abs_diff(p.cview(), m.test_expected.cview());
     if (!(err <= m.tolerance))
         m.fail("test vector mismatch (max error " + std::to_string(err) + " > " + std::to_string(m.tolerance) + ")");
@@ -12299,7 +12292,6 @@ std::vector<unsigned char> model_bytes(Net& net) {
     std::size_t expected = 0;
     deploy.for_each_parameter([&](nn::ParameterRef<float>) { ++expected; });
     if (copied != expected) throw std::logic_error("prodeb: network parameters do not match ProDebNet");
-    deploy.prepare();
     detail::Writer w;
     w.raw(model_magic, 8);
     w.u32(model_version);
@@ -12317,7 +12309,7 @@ std::vector<unsigned char> model_bytes(Net& net) {
     w.u64(fnv1a64(w.bytes));
     Tensor<1> t, r;
     detail::test_inputs(t, r);
-    const Tensor<1> p = detail::test_output(deploy);
+    const Tensor<1> p = detail::run_on(deploy, t, r);
     w.u32(test_vector_size);
     w.u32(test_vector_size);
     w.f32(1e-4f);
