@@ -12,6 +12,7 @@ option(PRODEB_SANITIZE "Build with AddressSanitizer + UBSan" OFF)
 option(PRODEB_SANITIZE_THREAD "Build with ThreadSanitizer" OFF)
 option(PRODEB_BUILD_EXTRA_TESTS "Also build and register the core-only and concurrency test executables" OFF)
 option(PRODEB_FORCE_SCALAR "Use the scalar fallback instead of xsimd" OFF)
+option(PRODEB_UNITY_BUILD "Build the test suites and the CLI as unity builds (a few translation units each)" ON)
 set(PRODEB_MARCH "native" CACHE STRING "-march= value for prodeb's own targets (empty: compiler default)")
 
 set(CMAKE_CXX_STANDARD 20)
@@ -61,6 +62,31 @@ if(PRODEB_SANITIZE_THREAD)
   target_link_options(prodeb_build_flags INTERFACE -fsanitize=thread)
 endif()
 
+# Unity builds of prodeb's multi-file targets. The library is header-only, so every translation
+# unit compiles (and optimises) the inline code it uses again; grouping a target's files into
+# one batch per core compiles most of it once, which halves the build of the suites. Files
+# marked SKIP_UNITY_BUILD_INCLUSION (doctest's main, the every-header checks) stay alone.
+cmake_host_system_information(RESULT _prodeb_cores QUERY NUMBER_OF_LOGICAL_CORES)
+function(prodeb_unity_build target)
+  if(NOT PRODEB_UNITY_BUILD)
+    return()
+  endif()
+  get_target_property(_sources ${target} SOURCES)
+  set(_n 0)
+  foreach(_src ${_sources})
+    get_source_file_property(_skip ${_src} SKIP_UNITY_BUILD_INCLUSION)
+    if(NOT _skip)
+      math(EXPR _n "${_n} + 1")
+    endif()
+  endforeach()
+  set(_batches ${_prodeb_cores})
+  if(_batches LESS 2)
+    set(_batches 2)
+  endif()
+  math(EXPR _size "(${_n} + ${_batches} - 1) / ${_batches}")
+  set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE ${_size})
+endfunction()
+
 # ---- install + package config ---------------------------------------------------------------
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
@@ -74,11 +100,13 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/prodebConfig.cmake ${CMAKE_CURRENT_BIN
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/prodeb)
 
 # ---- own targets ----------------------------------------------------------------------------
+if(PRODEB_BUILD_TESTS)
+  enable_testing()  # before tools/, which registers the CLI's smoke tests
+endif()
 if(PRODEB_BUILD_TOOLS)
   add_subdirectory(tools)
 endif()
 if(PRODEB_BUILD_TESTS)
-  enable_testing()
   add_subdirectory(tests)
 endif()
 if(PRODEB_BUILD_BENCHMARKS)

@@ -16,6 +16,9 @@ target_link_libraries(prodeb_tests PRIVATE prodeb::prodeb prodeb_build_flags doc
 target_compile_definitions(prodeb_tests PRIVATE PRODEB_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   PRODEB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_test(NAME unit COMMAND prodeb_tests)
+# doctest's main defines the implementation; the every-header files check headers on their own.
+set_source_files_properties(main.cpp every_header_a.cpp every_header_b.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+prodeb_unity_build(prodeb_tests)
 
 # The same tests against the generated single header alone (no include/ on the path).
 set(PRODEB_SINGLE_HEADER_TESTS test_tensor.cpp test_nn_kernels.cpp test_nn_layers.cpp)
@@ -24,6 +27,7 @@ target_include_directories(prodeb_tests_single PRIVATE ${PROJECT_SOURCE_DIR}/sin
 target_include_directories(prodeb_tests_single SYSTEM PRIVATE ${PRODEB_XSIMD_INCLUDE_DIR})
 target_link_libraries(prodeb_tests_single PRIVATE Threads::Threads prodeb_build_flags doctest::doctest)
 add_test(NAME unit_single_header COMMAND prodeb_tests_single)
+prodeb_unity_build(prodeb_tests_single)
 
 # A channel mismatch in a composed network is a compile error with a readable message.
 add_executable(compile_fail_channel_mismatch EXCLUDE_FROM_ALL compile_fail/channel_mismatch.cpp)
@@ -56,6 +60,7 @@ if(PRODEB_BUILD_EXTRA_TESTS)
     target_link_libraries(${t} PRIVATE prodeb::prodeb prodeb_build_flags doctest::doctest)
     target_compile_definitions(${t} PRIVATE PRODEB_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
       PRODEB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    prodeb_unity_build(${t})
   endforeach()
   add_test(NAME unit_core COMMAND prodeb_tests_core)
   add_test(NAME unit_concurrency COMMAND prodeb_tests_concurrency --test-case=*thread*)

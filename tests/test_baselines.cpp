@@ -14,6 +14,8 @@
 #include <stdexcept>
 #include <vector>
 
+namespace test_baselines {  // one namespace per file: the suite is built as a unity build
+
 using namespace prodeb;
 
 namespace {
@@ -562,3 +564,4 @@ TEST_CASE("baselines: method names and dispatch") {
     check_in_unit_range(fz.projector);
     CHECK(fz.objective < uncompensated(t, fast).objective);
 }
+}  // namespace test_baselines

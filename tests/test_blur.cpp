@@ -14,6 +14,8 @@
 #include <stdexcept>
 #include <vector>
 
+namespace test_blur {  // one namespace per file: the suite is built as a unity build
+
 using namespace prodeb;
 
 namespace {
@@ -397,3 +399,4 @@ TEST_CASE("fast blur: error against the exact operator is within the documented 
         }
     }
 }
+}  // namespace test_blur

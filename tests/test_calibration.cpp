@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+namespace test_calibration {  // one namespace per file: the suite is built as a unity build
+
 using namespace prodeb;
 
 namespace {
@@ -527,3 +529,4 @@ TEST_CASE("calibration: grid interpolation and hole filling") {
     nodes[3] = std::nan("");
     CHECK_THROWS_AS((void)interpolate_grid_nodes(p, nodes), std::domain_error);
 }
+}  // namespace test_calibration

@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+namespace test_eval {  // one namespace per file: the suite is built as a unity build
+
 using namespace prodeb;
 using namespace prodeb::eval;
 
@@ -514,3 +516,4 @@ TEST_CASE("eval: calibration time on a scene large enough for the dot pattern") 
     CHECK(std::isnan(n.calibration_ms));
     CHECK(n.calibration_failures == 0);
 }
+}  // namespace test_eval

@@ -10,6 +10,8 @@
 #include <stdexcept>
 #include <vector>
 
+namespace test_fft {  // one namespace per file: the suite is built as a unity build
+
 namespace {
 
 using cd = std::complex<double>;
@@ -272,3 +274,4 @@ TEST_CASE("fft: invalid lengths and size mismatches throw") {
     const prodeb::FftPlan2D<double> p2(3, 4);
     CHECK_THROWS_AS(p2.inverse(std::vector<cd>(11)), std::invalid_argument);
 }
+}  // namespace test_fft

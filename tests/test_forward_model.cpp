@@ -11,6 +11,8 @@
 #include <stdexcept>
 #include <vector>
 
+namespace test_forward_model {  // one namespace per file: the suite is built as a unity build
+
 using namespace prodeb;
 
 namespace {
@@ -243,3 +245,4 @@ TEST_CASE("noise: independent of the thread count; invalid sigma rejected") {
     neg(1, 1) = std::numeric_limits<float>::quiet_NaN();
     CHECK_THROWS_AS(add_gaussian_noise(img, neg, 1), std::domain_error);
 }
+}  // namespace test_forward_model

@@ -21,6 +21,8 @@
 #include <utility>
 #include <vector>
 
+namespace test_image_io {  // one namespace per file: the suite is built as a unity build
+
 using namespace prodeb;
 namespace fs = std::filesystem;
 
@@ -814,3 +816,4 @@ TEST_CASE("image_io: writes are atomic: no temporary files, no partial output") 
     CHECK(matches == 1);
     CHECK(dir.listing() == std::set<std::string>{"d.png", "out.pgm", "same.pfm"});
 }
+}  // namespace test_image_io

@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+namespace test_metrics {  // one namespace per file: the suite is built as a unity build
+
 using namespace prodeb;
 
 namespace {
@@ -397,3 +399,4 @@ TEST_CASE("metrics: psnr known values and errors") {
     CHECK_THROWS_AS(psnr(bad, one_off), std::domain_error);
     CHECK_THROWS_AS(psnr(one_off, bad), std::domain_error);
 }
+}  // namespace test_metrics

@@ -10,6 +10,8 @@
 #include <random>
 #include <vector>
 
+namespace test_nn_accumulate {  // one namespace per file: the suite is built as a unity build
+
 using namespace prodeb;
 using namespace prodeb::nn;
 
@@ -279,3 +281,4 @@ TEST_CASE("activation_gradient matches a scalar loop (in place, accumulate, odd 
     check_activation_gradient<act::Sigmoid, float, 5>({67, 2 * simd::width<float> + 5}, 1000);
     check_activation_gradient<act::ReLU, float, 5>({67, 2 * simd::width<float> + 5}, 1001);
 }
+}  // namespace test_nn_accumulate

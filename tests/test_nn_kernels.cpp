@@ -6,6 +6,8 @@
 #include <random>
 #include <utility>
 
+namespace test_nn_kernels {  // one namespace per file: the suite is built as a unity build
+
 using namespace prodeb;
 using namespace prodeb::nn;
 
@@ -216,3 +218,4 @@ TEST_CASE("maxpool2 and activations match plain loops") {
     Context<float> ctx;
     CHECK_THROWS_AS(pool.forward(odd.cview(), out.view(), ctx), std::invalid_argument);
 }
+}  // namespace test_nn_kernels

@@ -8,6 +8,8 @@
 #include <sstream>
 #include <utility>
 
+namespace test_nn_layers {  // one namespace per file: the suite is built as a unity build
+
 using namespace prodeb;
 using namespace prodeb::nn;
 using test_nets::TinyUNet;
@@ -305,3 +307,4 @@ TEST_CASE("He initialisation is reproducible and has the right spread") {
     const double var = s2 / double(a.weights().size());
     CHECK(var == doctest::Approx(2.0 / (64 * 9)).epsilon(0.05));
 }
+}  // namespace test_nn_layers

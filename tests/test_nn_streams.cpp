@@ -13,6 +13,8 @@
 #include <utility>
 #include <vector>
 
+namespace test_nn_streams {  // one namespace per file: the suite is built as a unity build
+
 using namespace prodeb;
 using namespace prodeb::nn;
 
@@ -266,3 +268,4 @@ TEST_CASE("one Context reused: identical results, no growth after the first call
     check_context_reuse<prodebnet::ProDebNet<8>>({32, 32}, 20);
     check_context_reuse<prodebnet::ProDebNetTraining<8>>({16, 16}, 21);
 }
+}  // namespace test_nn_streams

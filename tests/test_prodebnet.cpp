@@ -3,6 +3,9 @@
 #include <doctest/doctest.h>
 #include "prodeb/prodeb.hpp"
 #include "prodeb/prodebnet/loss.hpp"
+#include "prodeb/prodebnet/compensate.hpp"
+#include "prodeb/prodebnet/model.hpp"
+#include "prodeb/prodebnet/model_file.hpp"
 #include "prodeb/prodebnet/network.hpp"
 
 #include <cmath>
@@ -10,6 +13,8 @@
 #include <random>
 #include <sstream>
 #include <thread>
+
+namespace test_prodebnet {  // one namespace per file: the suite is built as a unity build
 
 using namespace prodeb;
 using namespace prodeb::prodebnet;
@@ -269,10 +274,6 @@ TEST_CASE("the topology matches the PyTorch definition (golden P-hat and T-hat a
     CHECK(max_abs_diff(p.cview(), y.cview().channels_view<0, 1>()) == 0.0);
 }
 
-#include "prodeb/prodebnet/compensate.hpp"
-#include "prodeb/prodebnet/model.hpp"
-#include "prodeb/prodebnet/model_file.hpp"
-
 TEST_CASE("model files round-trip and report every kind of damage") {
     ProDebNetTraining<8> train;
     nn::he_initialise(train, 21);
@@ -411,3 +412,4 @@ TEST_CASE("compensate validates its inputs") {
     bad(2, 2) = std::numeric_limits<float>::quiet_NaN();
     CHECK_THROWS_AS(compensate(net, bad, t), std::domain_error);
 }
+}  // namespace test_prodebnet

@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+namespace test_sampler {  // one namespace per file: the suite is built as a unity build
+
 using namespace prodeb;
 
 namespace {
@@ -420,3 +422,4 @@ TEST_CASE("sampler: clear errors for missing or empty folders and unreadable fil
     const SceneSampler p(data.images, "", proc);
     CHECK(p.sample(3).depth_source.rfind("procedural:", 0) == 0);
 }
+}  // namespace test_sampler

@@ -15,6 +15,8 @@
 #include <string>
 #include <vector>
 
+namespace test_scene {  // one namespace per file: the suite is built as a unity build
+
 using namespace prodeb;
 
 namespace {
@@ -539,3 +541,4 @@ TEST_CASE("scene_args: maps from a depth file or from map files; runtime errors 
     CHECK_THROWS_AS(prodeb_cli::forward_model_from_args(scene_args({"--sigma-map", dir.file("s.pfm"), "--atten-map", dir.file("bad_a.pfm")}), {12, 16}, "image"),
                     std::domain_error);
 }
+}  // namespace test_scene

@@ -3,6 +3,8 @@
 
 #include <cstdint>
 
+namespace test_tensor {  // one namespace per file: the suite is built as a unity build
+
 using namespace prodeb;
 
 TEST_CASE("tensor storage is 64-byte aligned with a zero halo") {
@@ -61,3 +63,4 @@ TEST_CASE("thread pool covers the range exactly once for any thread count") {
         CHECK_THROWS_AS(pool.parallel_for(10, [](std::size_t, std::size_t) { throw std::runtime_error("boom"); }), std::runtime_error);
     }
 }
+}  // namespace test_tensor

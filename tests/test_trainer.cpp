@@ -6,6 +6,8 @@
 #include <cmath>
 #include <vector>
 
+namespace test_trainer {  // one namespace per file: the suite is built as a unity build
+
 using namespace prodeb;
 using namespace prodeb::prodebnet;
 
@@ -125,3 +127,4 @@ TEST_CASE("validation reports compensated and uncompensated quality") {
     CHECK(v.ssim <= 1.0);
     CHECK(v.ssim_uncompensated > 0.0);
 }
+}  // namespace test_trainer

@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+namespace test_wiener {  // one namespace per file: the suite is built as a unity build
+
 namespace {
 
 using cd = std::complex<double>;
@@ -425,3 +427,4 @@ TEST_CASE("wiener: invalid arguments and data are rejected") {
         CHECK(std::string(e.what()).rfind("prodeb: wiener_precondition: tile", 0) == 0);
     }
 }
+}  // namespace test_wiener

@@ -30,4 +30,21 @@ file(GLOB PRODEB_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cp
 add_executable(prodeb_cli ${PRODEB_TOOL_SOURCES} ${PRODEB_EMBEDDED_MODEL_CPP} ${PRODEB_EMBEDDED_SAMPLE_CPPS})
 set_target_properties(prodeb_cli PROPERTIES OUTPUT_NAME prodeb)
 target_link_libraries(prodeb_cli PRIVATE prodeb::prodeb prodeb_build_flags)
+set_source_files_properties(${PRODEB_EMBEDDED_MODEL_CPP} ${PRODEB_EMBEDDED_SAMPLE_CPPS} PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+prodeb_unity_build(prodeb_cli)
 install(TARGETS prodeb_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# Smoke tests of the tool itself (the library is tested by tests/): the main job, the built-in
+# checks, and the error contract (a missing file is named, exit code 1; a usage error is 2).
+if(PRODEB_BUILD_TESTS)
+  add_test(NAME cli_version COMMAND prodeb_cli --version)
+  set_tests_properties(cli_version PROPERTIES PASS_REGULAR_EXPRESSION "^${PROJECT_VERSION}")
+  add_test(NAME cli_selfcheck COMMAND prodeb_cli selfcheck --size 64)
+  add_test(NAME cli_demo COMMAND prodeb_cli demo --out ${CMAKE_CURRENT_BINARY_DIR}/cli_demo)
+  add_test(NAME cli_missing_file COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:prodeb_cli> -DEXPECT_RC=1
+    "-DEXPECT_TEXT=missing-target.png': cannot open"
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake compensate --target missing-target.png --observed missing-observed.png --out unused.png)
+  add_test(NAME cli_usage_error COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:prodeb_cli> -DEXPECT_RC=2
+    "-DEXPECT_TEXT=unknown option"
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake compensate --no-such-option 1)
+endif()

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-namespace {
+namespace cmd_baseline {  // named, not anonymous: the tool is built as a unity build
 using namespace prodeb;
 
 const std::string usage =
@@ -114,4 +114,4 @@ const prodeb_cli::Registrar reg({"baseline", "classical compensation (Zhang-Naya
                                      "\nExit codes: 0 success (also for an unattainable target, with the warning), 1 runtime error\n"
                                      "(unreadable file, size mismatch, invalid map values), 2 usage error.\n",
                                  run_baseline_command});
-}  // namespace
+}  // namespace cmd_baseline

@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-namespace {
+namespace cmd_calibrate {  // named, not anonymous: the tool is built as a unity build
 using namespace prodeb;
 
 const std::string usage =
@@ -139,4 +139,4 @@ const prodeb_cli::Registrar reg({"calibrate", "simulate the dot-pattern calibrat
                                      "\nExit codes: 0 success, 1 runtime error (unreadable file, too many unusable dots: the message\n"
                                      "says how many and why), 2 usage error (also a pattern that does not fit the image).\n",
                                  run_calibrate});
-}  // namespace
+}  // namespace cmd_calibrate

@@ -7,7 +7,7 @@
 #include <chrono>
 #include <iostream>
 
-namespace {
+namespace cmd_compensate {  // named, not anonymous: the tool is built as a unity build
 
 int run(const std::vector<std::string>& argv) {
     prodeb_cli::Args args(argv, prodeb_cli::with_threads_option({"target", "observed", "model", "out"}), {});
@@ -38,4 +38,4 @@ const prodeb_cli::Registrar reg({"compensate", "ProDebNet: compute P from the ta
                                              "  --out P        by extension: .png (8-bit), .pgm (16-bit) or .pfm (float32)\n") +
                                      prodeb_cli::threads_option_help(17),
                                  run});
-}  // namespace
+}  // namespace cmd_compensate

@@ -22,7 +22,7 @@ extern const std::size_t prodeb_sample_image_size;
 extern const unsigned char prodeb_sample_depth[];
 extern const std::size_t prodeb_sample_depth_size;
 
-namespace {
+namespace cmd_demo {  // named, not anonymous: the tool is built as a unity build
 using namespace prodeb;
 namespace ev = prodeb::eval;
 
@@ -186,4 +186,4 @@ int run_demo(const std::vector<std::string>& argv) {
 }
 
 const prodeb_cli::Registrar reg({"demo", "run every method on the built-in sample scene and write the images", usage_text, run_demo});
-}  // namespace
+}  // namespace cmd_demo

@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-namespace {
+namespace cmd_eval {  // named, not anonymous: the tool is built as a unity build
 using namespace prodeb;
 namespace ev = prodeb::eval;
 
@@ -223,4 +223,4 @@ int run_eval(const std::vector<std::string>& argv) {
 }
 
 const prodeb_cli::Registrar reg({"eval", "compare the compensation methods on many scenes (table, CSV, SVG plot)", usage_text, run_eval});
-}  // namespace
+}  // namespace cmd_eval

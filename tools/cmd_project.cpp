@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-namespace {
+namespace cmd_project {  // named, not anonymous: the tool is built as a unity build
 using namespace prodeb;
 
 const std::string usage =
@@ -77,4 +77,4 @@ const prodeb_cli::Registrar reg({"project", "apply the forward model: R = F(X) +
                                      "\nExit codes: 0 success, 1 runtime error (unreadable file, size mismatch, values\n"
                                      "a .png/.pgm cannot hold), 2 usage error.\n",
                                  run_project});
-}  // namespace
+}  // namespace cmd_project

@@ -11,7 +11,7 @@
 #include <random>
 #include <thread>
 
-namespace {
+namespace cmd_selfcheck {  // named, not anonymous: the tool is built as a unity build
 using namespace prodeb;
 using namespace prodeb::nn;
 
@@ -167,4 +167,4 @@ const prodeb_cli::Registrar reg({"selfcheck", "check the model, ProDebNet and th
                                      prodeb_cli::threads_option_help(17) +
                                      "\nExit code 0 when every check passes, 1 otherwise.\n",
                                  run});
-}  // namespace
+}  // namespace cmd_selfcheck

@@ -16,7 +16,7 @@
 #include <iostream>
 #include <sstream>
 
-namespace {
+namespace cmd_train {  // named, not anonymous: the tool is built as a unity build
 using namespace prodeb;
 using namespace prodeb::prodebnet;
 
@@ -205,4 +205,4 @@ const std::string usage =
     prodeb_cli::threads_option_help(27);
 
 const prodeb_cli::Registrar reg({"train", "train ProDebNet on simulated scenes from image and depth folders", usage, run});
-}  // namespace
+}  // namespace cmd_train
