@@ -64,27 +64,46 @@ endif()
 
 # Unity builds of prodeb's multi-file targets. The library is header-only, so every translation
 # unit compiles (and optimises) the inline code it uses again; grouping a target's files into
-# one batch per core compiles most of it once, which halves the build of the suites. Files
-# marked SKIP_UNITY_BUILD_INCLUSION (doctest's main, the every-header checks) stay alone.
+# one batch per core compiles most of it once, which halves the build of the suites. Files are
+# dealt to the batches in turn (sorted names, so the heavy network suites spread over all of
+# them); files marked SKIP_UNITY_BUILD_INCLUSION (doctest's main, the every-header checks) stay alone.
 cmake_host_system_information(RESULT _prodeb_cores QUERY NUMBER_OF_LOGICAL_CORES)
 function(prodeb_unity_build target)
   if(NOT PRODEB_UNITY_BUILD)
     return()
   endif()
   get_target_property(_sources ${target} SOURCES)
-  set(_n 0)
+  set(_alone)
+  set(_batched)
   foreach(_src ${_sources})
     get_source_file_property(_skip ${_src} SKIP_UNITY_BUILD_INCLUSION)
-    if(NOT _skip)
-      math(EXPR _n "${_n} + 1")
+    if(_skip)
+      list(APPEND _alone ${_src})
+    else()
+      list(APPEND _batched ${_src})
     endif()
   endforeach()
+  list(LENGTH _batched _n)
   set(_batches ${_prodeb_cores})
   if(_batches LESS 2)
     set(_batches 2)
   endif()
+  if(_n EQUAL 0)
+    return()
+  endif()
   math(EXPR _size "(${_n} + ${_batches} - 1) / ${_batches}")
-  set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE ${_size})
+  math(EXPR _batches "(${_n} + ${_size} - 1) / ${_size}")
+  # Batch b takes files b, b + batches, ...: reorder so that consecutive runs are those sets.
+  set(_dealt)
+  math(EXPR _last_batch "${_batches} - 1")
+  math(EXPR _last_file "${_n} - 1")
+  foreach(_b RANGE ${_last_batch})
+    foreach(_i RANGE ${_b} ${_last_file} ${_batches})
+      list(GET _batched ${_i} _src)
+      list(APPEND _dealt ${_src})
+    endforeach()
+  endforeach()
+  set_target_properties(${target} PROPERTIES SOURCES "${_alone};${_dealt}" UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE ${_size})
 endfunction()
 
 # ---- install + package config ---------------------------------------------------------------

@@ -19,3 +19,10 @@ add_custom_command(OUTPUT ${_embedded}
           ${_embedded} prodeb_default_model
   DEPENDS ${_embed_deps})
 target_sources(example_embed_inference PRIVATE ${_embedded})
+
+# The examples that run in a moment are also tests (they check their own results).
+if(PRODEB_BUILD_TESTS)
+  foreach(name embed_inference readme_usage)
+    add_test(NAME example_${name} COMMAND example_${name})
+  endforeach()
+endif()

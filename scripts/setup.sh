@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
-# Set-up + main job: installs what is missing, builds everything (Release, this machine's
-# instruction set) into build/, and runs the main job.
+# Set-up + main job: installs what is missing, builds the command-line tool (Release, this
+# machine's instruction set) into build/, and runs the main job. Tests, benchmarks and examples
+# are built by scripts/test.sh (or by a plain `cmake --build build`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install_deps.sh
 jobs=$(nproc 2>/dev/null || echo 2)
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release
-cmake --build build -j"$jobs"
+cmake --build build -j"$jobs" --target prodeb_cli
 echo
 if build/tools/prodeb --help | grep -q '^  demo '; then
   build/tools/prodeb demo

@@ -1,13 +1,15 @@
 #!/usr/bin/env bash
 # The whole test suite: installs what is missing, checks the single header is fresh, then
-# builds and runs the tests in five configurations (warnings are errors in all of them):
+# builds and runs the tests in these configurations (warnings are errors in all of them):
 #   gcc   Release -march=native           everything (tools, benchmarks, examples), every test
-#   clang ASan+UBSan -march=native        the whole unit suite and the CLI (clang's warnings)
+#   clang ASan+UBSan -march=native        the whole unit suite
+#   clang -fsyntax-only                   clang's warnings on the CLI, benchmarks and examples
 #   clang ThreadSanitizer -march=native   the concurrency tests (one model, many threads)
-#   gcc   -march=x86-64 (SSE2 kernels)    the core suites (tensors, kernels, layers, metrics)
-#   gcc   scalar fallback                 the core suites, PRODEB_FORCE_SCALAR
-# The sanitizer builds use -O1 (the sanitizers' recommendation; half the compile time of -O2)
-# and the two core configurations -O2, so that the whole run stays within CI's time.
+#   gcc   -march=x86-64 (SSE2 kernels)    the suites whose code differs per instruction set
+#   gcc   scalar fallback                 the same suites, PRODEB_FORCE_SCALAR
+# Compile time decides the run's length (the library is header-only and template-heavy): the
+# suites are unity builds, the sanitizer builds use -O1 (their own recommendation) and the two
+# instruction-set configurations -O2, so that the whole run stays within CI's time.
 # `scripts/test.sh quick` runs only the first.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -33,12 +35,19 @@ core_flags=(-DCMAKE_BUILD_TYPE=Release "-DCMAKE_CXX_FLAGS_RELEASE=-O2 -DNDEBUG" 
   -DPRODEB_BUILD_BENCHMARKS=OFF -DPRODEB_BUILD_EXAMPLES=OFF -DPRODEB_BUILD_TOOLS=OFF)
 
 # Everything (library, tools, tests, benchmarks, examples), every test.
-run_config build-test-gcc-native all '^(unit|unit_single_header|compile_fail_channel_mismatch|compile_ok_channel_control|install_and_consume|cli_.*)$' \
+run_config build-test-gcc-native all '^(unit|unit_single_header|compile_fail_channel_mismatch|compile_ok_channel_control|install_and_consume|cli_.*|example_.*)$' \
   -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=g++ -DPRODEB_MARCH=native
 if [ "${1:-}" = "quick" ]; then exit 0; fi
-# AddressSanitizer + UBSan (clang) on the whole unit suite and the CLI.
-run_config build-test-clang-asan 'prodeb_tests prodeb_cli' '^(unit|cli_.*)$' -DCMAKE_CXX_COMPILER=clang++ -DPRODEB_MARCH=native \
-  -DPRODEB_SANITIZE=ON "${sanitizer_flags[@]}"
+# AddressSanitizer + UBSan (clang: half gcc's compile time with the sanitizers) on the whole unit suite.
+run_config build-test-clang-asan prodeb_tests '^unit$' -DCMAKE_CXX_COMPILER=clang++ -DPRODEB_MARCH=native \
+  -DPRODEB_SANITIZE=ON -DPRODEB_BUILD_TOOLS=OFF "${sanitizer_flags[@]}"
+# Clang's warnings on the rest (the front end's: -Wall -Wextra -Wpedantic are front-end warnings).
+start=$SECONDS
+echo "=== build-test-clang-syntax" >&2
+cmake -S . -B build-test-clang-syntax -DPRODEB_WERROR=ON -DCMAKE_CXX_COMPILER=clang++ -DPRODEB_MARCH=native \
+  -DPRODEB_BUILD_TESTS=OFF -DCMAKE_EXPORT_COMPILE_COMMANDS=ON >/dev/null
+python3 scripts/syntax_check.py build-test-clang-syntax
+echo "=== build-test-clang-syntax: $((SECONDS - start)) s" >&2
 # ThreadSanitizer (clang) on the tests that share one model between threads.
 run_config build-test-tsan prodeb_tests_concurrency '^unit_concurrency$' -DCMAKE_CXX_COMPILER=clang++ -DPRODEB_MARCH=native \
   -DPRODEB_SANITIZE_THREAD=ON -DPRODEB_BUILD_EXTRA_TESTS=ON -DPRODEB_BUILD_TOOLS=OFF "${sanitizer_flags[@]}"

@@ -21,7 +21,8 @@ set_source_files_properties(main.cpp every_header_a.cpp every_header_b.cpp PROPE
 prodeb_unity_build(prodeb_tests)
 
 # The same tests against the generated single header alone (no include/ on the path).
-set(PRODEB_SINGLE_HEADER_TESTS test_tensor.cpp test_nn_kernels.cpp test_nn_layers.cpp)
+# (The examples, built against the single headers, run ProDebNet through them: example_* tests.)
+set(PRODEB_SINGLE_HEADER_TESTS test_tensor.cpp test_nn_kernels.cpp)
 add_executable(prodeb_tests_single main.cpp ${PRODEB_SINGLE_HEADER_TESTS})
 target_include_directories(prodeb_tests_single PRIVATE ${PROJECT_SOURCE_DIR}/single_include)
 target_include_directories(prodeb_tests_single SYSTEM PRIVATE ${PRODEB_XSIMD_INCLUDE_DIR})
@@ -49,12 +50,12 @@ add_test(NAME install_and_consume COMMAND ${CMAKE_COMMAND}
   -P ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer.cmake)
 
 # Extra configurations of scripts/test.sh build only these (PRODEB_BUILD_EXTRA_TESTS=ON):
-#   unit_core         the core suites (tensors, kernels, layers, streams, metrics), e.g. for the
-#                     scalar fallback;
+#   unit_core         the suites whose code differs per instruction set (tensors, kernels, layers,
+#                     accumulation, metrics), e.g. for SSE2 and the scalar fallback;
 #   unit_concurrency  the tests that share one model between threads, e.g. under ThreadSanitizer.
 if(PRODEB_BUILD_EXTRA_TESTS)
   add_executable(prodeb_tests_core main.cpp test_tensor.cpp test_nn_kernels.cpp test_nn_layers.cpp test_metrics.cpp
-    test_nn_accumulate.cpp test_nn_streams.cpp)
+    test_nn_accumulate.cpp)
   add_executable(prodeb_tests_concurrency main.cpp test_prodebnet.cpp)
   foreach(t prodeb_tests_core prodeb_tests_concurrency)
     target_link_libraries(${t} PRIVATE prodeb::prodeb prodeb_build_flags doctest::doctest)
