@@ -1229,6 +1229,11 @@ PRODEB_END_NAMESPACE
 // size the pool holds the largest set of maps alive at the same time (liveness falls out of
 // scopes) and later calls allocate nothing.
 //
+// Halos are zeroed when a buffer first serves a map of a given shape, not on every borrow:
+// kernels keep halos zero (tensor.hpp's invariant), so a buffer that last served a map of the
+// same channel count and extent still has them (a per-row pass over every map of every call
+// was a few percent of inference). A raw `acquire` forgets the shape: its user may write anywhere.
+//
 // One Context per thread: a Context is not safe for concurrent use, a layer or network is
 // (its const forward only reads parameters). Contexts are cheap to create; an empty one owns
 // no memory.
@@ -1269,9 +1274,15 @@ constexpr std::size_t map_elements(Extent e) {
 
 template <class T>
 class Context {
+    /// The map shape whose halo a buffer holds as zeros (c == 0: none known).
+    struct Shape {
+        std::size_t c = 0, h = 0, w = 0;
+        bool operator==(const Shape&) const = default;
+    };
     struct Slot {
         AlignedBuffer<T> buf;
         bool in_use = false;
+        Shape zero_halo_of;
     };
 
 public:
@@ -1316,35 +1327,30 @@ public:
 
     /// Borrows a buffer of at least n elements (contents unspecified).
     Lease acquire(std::size_t n) {
-        // The smallest free buffer that fits; otherwise a new one (a too-small free buffer is
-        // kept: a later request of its size reuses it, so the pool is stable from the first call).
-        Slot* best = nullptr;
-        for (auto& s : slots_)
-            if (!s->in_use && s->buf.size() >= n && (!best || s->buf.size() < best->buf.size())) best = s.get();
-        if (!best) {
-            slots_.push_back(std::make_unique<Slot>());
-            slots_.back()->buf = AlignedBuffer<T>(n);
-            best = slots_.back().get();
-        }
-        best->in_use = true;
-        return Lease(best);
+        Slot* s = take(n);
+        s->zero_halo_of = Shape{};
+        return Lease(s);
     }
 
     /// Borrows a C-channel map of extent e with a zero halo.
     template <std::size_t C>
     Map<C> map(Extent e) {
-        Map<C> m{acquire(map_elements<C, T>(e)), {}};
-        m.view = TensorView<C, T>(m.lease.data(), e);
-        zero_halo(m.view);
+        Slot* s = take(map_elements<C, T>(e));
+        Map<C> m{Lease(s), TensorView<C, T>(s->buf.data(), e)};
+        const Shape shape{C, e.h, e.w};
+        if (!(s->zero_halo_of == shape)) {
+            zero_halo(m.view);
+            s->zero_halo_of = shape;
+        }
         return m;
     }
     /// The same, with the interior zeroed as well (gradient accumulators).
     template <std::size_t C>
     Map<C> zeroed_map(Extent e) {
-        Map<C> m{acquire(map_elements<C, T>(e)), {}};
-        m.view = TensorView<C, T>(m.lease.data(), e);
-        std::memset(m.lease.data(), 0, map_elements<C, T>(e) * sizeof(T));
-        return m;
+        Slot* s = take(map_elements<C, T>(e));
+        std::memset(s->buf.data(), 0, map_elements<C, T>(e) * sizeof(T));
+        s->zero_halo_of = Shape{C, e.h, e.w};
+        return Map<C>{Lease(s), TensorView<C, T>(s->buf.data(), e)};
     }
 
     /// Elements held by the pool (free or in use).
@@ -1359,6 +1365,21 @@ public:
     }
 
 private:
+    /// The smallest free buffer that fits; otherwise a new one (a too-small free buffer is kept:
+    /// a later request of its size reuses it, so the pool is stable from the first call).
+    Slot* take(std::size_t n) {
+        Slot* best = nullptr;
+        for (auto& s : slots_)
+            if (!s->in_use && s->buf.size() >= n && (!best || s->buf.size() < best->buf.size())) best = s.get();
+        if (!best) {
+            slots_.push_back(std::make_unique<Slot>());
+            slots_.back()->buf = AlignedBuffer<T>(n);
+            best = slots_.back().get();
+        }
+        best->in_use = true;
+        return best;
+    }
+
     std::vector<std::unique_ptr<Slot>> slots_;
 };
 
