@@ -2,6 +2,7 @@
 // (channels 1, 3, 17, 64; sizes 4x4, 5x7, 64x48, 256x256).
 #include <doctest/doctest.h>
 #include "prodeb/prodeb.hpp"
+#include "tensor_test_helpers.hpp"
 
 #include <random>
 #include <utility>
@@ -12,34 +13,8 @@ using namespace prodeb;
 using namespace prodeb::nn;
 
 namespace {
-template <std::size_t C, class T>
-void randomise(Tensor<C, T>& t, std::uint64_t seed, double lo = -1, double hi = 1) {
-    std::mt19937_64 g(seed);
-    std::uniform_real_distribution<double> u(lo, hi);
-    for (std::size_t c = 0; c < C; ++c)
-        for (std::size_t y = 0; y < t.height(); ++y)
-            for (std::size_t x = 0; x < t.width(); ++x) t(c, y, x) = static_cast<T>(u(g));
-}
-template <class Span>
-void randomise(Span s, std::uint64_t seed, double scale) {
-    std::mt19937_64 g(seed);
-    std::uniform_real_distribution<double> u(-scale, scale);
-    for (auto& v : s) v = static_cast<typename Span::value_type>(u(g));
-}
-template <std::size_t C, class T>
-bool halo_is_zero(const Tensor<C, T>& t) {
-    auto v = t.view();
-    for (std::size_t c = 0; c < C; ++c)
-        for (std::ptrdiff_t y = -1; y <= static_cast<std::ptrdiff_t>(t.height()); ++y) {
-            const T* r = v.row(c, y) - Layout<T>::pad;
-            for (std::size_t x = 0; x < v.stride(); ++x) {
-                const bool inside = y >= 0 && y < static_cast<std::ptrdiff_t>(t.height()) && x >= Layout<T>::pad &&
-                                    x < Layout<T>::pad + t.width();
-                if (!inside && r[x] != T(0)) return false;
-            }
-        }
-    return true;
-}
+using test_helpers::halo_is_zero;
+using test_helpers::randomise;
 // Relative tolerance for float sums of n products of O(1) terms.
 double tol(std::size_t n) { return 2e-6 * static_cast<double>(n) + 1e-6; }
 

@@ -348,6 +348,40 @@ TEST_CASE("the shipped model (format version 1) still loads and passes its test 
     for (std::size_t i = 0; i < a.size(); ++i) CHECK(a[i] == b[i]);
 }
 
+TEST_CASE("the shipped model with Winograd convolutions: P-hat and the scene's SSIM/PSNR as with the direct kernel") {
+    const std::string path = std::string(PRODEB_SOURCE_DIR) + "/models/prodebnet_default.pdnm";
+    const Model model = Model::load(read_model_file(path), path);
+    // A tilted-plane scene: blur from 0 to 3 px across the image, attenuation 1/1.15² .. 1.
+    const std::size_t h = 96, w = 128;
+    Image t(h, w), sigma(h, w), atten(h, w);
+    for (std::size_t r = 0; r < h; ++r)
+        for (std::size_t q = 0; q < w; ++q) {
+            t(r, q) = 0.5f + 0.45f * float(std::sin(0.37 * double(q)) * std::cos(0.21 * double(r)));
+            sigma(r, q) = 3.0f * float(q) / float(w - 1);
+            const double ri = 1.0 + 0.15 * double(r) / double(h - 1);
+            atten(r, q) = float(1.0 / (ri * ri));
+        }
+    const ForwardModel f(sigma, atten);
+    const Image observed = f.apply(t);
+    Image ts = t;
+    for (std::size_t i = 0; i < ts.size(); ++i) ts[i] *= float(1.0 / (1.15 * 1.15));
+    auto run = [&](nn::Conv3x3Algorithm a) {
+        nn::set_conv3x3_algorithm(a);
+        return model.compensate(t, observed);
+    };
+    const Image pd = run(nn::Conv3x3Algorithm::direct), pw = run(nn::Conv3x3Algorithm::automatic);
+    nn::set_conv3x3_algorithm(nn::Conv3x3Algorithm::automatic);
+    double dp = 0;
+    for (std::size_t i = 0; i < pd.size(); ++i) dp = std::max(dp, double(std::abs(pd[i] - pw[i])));
+    const double ssim_d = ssim(f.apply(pd), ts), ssim_w = ssim(f.apply(pw), ts);
+    const double psnr_d = psnr(f.apply(pd), ts), psnr_w = psnr(f.apply(pw), ts);
+    INFO("max |dP| " << dp << ", SSIM " << ssim_d << " vs " << ssim_w << ", PSNR " << psnr_d << " vs " << psnr_w);
+    CHECK(dp > 0.0);  // the paths really differ (by rounding) ...
+    CHECK(dp < 1e-4);  // ... and only by rounding
+    CHECK(std::abs(ssim_d - ssim_w) < 1e-5);
+    CHECK(std::abs(psnr_d - psnr_w) < 1e-3);
+}
+
 TEST_CASE("one model serves 4 threads x 25 calls on different inputs and sizes, bit-identical to sequential calls") {
     ProDebNet<8> fresh;
     nn::he_initialise(fresh, 17);

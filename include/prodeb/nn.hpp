@@ -8,6 +8,8 @@
 #include "prodeb/nn/activation_gradient.hpp"
 #include "prodeb/nn/kernels/planes.hpp"
 #include "prodeb/nn/kernels/conv3x3.hpp"
+#include "prodeb/nn/kernels/winograd_matrices.hpp"
+#include "prodeb/nn/kernels/conv3x3_winograd.hpp"
 #include "prodeb/nn/kernels/upconv2.hpp"
 #include "prodeb/nn/conv3x3.hpp"
 #include "prodeb/nn/upconv2.hpp"

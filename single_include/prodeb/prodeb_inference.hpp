@@ -1279,11 +1279,14 @@ PRODEB_END_NAMESPACE
 // prodeb — Conv3x3<In, Out, Act>: 3×3 convolution, stride 1, zero padding 1, bias, with a
 // fused activation (act::Identity, act::ReLU, act::Sigmoid).
 //
-// The kernels read weights packed in register blocks (kernels/conv3x3.hpp). prepare() packs
-// them once (forward and, for the input gradient, transposed); any mutable access to the
-// parameters marks the packs stale, and a stale layer packs into its Context per call, so
-// results are always those of the current weights and the const forward never writes to the
-// layer (one layer serves many threads).
+// Two algorithms compute it (nn/conv3x3_algorithm.hpp picks one per layer shape): the direct
+// kernel (kernels/conv3x3.hpp) and Winograd F(4×1, 3×3) (kernels/conv3x3_winograd.hpp). Both
+// read weights packed for them. prepare() packs the forward weights once for the layer's
+// algorithm; the adjoint packs (transposed weights, for the input gradient) are made by the
+// first backward after it, so an inference-only model never holds them. Any mutable access to
+// the parameters marks the packs stale; a stale pack, or one made for another algorithm, is
+// packed into the Context per call, so results are always those of the current weights and the
+// const forward never writes to the layer (one layer serves many threads).
 
 // ---- begin prodeb/nn/activation_gradient.hpp ----
 // prodeb — dz = dy ⊙ act'(y) over a feature map: the one place every layer with a fused or
@@ -1325,6 +1328,52 @@ void activation_gradient(ConstView<C, T> y, ConstView<C, T> dy, TensorView<C, T>
 }  // namespace nn
 PRODEB_END_NAMESPACE
 // ---- end prodeb/nn/activation_gradient.hpp ----
+// ---- begin prodeb/nn/conv3x3_algorithm.hpp ----
+// prodeb — which algorithm a Conv3x3 layer uses: the direct kernel or Winograd F(4×1, 3×3).
+//
+// The automatic rule was measured with benchmarks/bench_conv_algorithms (docs/benchmarks.md):
+// F(4×1) is 1.6–2× faster than the direct kernel on every ProDebNet layer with at least 8
+// input channels, and F(2×1) and F(6×1) lose to it on all of them (F(2×1) saves too little
+// arithmetic, F(6×1)'s larger transforms and scratch cost more than they save). The direct
+// kernel keeps the thin layers: 1–2 input channels (nothing to transform against) and a
+// single output channel fed by fewer than 32.
+// The process-wide setting exists to compare the paths end to end (benchmarks, tests); results
+// differ between them by rounding only (tests/test_winograd.cpp states the bound).
+
+
+#include <atomic>
+#include <cstddef>
+
+PRODEB_BEGIN_NAMESPACE
+namespace nn {
+
+enum class Conv3x3Algorithm { automatic, direct, winograd };
+
+/// The measured rule for a layer with `in` input and `out` output channels.
+constexpr Conv3x3Algorithm conv3x3_rule(std::size_t in, std::size_t out) {
+    return in >= 8 && (out >= 4 || in >= 32) ? Conv3x3Algorithm::winograd : Conv3x3Algorithm::direct;
+}
+
+namespace detail {
+inline std::atomic<Conv3x3Algorithm>& conv3x3_algorithm_setting() {
+    static std::atomic<Conv3x3Algorithm> a{Conv3x3Algorithm::automatic};
+    return a;
+}
+}  // namespace detail
+
+/// Forces one algorithm for every Conv3x3 (automatic: the rule above, the default).
+inline void set_conv3x3_algorithm(Conv3x3Algorithm a) { detail::conv3x3_algorithm_setting().store(a); }
+inline Conv3x3Algorithm conv3x3_algorithm() { return detail::conv3x3_algorithm_setting().load(); }
+
+/// The algorithm a layer of this shape uses now.
+inline Conv3x3Algorithm conv3x3_algorithm_for(std::size_t in, std::size_t out) {
+    const Conv3x3Algorithm a = conv3x3_algorithm();
+    return a == Conv3x3Algorithm::automatic ? conv3x3_rule(in, out) : a;
+}
+
+}  // namespace nn
+PRODEB_END_NAMESPACE
+// ---- end prodeb/nn/conv3x3_algorithm.hpp ----
 // ---- begin prodeb/nn/kernels/conv3x3.hpp ----
 // prodeb — direct 3×3 convolution kernels (stride 1, zero padding 1), no im2col.
 //
@@ -1419,8 +1468,11 @@ void pack_conv3x3(const T* w, std::size_t out_c, std::size_t in_c, bool transpos
 
 namespace detail {
 
-template <class T, int NOC, int NX, class Act, bool Accumulate>
-inline void conv3x3_block(const T* in_base, std::size_t in_plane, std::size_t in_stride, std::size_t in_c, const T* wblk,
+// One register block: NOC output channels × NX row vectors, KY rows × 3 columns of taps per
+// input channel (KY = 3: the 3×3 convolution; KY = 1: the 1×3 row convolution of the
+// Winograd path, kernels/conv3x3_winograd.hpp).
+template <class T, int KY, int NOC, int NX, class Act, bool Accumulate>
+inline void taps_block(const T* in_base, std::size_t in_plane, std::size_t in_stride, std::size_t in_c, const T* wblk,
                           const T* bias, T* out_base, std::size_t out_plane) {
     using V = simd::vec<T>;
     constexpr std::size_t W = simd::width<T>;
@@ -1435,7 +1487,7 @@ inline void conv3x3_block(const T* in_base, std::size_t in_plane, std::size_t in
     const T* wp = wblk;
     for (std::size_t ic = 0; ic < in_c; ++ic) {
         const T* p = in_base + ic * in_plane;
-        for (int ky = 0; ky < 3; ++ky) {
+        for (int ky = 0; ky < KY; ++ky) {
             for (int kx = 0; kx < 3; ++kx) {
                 const T* q = p + static_cast<std::size_t>(ky) * in_stride + static_cast<std::size_t>(kx);
                 V v[NX];
@@ -1453,19 +1505,19 @@ inline void conv3x3_block(const T* in_base, std::size_t in_plane, std::size_t in
             simd::store(out_base + static_cast<std::size_t>(o) * out_plane + static_cast<std::size_t>(j) * W, Act::apply(acc[o][j]));
 }
 
-template <class T, int NOC, class Act, bool Accumulate>
-inline void conv3x3_row_block(const T* in_base, std::size_t in_plane, std::size_t in_stride, std::size_t in_c, const T* wblk,
+template <class T, int KY, int NOC, class Act, bool Accumulate>
+inline void taps_row_block(const T* in_base, std::size_t in_plane, std::size_t in_stride, std::size_t in_c, const T* wblk,
                               const T* bias, T* out_base, std::size_t out_plane, std::size_t vectors) {
     constexpr std::size_t W = simd::width<T>;
     constexpr int NX = Conv3x3Blocking<T>::NX;
     std::size_t v = 0;
     for (; v + NX <= vectors; v += NX)
-        conv3x3_block<T, NOC, NX, Act, Accumulate>(in_base + v * W, in_plane, in_stride, in_c, wblk, bias, out_base + v * W, out_plane);
+        taps_block<T, KY, NOC, NX, Act, Accumulate>(in_base + v * W, in_plane, in_stride, in_c, wblk, bias, out_base + v * W, out_plane);
     const std::size_t rest = vectors - v;
     if (rest == 0) return;
     // Remainder: dispatch on the number of vectors left (compile-time register blocks).
     auto tail = [&]<int N>() {
-        conv3x3_block<T, NOC, N, Act, Accumulate>(in_base + v * W, in_plane, in_stride, in_c, wblk, bias, out_base + v * W, out_plane);
+        taps_block<T, KY, NOC, N, Act, Accumulate>(in_base + v * W, in_plane, in_stride, in_c, wblk, bias, out_base + v * W, out_plane);
     };
     if constexpr (NX > 1) {
         if (rest == 1) tail.template operator()<1>();
@@ -1479,11 +1531,11 @@ inline void conv3x3_row_block(const T* in_base, std::size_t in_plane, std::size_
     }
 }
 
-template <class T, class Act, bool Accumulate, std::size_t... N>
-inline void conv3x3_dispatch_oc(std::size_t noc, std::index_sequence<N...>, const T* in_base, std::size_t in_plane,
+template <class T, int KY, class Act, bool Accumulate, std::size_t... N>
+inline void taps_dispatch_oc(std::size_t noc, std::index_sequence<N...>, const T* in_base, std::size_t in_plane,
                                 std::size_t in_stride, std::size_t in_c, const T* wblk, const T* bias, T* out_base,
                                 std::size_t out_plane, std::size_t vectors) {
-    ((noc == N + 1 ? conv3x3_row_block<T, int(N + 1), Act, Accumulate>(in_base, in_plane, in_stride, in_c, wblk, bias, out_base, out_plane,
+    ((noc == N + 1 ? taps_row_block<T, KY, int(N + 1), Act, Accumulate>(in_base, in_plane, in_stride, in_c, wblk, bias, out_base, out_plane,
                                                                        vectors)
                    : void()),
      ...);
@@ -1515,10 +1567,10 @@ void conv3x3_forward(Planes<const T> in, Planes<T> out, const T* packed, const T
             const T* bb = bias ? bias + oc0 : nullptr;
             // Accumulation is a compile-time variant: the plain forward keeps its exact code.
             if (accumulate)
-                detail::conv3x3_dispatch_oc<T, Act, true>(noc, std::make_index_sequence<OB>{}, in_base, in.plane, in.stride, in_c, wblk, bb,
+                detail::taps_dispatch_oc<T, 3, Act, true>(noc, std::make_index_sequence<OB>{}, in_base, in.plane, in.stride, in_c, wblk, bb,
                                                           out_base, out.plane, vectors);
             else
-                detail::conv3x3_dispatch_oc<T, Act, false>(noc, std::make_index_sequence<OB>{}, in_base, in.plane, in.stride, in_c, wblk, bb,
+                detail::taps_dispatch_oc<T, 3, Act, false>(noc, std::make_index_sequence<OB>{}, in_base, in.plane, in.stride, in_c, wblk, bb,
                                                            out_base, out.plane, vectors);
             const std::size_t spill = vectors * W - Wd;
             if (spill)
@@ -1628,6 +1680,331 @@ void conv3x3_weight_grad_reference(Planes<const T> in, Planes<const T> dz, T* dw
 }  // namespace nn::kernels
 PRODEB_END_NAMESPACE
 // ---- end prodeb/nn/kernels/conv3x3.hpp ----
+// ---- begin prodeb/nn/kernels/conv3x3_winograd.hpp ----
+// prodeb — 3×3 convolution (stride 1, zero padding 1) by Winograd F(m, 3) down the columns
+// and direct 1×3 taps along the rows: "F(m×1, 3×3)".
+//
+// Why one-dimensional: the planar halo layout (tensor.hpp) vectorises along rows. A 2-D
+// Winograd tile needs its columns gathered (a transpose per tile); a transform down the
+// columns combines whole rows, so every step stays a contiguous vector operation, and the
+// row direction keeps the register-blocked direct kernel with 3 taps instead of 9. Per m
+// output rows and (input, output) channel pair: 3·(m+2) multiply-adds instead of 9·m —
+// 1.5× fewer for m = 2, 2× for m = 4, 2.25× for m = 6.
+//
+// One task = one tile row (m output rows) × one column chunk, in three steps:
+//   1. V_ξ[c] = Σ_r Bᵀ[ξ][r] · in[c][m·t − 1 + r]      (the chunk's columns and one vector
+//                                                        either side; rows below the image
+//                                                        read a zero halo row)
+//   2. M_ξ[o] = Σ_c Σ_kx U_ξ[o][c][kx] · V_ξ[c][x+kx−1]  (taps_block with KY = 1; U_ξ =
+//                                                        Σ_ky G[ξ][ky]·w[o][c][ky][·], packed
+//                                                        once by pack_conv3x3_winograd)
+//   3. out[o][m·t + j] = Act(Σ_ξ Aᵀ[j][ξ]·M_ξ[o] + b[o])  (+ out when accumulating); only rows
+//                                                        inside the image are stored
+// Scratch (V and M of one task) comes from the caller, one slice per part of the parallel
+// loop. Chunks and tasks do not depend on the thread count, so neither do the results.
+// Error: bounded by the transforms' growth; measured against a double-precision reference in
+// benchmarks/bench_conv3x3.cpp and bounded in tests/test_winograd.cpp.
+
+// ---- begin prodeb/nn/kernels/winograd_matrices.hpp ----
+// prodeb — the one-dimensional Winograd (Toom–Cook) transforms F(m, 3), derived from their
+// interpolation points at compile time in double precision (not tabulated by hand).
+//
+// For the correlation y_i = Σ_k g_k·d_{i+k} (i < m, k < 3, d of length n = m + 2):
+//     y = Aᵀ [ (G g) ⊙ (Bᵀ d) ]
+// It is the transpose of the Toom–Cook product of two polynomials evaluated at the points
+// a_0 … a_{n−2} and ∞:
+//     Aᵀ[i][j] = a_j^i,                Aᵀ[i][n−1] = [i = m−1]        (evaluation, transposed)
+//     G[j][k]  = a_j^k / f_j,          G[n−1][k]  = [k = 2],   f_j = Π_{l≠j} (a_j − a_l)
+//     Bᵀ[j][·] = coefficients of Π_{l≠j} (x − a_l),   Bᵀ[n−1][·] = those of Π_l (x − a_l)
+// (the Lagrange denominators f_j are moved into G so that Bᵀ stays integral where it can).
+// Points: F(2,3) 0, ±1; F(4,3) 0, ±1, ±2; F(6,3) 0, ±1, ±2, ±1/2 — the usual choices, which
+// keep the coefficients small and so the float error low. tests/test_winograd.cpp checks the
+// identity above in double for every m.
+
+
+#include <array>
+
+PRODEB_BEGIN_NAMESPACE
+namespace nn::kernels {
+
+template <int M>
+struct WinogradF3Matrices {
+    static constexpr int m = M, n = M + 2;
+    double AT[M][M + 2]{};
+    double G[M + 2][3]{};
+    double BT[M + 2][M + 2]{};
+};
+
+namespace detail {
+template <int M>
+constexpr std::array<double, M + 1> winograd_points() {
+    static_assert(M == 2 || M == 4 || M == 6, "prodeb: Winograd F(m, 3) is provided for m = 2, 4, 6");
+    if constexpr (M == 2) return {0.0, 1.0, -1.0};
+    else if constexpr (M == 4) return {0.0, 1.0, -1.0, 2.0, -2.0};
+    else return {0.0, 1.0, -1.0, 2.0, -2.0, 0.5, -0.5};
+}
+
+/// Coefficients (constant term first) of Π_{l ≠ skip} (x − a_l) over the finite points.
+template <int M>
+constexpr std::array<double, M + 2> product_polynomial(const std::array<double, M + 1>& a, int skip) {
+    std::array<double, M + 2> c{};
+    c[0] = 1.0;
+    int degree = 0;
+    for (int l = 0; l < M + 1; ++l) {
+        if (l == skip) continue;
+        ++degree;
+        for (int k = degree; k >= 0; --k) c[static_cast<std::size_t>(k)] = (k > 0 ? c[static_cast<std::size_t>(k - 1)] : 0.0) - a[static_cast<std::size_t>(l)] * c[static_cast<std::size_t>(k)];
+    }
+    return c;
+}
+}  // namespace detail
+
+template <int M>
+constexpr WinogradF3Matrices<M> make_winograd_f3() {
+    constexpr int n = M + 2;
+    const auto a = detail::winograd_points<M>();
+    WinogradF3Matrices<M> w{};
+    for (int i = 0; i < M; ++i) {
+        for (int j = 0; j < n - 1; ++j) {
+            double p = 1.0;
+            for (int e = 0; e < i; ++e) p *= a[static_cast<std::size_t>(j)];
+            w.AT[i][j] = p;
+        }
+        w.AT[i][n - 1] = (i == M - 1) ? 1.0 : 0.0;
+    }
+    for (int j = 0; j < n - 1; ++j) {
+        double f = 1.0;
+        for (int l = 0; l < n - 1; ++l)
+            if (l != j) f *= a[static_cast<std::size_t>(j)] - a[static_cast<std::size_t>(l)];
+        double p = 1.0;
+        for (int k = 0; k < 3; ++k) {
+            w.G[j][k] = p / f;
+            p *= a[static_cast<std::size_t>(j)];
+        }
+        const auto c = detail::product_polynomial<M>(a, j);
+        for (int l = 0; l < n; ++l) w.BT[j][l] = c[static_cast<std::size_t>(l)];
+    }
+    for (int k = 0; k < 3; ++k) w.G[n - 1][k] = (k == 2) ? 1.0 : 0.0;
+    const auto c = detail::product_polynomial<M>(a, -1);
+    for (int l = 0; l < n; ++l) w.BT[n - 1][l] = c[static_cast<std::size_t>(l)];
+    return w;
+}
+
+/// The transforms of F(M, 3), as compile-time constants.
+template <int M>
+inline constexpr WinogradF3Matrices<M> winograd_f3 = make_winograd_f3<M>();
+
+}  // namespace nn::kernels
+PRODEB_END_NAMESPACE
+// ---- end prodeb/nn/kernels/winograd_matrices.hpp ----
+
+#include <algorithm>
+#include <cstddef>
+#include <cstring>
+#include <stdexcept>
+#include <type_traits>
+#include <utility>
+
+PRODEB_BEGIN_NAMESPACE
+namespace nn::kernels {
+
+/// Elements of the packed, transformed weights: (m+2) transforms × output blocks × in_c × 3 × OB.
+template <class T, int M>
+constexpr std::size_t packed_conv3x3_winograd_size(std::size_t out_c, std::size_t in_c, bool transpose_flip) {
+    constexpr std::size_t OB = Conv3x3Blocking<T>::OB;
+    const std::size_t O = transpose_flip ? in_c : out_c, I = transpose_flip ? out_c : in_c;
+    return std::size_t(M + 2) * ((O + OB - 1) / OB) * I * 3 * OB;
+}
+
+/// Transforms and packs weights w[o][i][ky][kx] (OIHW) as U_ξ = G·w along ky, in the order the
+/// row kernel reads them: packed[ξ][block][i][kx][OB] (computed in double, zero-filled past the
+/// last output channel). `transpose_flip` packs the adjoint convolution (input gradient).
+template <class T, int M>
+void pack_conv3x3_winograd(const T* w, std::size_t out_c, std::size_t in_c, bool transpose_flip, T* p) {
+    constexpr std::size_t OB = Conv3x3Blocking<T>::OB;
+    constexpr auto& WF = winograd_f3<M>;
+    const std::size_t O = transpose_flip ? in_c : out_c, I = transpose_flip ? out_c : in_c;
+    const std::size_t blocks = (O + OB - 1) / OB;
+    auto weight = [&](std::size_t o, std::size_t i, std::size_t ky, std::size_t kx) -> double {
+        return transpose_flip ? double(w[((i * in_c + o) * 3 + (2 - ky)) * 3 + (2 - kx)]) : double(w[((o * in_c + i) * 3 + ky) * 3 + kx]);
+    };
+    for (std::size_t xi = 0; xi < std::size_t(M + 2); ++xi)
+        for (std::size_t b = 0; b < blocks; ++b)
+            for (std::size_t i = 0; i < I; ++i)
+                for (std::size_t kx = 0; kx < 3; ++kx)
+                    for (std::size_t ob = 0; ob < OB; ++ob) {
+                        const std::size_t o = b * OB + ob;
+                        double u = 0;
+                        if (o < O)
+                            for (std::size_t ky = 0; ky < 3; ++ky) u += WF.G[xi][ky] * weight(o, i, ky, kx);
+                        p[(((xi * blocks + b) * I + i) * 3 + kx) * OB + ob] = T(u);
+                    }
+}
+
+/// How a call is split: tasks (tile row × column chunk), parts (one per thread) and the
+/// scratch each part needs. The chunk width keeps one task's V rows near 256 KiB.
+template <class T, int M>
+struct WinogradPlan {
+    static constexpr std::size_t n = M + 2;
+    static constexpr std::size_t W = simd::width<T>;
+    std::size_t in_c = 0, vectors = 0, chunk_vectors = 0, chunks = 0, tile_rows = 0, tasks = 0, parts = 0;
+    std::size_t v_size = 0, m_size = 0;
+
+    WinogradPlan(Extent e, std::size_t in_channels, std::size_t threads) : in_c(in_channels) {
+        constexpr std::size_t NX = Conv3x3Blocking<T>::NX;
+        vectors = (e.w + W - 1) / W;
+        const std::size_t budget = (std::size_t(256) << 10) / sizeof(T);
+        std::size_t cv = budget / (n * in_c * W);
+        cv = cv > 2 ? cv - 2 : 1;
+        cv = std::max<std::size_t>(NX, cv / NX * NX);
+        chunk_vectors = std::min(cv, vectors);
+        chunks = (vectors + chunk_vectors - 1) / chunk_vectors;
+        tile_rows = (e.h + M - 1) / M;
+        tasks = tile_rows * chunks;
+        parts = std::max<std::size_t>(1, std::min(threads, tasks));
+        v_size = n * in_c * (chunk_vectors + 2) * W;
+        m_size = n * Conv3x3Blocking<T>::OB * chunk_vectors * W;
+    }
+    std::size_t scratch_per_part() const { return v_size + m_size; }
+    std::size_t scratch_size() const { return parts * scratch_per_part(); }
+};
+
+namespace detail {
+
+// Σ_r Row[r]·d[r] for a compile-time coefficient row: zero terms are skipped, ±1 are adds.
+template <class T, class Coef, std::size_t... R>
+inline simd::vec<T> combine(simd::vec<T> acc, const simd::vec<T>* d, std::index_sequence<R...>) {
+    auto term = [&]<std::size_t r>() {
+        constexpr double c = Coef::template at<r>();
+        if constexpr (c == 1.0) acc = acc + d[r];
+        else if constexpr (c == -1.0) acc = acc - d[r];
+        else if constexpr (c != 0.0) acc = simd::fma(simd::broadcast(T(c)), d[r], acc);
+    };
+    (term.template operator()<R>(), ...);
+    return acc;
+}
+
+template <int M, std::size_t X>
+struct BTRow {
+    template <std::size_t r>
+    static constexpr double at() { return winograd_f3<M>.BT[X][r]; }
+};
+template <int M, std::size_t J>
+struct ATRow {
+    template <std::size_t r>
+    static constexpr double at() { return winograd_f3<M>.AT[J][r]; }
+};
+
+/// Step 1 for one input channel: n transformed rows of `count` vectors from the rows in[r].
+template <class T, int M>
+inline void winograd_input_rows(const T* const* in, T* out, std::size_t out_stride, std::size_t count) {
+    constexpr std::size_t n = M + 2, W = simd::width<T>;
+    for (std::size_t v = 0; v < count; ++v) {
+        simd::vec<T> d[n];
+        for (std::size_t r = 0; r < n; ++r) d[r] = simd::load(in[r] + v * W);
+        [&]<std::size_t... X>(std::index_sequence<X...>) {
+            ((simd::store(out + X * out_stride + v * W,
+                          combine<T, BTRow<M, X>>(simd::broadcast(T(0)), d, std::make_index_sequence<n>{}))),
+             ...);
+        }(std::make_index_sequence<n>{});
+    }
+}
+
+/// Step 3 for one output channel: rows j < rows of out from the n rows of M.
+template <class T, int M, class Act, bool Accumulate>
+inline void winograd_output_rows(const T* m, std::size_t m_stride, T bias, T* const* out, std::size_t rows, std::size_t count) {
+    constexpr std::size_t n = M + 2, W = simd::width<T>;
+    const simd::vec<T> b = simd::broadcast(bias);
+    for (std::size_t v = 0; v < count; ++v) {
+        simd::vec<T> d[n];
+        for (std::size_t r = 0; r < n; ++r) d[r] = simd::load(m + r * m_stride + v * W);
+        [&]<std::size_t... J>(std::index_sequence<J...>) {
+            auto row = [&]<std::size_t j>() {
+                if (j >= rows) return;
+                simd::vec<T> acc = combine<T, ATRow<M, j>>(b, d, std::make_index_sequence<n>{});
+                if constexpr (Accumulate) acc = acc + simd::load(out[j] + v * W);
+                simd::store(out[j] + v * W, Act::apply(acc));
+            };
+            (row.template operator()<J>(), ...);
+        }(std::make_index_sequence<std::size_t(M)>{});
+    }
+}
+
+template <class T, int M, class Act, bool Accumulate>
+void conv3x3_winograd_run(Planes<const T> in, Planes<T> out, const T* packed, const T* bias, const WinogradPlan<T, M>& plan,
+                          T* scratch) {
+    constexpr std::size_t n = M + 2, W = simd::width<T>, OB = Conv3x3Blocking<T>::OB;
+    const std::size_t H = in.extent.h, Wd = in.extent.w, in_c = in.channels;
+    const std::size_t blocks = (out.channels + OB - 1) / OB;
+    const std::size_t vrow = (plan.chunk_vectors + 2) * W;      // one V row: the chunk ± one vector
+    const std::size_t mrow = plan.chunk_vectors * W;            // one M row
+    parallel_for(plan.parts, [&](std::size_t part_begin, std::size_t part_end) {
+        for (std::size_t part = part_begin; part < part_end; ++part) {
+            T* V = scratch + part * plan.scratch_per_part();
+            T* Mb = V + plan.v_size;
+            const std::size_t t_begin = plan.tasks * part / plan.parts, t_end = plan.tasks * (part + 1) / plan.parts;
+            for (std::size_t task = t_begin; task < t_end; ++task) {
+                const std::size_t tr = task / plan.chunks, chunk = task % plan.chunks;
+                const std::size_t v0 = chunk * plan.chunk_vectors;
+                const std::size_t count = std::min(plan.chunk_vectors, plan.vectors - v0);
+                const std::size_t x0 = v0 * W, y0 = tr * std::size_t(M);
+                // 1. transformed input rows, V[ξ][c][·]; column 0 of a V row is column x0 − W.
+                for (std::size_t c = 0; c < in_c; ++c) {
+                    const T* rows[n];
+                    for (std::size_t r = 0; r < n; ++r) {
+                        const std::ptrdiff_t yy = static_cast<std::ptrdiff_t>(y0 + r) - 1;
+                        rows[r] = in.row(c, yy <= static_cast<std::ptrdiff_t>(H) ? yy : -1) + x0 - W;
+                    }
+                    winograd_input_rows<T, M>(rows, V + c * vrow, in_c * vrow, count + 2);
+                }
+                const std::size_t rows_here = std::min<std::size_t>(std::size_t(M), H - y0);
+                for (std::size_t b = 0; b < blocks; ++b) {
+                    const std::size_t oc0 = b * OB, noc = std::min(OB, out.channels - oc0);
+                    // 2. M_ξ for this block of output channels: the 1×3 row kernel.
+                    for (std::size_t xi = 0; xi < n; ++xi)
+                        taps_dispatch_oc<T, 1, act::Identity, false>(noc, std::make_index_sequence<OB>{}, V + xi * in_c * vrow + W - 1,
+                                                                     vrow, 0, in_c, packed + (xi * blocks + b) * in_c * 3 * OB, nullptr,
+                                                                     Mb + xi * OB * mrow, mrow, count);
+                    // 3. output rows of the tile row.
+                    for (std::size_t o = 0; o < noc; ++o) {
+                        T* dst[M];
+                        for (std::size_t j = 0; j < rows_here; ++j) dst[j] = out.row(oc0 + o, static_cast<std::ptrdiff_t>(y0 + j)) + x0;
+                        winograd_output_rows<T, M, Act, Accumulate>(Mb + o * mrow, OB * mrow, bias ? bias[oc0 + o] : T(0), dst, rows_here,
+                                                                    count);
+                        const std::size_t spill = (v0 + count) * W > Wd ? (v0 + count) * W - Wd : 0;
+                        if (spill)
+                            for (std::size_t j = 0; j < rows_here; ++j) std::memset(dst[j] + (Wd - x0), 0, spill * sizeof(T));
+                    }
+                }
+            }
+        }
+    });
+}
+
+}  // namespace detail
+
+/// out = Act(conv3x3(in) + bias) (or out += conv3x3(in) + bias with `accumulate`, Act must then be
+/// Identity) with F(M×1, 3×3). `packed` comes from pack_conv3x3_winograd<T, M> for
+/// (out.channels, in.channels); `scratch` holds plan.scratch_size() elements for
+/// plan = WinogradPlan<T, M>(in.extent, in.channels, threads) with the same thread count.
+template <class T, int M, class Act = act::Identity>
+void conv3x3_winograd_forward(Planes<const T> in, Planes<T> out, const T* packed, const T* bias, const WinogradPlan<T, M>& plan,
+                              T* scratch, bool accumulate = false) {
+    if (!(in.extent == out.extent)) throw std::invalid_argument("prodeb: conv3x3 (Winograd): input and output extents differ");
+    if (plan.in_c != in.channels || plan.vectors != (in.extent.w + plan.W - 1) / plan.W ||
+        plan.tile_rows != (in.extent.h + M - 1) / M)
+        throw std::invalid_argument("prodeb: conv3x3 (Winograd): the plan was made for another shape");
+    if (accumulate) {
+        if constexpr (std::is_same_v<Act, act::Identity>) detail::conv3x3_winograd_run<T, M, Act, true>(in, out, packed, bias, plan, scratch);
+        else throw std::invalid_argument("prodeb: conv3x3 (Winograd): accumulation needs the identity activation");
+    } else {
+        detail::conv3x3_winograd_run<T, M, Act, false>(in, out, packed, bias, plan, scratch);
+    }
+}
+
+}  // namespace nn::kernels
+PRODEB_END_NAMESPACE
+// ---- end prodeb/nn/kernels/conv3x3_winograd.hpp ----
 // ---- begin prodeb/nn/leaf_layer.hpp ----
 // prodeb — nn::LeafLayer<Derived, T>: the boilerplate of a layer without inner layers,
 // written once (CRTP). A leaf declares its parameter tensors in `parameter_table()` and
@@ -1692,8 +2069,6 @@ public:
     static constexpr std::size_t input_multiple = 1;
     static constexpr Extent out_extent(Extent e) { return e; }
     static constexpr std::size_t weight_count = Out * In * 9;
-    static constexpr std::size_t packed_size = kernels::packed_conv3x3_size<T>(Out, In, false);
-    static constexpr std::size_t packed_transposed_size = kernels::packed_conv3x3_size<T>(Out, In, true);
 
     Conv3x3() : w_(weight_count), b_(Out), gw_(weight_count), gb_(Out) {}
 
@@ -1709,27 +2084,17 @@ public:
         return {ParameterRef<T>{"weight", {w_.data(), weight_count}, weight_grad(), {Out, In, 3, 3}, In * 9, false},
                 ParameterRef<T>{"bias", bias(), bias_grad(), {Out, 1, 1, 1}, In * 9, true}};
     }
-    void mark_stale() { fresh_ = false; }
-    /// Packs the weights for the kernels (after the parameters changed).
+    void mark_stale() { packs_[0].fresh = packs_[1].fresh = false; }
+    /// Packs the forward weights for the algorithm this layer's shape uses now.
     void prepare() {
-        packed_.reserve(packed_size);
-        packed_t_.reserve(packed_transposed_size);
-        kernels::pack_conv3x3(w_.data(), Out, In, false, packed_.data());
-        kernels::pack_conv3x3(w_.data(), Out, In, true, packed_t_.data());
-        fresh_ = true;
+        packs_[0].make(w_.data(), false, conv3x3_algorithm_for(In, Out));
+        packs_[1].fresh = false;
     }
-    bool prepared() const { return fresh_; }
+    bool prepared() const { return packs_[0].fresh; }
 
     void forward(ConstView<In, T> x, TensorView<Out, T> y, Context<T>& ctx) const {
         require_extent(y, x.extent(), "Conv3x3 output");
-        typename Context<T>::Lease tmp;
-        const T* packed = packed_.data();
-        if (!fresh_) {
-            tmp = ctx.acquire(packed_size);
-            kernels::pack_conv3x3(w_.data(), Out, In, false, tmp.data());
-            packed = tmp.data();
-        }
-        kernels::conv3x3_forward<T, Act>(kernels::Planes<const T>::of(x), kernels::Planes<T>::of(y), packed, b_.data());
+        convolve<Act>(packs_[0], false, kernels::Planes<const T>::of(x), kernels::Planes<T>::of(y), b_.data(), false, ctx);
     }
 
     void backward(ConstView<In, T> x, ConstView<Out, T> y, TensorView<Out, T> dy, TensorView<In, T> dx, NoCache&, Context<T>& ctx,
@@ -1741,22 +2106,59 @@ public:
         kernels::conv3x3_weight_grad(kernels::Planes<const T>::of(x), kernels::Planes<const T>::of(dz), gw_.data(), gb_.data());
         if (!dx.empty()) {
             require_extent(dx, x.extent(), "Conv3x3 input gradient");
-            typename Context<T>::Lease tmp;
-            const T* packed = packed_t_.data();
-            if (!fresh_) {
-                tmp = ctx.acquire(packed_transposed_size);
-                kernels::pack_conv3x3(w_.data(), Out, In, true, tmp.data());
-                packed = tmp.data();
-            }
-            kernels::conv3x3_forward<T, act::Identity>(kernels::Planes<const T>::of(dz), kernels::Planes<T>::of(dx), packed, nullptr,
-                                                       mode == GradMode::accumulate);
+            // The adjoint is an Out → In convolution: it has its own algorithm and pack.
+            if (packs_[0].fresh && !packs_[1].fresh) packs_[1].make(w_.data(), true, conv3x3_algorithm_for(Out, In));
+            convolve<act::Identity>(packs_[1], true, kernels::Planes<const T>::of(dz), kernels::Planes<T>::of(dx), nullptr,
+                                    mode == GradMode::accumulate, ctx);
         }
     }
 
 private:
+    /// Weights packed for one algorithm (direct or Winograd), forward or adjoint.
+    struct Pack {
+        AlignedBuffer<T> data;
+        Conv3x3Algorithm algorithm = Conv3x3Algorithm::direct;
+        bool fresh = false;
+        static std::size_t size(Conv3x3Algorithm a, bool adjoint) {
+            return a == Conv3x3Algorithm::winograd ? kernels::packed_conv3x3_winograd_size<T, 4>(Out, In, adjoint)
+                                                   : kernels::packed_conv3x3_size<T>(Out, In, adjoint);
+        }
+        static void write(const T* w, bool adjoint, Conv3x3Algorithm a, T* p) {
+            if (a == Conv3x3Algorithm::winograd) kernels::pack_conv3x3_winograd<T, 4>(w, Out, In, adjoint, p);
+            else kernels::pack_conv3x3(w, Out, In, adjoint, p);
+        }
+        void make(const T* w, bool adjoint, Conv3x3Algorithm a) {
+            data.reserve(size(a, adjoint));
+            write(w, adjoint, a, data.data());
+            algorithm = a;
+            fresh = true;
+        }
+    };
+
+    /// out (+)= conv(in) with the pack if it is current for the algorithm in use, else with
+    /// weights packed into the Context for this call.
+    template <class A>
+    void convolve(const Pack& pack, bool adjoint, kernels::Planes<const T> in, kernels::Planes<T> out, const T* bias, bool accumulate,
+                  Context<T>& ctx) const {
+        const Conv3x3Algorithm a = adjoint ? conv3x3_algorithm_for(Out, In) : conv3x3_algorithm_for(In, Out);
+        typename Context<T>::Lease tmp;
+        const T* packed = pack.data.data();
+        if (!pack.fresh || pack.algorithm != a) {
+            tmp = ctx.acquire(Pack::size(a, adjoint));
+            Pack::write(w_.data(), adjoint, a, tmp.data());
+            packed = tmp.data();
+        }
+        if (a == Conv3x3Algorithm::winograd) {
+            const kernels::WinogradPlan<T, 4> plan(in.extent, in.channels, num_threads());
+            typename Context<T>::Lease scratch = ctx.acquire(plan.scratch_size());
+            kernels::conv3x3_winograd_forward<T, 4, A>(in, out, packed, bias, plan, scratch.data(), accumulate);
+        } else {
+            kernels::conv3x3_forward<T, A>(in, out, packed, bias, accumulate);
+        }
+    }
+
     AlignedBuffer<T> w_, b_, gw_, gb_;
-    AlignedBuffer<T> packed_, packed_t_;  // valid while fresh_
-    bool fresh_ = false;
+    Pack packs_[2];  // [0] forward, [1] adjoint (input gradient)
 };
 
 }  // namespace nn

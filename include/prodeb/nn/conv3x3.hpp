@@ -1,18 +1,23 @@
 // prodeb — Conv3x3<In, Out, Act>: 3×3 convolution, stride 1, zero padding 1, bias, with a
 // fused activation (act::Identity, act::ReLU, act::Sigmoid).
 //
-// The kernels read weights packed in register blocks (kernels/conv3x3.hpp). prepare() packs
-// them once (forward and, for the input gradient, transposed); any mutable access to the
-// parameters marks the packs stale, and a stale layer packs into its Context per call, so
-// results are always those of the current weights and the const forward never writes to the
-// layer (one layer serves many threads).
+// Two algorithms compute it (nn/conv3x3_algorithm.hpp picks one per layer shape): the direct
+// kernel (kernels/conv3x3.hpp) and Winograd F(4×1, 3×3) (kernels/conv3x3_winograd.hpp). Both
+// read weights packed for them. prepare() packs the forward weights once for the layer's
+// algorithm; the adjoint packs (transposed weights, for the input gradient) are made by the
+// first backward after it, so an inference-only model never holds them. Any mutable access to
+// the parameters marks the packs stale; a stale pack, or one made for another algorithm, is
+// packed into the Context per call, so results are always those of the current weights and the
+// const forward never writes to the layer (one layer serves many threads).
 #pragma once
 
 #include "prodeb/aligned_buffer.hpp"
 #include "prodeb/config.hpp"
 #include "prodeb/nn/activation.hpp"
 #include "prodeb/nn/activation_gradient.hpp"
+#include "prodeb/nn/conv3x3_algorithm.hpp"
 #include "prodeb/nn/kernels/conv3x3.hpp"
+#include "prodeb/nn/kernels/conv3x3_winograd.hpp"
 #include "prodeb/nn/leaf_layer.hpp"
 
 #include <array>
@@ -32,8 +37,6 @@ public:
     static constexpr std::size_t input_multiple = 1;
     static constexpr Extent out_extent(Extent e) { return e; }
     static constexpr std::size_t weight_count = Out * In * 9;
-    static constexpr std::size_t packed_size = kernels::packed_conv3x3_size<T>(Out, In, false);
-    static constexpr std::size_t packed_transposed_size = kernels::packed_conv3x3_size<T>(Out, In, true);
 
     Conv3x3() : w_(weight_count), b_(Out), gw_(weight_count), gb_(Out) {}
 
@@ -49,27 +52,17 @@ public:
         return {ParameterRef<T>{"weight", {w_.data(), weight_count}, weight_grad(), {Out, In, 3, 3}, In * 9, false},
                 ParameterRef<T>{"bias", bias(), bias_grad(), {Out, 1, 1, 1}, In * 9, true}};
     }
-    void mark_stale() { fresh_ = false; }
-    /// Packs the weights for the kernels (after the parameters changed).
+    void mark_stale() { packs_[0].fresh = packs_[1].fresh = false; }
+    /// Packs the forward weights for the algorithm this layer's shape uses now.
     void prepare() {
-        packed_.reserve(packed_size);
-        packed_t_.reserve(packed_transposed_size);
-        kernels::pack_conv3x3(w_.data(), Out, In, false, packed_.data());
-        kernels::pack_conv3x3(w_.data(), Out, In, true, packed_t_.data());
-        fresh_ = true;
+        packs_[0].make(w_.data(), false, conv3x3_algorithm_for(In, Out));
+        packs_[1].fresh = false;
     }
-    bool prepared() const { return fresh_; }
+    bool prepared() const { return packs_[0].fresh; }
 
     void forward(ConstView<In, T> x, TensorView<Out, T> y, Context<T>& ctx) const {
         require_extent(y, x.extent(), "Conv3x3 output");
-        typename Context<T>::Lease tmp;
-        const T* packed = packed_.data();
-        if (!fresh_) {
-            tmp = ctx.acquire(packed_size);
-            kernels::pack_conv3x3(w_.data(), Out, In, false, tmp.data());
-            packed = tmp.data();
-        }
-        kernels::conv3x3_forward<T, Act>(kernels::Planes<const T>::of(x), kernels::Planes<T>::of(y), packed, b_.data());
+        convolve<Act>(packs_[0], false, kernels::Planes<const T>::of(x), kernels::Planes<T>::of(y), b_.data(), false, ctx);
     }
 
     void backward(ConstView<In, T> x, ConstView<Out, T> y, TensorView<Out, T> dy, TensorView<In, T> dx, NoCache&, Context<T>& ctx,
@@ -81,22 +74,59 @@ public:
         kernels::conv3x3_weight_grad(kernels::Planes<const T>::of(x), kernels::Planes<const T>::of(dz), gw_.data(), gb_.data());
         if (!dx.empty()) {
             require_extent(dx, x.extent(), "Conv3x3 input gradient");
-            typename Context<T>::Lease tmp;
-            const T* packed = packed_t_.data();
-            if (!fresh_) {
-                tmp = ctx.acquire(packed_transposed_size);
-                kernels::pack_conv3x3(w_.data(), Out, In, true, tmp.data());
-                packed = tmp.data();
-            }
-            kernels::conv3x3_forward<T, act::Identity>(kernels::Planes<const T>::of(dz), kernels::Planes<T>::of(dx), packed, nullptr,
-                                                       mode == GradMode::accumulate);
+            // The adjoint is an Out → In convolution: it has its own algorithm and pack.
+            if (packs_[0].fresh && !packs_[1].fresh) packs_[1].make(w_.data(), true, conv3x3_algorithm_for(Out, In));
+            convolve<act::Identity>(packs_[1], true, kernels::Planes<const T>::of(dz), kernels::Planes<T>::of(dx), nullptr,
+                                    mode == GradMode::accumulate, ctx);
         }
     }
 
 private:
+    /// Weights packed for one algorithm (direct or Winograd), forward or adjoint.
+    struct Pack {
+        AlignedBuffer<T> data;
+        Conv3x3Algorithm algorithm = Conv3x3Algorithm::direct;
+        bool fresh = false;
+        static std::size_t size(Conv3x3Algorithm a, bool adjoint) {
+            return a == Conv3x3Algorithm::winograd ? kernels::packed_conv3x3_winograd_size<T, 4>(Out, In, adjoint)
+                                                   : kernels::packed_conv3x3_size<T>(Out, In, adjoint);
+        }
+        static void write(const T* w, bool adjoint, Conv3x3Algorithm a, T* p) {
+            if (a == Conv3x3Algorithm::winograd) kernels::pack_conv3x3_winograd<T, 4>(w, Out, In, adjoint, p);
+            else kernels::pack_conv3x3(w, Out, In, adjoint, p);
+        }
+        void make(const T* w, bool adjoint, Conv3x3Algorithm a) {
+            data.reserve(size(a, adjoint));
+            write(w, adjoint, a, data.data());
+            algorithm = a;
+            fresh = true;
+        }
+    };
+
+    /// out (+)= conv(in) with the pack if it is current for the algorithm in use, else with
+    /// weights packed into the Context for this call.
+    template <class A>
+    void convolve(const Pack& pack, bool adjoint, kernels::Planes<const T> in, kernels::Planes<T> out, const T* bias, bool accumulate,
+                  Context<T>& ctx) const {
+        const Conv3x3Algorithm a = adjoint ? conv3x3_algorithm_for(Out, In) : conv3x3_algorithm_for(In, Out);
+        typename Context<T>::Lease tmp;
+        const T* packed = pack.data.data();
+        if (!pack.fresh || pack.algorithm != a) {
+            tmp = ctx.acquire(Pack::size(a, adjoint));
+            Pack::write(w_.data(), adjoint, a, tmp.data());
+            packed = tmp.data();
+        }
+        if (a == Conv3x3Algorithm::winograd) {
+            const kernels::WinogradPlan<T, 4> plan(in.extent, in.channels, num_threads());
+            typename Context<T>::Lease scratch = ctx.acquire(plan.scratch_size());
+            kernels::conv3x3_winograd_forward<T, 4, A>(in, out, packed, bias, plan, scratch.data(), accumulate);
+        } else {
+            kernels::conv3x3_forward<T, A>(in, out, packed, bias, accumulate);
+        }
+    }
+
     AlignedBuffer<T> w_, b_, gw_, gb_;
-    AlignedBuffer<T> packed_, packed_t_;  // valid while fresh_
-    bool fresh_ = false;
+    Pack packs_[2];  // [0] forward, [1] adjoint (input gradient)
 };
 
 }  // namespace nn

@@ -64,8 +64,11 @@ void pack_conv3x3(const T* w, std::size_t out_c, std::size_t in_c, bool transpos
 
 namespace detail {
 
-template <class T, int NOC, int NX, class Act, bool Accumulate>
-inline void conv3x3_block(const T* in_base, std::size_t in_plane, std::size_t in_stride, std::size_t in_c, const T* wblk,
+// One register block: NOC output channels × NX row vectors, KY rows × 3 columns of taps per
+// input channel (KY = 3: the 3×3 convolution; KY = 1: the 1×3 row convolution of the
+// Winograd path, kernels/conv3x3_winograd.hpp).
+template <class T, int KY, int NOC, int NX, class Act, bool Accumulate>
+inline void taps_block(const T* in_base, std::size_t in_plane, std::size_t in_stride, std::size_t in_c, const T* wblk,
                           const T* bias, T* out_base, std::size_t out_plane) {
     using V = simd::vec<T>;
     constexpr std::size_t W = simd::width<T>;
@@ -80,7 +83,7 @@ inline void conv3x3_block(const T* in_base, std::size_t in_plane, std::size_t in
     const T* wp = wblk;
     for (std::size_t ic = 0; ic < in_c; ++ic) {
         const T* p = in_base + ic * in_plane;
-        for (int ky = 0; ky < 3; ++ky) {
+        for (int ky = 0; ky < KY; ++ky) {
             for (int kx = 0; kx < 3; ++kx) {
                 const T* q = p + static_cast<std::size_t>(ky) * in_stride + static_cast<std::size_t>(kx);
                 V v[NX];
@@ -98,19 +101,19 @@ inline void conv3x3_block(const T* in_base, std::size_t in_plane, std::size_t in
             simd::store(out_base + static_cast<std::size_t>(o) * out_plane + static_cast<std::size_t>(j) * W, Act::apply(acc[o][j]));
 }
 
-template <class T, int NOC, class Act, bool Accumulate>
-inline void conv3x3_row_block(const T* in_base, std::size_t in_plane, std::size_t in_stride, std::size_t in_c, const T* wblk,
+template <class T, int KY, int NOC, class Act, bool Accumulate>
+inline void taps_row_block(const T* in_base, std::size_t in_plane, std::size_t in_stride, std::size_t in_c, const T* wblk,
                               const T* bias, T* out_base, std::size_t out_plane, std::size_t vectors) {
     constexpr std::size_t W = simd::width<T>;
     constexpr int NX = Conv3x3Blocking<T>::NX;
     std::size_t v = 0;
     for (; v + NX <= vectors; v += NX)
-        conv3x3_block<T, NOC, NX, Act, Accumulate>(in_base + v * W, in_plane, in_stride, in_c, wblk, bias, out_base + v * W, out_plane);
+        taps_block<T, KY, NOC, NX, Act, Accumulate>(in_base + v * W, in_plane, in_stride, in_c, wblk, bias, out_base + v * W, out_plane);
     const std::size_t rest = vectors - v;
     if (rest == 0) return;
     // Remainder: dispatch on the number of vectors left (compile-time register blocks).
     auto tail = [&]<int N>() {
-        conv3x3_block<T, NOC, N, Act, Accumulate>(in_base + v * W, in_plane, in_stride, in_c, wblk, bias, out_base + v * W, out_plane);
+        taps_block<T, KY, NOC, N, Act, Accumulate>(in_base + v * W, in_plane, in_stride, in_c, wblk, bias, out_base + v * W, out_plane);
     };
     if constexpr (NX > 1) {
         if (rest == 1) tail.template operator()<1>();
@@ -124,11 +127,11 @@ inline void conv3x3_row_block(const T* in_base, std::size_t in_plane, std::size_
     }
 }
 
-template <class T, class Act, bool Accumulate, std::size_t... N>
-inline void conv3x3_dispatch_oc(std::size_t noc, std::index_sequence<N...>, const T* in_base, std::size_t in_plane,
+template <class T, int KY, class Act, bool Accumulate, std::size_t... N>
+inline void taps_dispatch_oc(std::size_t noc, std::index_sequence<N...>, const T* in_base, std::size_t in_plane,
                                 std::size_t in_stride, std::size_t in_c, const T* wblk, const T* bias, T* out_base,
                                 std::size_t out_plane, std::size_t vectors) {
-    ((noc == N + 1 ? conv3x3_row_block<T, int(N + 1), Act, Accumulate>(in_base, in_plane, in_stride, in_c, wblk, bias, out_base, out_plane,
+    ((noc == N + 1 ? taps_row_block<T, KY, int(N + 1), Act, Accumulate>(in_base, in_plane, in_stride, in_c, wblk, bias, out_base, out_plane,
                                                                        vectors)
                    : void()),
      ...);
@@ -160,10 +163,10 @@ void conv3x3_forward(Planes<const T> in, Planes<T> out, const T* packed, const T
             const T* bb = bias ? bias + oc0 : nullptr;
             // Accumulation is a compile-time variant: the plain forward keeps its exact code.
             if (accumulate)
-                detail::conv3x3_dispatch_oc<T, Act, true>(noc, std::make_index_sequence<OB>{}, in_base, in.plane, in.stride, in_c, wblk, bb,
+                detail::taps_dispatch_oc<T, 3, Act, true>(noc, std::make_index_sequence<OB>{}, in_base, in.plane, in.stride, in_c, wblk, bb,
                                                           out_base, out.plane, vectors);
             else
-                detail::conv3x3_dispatch_oc<T, Act, false>(noc, std::make_index_sequence<OB>{}, in_base, in.plane, in.stride, in_c, wblk, bb,
+                detail::taps_dispatch_oc<T, 3, Act, false>(noc, std::make_index_sequence<OB>{}, in_base, in.plane, in.stride, in_c, wblk, bb,
                                                            out_base, out.plane, vectors);
             const std::size_t spill = vectors * W - Wd;
             if (spill)
