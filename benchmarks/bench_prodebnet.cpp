@@ -1,7 +1,9 @@
 // ProDebNet inference latency (256x256, 512x512, 608x864 — a projector frame) for each
 // width on 1 and 2 threads, and training throughput (images/s) at batch 8.
 //
-//   build/benchmarks/bench_prodebnet [--quick]
+//   build/benchmarks/bench_prodebnet [--quick] [--algorithm automatic|direct|winograd]
+// --algorithm forces the 3×3 convolution algorithm (nn::set_conv3x3_algorithm; default: the
+// per-layer rule), so that two runs compare the paths on one machine.
 #include "bench_common.hpp"
 
 #include <prodeb/prodebnet/compensate.hpp>
@@ -9,6 +11,7 @@
 
 #include <cstdio>
 #include <cstring>
+#include <utility>
 
 using namespace prodeb;
 using namespace prodeb::prodebnet;
@@ -67,8 +70,29 @@ void throughput(std::size_t crop, bool quick) {
 }  // namespace
 
 int main(int argc, char** argv) {
-    const bool quick = argc > 1 && std::strcmp(argv[1], "--quick") == 0;
-    std::printf("ProDebNet benchmark (%s kernels)\n\n", isa_name);
+    bool quick = false;
+    const char* algorithm = "automatic";
+    for (int i = 1; i < argc; ++i) {
+        if (std::strcmp(argv[i], "--quick") == 0) quick = true;
+        else if (std::strcmp(argv[i], "--algorithm") == 0 && i + 1 < argc) algorithm = argv[++i];
+        else {
+            std::fprintf(stderr, "usage: bench_prodebnet [--quick] [--algorithm automatic|direct|winograd]\n");
+            return 2;
+        }
+    }
+    const std::pair<const char*, nn::Conv3x3Algorithm> algorithms[] = {
+        {"automatic", nn::Conv3x3Algorithm::automatic}, {"direct", nn::Conv3x3Algorithm::direct}, {"winograd", nn::Conv3x3Algorithm::winograd}};
+    bool known = false;
+    for (const auto& [name, a] : algorithms)
+        if (std::strcmp(name, algorithm) == 0) {
+            nn::set_conv3x3_algorithm(a);
+            known = true;
+        }
+    if (!known) {
+        std::fprintf(stderr, "bench_prodebnet: unknown --algorithm '%s' (automatic, direct or winograd)\n", algorithm);
+        return 2;
+    }
+    std::printf("ProDebNet benchmark (%s kernels, conv3x3 algorithm: %s)\n\n", isa_name, algorithm);
     std::printf("| width C | size | 1 thread ms | 2 threads ms | speed-up | 2-thread GFLOP/s (nominal) |\n|---:|---|---:|---:|---:|---:|\n");
     latency<8>(quick);
     latency<16>(quick);
@@ -77,6 +101,10 @@ int main(int argc, char** argv) {
     std::printf("\n| width C | crop | batch | train images/s 1 thread | train images/s 2 threads |\n|---:|---|---:|---:|---:|\n");
     throughput<8>(128, quick);
     throughput<16>(128, quick);
-    if (!quick) throughput<32>(128, quick);
+    if (!quick) {
+        throughput<32>(128, quick);
+        throughput<16>(256, quick);
+        throughput<32>(256, quick);
+    }
     return 0;
 }

@@ -152,6 +152,26 @@ TEST_CASE("conv3x3 kernel matches the reference on awkward shapes") {
     check_conv<64, 1, act::Identity>({256, 256});
 }
 
+TEST_CASE("simd::store_interleaved writes a0 b0 a1 b1 ... (float and double, every instruction set)") {
+    auto check = []<class T>(T) {
+        constexpr std::size_t W = simd::width<T>;
+        alignas(64) T a[W], b[W], out[2 * W + 1];
+        for (std::size_t i = 0; i < W; ++i) {
+            a[i] = T(i) + T(0.5);
+            b[i] = -T(i) - T(100);
+        }
+        out[2 * W] = T(7);  // one past the end: must stay untouched
+        simd::store_interleaved(out, simd::load(a), simd::load(b));
+        for (std::size_t i = 0; i < W; ++i) {
+            CHECK(out[2 * i] == a[i]);
+            CHECK(out[2 * i + 1] == b[i]);
+        }
+        CHECK(out[2 * W] == T(7));
+    };
+    check(0.0f);
+    check(0.0);
+}
+
 TEST_CASE("upconv2 kernel matches the reference on awkward shapes") {
     for (Extent e : {Extent{4, 4}, Extent{5, 7}, Extent{64, 48}}) {
         check_upconv<1, 3>(e);

@@ -169,8 +169,10 @@ TEST_CASE("Winograd convolution refuses a plan made for another shape") {
 }
 
 TEST_CASE("Conv3x3 layer: the Winograd and direct algorithms agree (forward, input and weight gradients), whichever is set") {
-    // 17 -> 9 channels: the rule picks Winograd for the forward (17 -> 9) and the adjoint (9 -> 17).
+    // 17 -> 9 channels: the rule picks Winograd for the forward (17 -> 9), direct for the adjoint
+    // (9 -> 17); forcing one algorithm covers both paths in both directions.
     REQUIRE(conv3x3_rule(17, 9) == Conv3x3Algorithm::winograd);
+    REQUIRE(conv3x3_rule(9, 17) == Conv3x3Algorithm::direct);
     REQUIRE(conv3x3_rule(2, 16) == Conv3x3Algorithm::direct);
     REQUIRE(conv3x3_rule(16, 1) == Conv3x3Algorithm::direct);
     const Extent e{11, 37};
@@ -214,7 +216,7 @@ TEST_CASE("Conv3x3 layer: the Winograd and direct algorithms agree (forward, inp
     CHECK(max_abs_diff(direct.y.cview(), wino.y.cview()) <= 5e-7 * size_y);
     CHECK(max_abs_diff(direct.dx.cview(), wino.dx.cview()) <= 5e-7 * size_dx);
     CHECK(max_abs_diff(wino.y.cview(), automatic.y.cview()) == 0.0);
-    CHECK(max_abs_diff(wino.dx.cview(), automatic.dx.cview()) == 0.0);
+    CHECK(max_abs_diff(direct.dx.cview(), automatic.dx.cview()) == 0.0);  // the adjoint 9 -> 17 is direct under the rule
     CHECK(max_abs_diff(direct.y.cview(), switched.y.cview()) == 0.0);
     CHECK(max_abs_diff(direct.dx.cview(), switched.dx.cview()) == 0.0);
     // The weight gradient does not depend on the algorithm beyond the rounding of y (ReLU mask).

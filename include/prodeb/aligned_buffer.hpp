@@ -41,13 +41,20 @@ inline std::size_t peak_bytes() { return detail::peak_counter().load(); }
 inline void reset_peak() { detail::peak_counter().store(detail::current_counter().load()); }
 }  // namespace memory
 
-/// Owning, 64-byte aligned array of trivially copyable T, zero-initialised (copies are deep).
+/// Tag: allocate without zeroing (for pools whose users overwrite what they read).
+struct Uninitialised {};
+inline constexpr Uninitialised uninitialised{};
+
+/// Owning, 64-byte aligned array of trivially copyable T, zero-initialised unless asked not to
+/// be (copies are deep).
 template <class T>
 class AlignedBuffer {
 public:
     AlignedBuffer() = default;
-    explicit AlignedBuffer(std::size_t count) { allocate(count); }
-    AlignedBuffer(const AlignedBuffer& o) : AlignedBuffer(o.size_) {
+    explicit AlignedBuffer(std::size_t count) { allocate(count, true); }
+    /// Contents unspecified: fresh pages are not touched until used (no memset pass).
+    AlignedBuffer(std::size_t count, Uninitialised) { allocate(count, false); }
+    AlignedBuffer(const AlignedBuffer& o) : AlignedBuffer(o.size_, uninitialised) {
         if (size_) std::memcpy(data_, o.data_, size_ * sizeof(T));
     }
     AlignedBuffer& operator=(const AlignedBuffer& o) {
@@ -70,21 +77,21 @@ public:
     /// Makes the buffer hold at least `count` elements without clearing what it holds (for
     /// buffers that are fully overwritten, e.g. packed weights).
     void reserve(std::size_t count) {
-        if (count > size_) { AlignedBuffer tmp(count); swap(tmp); }
+        if (count > size_) { AlignedBuffer tmp(count, uninitialised); swap(tmp); }
     }
     T* data() noexcept { return data_; }
     const T* data() const noexcept { return data_; }
     std::size_t size() const noexcept { return size_; }
 
 private:
-    void allocate(std::size_t count) {
+    void allocate(std::size_t count, bool zero) {
         if (count == 0) return;
         if (count > (std::numeric_limits<std::size_t>::max() - alignment) / sizeof(T))
             throw std::length_error("prodeb: buffer of " + std::to_string(count) + " elements is too large");
-        std::size_t bytes = (count * sizeof(T) + alignment - 1) / alignment * alignment;
+        const std::size_t bytes = (count * sizeof(T) + alignment - 1) / alignment * alignment;
         void* p = std::aligned_alloc(alignment, bytes);
         if (!p) throw std::bad_alloc();
-        std::memset(p, 0, bytes);
+        if (zero) std::memset(p, 0, bytes);
         data_ = static_cast<T*>(p);
         size_ = count;
         memory::detail::on_allocate(bytes);

@@ -10,6 +10,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <type_traits>
 
 #if !defined(PRODEB_FORCE_SCALAR)
 // GCC 12 reports -Wmaybe-uninitialized inside its own AVX-512 intrinsic headers
@@ -75,9 +76,53 @@ inline vec<T> keep_where_positive(const vec<T>& m, const vec<T>& a) noexcept {
 }
 /// Stores the lanes of a and b interleaved (a0 b0 a1 b1 ...) to 2·width consecutive elements.
 /// Not xsimd::zip_lo/zip_hi: in xsimd 8.1 they interleave within 128-bit lanes on AVX and
-/// AVX-512 (a different permutation than in later versions).
+/// AVX-512 (a different permutation than in later versions). Two permutes per pair on x86
+/// (the transposed convolution writes every output through this); lanes through memory
+/// elsewhere.
 template <class T>
 inline void store_interleaved(T* p, const vec<T>& a, const vec<T>& b) noexcept {
+#if defined(__AVX512F__)
+    if constexpr (std::is_same_v<T, float> && width<T> == 16) {
+        const __m512 ra = a, rb = b;
+        const __m512i lo = _mm512_setr_epi32(0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23);
+        const __m512i hi = _mm512_setr_epi32(8, 24, 9, 25, 10, 26, 11, 27, 12, 28, 13, 29, 14, 30, 15, 31);
+        _mm512_storeu_ps(p, _mm512_permutex2var_ps(ra, lo, rb));
+        _mm512_storeu_ps(p + 16, _mm512_permutex2var_ps(ra, hi, rb));
+        return;
+    } else if constexpr (std::is_same_v<T, double> && width<T> == 8) {
+        const __m512d ra = a, rb = b;
+        const __m512i lo = _mm512_setr_epi64(0, 8, 1, 9, 2, 10, 3, 11), hi = _mm512_setr_epi64(4, 12, 5, 13, 6, 14, 7, 15);
+        _mm512_storeu_pd(p, _mm512_permutex2var_pd(ra, lo, rb));
+        _mm512_storeu_pd(p + 8, _mm512_permutex2var_pd(ra, hi, rb));
+        return;
+    }
+#elif defined(__AVX__)
+    if constexpr (std::is_same_v<T, float> && width<T> == 8) {
+        const __m256 ra = a, rb = b;
+        const __m256 lo = _mm256_unpacklo_ps(ra, rb), hi = _mm256_unpackhi_ps(ra, rb);  // per 128-bit half
+        _mm256_storeu_ps(p, _mm256_permute2f128_ps(lo, hi, 0x20));
+        _mm256_storeu_ps(p + 8, _mm256_permute2f128_ps(lo, hi, 0x31));
+        return;
+    } else if constexpr (std::is_same_v<T, double> && width<T> == 4) {
+        const __m256d ra = a, rb = b;
+        const __m256d lo = _mm256_unpacklo_pd(ra, rb), hi = _mm256_unpackhi_pd(ra, rb);
+        _mm256_storeu_pd(p, _mm256_permute2f128_pd(lo, hi, 0x20));
+        _mm256_storeu_pd(p + 4, _mm256_permute2f128_pd(lo, hi, 0x31));
+        return;
+    }
+#elif defined(__SSE2__)
+    if constexpr (std::is_same_v<T, float> && width<T> == 4) {
+        const __m128 ra = a, rb = b;
+        _mm_storeu_ps(p, _mm_unpacklo_ps(ra, rb));
+        _mm_storeu_ps(p + 4, _mm_unpackhi_ps(ra, rb));
+        return;
+    } else if constexpr (std::is_same_v<T, double> && width<T> == 2) {
+        const __m128d ra = a, rb = b;
+        _mm_storeu_pd(p, _mm_unpacklo_pd(ra, rb));
+        _mm_storeu_pd(p + 2, _mm_unpackhi_pd(ra, rb));
+        return;
+    }
+#endif
     alignas(64) T la[width<T>], lb[width<T>];
     a.store_aligned(la);
     b.store_aligned(lb);

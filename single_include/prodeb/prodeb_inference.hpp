@@ -110,13 +110,20 @@ inline std::size_t peak_bytes() { return detail::peak_counter().load(); }
 inline void reset_peak() { detail::peak_counter().store(detail::current_counter().load()); }
 }  // namespace memory
 
-/// Owning, 64-byte aligned array of trivially copyable T, zero-initialised (copies are deep).
+/// Tag: allocate without zeroing (for pools whose users overwrite what they read).
+struct Uninitialised {};
+inline constexpr Uninitialised uninitialised{};
+
+/// Owning, 64-byte aligned array of trivially copyable T, zero-initialised unless asked not to
+/// be (copies are deep).
 template <class T>
 class AlignedBuffer {
 public:
     AlignedBuffer() = default;
-    explicit AlignedBuffer(std::size_t count) { allocate(count); }
-    AlignedBuffer(const AlignedBuffer& o) : AlignedBuffer(o.size_) {
+    explicit AlignedBuffer(std::size_t count) { allocate(count, true); }
+    /// Contents unspecified: fresh pages are not touched until used (no memset pass).
+    AlignedBuffer(std::size_t count, Uninitialised) { allocate(count, false); }
+    AlignedBuffer(const AlignedBuffer& o) : AlignedBuffer(o.size_, uninitialised) {
         if (size_) std::memcpy(data_, o.data_, size_ * sizeof(T));
     }
     AlignedBuffer& operator=(const AlignedBuffer& o) {
@@ -139,21 +146,21 @@ public:
     /// Makes the buffer hold at least `count` elements without clearing what it holds (for
     /// buffers that are fully overwritten, e.g. packed weights).
     void reserve(std::size_t count) {
-        if (count > size_) { AlignedBuffer tmp(count); swap(tmp); }
+        if (count > size_) { AlignedBuffer tmp(count, uninitialised); swap(tmp); }
     }
     T* data() noexcept { return data_; }
     const T* data() const noexcept { return data_; }
     std::size_t size() const noexcept { return size_; }
 
 private:
-    void allocate(std::size_t count) {
+    void allocate(std::size_t count, bool zero) {
         if (count == 0) return;
         if (count > (std::numeric_limits<std::size_t>::max() - alignment) / sizeof(T))
             throw std::length_error("prodeb: buffer of " + std::to_string(count) + " elements is too large");
-        std::size_t bytes = (count * sizeof(T) + alignment - 1) / alignment * alignment;
+        const std::size_t bytes = (count * sizeof(T) + alignment - 1) / alignment * alignment;
         void* p = std::aligned_alloc(alignment, bytes);
         if (!p) throw std::bad_alloc();
-        std::memset(p, 0, bytes);
+        if (zero) std::memset(p, 0, bytes);
         data_ = static_cast<T*>(p);
         size_ = count;
         memory::detail::on_allocate(bytes);
@@ -671,6 +678,8 @@ PRODEB_END_NAMESPACE
 // same channel count and extent still has them (a per-row pass over every map of every call
 // was a few percent of inference). A raw `acquire` forgets the shape: its user may write anywhere.
 //
+// Fresh buffers are not zeroed (only halos are, above): a one-shot call touches each page once.
+//
 // One Context per thread: a Context is not safe for concurrent use, a layer or network is
 // (its const forward only reads parameters). Contexts are cheap to create; an empty one owns
 // no memory.
@@ -810,7 +819,9 @@ private:
             if (!s->in_use && s->buf.size() >= n && (!best || s->buf.size() < best->buf.size())) best = s.get();
         if (!best) {
             slots_.push_back(std::make_unique<Slot>());
-            slots_.back()->buf = AlignedBuffer<T>(n);
+            // Not zeroed: maps get their halo zeroed below and kernels overwrite interiors, so a
+            // memset here would only touch every page twice (a one-shot call paid for it).
+            slots_.back()->buf = AlignedBuffer<T>(n, uninitialised);
             best = slots_.back().get();
         }
         best->in_use = true;
@@ -1070,6 +1081,7 @@ PRODEB_END_NAMESPACE
 
 #include <cmath>
 #include <cstddef>
+#include <type_traits>
 
 #if !defined(PRODEB_FORCE_SCALAR)
 // GCC 12 reports -Wmaybe-uninitialized inside its own AVX-512 intrinsic headers
@@ -1135,9 +1147,53 @@ inline vec<T> keep_where_positive(const vec<T>& m, const vec<T>& a) noexcept {
 }
 /// Stores the lanes of a and b interleaved (a0 b0 a1 b1 ...) to 2·width consecutive elements.
 /// Not xsimd::zip_lo/zip_hi: in xsimd 8.1 they interleave within 128-bit lanes on AVX and
-/// AVX-512 (a different permutation than in later versions).
+/// AVX-512 (a different permutation than in later versions). Two permutes per pair on x86
+/// (the transposed convolution writes every output through this); lanes through memory
+/// elsewhere.
 template <class T>
 inline void store_interleaved(T* p, const vec<T>& a, const vec<T>& b) noexcept {
+#if defined(__AVX512F__)
+    if constexpr (std::is_same_v<T, float> && width<T> == 16) {
+        const __m512 ra = a, rb = b;
+        const __m512i lo = _mm512_setr_epi32(0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23);
+        const __m512i hi = _mm512_setr_epi32(8, 24, 9, 25, 10, 26, 11, 27, 12, 28, 13, 29, 14, 30, 15, 31);
+        _mm512_storeu_ps(p, _mm512_permutex2var_ps(ra, lo, rb));
+        _mm512_storeu_ps(p + 16, _mm512_permutex2var_ps(ra, hi, rb));
+        return;
+    } else if constexpr (std::is_same_v<T, double> && width<T> == 8) {
+        const __m512d ra = a, rb = b;
+        const __m512i lo = _mm512_setr_epi64(0, 8, 1, 9, 2, 10, 3, 11), hi = _mm512_setr_epi64(4, 12, 5, 13, 6, 14, 7, 15);
+        _mm512_storeu_pd(p, _mm512_permutex2var_pd(ra, lo, rb));
+        _mm512_storeu_pd(p + 8, _mm512_permutex2var_pd(ra, hi, rb));
+        return;
+    }
+#elif defined(__AVX__)
+    if constexpr (std::is_same_v<T, float> && width<T> == 8) {
+        const __m256 ra = a, rb = b;
+        const __m256 lo = _mm256_unpacklo_ps(ra, rb), hi = _mm256_unpackhi_ps(ra, rb);  // per 128-bit half
+        _mm256_storeu_ps(p, _mm256_permute2f128_ps(lo, hi, 0x20));
+        _mm256_storeu_ps(p + 8, _mm256_permute2f128_ps(lo, hi, 0x31));
+        return;
+    } else if constexpr (std::is_same_v<T, double> && width<T> == 4) {
+        const __m256d ra = a, rb = b;
+        const __m256d lo = _mm256_unpacklo_pd(ra, rb), hi = _mm256_unpackhi_pd(ra, rb);
+        _mm256_storeu_pd(p, _mm256_permute2f128_pd(lo, hi, 0x20));
+        _mm256_storeu_pd(p + 4, _mm256_permute2f128_pd(lo, hi, 0x31));
+        return;
+    }
+#elif defined(__SSE2__)
+    if constexpr (std::is_same_v<T, float> && width<T> == 4) {
+        const __m128 ra = a, rb = b;
+        _mm_storeu_ps(p, _mm_unpacklo_ps(ra, rb));
+        _mm_storeu_ps(p + 4, _mm_unpackhi_ps(ra, rb));
+        return;
+    } else if constexpr (std::is_same_v<T, double> && width<T> == 2) {
+        const __m128d ra = a, rb = b;
+        _mm_storeu_pd(p, _mm_unpacklo_pd(ra, rb));
+        _mm_storeu_pd(p + 2, _mm_unpackhi_pd(ra, rb));
+        return;
+    }
+#endif
     alignas(64) T la[width<T>], lb[width<T>];
     a.store_aligned(la);
     b.store_aligned(lb);
@@ -1332,11 +1388,12 @@ PRODEB_END_NAMESPACE
 // prodeb — which algorithm a Conv3x3 layer uses: the direct kernel or Winograd F(4×1, 3×3).
 //
 // The automatic rule was measured with benchmarks/bench_conv_algorithms (docs/benchmarks.md):
-// F(4×1) is 1.6–2× faster than the direct kernel on every ProDebNet layer with at least 8
-// input channels, and F(2×1) and F(6×1) lose to it on all of them (F(2×1) saves too little
-// arithmetic, F(6×1)'s larger transforms and scratch cost more than they save). The direct
-// kernel keeps the thin layers: 1–2 input channels (nothing to transform against) and a
-// single output channel fed by fewer than 32.
+// F(4×1) is 1.3–2.6× faster than the direct kernel on the ProDebNet layers with at least 16
+// input channels (C = 16 and 32). F(2×1) saves too little arithmetic to win; F(6×1) is level
+// with F(4×1) within this machine's noise but has the larger error, so F(4×1) is the one
+// used. The direct kernel keeps the thin layers: 1–2 input channels (nothing to transform
+// against), 8 → 8 (C = 8: the transforms cost what they save) and a single output channel fed
+// by fewer than 32.
 // The process-wide setting exists to compare the paths end to end (benchmarks, tests); results
 // differ between them by rounding only (tests/test_winograd.cpp states the bound).
 
@@ -1351,7 +1408,7 @@ enum class Conv3x3Algorithm { automatic, direct, winograd };
 
 /// The measured rule for a layer with `in` input and `out` output channels.
 constexpr Conv3x3Algorithm conv3x3_rule(std::size_t in, std::size_t out) {
-    return in >= 8 && (out >= 4 || in >= 32) ? Conv3x3Algorithm::winograd : Conv3x3Algorithm::direct;
+    return in >= 16 && (out >= 8 || in >= 32) ? Conv3x3Algorithm::winograd : Conv3x3Algorithm::direct;
 }
 
 namespace detail {

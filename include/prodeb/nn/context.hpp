@@ -13,6 +13,8 @@
 // same channel count and extent still has them (a per-row pass over every map of every call
 // was a few percent of inference). A raw `acquire` forgets the shape: its user may write anywhere.
 //
+// Fresh buffers are not zeroed (only halos are, above): a one-shot call touches each page once.
+//
 // One Context per thread: a Context is not safe for concurrent use, a layer or network is
 // (its const forward only reads parameters). Contexts are cheap to create; an empty one owns
 // no memory.
@@ -156,7 +158,9 @@ private:
             if (!s->in_use && s->buf.size() >= n && (!best || s->buf.size() < best->buf.size())) best = s.get();
         if (!best) {
             slots_.push_back(std::make_unique<Slot>());
-            slots_.back()->buf = AlignedBuffer<T>(n);
+            // Not zeroed: maps get their halo zeroed below and kernels overwrite interiors, so a
+            // memset here would only touch every page twice (a one-shot call paid for it).
+            slots_.back()->buf = AlignedBuffer<T>(n, uninitialised);
             best = slots_.back().get();
         }
         best->in_use = true;

@@ -1,11 +1,12 @@
 // prodeb — which algorithm a Conv3x3 layer uses: the direct kernel or Winograd F(4×1, 3×3).
 //
 // The automatic rule was measured with benchmarks/bench_conv_algorithms (docs/benchmarks.md):
-// F(4×1) is 1.6–2× faster than the direct kernel on every ProDebNet layer with at least 8
-// input channels, and F(2×1) and F(6×1) lose to it on all of them (F(2×1) saves too little
-// arithmetic, F(6×1)'s larger transforms and scratch cost more than they save). The direct
-// kernel keeps the thin layers: 1–2 input channels (nothing to transform against) and a
-// single output channel fed by fewer than 32.
+// F(4×1) is 1.3–2.6× faster than the direct kernel on the ProDebNet layers with at least 16
+// input channels (C = 16 and 32). F(2×1) saves too little arithmetic to win; F(6×1) is level
+// with F(4×1) within this machine's noise but has the larger error, so F(4×1) is the one
+// used. The direct kernel keeps the thin layers: 1–2 input channels (nothing to transform
+// against), 8 → 8 (C = 8: the transforms cost what they save) and a single output channel fed
+// by fewer than 32.
 // The process-wide setting exists to compare the paths end to end (benchmarks, tests); results
 // differ between them by rounding only (tests/test_winograd.cpp states the bound).
 #pragma once
@@ -22,7 +23,7 @@ enum class Conv3x3Algorithm { automatic, direct, winograd };
 
 /// The measured rule for a layer with `in` input and `out` output channels.
 constexpr Conv3x3Algorithm conv3x3_rule(std::size_t in, std::size_t out) {
-    return in >= 8 && (out >= 4 || in >= 32) ? Conv3x3Algorithm::winograd : Conv3x3Algorithm::direct;
+    return in >= 16 && (out >= 8 || in >= 32) ? Conv3x3Algorithm::winograd : Conv3x3Algorithm::direct;
 }
 
 namespace detail {
