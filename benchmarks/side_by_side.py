@@ -199,7 +199,7 @@ def main():
     ap.add_argument("--ort-modules", default=os.environ.get("NODE_PATH", os.path.join(os.getcwd(), "node_modules")),
                     help="the node_modules folder holding onnxruntime-node (npm install --ignore-scripts onnxruntime-node)")
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--quick", action="store_true", help="256x256 and C <= 32 only, training at C=16")
+    ap.add_argument("--quick", action="store_true", help="256x256 and C <= 32 only, training at C=16 on 128x128 crops")
     a = ap.parse_args()
     widths = [8, 16, 32] if a.quick else [8, 16, 32, 64]
     sizes = [(256, 256)] if a.quick else [(256, 256), (512, 512), (608, 864)]
@@ -226,12 +226,13 @@ def main():
                     best = min(pt, ort_ms) if not math.isnan(ort_ms) else pt
                     print(f"| {c} | {h}x{w} | {threads} | {ours:.1f} | {pt:.1f} ({variant}) | {ort_ms:.1f} | {ours / best:.2f} |", flush=True)
         print(f"\nONNX Runtime {ort_version}")
-    print("\n| C | training (batch 8, 256x256) | threads | prodeb images/s | PyTorch images/s | prodeb / PyTorch |")
+    crop = 128 if a.quick else 256  # the crops bench_prodebnet trains at (--quick: 128 only)
+    print(f"\n| C | training (batch 8, {crop}x{crop}) | threads | prodeb images/s | PyTorch images/s | prodeb / PyTorch |")
     print("|---:|---|---:|---:|---:|---:|")
     for c in ([16] if a.quick else [16, 32]):
         for threads in (1, 2):
-            pt = torch_training(c, 256, threads, max(1, a.repeats // 2))
-            ours = train.get((c, 256), (float("nan"),) * 2)[threads - 1]
+            pt = torch_training(c, crop, threads, max(1, a.repeats // 2))
+            ours = train.get((c, crop), (float("nan"),) * 2)[threads - 1]
             print(f"| {c} | Adam step | {threads} | {ours:.2f} | {pt:.2f} | {ours / pt:.2f} |", flush=True)
 
 

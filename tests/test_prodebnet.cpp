@@ -173,7 +173,10 @@ TEST_CASE("ProDebNetTraining<8>: loss gradient matches finite differences end to
                 const double lm = e.run().total;
                 p.values[i] = saved;
                 const double num = (lp - lm) / (2 * h), ana = p.grads[i];
-                const double err = std::abs(num - ana) / std::max(std::abs(num) + std::abs(ana), 1e-7);
+                // Floor 1e-6: the loss's rounding (~1e-16) over 2h leaves ~1e-10 of noise in num, and the
+                // Winograd transforms do not keep exact zeros (a tap on the zero padding still moves the
+                // rounding), so a gradient that is exactly 0 can read as -4e-10 numerically.
+                const double err = std::abs(num - ana) / std::max(std::abs(num) + std::abs(ana), 1e-6);
                 worst = std::max(worst, err);
                 ++checked;
             }
