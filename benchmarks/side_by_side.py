@@ -14,7 +14,9 @@ Inference of ProDebNet (docs/design.md §2) at C = 8, 16, 32, 64 and 256x256, 51
 The weights are random (He); time does not depend on them. The PyTorch training step uses the
 same loss as prodeb's trainer, (1 - SSIM(T', F(P))) + (1 - SSIM(T, T-hat)), with F a fixed
 Gaussian blur (sigma 1.5) and attenuation: cheaper than prodeb's spatially varying F, so the
-ratio is conservative. Prints tables with the ratios prodeb / best other.
+ratio is conservative; so is prodeb's side, whose training time includes sampling each scene
+(the forward model applied to the target). prodeb's numbers come from its own benchmark run at
+the start, PyTorch's and ONNX Runtime's after it. Prints tables with the ratios prodeb / best other.
 
     /usr/bin/python3 benchmarks/side_by_side.py --prodeb build/benchmarks/bench_prodebnet \
         [--ort-modules DIR/node_modules] [--quick]
@@ -77,8 +79,12 @@ def parameter_shapes(c):
     return params
 
 
-def median_ms(f, repeats):
-    f()
+def median_ms(f, repeats, warmup=3):
+    """Median of `repeats` (made odd) timed calls after `warmup` calls (a frozen JIT trace is
+    optimised by PyTorch's profiling executor during its first runs)."""
+    repeats += 1 - repeats % 2
+    for _ in range(warmup):
+        f()
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -177,7 +183,7 @@ def torch_training(width, crop, threads, repeats):
         loss.backward()
         opt.step()
 
-    return 8.0 / (median_ms(step, repeats) / 1e3)
+    return 8.0 / (median_ms(step, repeats, warmup=1) / 1e3)
 
 
 def prodeb_numbers(bench, quick):
@@ -231,7 +237,7 @@ def main():
     print("|---:|---|---:|---:|---:|---:|")
     for c in ([16] if a.quick else [16, 32]):
         for threads in (1, 2):
-            pt = torch_training(c, crop, threads, max(1, a.repeats // 2))
+            pt = torch_training(c, crop, threads, max(3, a.repeats // 2))
             ours = train.get((c, crop), (float("nan"),) * 2)[threads - 1]
             print(f"| {c} | Adam step | {threads} | {ours:.2f} | {pt:.2f} | {ours / pt:.2f} |", flush=True)
 

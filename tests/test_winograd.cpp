@@ -130,6 +130,7 @@ void check_shapes() {
         check_winograd<M, 8, 13, act::Sigmoid>(e);
     }
     check_winograd<M, 64, 17, act::ReLU>(Extent{9, 40});
+    check_winograd<M, 64, 7>(Extent{7, 1000});  // several column chunks, the last one partial
     check_winograd<M, 5, 3>(Extent{3, 4096});
     check_winograd<M, 3, 5>(Extent{4096, 2});
 }
@@ -166,6 +167,9 @@ TEST_CASE("Winograd convolution refuses a plan made for another shape") {
                                                     packed.data(), nullptr, wrong, scratch.data());
     };
     CHECK_THROWS_WITH_AS(run(), doctest::Contains("plan was made for another shape"), std::invalid_argument);
+    using Plan4 = kernels::WinogradPlan<float, 4>;
+    CHECK_THROWS_WITH_AS(Plan4(Extent{0, 8}, 3, 1), doctest::Contains("empty input"), std::invalid_argument);
+    CHECK_THROWS_WITH_AS(Plan4(Extent{8, 8}, 0, 1), doctest::Contains("empty input"), std::invalid_argument);
 }
 
 TEST_CASE("Conv3x3 layer: the Winograd and direct algorithms agree (forward, input and weight gradients), whichever is set") {
@@ -175,8 +179,10 @@ TEST_CASE("Conv3x3 layer: the Winograd and direct algorithms agree (forward, inp
     REQUIRE(conv3x3_rule(9, 17) == Conv3x3Algorithm::direct);
     REQUIRE(conv3x3_rule(2, 16) == Conv3x3Algorithm::direct);
     REQUIRE(conv3x3_rule(16, 1) == Conv3x3Algorithm::direct);
+    // Identity activation: dx then depends on dy only, not on y's rounding (a ReLU mask could
+    // differ between the algorithms).
     const Extent e{11, 37};
-    Conv3x3<17, 9, act::ReLU> conv;
+    Conv3x3<17, 9> conv;
     randomise(conv.weights(), 5, 0.3);
     randomise(conv.bias(), 6, 0.3);
     Tensor<17> x(e);
@@ -189,10 +195,10 @@ TEST_CASE("Conv3x3 layer: the Winograd and direct algorithms agree (forward, inp
         Tensor<17> dx;
         std::vector<float> gw;
     };
+    // prepare_first: pack for `a`; otherwise keep the packs as they are (made for another algorithm).
     auto run = [&](Conv3x3Algorithm a, bool prepare_first) {
         set_conv3x3_algorithm(a);
         if (prepare_first) conv.prepare();
-        else conv.mark_stale();
         Result r{Tensor<9>(e), Tensor<17>(e), {}};
         conv.forward(x.cview(), r.y.view(), ctx);
         Tensor<9> dys(e);
@@ -208,9 +214,13 @@ TEST_CASE("Conv3x3 layer: the Winograd and direct algorithms agree (forward, inp
     const Result direct = run(Conv3x3Algorithm::direct, true);
     const Result wino = run(Conv3x3Algorithm::winograd, true);
     const Result automatic = run(Conv3x3Algorithm::automatic, true);
-    // Prepared for the rule's algorithm, then run with another one: packs per call, same result.
-    conv.prepare();
+    // Prepared (both packs fresh) for the rule's algorithm, then run with another one: the forward
+    // packs per call and the backward remakes the adjoint pack; the same results as direct.
+    REQUIRE(conv.prepared());
     const Result switched = run(Conv3x3Algorithm::direct, false);
+    // And stale packs (weights touched) with the rule: packs per call, the same as prepared.
+    conv.mark_stale();
+    const Result stale = run(Conv3x3Algorithm::automatic, false);
     set_conv3x3_algorithm(Conv3x3Algorithm::automatic);
     const double size_y = 9.0 * 17 * 0.3 + 0.3, size_dx = 9.0 * 9 * 0.3;
     CHECK(max_abs_diff(direct.y.cview(), wino.y.cview()) <= 5e-7 * size_y);
@@ -219,13 +229,11 @@ TEST_CASE("Conv3x3 layer: the Winograd and direct algorithms agree (forward, inp
     CHECK(max_abs_diff(direct.dx.cview(), automatic.dx.cview()) == 0.0);  // the adjoint 9 -> 17 is direct under the rule
     CHECK(max_abs_diff(direct.y.cview(), switched.y.cview()) == 0.0);
     CHECK(max_abs_diff(direct.dx.cview(), switched.dx.cview()) == 0.0);
-    // The weight gradient does not depend on the algorithm beyond the rounding of y (ReLU mask).
-    double gerr = 0, gsize = 0;
-    for (std::size_t k = 0; k < direct.gw.size(); ++k) {
-        gerr = std::max(gerr, double(std::abs(direct.gw[k] - wino.gw[k])));
-        gsize = std::max(gsize, double(std::abs(direct.gw[k])));
-    }
-    CHECK(gerr <= 1e-5 * gsize);
+    CHECK(max_abs_diff(automatic.y.cview(), stale.y.cview()) == 0.0);
+    CHECK(max_abs_diff(automatic.dx.cview(), stale.dx.cview()) == 0.0);
+    // The weight gradient does not depend on the algorithm at all (the activation is the identity).
+    CHECK(direct.gw == wino.gw);
+    CHECK(direct.gw == automatic.gw);
 }
 
 }  // namespace test_winograd

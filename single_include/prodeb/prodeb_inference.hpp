@@ -1760,7 +1760,7 @@ PRODEB_END_NAMESPACE
 // Scratch (V and M of one task) comes from the caller, one slice per part of the parallel
 // loop. Chunks and tasks do not depend on the thread count, so neither do the results.
 // Error: bounded by the transforms' growth; measured against a double-precision reference in
-// benchmarks/bench_conv3x3.cpp and bounded in tests/test_winograd.cpp.
+// benchmarks/bench_conv_algorithms.cpp and bounded in tests/test_winograd.cpp.
 
 // ---- begin prodeb/nn/kernels/winograd_matrices.hpp ----
 // prodeb — the one-dimensional Winograd (Toom–Cook) transforms F(m, 3), derived from their
@@ -1859,6 +1859,7 @@ PRODEB_END_NAMESPACE
 #include <cstddef>
 #include <cstring>
 #include <stdexcept>
+#include <string>
 #include <type_traits>
 #include <utility>
 
@@ -1909,6 +1910,8 @@ struct WinogradPlan {
 
     WinogradPlan(Extent e, std::size_t in_channels, std::size_t threads) : in_c(in_channels) {
         constexpr std::size_t NX = Conv3x3Blocking<T>::NX;
+        if (e.h == 0 || e.w == 0 || in_c == 0)
+            throw std::invalid_argument("prodeb: conv3x3 (Winograd): empty input (" + to_string(e) + ", " + std::to_string(in_c) + " channels)");
         vectors = (e.w + W - 1) / W;
         const std::size_t budget = (std::size_t(256) << 10) / sizeof(T);
         std::size_t cv = budget / (n * in_c * W);
@@ -2142,7 +2145,8 @@ public:
                 ParameterRef<T>{"bias", bias(), bias_grad(), {Out, 1, 1, 1}, In * 9, true}};
     }
     void mark_stale() { packs_[0].fresh = packs_[1].fresh = false; }
-    /// Packs the forward weights for the algorithm this layer's shape uses now.
+    /// Packs the forward weights for the algorithm this layer's shape uses now (call it again after
+    /// nn::set_conv3x3_algorithm: until then the forward packs per call).
     void prepare() {
         packs_[0].make(w_.data(), false, conv3x3_algorithm_for(In, Out));
         packs_[1].fresh = false;
@@ -2157,17 +2161,20 @@ public:
     void backward(ConstView<In, T> x, ConstView<Out, T> y, TensorView<Out, T> dy, TensorView<In, T> dx, NoCache&, Context<T>& ctx,
                   GradMode mode) {
         require_extent(dy, x.extent(), "Conv3x3 output gradient");
+        if (!dx.empty()) {
+            require_extent(dx, x.extent(), "Conv3x3 input gradient");
+            // The adjoint is an Out → In convolution with its own algorithm and pack, made here
+            // before anything is accumulated (a failed allocation leaves the gradients as they were).
+            const Conv3x3Algorithm a = conv3x3_algorithm_for(Out, In);
+            if (packs_[0].fresh && (!packs_[1].fresh || packs_[1].algorithm != a)) packs_[1].make(w_.data(), true, a);
+        }
         // dz = dy ⊙ act'(y), in place (dy is scratch by contract).
         if constexpr (!std::is_same_v<Act, act::Identity>) activation_gradient<Act, Out, T>(y, dy, dy);
         const ConstView<Out, T> dz = dy;
         kernels::conv3x3_weight_grad(kernels::Planes<const T>::of(x), kernels::Planes<const T>::of(dz), gw_.data(), gb_.data());
-        if (!dx.empty()) {
-            require_extent(dx, x.extent(), "Conv3x3 input gradient");
-            // The adjoint is an Out → In convolution: it has its own algorithm and pack.
-            if (packs_[0].fresh && !packs_[1].fresh) packs_[1].make(w_.data(), true, conv3x3_algorithm_for(Out, In));
+        if (!dx.empty())
             convolve<act::Identity>(packs_[1], true, kernels::Planes<const T>::of(dz), kernels::Planes<T>::of(dx), nullptr,
                                     mode == GradMode::accumulate, ctx);
-        }
     }
 
 private:

@@ -53,7 +53,8 @@ public:
                 ParameterRef<T>{"bias", bias(), bias_grad(), {Out, 1, 1, 1}, In * 9, true}};
     }
     void mark_stale() { packs_[0].fresh = packs_[1].fresh = false; }
-    /// Packs the forward weights for the algorithm this layer's shape uses now.
+    /// Packs the forward weights for the algorithm this layer's shape uses now (call it again after
+    /// nn::set_conv3x3_algorithm: until then the forward packs per call).
     void prepare() {
         packs_[0].make(w_.data(), false, conv3x3_algorithm_for(In, Out));
         packs_[1].fresh = false;
@@ -68,17 +69,20 @@ public:
     void backward(ConstView<In, T> x, ConstView<Out, T> y, TensorView<Out, T> dy, TensorView<In, T> dx, NoCache&, Context<T>& ctx,
                   GradMode mode) {
         require_extent(dy, x.extent(), "Conv3x3 output gradient");
+        if (!dx.empty()) {
+            require_extent(dx, x.extent(), "Conv3x3 input gradient");
+            // The adjoint is an Out → In convolution with its own algorithm and pack, made here
+            // before anything is accumulated (a failed allocation leaves the gradients as they were).
+            const Conv3x3Algorithm a = conv3x3_algorithm_for(Out, In);
+            if (packs_[0].fresh && (!packs_[1].fresh || packs_[1].algorithm != a)) packs_[1].make(w_.data(), true, a);
+        }
         // dz = dy ⊙ act'(y), in place (dy is scratch by contract).
         if constexpr (!std::is_same_v<Act, act::Identity>) activation_gradient<Act, Out, T>(y, dy, dy);
         const ConstView<Out, T> dz = dy;
         kernels::conv3x3_weight_grad(kernels::Planes<const T>::of(x), kernels::Planes<const T>::of(dz), gw_.data(), gb_.data());
-        if (!dx.empty()) {
-            require_extent(dx, x.extent(), "Conv3x3 input gradient");
-            // The adjoint is an Out → In convolution: it has its own algorithm and pack.
-            if (packs_[0].fresh && !packs_[1].fresh) packs_[1].make(w_.data(), true, conv3x3_algorithm_for(Out, In));
+        if (!dx.empty())
             convolve<act::Identity>(packs_[1], true, kernels::Planes<const T>::of(dz), kernels::Planes<T>::of(dx), nullptr,
                                     mode == GradMode::accumulate, ctx);
-        }
     }
 
 private:

@@ -101,8 +101,7 @@ public:
             res.loss += lv.total / double(opt_.batch);
             res.projection_ssim += lv.projection_ssim / double(opt_.batch);
         }
-        res.grad_norm = adam_.step(net_, 1.0 / double(opt_.batch));
-        net_.prepare();
+        res.grad_norm = adam_.step(net_, 1.0 / double(opt_.batch));  // Adam::step prepares the network
         return res;
     }
 

@@ -20,7 +20,7 @@
 // Scratch (V and M of one task) comes from the caller, one slice per part of the parallel
 // loop. Chunks and tasks do not depend on the thread count, so neither do the results.
 // Error: bounded by the transforms' growth; measured against a double-precision reference in
-// benchmarks/bench_conv3x3.cpp and bounded in tests/test_winograd.cpp.
+// benchmarks/bench_conv_algorithms.cpp and bounded in tests/test_winograd.cpp.
 #pragma once
 
 #include "prodeb/config.hpp"
@@ -35,6 +35,7 @@
 #include <cstddef>
 #include <cstring>
 #include <stdexcept>
+#include <string>
 #include <type_traits>
 #include <utility>
 
@@ -85,6 +86,8 @@ struct WinogradPlan {
 
     WinogradPlan(Extent e, std::size_t in_channels, std::size_t threads) : in_c(in_channels) {
         constexpr std::size_t NX = Conv3x3Blocking<T>::NX;
+        if (e.h == 0 || e.w == 0 || in_c == 0)
+            throw std::invalid_argument("prodeb: conv3x3 (Winograd): empty input (" + to_string(e) + ", " + std::to_string(in_c) + " channels)");
         vectors = (e.w + W - 1) / W;
         const std::size_t budget = (std::size_t(256) << 10) / sizeof(T);
         std::size_t cv = budget / (n * in_c * W);
