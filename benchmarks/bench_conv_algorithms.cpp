@@ -28,12 +28,10 @@ void fill_input(Tensor<I>& x, std::uint32_t seed) {
 
 /// Runs `algorithm` (0 = direct, else m) on x into y with prepared packs.
 template <int M, std::size_t I, std::size_t O>
-void run(const std::vector<float>& w, const std::vector<float>& b, const std::vector<float>& packed, const Tensor<I>& x, Tensor<O>& y,
-         std::vector<float>& scratch) {
+void run(const std::vector<float>& b, const std::vector<float>& packed, const Tensor<I>& x, Tensor<O>& y, std::vector<float>& scratch) {
     const auto in = kernels::Planes<const float>::of(x.cview());
     const auto out = kernels::Planes<float>::of(y.view());
     if constexpr (M == 0) {
-        (void)w;
         kernels::conv3x3_forward<float, act::ReLU>(in, out, packed.data(), b.data());
     } else {
         const kernels::WinogradPlan<float, M> plan(x.extent(), I, num_threads());
@@ -66,7 +64,7 @@ void measure_algorithm(const char* name, const std::vector<float>& w, const std:
         Tensor<O> y(hw, hw);
         for (std::size_t t = 1; t <= 2; ++t) {
             set_num_threads(t);
-            ms[t - 1] = 1e3 * bench::median_seconds([&] { run<M, I, O>(w, b, packed, x, y, scratch); }, reps);
+            ms[t - 1] = 1e3 * bench::median_seconds([&] { run<M, I, O>(b, packed, x, y, scratch); }, reps);
         }
     }
     // Error against the double reference, at 64×64.
@@ -74,7 +72,7 @@ void measure_algorithm(const char* name, const std::vector<float>& w, const std:
     Tensor<I> x(e);
     fill_input(x, 2);
     Tensor<O> y(e);
-    run<M, I, O>(w, b, packed, x, y, scratch);
+    run<M, I, O>(b, packed, x, y, scratch);
     Tensor<I, double> xd(e);
     Tensor<O, double> yd(e);
     for (std::size_t c = 0; c < I; ++c)

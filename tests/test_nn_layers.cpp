@@ -1,6 +1,7 @@
 // Layers as types: gradient checks, composition, shapes, memory, threads, extremes.
 #include <doctest/doctest.h>
 #include "prodeb/prodeb.hpp"
+#include "tensor_test_helpers.hpp"
 #include "tiny_unet.hpp"
 
 #include <limits>
@@ -15,14 +16,7 @@ using namespace prodeb::nn;
 using test_nets::TinyUNet;
 
 namespace {
-template <std::size_t C, class T>
-void randomise(Tensor<C, T>& t, std::uint64_t seed, double lo = -1, double hi = 1) {
-    std::mt19937_64 g(seed);
-    std::uniform_real_distribution<double> u(lo, hi);
-    for (std::size_t c = 0; c < C; ++c)
-        for (std::size_t y = 0; y < t.height(); ++y)
-            for (std::size_t x = 0; x < t.width(); ++x) t(c, y, x) = static_cast<T>(u(g));
-}
+using test_helpers::randomise;
 template <class L>
 void check_layer_gradients(L& layer, Extent e, std::uint64_t seed) {
     he_initialise(layer, seed);

@@ -3,6 +3,7 @@
 // and a Context that stops growing after the first call.
 #include <doctest/doctest.h>
 #include "prodeb/prodeb.hpp"
+#include "tensor_test_helpers.hpp"
 #include "prodeb/prodebnet/network.hpp"
 
 #include <algorithm>
@@ -19,14 +20,7 @@ using namespace prodeb;
 using namespace prodeb::nn;
 
 namespace {
-template <std::size_t C, class T>
-void randomise(Tensor<C, T>& t, std::uint64_t seed, double lo = -1, double hi = 1) {
-    std::mt19937_64 g(seed);
-    std::uniform_real_distribution<double> u(lo, hi);
-    for (std::size_t c = 0; c < C; ++c)
-        for (std::size_t y = 0; y < t.height(); ++y)
-            for (std::size_t x = 0; x < t.width(); ++x) t(c, y, x) = static_cast<T>(u(g));
-}
+using test_helpers::randomise;
 
 template <std::size_t I, std::size_t O>
 using relu3 = Typed<Conv3x3, I, O, act::ReLU>;

@@ -126,6 +126,14 @@ TEST_CASE("parameter names follow the type: m1..m12, s1..s12, p_head, t_head") {
 }
 
 TEST_CASE("ProDebNetTraining<8>: loss gradient matches finite differences end to end (double, through F)") {
+    // The direct convolution throughout: the Winograd transforms do not keep exact zeros (a tap on
+    // the zero padding still moves the rounding), so a gradient that is exactly 0 would read as
+    // ~1e-10 numerically, above this check's 1e-7 floor. The Winograd path has its own checks
+    // against the direct one (tests/test_winograd.cpp) and end to end (below).
+    struct DirectConvolution {
+        DirectConvolution() { nn::set_conv3x3_algorithm(nn::Conv3x3Algorithm::direct); }
+        ~DirectConvolution() { nn::set_conv3x3_algorithm(nn::Conv3x3Algorithm::automatic); }
+    } direct;
     const std::size_t n = 12;
     ProDebNetTraining<8, double> net;
     nn::he_initialise(net, 3);
@@ -173,10 +181,7 @@ TEST_CASE("ProDebNetTraining<8>: loss gradient matches finite differences end to
                 const double lm = e.run().total;
                 p.values[i] = saved;
                 const double num = (lp - lm) / (2 * h), ana = p.grads[i];
-                // Floor 1e-6: the loss's rounding (~1e-16) over 2h leaves ~1e-10 of noise in num, and the
-                // Winograd transforms do not keep exact zeros (a tap on the zero padding still moves the
-                // rounding), so a gradient that is exactly 0 can read as -4e-10 numerically.
-                const double err = std::abs(num - ana) / std::max(std::abs(num) + std::abs(ana), 1e-6);
+                const double err = std::abs(num - ana) / std::max(std::abs(num) + std::abs(ana), 1e-7);
                 worst = std::max(worst, err);
                 ++checked;
             }
