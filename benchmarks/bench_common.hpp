@@ -3,6 +3,7 @@
 
 #include <prodeb/prodeb.hpp>
 
+#include <array>
 #include <chrono>
 #include <vector>
 
@@ -19,6 +20,31 @@ double median_seconds(F&& f, int reps = 7) {
         t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count());
     }
     return prodeb::median_in_place(t);
+}
+
+/// Medians of several functions timed in turn (f0, f1, …, f0, f1, …, `reps` rounds after
+/// one warm-up round), so that a change in the machine's load during the run affects each of
+/// them alike: what a ratio between them needs. With warm_each_turn, each turn starts with an
+/// untimed call, so that what the previous function left behind (a pool resized by
+/// set_num_threads, whose threads start anew; cold caches) is not charged to the next; use it
+/// where a call is short against a thread start.
+template <class... F>
+std::array<double, sizeof...(F)> median_seconds_interleaved(int reps, bool warm_each_turn, F&&... f) {
+    (f(), ...);
+    std::array<std::vector<double>, sizeof...(F)> t;
+    for (int i = 0; i < reps; ++i) {
+        std::size_t k = 0;
+        auto time_one = [&](auto& g) {
+            if (warm_each_turn) g();
+            const auto a = std::chrono::steady_clock::now();
+            g();
+            t[k++].push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count());
+        };
+        (time_one(f), ...);
+    }
+    std::array<double, sizeof...(F)> m{};
+    for (std::size_t k = 0; k < m.size(); ++k) m[k] = prodeb::median_in_place(t[k]);
+    return m;
 }
 
 /// Measured float FMA peak in GFLOP/s on `threads` threads: independent FMA chains in

@@ -3,7 +3,9 @@
 //
 //   build/benchmarks/bench_prodebnet [--quick] [--algorithm automatic|direct|winograd]
 // --algorithm forces the 3×3 convolution algorithm (nn::set_conv3x3_algorithm; default: the
-// per-layer rule), so that two runs compare the paths on one machine.
+// per-layer rule), so that two runs compare the paths on one machine. The 1- and 2-thread
+// runs alternate (bench::median_seconds_interleaved), so their ratio survives a changing load.
+// Training runs the samples of a batch in parallel (prodebnet/trainer.hpp).
 #include "bench_common.hpp"
 
 #include <prodeb/prodebnet/compensate.hpp>
@@ -33,11 +35,14 @@ void latency(bool quick) {
         Tensor<1> p(e);
         nn::Context<float> ctx;  // one per thread, reused: no allocation after the first call
         const ProDebNet<C>& cnet = net;
-        double ms[2];
-        for (std::size_t th = 1; th <= 2; ++th) {
-            set_num_threads(th);
-            ms[th - 1] = 1e3 * bench::median_seconds([&] { cnet.forward(x.cview(), p.view(), ctx); }, quick ? 1 : 3);
-        }
+        const auto on = [&](std::size_t threads) {
+            return [&, threads] {
+                set_num_threads(threads);
+                cnet.forward(x.cview(), p.view(), ctx);
+            };
+        };
+        const auto s = bench::median_seconds_interleaved(quick ? 3 : 5, true, on(1), on(2));
+        const double ms[2] = {1e3 * s[0], 1e3 * s[1]};
         const double gflop = (C / 32.0) * (C / 32.0) * 38.0 * double(e.h * e.w) / (256.0 * 256.0);
         std::printf("| %zu | %zux%zu | %.1f | %.1f | %.2f | %.0f |\n", C, e.h, e.w, ms[0], ms[1], ms[0] / ms[1], gflop / (ms[1] * 1e-3));
     }
@@ -59,12 +64,14 @@ void throughput(std::size_t crop, bool quick) {
     o.batch = 8;
     Trainer<C> tr(o);
     ConstantSource src{crop};
-    double ips[2];
-    for (std::size_t th = 1; th <= 2; ++th) {
-        set_num_threads(th);
-        const double s = bench::median_seconds([&] { tr.train_step(src); }, quick ? 1 : 3);
-        ips[th - 1] = 8.0 / s;
-    }
+    const auto on = [&](std::size_t threads) {
+        return [&, threads] {
+            set_num_threads(threads);
+            tr.train_step(src);
+        };
+    };
+    const auto s = bench::median_seconds_interleaved(quick ? 3 : 5, true, on(1), on(2));
+    const double ips[2] = {8.0 / s[0], 8.0 / s[1]};
     std::printf("| %zu | %zux%zu | 8 | %.2f | %.2f |\n", C, crop, crop, ips[0], ips[1]);
 }
 }  // namespace

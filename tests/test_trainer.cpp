@@ -4,6 +4,9 @@
 #include "prodeb/prodebnet/trainer.hpp"
 
 #include <cmath>
+#include <stdexcept>
+#include <string>
+#include <utility>
 #include <vector>
 
 namespace test_trainer {  // one namespace per file: the suite is built as a unity build
@@ -78,6 +81,63 @@ TEST_CASE("training is reproducible and resumes bit-identically (1 thread)") {
     MESSAGE("loss " << first << " -> " << last);
 }
 
+TEST_CASE("training is bit-identical for any thread count (samples run on lanes, gradients summed in sample order)") {
+    ToySource src;
+    auto o = small_options();
+    o.batch = 5;  // not a multiple of 2 or 3: lanes get unequal shares
+    auto run = [&](std::size_t threads, int steps) {
+        set_num_threads(threads);
+        Trainer<4> t(o);
+        std::vector<double> losses;
+        for (int s = 0; s < steps; ++s) losses.push_back(t.train_step(src).loss);
+        return std::pair{weights(t), losses};
+    };
+    const auto one = run(1, 3);
+    for (std::size_t threads : {2u, 3u, 8u}) {
+        CAPTURE(threads);
+        const auto many = run(threads, 3);
+        CHECK(many.first == one.first);
+        CHECK(many.second == one.second);
+    }
+    // A run checkpointed on 2 threads and resumed on 3 ends where the one-thread run does.
+    set_num_threads(2);
+    Trainer<4> a(o);
+    a.train_step(src);
+    const auto ck = a.checkpoint_bytes();
+    set_num_threads(3);
+    Trainer<4> b(o);
+    b.load_checkpoint(ck, "memory");
+    b.train_step(src);
+    b.train_step(src);
+    CHECK(weights(b) == one.first);
+    set_num_threads(0);
+}
+
+TEST_CASE("an error in one thread's lane of a parallel step propagates, without a hang, and the trainer stays usable") {
+    struct FailingSource {
+        ToySource good;
+        std::uint64_t bad_index;
+        TrainingSample sample(std::uint64_t i) const {
+            if (i == bad_index) throw std::runtime_error("sample " + std::to_string(i) + " is unreadable");
+            return good.sample(i);
+        }
+    };
+    auto o = small_options();
+    o.batch = 4;
+    for (std::uint64_t bad : {0u, 1u, 3u}) {
+        CAPTURE(bad);
+        set_num_threads(2);
+        Trainer<4> t(o);
+        CHECK_THROWS_WITH_AS(t.train_step(FailingSource{ToySource{}, bad}), doctest::Contains("unreadable"), std::runtime_error);
+        CHECK(t.step() == 0);  // no update was made
+        // The next step works (the failed one is retried from the same samples).
+        const auto r = t.train_step(ToySource{});
+        CHECK(std::isfinite(r.loss));
+        CHECK(t.step() == 1);
+    }
+    set_num_threads(0);
+}
+
 TEST_CASE("the loss decreases over a short run (1 thread, deterministic)") {
     // 12 steps of batch 2 on ToySource at a constant learning rate of 5e-3 (small_options'
     // seed 5 and gradient clipping, no schedule). The per-step loss depends on the samples
@@ -118,7 +178,7 @@ TEST_CASE("the loss stays finite on extreme batches") {
     }
 }
 
-TEST_CASE("validation reports compensated and uncompensated quality") {
+TEST_CASE("validation reports compensated and uncompensated quality, the same on any thread count") {
     ToySource src;
     Trainer<4> t(small_options());
     std::vector<TrainingSample> val{src.sample(100), src.sample(101)};
@@ -126,5 +186,20 @@ TEST_CASE("validation reports compensated and uncompensated quality") {
     CHECK(std::isfinite(v.psnr));
     CHECK(v.ssim <= 1.0);
     CHECK(v.ssim_uncompensated > 0.0);
+    // Samples are validated in parallel; the means do not depend on the thread count.
+    std::vector<TrainingSample> five;
+    for (std::uint64_t i = 0; i < 5; ++i) five.push_back(src.sample(200 + i));
+    set_num_threads(1);
+    const auto a = t.validate(five);
+    set_num_threads(2);
+    const auto b = t.validate(five);
+    set_num_threads(3);
+    const auto c = t.validate(five);
+    set_num_threads(0);
+    CHECK(a.psnr == b.psnr);
+    CHECK(a.ssim == b.ssim);
+    CHECK(a.psnr == c.psnr);
+    CHECK(a.ssim_uncompensated == c.ssim_uncompensated);
+    CHECK(t.validate(std::vector<TrainingSample>{}).psnr == 0.0);
 }
 }  // namespace test_trainer

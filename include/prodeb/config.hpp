@@ -38,6 +38,20 @@
 #endif
 #endif
 
+// Fully unrolls a loop over a register block (accumulators indexed by compile-time counts).
+// GCC unrolls such loops at -O3 but not at -O2 (CMake's RelWithDebInfo), where the
+// accumulators then live in memory and the kernels run 3x slower; the pragma makes the
+// speed independent of the optimisation level. Clang honours the same pragma.
+// PRODEB_ALWAYS_INLINE does the same for the small compile-time helpers (lambdas over index
+// sequences) that a register block is built from: not inlined, their arrays go through memory.
+#if defined(__GNUC__)
+#define PRODEB_UNROLL _Pragma("GCC unroll 32")
+#define PRODEB_ALWAYS_INLINE __attribute__((always_inline))
+#else
+#define PRODEB_UNROLL
+#define PRODEB_ALWAYS_INLINE
+#endif
+
 #define PRODEB_BEGIN_NAMESPACE \
     namespace prodeb {         \
     inline namespace PRODEB_ABI_NAMESPACE {

@@ -44,6 +44,20 @@
 #endif
 #endif
 
+// Fully unrolls a loop over a register block (accumulators indexed by compile-time counts).
+// GCC unrolls such loops at -O3 but not at -O2 (CMake's RelWithDebInfo), where the
+// accumulators then live in memory and the kernels run 3x slower; the pragma makes the
+// speed independent of the optimisation level. Clang honours the same pragma.
+// PRODEB_ALWAYS_INLINE does the same for the small compile-time helpers (lambdas over index
+// sequences) that a register block is built from: not inlined, their arrays go through memory.
+#if defined(__GNUC__)
+#define PRODEB_UNROLL _Pragma("GCC unroll 32")
+#define PRODEB_ALWAYS_INLINE __attribute__((always_inline))
+#else
+#define PRODEB_UNROLL
+#define PRODEB_ALWAYS_INLINE
+#endif
+
 #define PRODEB_BEGIN_NAMESPACE \
     namespace prodeb {         \
     inline namespace PRODEB_ABI_NAMESPACE {
@@ -1777,30 +1791,30 @@ inline void taps_block(const T* in_base, std::size_t in_plane, std::size_t in_st
     constexpr std::size_t W = simd::width<T>;
     constexpr std::size_t OB = Conv3x3Blocking<T>::OB;
     V acc[NOC][NX];
-    for (int o = 0; o < NOC; ++o) {
+    PRODEB_UNROLL for (int o = 0; o < NOC; ++o) {
         const V b = simd::broadcast(bias ? bias[o] : T(0));
-        for (int j = 0; j < NX; ++j)
+        PRODEB_UNROLL for (int j = 0; j < NX; ++j)
             if constexpr (Accumulate) acc[o][j] = simd::load(out_base + static_cast<std::size_t>(o) * out_plane + static_cast<std::size_t>(j) * W) + b;
             else acc[o][j] = b;
     }
     const T* wp = wblk;
     for (std::size_t ic = 0; ic < in_c; ++ic) {
         const T* p = in_base + ic * in_plane;
-        for (int ky = 0; ky < KY; ++ky) {
-            for (int kx = 0; kx < 3; ++kx) {
+        PRODEB_UNROLL for (int ky = 0; ky < KY; ++ky) {
+            PRODEB_UNROLL for (int kx = 0; kx < 3; ++kx) {
                 const T* q = p + static_cast<std::size_t>(ky) * in_stride + static_cast<std::size_t>(kx);
                 V v[NX];
-                for (int j = 0; j < NX; ++j) v[j] = simd::load(q + static_cast<std::size_t>(j) * W);
-                for (int o = 0; o < NOC; ++o) {
+                PRODEB_UNROLL for (int j = 0; j < NX; ++j) v[j] = simd::load(q + static_cast<std::size_t>(j) * W);
+                PRODEB_UNROLL for (int o = 0; o < NOC; ++o) {
                     const V wv = simd::broadcast(wp[o]);
-                    for (int j = 0; j < NX; ++j) acc[o][j] = simd::fma(wv, v[j], acc[o][j]);
+                    PRODEB_UNROLL for (int j = 0; j < NX; ++j) acc[o][j] = simd::fma(wv, v[j], acc[o][j]);
                 }
                 wp += OB;
             }
         }
     }
-    for (int o = 0; o < NOC; ++o)
-        for (int j = 0; j < NX; ++j)
+    PRODEB_UNROLL for (int o = 0; o < NOC; ++o)
+        PRODEB_UNROLL for (int j = 0; j < NX; ++j)
             simd::store(out_base + static_cast<std::size_t>(o) * out_plane + static_cast<std::size_t>(j) * W, Act::apply(acc[o][j]));
 }
 
@@ -1894,19 +1908,19 @@ void conv3x3_weight_grad(Planes<const T> in, Planes<const T> dz, T* dw, T* db) {
             const std::size_t g = t / I, i = t % I;
             const std::size_t o0 = g * DOB, no = std::min(DOB, O - o0);
             V acc[DOB][9];
-            for (std::size_t o = 0; o < DOB; ++o)
-                for (int k = 0; k < 9; ++k) acc[o][k] = simd::broadcast(T(0));
+            PRODEB_UNROLL for (std::size_t o = 0; o < DOB; ++o)
+                PRODEB_UNROLL for (int k = 0; k < 9; ++k) acc[o][k] = simd::broadcast(T(0));
             for (std::size_t y = 0; y < H; ++y) {
                 const T* ip = in.row(i, static_cast<std::ptrdiff_t>(y) - 1) - 1;
                 const T* dp[DOB];
-                for (std::size_t o = 0; o < DOB; ++o) dp[o] = dz.row(o0 + std::min(o, no - 1), static_cast<std::ptrdiff_t>(y));
+                PRODEB_UNROLL for (std::size_t o = 0; o < DOB; ++o) dp[o] = dz.row(o0 + std::min(o, no - 1), static_cast<std::ptrdiff_t>(y));
                 for (std::size_t v = 0; v < vectors; ++v) {
                     V d[DOB];
-                    for (std::size_t o = 0; o < DOB; ++o) d[o] = simd::load(dp[o] + v * W);
-                    for (int ky = 0; ky < 3; ++ky)
-                        for (int kx = 0; kx < 3; ++kx) {
+                    PRODEB_UNROLL for (std::size_t o = 0; o < DOB; ++o) d[o] = simd::load(dp[o] + v * W);
+                    PRODEB_UNROLL for (int ky = 0; ky < 3; ++ky)
+                        PRODEB_UNROLL for (int kx = 0; kx < 3; ++kx) {
                             const V xv = simd::load(ip + static_cast<std::size_t>(ky) * in.stride + static_cast<std::size_t>(kx) + v * W);
-                            for (std::size_t o = 0; o < DOB; ++o) acc[o][ky * 3 + kx] = simd::fma(d[o], xv, acc[o][ky * 3 + kx]);
+                            PRODEB_UNROLL for (std::size_t o = 0; o < DOB; ++o) acc[o][ky * 3 + kx] = simd::fma(d[o], xv, acc[o][ky * 3 + kx]);
                         }
                 }
             }
@@ -2175,8 +2189,8 @@ namespace detail {
 
 // Σ_r Row[r]·d[r] for a compile-time coefficient row: zero terms are skipped, ±1 are adds.
 template <class T, class Coef, std::size_t... R>
-inline simd::vec<T> combine(simd::vec<T> acc, const simd::vec<T>* d, std::index_sequence<R...>) {
-    auto term = [&]<std::size_t r>() {
+PRODEB_ALWAYS_INLINE inline simd::vec<T> combine(simd::vec<T> acc, const simd::vec<T>* d, std::index_sequence<R...>) {
+    auto term = [&]<std::size_t r>() PRODEB_ALWAYS_INLINE {
         constexpr double c = Coef::template at<r>();
         if constexpr (c == 1.0) acc = acc + d[r];
         else if constexpr (c == -1.0) acc = acc - d[r];
@@ -2203,8 +2217,8 @@ inline void winograd_input_rows(const T* const* in, T* out, std::size_t out_stri
     constexpr std::size_t n = M + 2, W = simd::width<T>;
     for (std::size_t v = 0; v < count; ++v) {
         simd::vec<T> d[n];
-        for (std::size_t r = 0; r < n; ++r) d[r] = simd::load(in[r] + v * W);
-        [&]<std::size_t... X>(std::index_sequence<X...>) {
+        PRODEB_UNROLL for (std::size_t r = 0; r < n; ++r) d[r] = simd::load(in[r] + v * W);
+        [&]<std::size_t... X>(std::index_sequence<X...>) PRODEB_ALWAYS_INLINE {
             ((simd::store(out + X * out_stride + v * W,
                           combine<T, BTRow<M, X>>(simd::broadcast(T(0)), d, std::make_index_sequence<n>{}))),
              ...);
@@ -2219,9 +2233,9 @@ inline void winograd_output_rows(const T* m, std::size_t m_stride, T bias, T* co
     const simd::vec<T> b = simd::broadcast(bias);
     for (std::size_t v = 0; v < count; ++v) {
         simd::vec<T> d[n];
-        for (std::size_t r = 0; r < n; ++r) d[r] = simd::load(m + r * m_stride + v * W);
-        [&]<std::size_t... J>(std::index_sequence<J...>) {
-            auto row = [&]<std::size_t j>() {
+        PRODEB_UNROLL for (std::size_t r = 0; r < n; ++r) d[r] = simd::load(m + r * m_stride + v * W);
+        [&]<std::size_t... J>(std::index_sequence<J...>) PRODEB_ALWAYS_INLINE {
+            auto row = [&]<std::size_t j>() PRODEB_ALWAYS_INLINE {
                 if (j >= rows) return;
                 simd::vec<T> acc = combine<T, ATRow<M, j>>(b, d, std::make_index_sequence<n>{});
                 if constexpr (Accumulate) acc = acc + simd::load(out[j] + v * W);
@@ -2319,6 +2333,7 @@ PRODEB_END_NAMESPACE
 
 #include <algorithm>
 #include <cstring>
+#include <utility>
 
 PRODEB_BEGIN_NAMESPACE
 namespace nn::kernels {
@@ -2336,24 +2351,28 @@ void upconv2_forward(Planes<const T> in, Planes<T> out, const T* w, const T* bia
             const std::size_t y = t / O, o = t % O;
             for (std::size_t dy = 0; dy < 2; ++dy) {
                 T* orow = out.row(o, static_cast<std::ptrdiff_t>(2 * y + dy));
-                for (std::size_t v0 = 0; v0 < vectors; v0 += NX) {
-                    const std::size_t nv = std::min(NX, vectors - v0);
-                    V a0[NX], a1[NX];
+                // N vectors of the row in registers (N = NX, and a compile-time tail).
+                auto block = [&]<std::size_t N>(std::size_t v0) {
+                    V a0[N], a1[N];
                     const V b = simd::broadcast(bias ? bias[o] : T(0));
-                    for (std::size_t j = 0; j < NX; ++j) { a0[j] = b; a1[j] = b; }
+                    PRODEB_UNROLL for (std::size_t j = 0; j < N; ++j) { a0[j] = b; a1[j] = b; }
                     for (std::size_t i = 0; i < I; ++i) {
                         const T* ir = in.row(i, static_cast<std::ptrdiff_t>(y)) + v0 * W;
                         const V w0 = simd::broadcast(w[((i * O + o) * 2 + dy) * 2 + 0]);
                         const V w1 = simd::broadcast(w[((i * O + o) * 2 + dy) * 2 + 1]);
-                        for (std::size_t j = 0; j < nv; ++j) {
+                        PRODEB_UNROLL for (std::size_t j = 0; j < N; ++j) {
                             const V xv = simd::load(ir + j * W);
                             a0[j] = simd::fma(w0, xv, a0[j]);
                             a1[j] = simd::fma(w1, xv, a1[j]);
                         }
                     }
-                    for (std::size_t j = 0; j < nv; ++j)
+                    PRODEB_UNROLL for (std::size_t j = 0; j < N; ++j)
                         simd::store_interleaved(orow + 2 * (v0 + j) * W, Act::apply(a0[j]), Act::apply(a1[j]));
-                }
+                };
+                std::size_t v0 = 0;
+                for (; v0 + NX <= vectors; v0 += NX) block.template operator()<NX>(v0);
+                static_assert(NX == 2, "extend the tail below");
+                if (v0 < vectors) block.template operator()<1>(v0);
                 const std::size_t spill = 2 * vectors * W - 2 * Wd;
                 if (spill) std::memset(orow + 2 * Wd, 0, spill * sizeof(T));
             }
@@ -2380,46 +2399,76 @@ void split_phases(Planes<const T> g, Planes<T> phases) {
 }
 
 /// dx[i] = Σ_{o,dy,dx} w[i][o][dy][dx] · phase[4o+2dy+dx]   (overwrites dx, or adds into it
-/// with `accumulate`)
+/// with `accumulate`). A register block is NI input channels × NV row vectors: independent
+/// FMA chains, each phase row loaded once per block. Every element sums over p in order,
+/// whatever the blocking or the thread split.
 template <class T>
 void upconv2_input_grad(Planes<const T> phases, Planes<T> dx, const T* w, bool accumulate = false) {
     using V = simd::vec<T>;
     constexpr std::size_t W = simd::width<T>;
+    constexpr std::size_t NX = simd::registers >= 32 ? 4 : 2, IB = simd::registers >= 32 ? 3 : 2;
     const std::size_t H = dx.extent.h, Wd = dx.extent.w, I = dx.channels, P = phases.channels;
     const std::size_t vectors = (Wd + W - 1) / W;
-    parallel_for(H * I, [&](std::size_t b, std::size_t e) {
+    const std::size_t iblocks = (I + IB - 1) / IB;
+    parallel_for(H * iblocks, [&](std::size_t b, std::size_t e) {
         for (std::size_t t = b; t < e; ++t) {
-            const std::size_t y = t / I, i = t % I;
-            T* orow = dx.row(i, static_cast<std::ptrdiff_t>(y));
-            for (std::size_t v = 0; v < vectors; ++v) {
-                V acc = accumulate ? simd::load(orow + v * W) : simd::broadcast(T(0));
-                for (std::size_t p = 0; p < P; ++p)
-                    acc = simd::fma(simd::broadcast(w[i * P + p]), simd::load(phases.row(p, static_cast<std::ptrdiff_t>(y)) + v * W), acc);
-                simd::store(orow + v * W, acc);
-            }
+            const std::size_t y = t / iblocks, i0 = (t % iblocks) * IB, ni = std::min(IB, I - i0);
+            auto block = [&]<std::size_t NI, std::size_t NV>(std::size_t v0) {
+                V acc[NI][NV];
+                PRODEB_UNROLL for (std::size_t k = 0; k < NI; ++k)
+                    PRODEB_UNROLL for (std::size_t j = 0; j < NV; ++j)
+                        acc[k][j] = accumulate ? simd::load(dx.row(i0 + k, static_cast<std::ptrdiff_t>(y)) + (v0 + j) * W) : simd::broadcast(T(0));
+                for (std::size_t p = 0; p < P; ++p) {
+                    const T* pr = phases.row(p, static_cast<std::ptrdiff_t>(y)) + v0 * W;
+                    V ph[NV];
+                    PRODEB_UNROLL for (std::size_t j = 0; j < NV; ++j) ph[j] = simd::load(pr + j * W);
+                    PRODEB_UNROLL for (std::size_t k = 0; k < NI; ++k) {
+                        const V wv = simd::broadcast(w[(i0 + k) * P + p]);
+                        PRODEB_UNROLL for (std::size_t j = 0; j < NV; ++j) acc[k][j] = simd::fma(wv, ph[j], acc[k][j]);
+                    }
+                }
+                PRODEB_UNROLL for (std::size_t k = 0; k < NI; ++k)
+                    PRODEB_UNROLL for (std::size_t j = 0; j < NV; ++j) simd::store(dx.row(i0 + k, static_cast<std::ptrdiff_t>(y)) + (v0 + j) * W, acc[k][j]);
+            };
+            auto row = [&]<std::size_t NI>() {
+                std::size_t v = 0;
+                for (; v + NX <= vectors; v += NX) block.template operator()<NI, NX>(v);
+                for (; v < vectors; ++v) block.template operator()<NI, 1>(v);
+            };
+            [&]<std::size_t... K>(std::index_sequence<K...>) { ((ni == K + 1 ? row.template operator()<K + 1>() : void()), ...); }(
+                std::make_index_sequence<IB>{});
             const std::size_t spill = vectors * W - Wd;
-            if (spill) std::memset(orow + Wd, 0, spill * sizeof(T));
+            if (spill)
+                for (std::size_t k = 0; k < ni; ++k) std::memset(dx.row(i0 + k, static_cast<std::ptrdiff_t>(y)) + Wd, 0, spill * sizeof(T));
         }
     });
 }
 
 /// gw[i][o][dy][dx] += Σ in[i]·phase[4o+2dy+dx];  gb[o] += Σ over the four phases of o.
+/// A task is one input channel × the four phases of one output: four FMA chains sharing each
+/// input load, each summed in a fixed order (rows, then vectors), whatever the thread split.
 template <class T>
 void upconv2_weight_grad(Planes<const T> in, Planes<const T> phases, T* gw, T* gb) {
     using V = simd::vec<T>;
     constexpr std::size_t W = simd::width<T>;
     const std::size_t H = in.extent.h, Wd = in.extent.w, I = in.channels, P = phases.channels;
     const std::size_t vectors = (Wd + W - 1) / W;
-    parallel_for(I * P, [&](std::size_t b, std::size_t e) {
+    const std::size_t O = P / 4;
+    parallel_for(I * O, [&](std::size_t b, std::size_t e) {
         for (std::size_t t = b; t < e; ++t) {
-            const std::size_t i = t / P, p = t % P;
-            V acc = simd::broadcast(T(0));
+            const std::size_t i = t / O, p0 = 4 * (t % O);
+            V acc[4];
+            PRODEB_UNROLL for (std::size_t q = 0; q < 4; ++q) acc[q] = simd::broadcast(T(0));
             for (std::size_t y = 0; y < H; ++y) {
                 const T* ir = in.row(i, static_cast<std::ptrdiff_t>(y));
-                const T* pr = phases.row(p, static_cast<std::ptrdiff_t>(y));
-                for (std::size_t v = 0; v < vectors; ++v) acc = simd::fma(simd::load(ir + v * W), simd::load(pr + v * W), acc);
+                const T* pr[4];
+                PRODEB_UNROLL for (std::size_t q = 0; q < 4; ++q) pr[q] = phases.row(p0 + q, static_cast<std::ptrdiff_t>(y));
+                for (std::size_t v = 0; v < vectors; ++v) {
+                    const V xv = simd::load(ir + v * W);
+                    PRODEB_UNROLL for (std::size_t q = 0; q < 4; ++q) acc[q] = simd::fma(xv, simd::load(pr[q] + v * W), acc[q]);
+                }
             }
-            gw[i * P + p] += simd::hsum(acc);
+            PRODEB_UNROLL for (std::size_t q = 0; q < 4; ++q) gw[i * P + p0 + q] += simd::hsum(acc[q]);
         }
     });
     if (gb) {
@@ -12983,13 +13032,28 @@ PRODEB_END_NAMESPACE
 // Adam, validation, and checkpoints that resume bit-identically.
 //
 // Samples come from any source with `TrainingSample sample(std::uint64_t index) const` that
-// is a pure function of the index (the scene sampler is). Step s uses samples
-// s·batch … s·batch + batch − 1, so a resumed run sees exactly the samples an uninterrupted
-// run would, and with the same thread count yields bit-identical weights.
+// is a pure function of the index and safe to call from several threads (the scene sampler
+// is). Step s uses samples s·batch … s·batch + batch − 1, so a resumed run sees exactly the
+// samples an uninterrupted run would.
+//
+// Threads work on whole samples: with k = min(threads, batch) > 1, sample i runs on lane
+// i mod k, a replica of the network holding only that sample's gradient, and the replicas'
+// gradients are added to the total in sample order 0, 1, …, batch − 1 (a lane waits for its
+// turn). Every kernel adds a sample's contribution to a parameter gradient in one addition,
+// so this is the same sequence of floating-point additions as the one-thread run: the
+// weights are bit-identical for any thread count. Sampling, the forward model and the loss
+// run on the lanes too, which is why this scales where splitting each layer over the threads
+// did not (small maps, and a serial loss).
 
 
+#include <algorithm>
 #include <cmath>
+#include <condition_variable>
 #include <cstdint>
+#include <exception>
+#include <iterator>
+#include <memory>
+#include <mutex>
 #include <cstring>
 #include <sstream>
 #include <stdexcept>
@@ -13033,64 +13097,66 @@ public:
     const TrainOptions& options() const { return opt_; }
 
     /// Loss, its gradient and the accumulated parameter gradient for one sample.
-    LossValue<float> accumulate(const TrainingSample& s) {
-        const Extent e = s.target.extent();
-        if (e.h % Net::input_multiple != 0 || e.w % Net::input_multiple != 0)
-            throw std::invalid_argument("prodeb: training crops must be multiples of " + std::to_string(Net::input_multiple) + ", got " +
-                                        to_string(e));
-        ForwardModel F(s.sigma, s.atten);
-        const Tensor<2> x = network_input(s.target, s.observed);
-        if (!(y_.extent() == e)) {
-            y_.resize(e);
-            dy_.resize(e);
-        }
-        net_.forward_train(x.cview(), y_.view(), cache_, ctx_);
-        auto lv = loss_and_gradient(F, from_tensor(y_.cview(), 0), from_tensor(y_.cview(), 1), s.target, opt_.loss);
-        if (!std::isfinite(lv.total)) throw std::domain_error("prodeb: training loss is not finite");
-        dy_.fill(0);
-        for (std::size_t r = 0; r < e.h; ++r) {
-            std::memcpy(dy_.view().row(0, static_cast<std::ptrdiff_t>(r)), lv.d_p_hat.row(r), e.w * sizeof(float));
-            if (!lv.d_t_hat.empty()) std::memcpy(dy_.view().row(1, static_cast<std::ptrdiff_t>(r)), lv.d_t_hat.row(r), e.w * sizeof(float));
-        }
-        net_.backward(x.cview(), y_.cview(), dy_.view(), TensorView<2, float>{}, cache_, ctx_, nn::GradMode::overwrite);
-        return lv;
-    }
+    LossValue<float> accumulate(const TrainingSample& s) { return accumulate(net_, main_lane_, s); }
 
     /// One optimisation step on samples [step·batch, (step+1)·batch) of `source`.
     template <class Source>
     StepResult train_step(const Source& source) {
         net_.zero_grad();
-        StepResult res;
         const std::uint64_t first = adam_.steps() * opt_.batch;
+        std::vector<double> loss(opt_.batch), projection_ssim(opt_.batch);
+        const std::size_t lanes = std::min(num_threads(), opt_.batch);
+        if (lanes <= 1) {
+            for (std::size_t i = 0; i < opt_.batch; ++i) {
+                const auto lv = accumulate(net_, main_lane_, source.sample(first + i));
+                loss[i] = lv.total;
+                projection_ssim[i] = lv.projection_ssim;
+            }
+        } else {
+            step_on_lanes(source, first, lanes, loss, projection_ssim);
+        }
+        StepResult res;
         for (std::size_t i = 0; i < opt_.batch; ++i) {
-            const TrainingSample s = source.sample(first + i);
-            const auto lv = accumulate(s);
-            res.loss += lv.total / double(opt_.batch);
-            res.projection_ssim += lv.projection_ssim / double(opt_.batch);
+            res.loss += loss[i] / double(opt_.batch);
+            res.projection_ssim += projection_ssim[i] / double(opt_.batch);
         }
         res.grad_norm = adam_.step(net_, 1.0 / double(opt_.batch));  // Adam::step prepares the network
         return res;
     }
 
     /// Mean PSNR/SSIM of F(P) against T' over validation samples (deployment path: P from
-    /// T and R only).
+    /// T and R only). Samples run in parallel, one Context per lane; the means are summed in
+    /// sample order, so they do not depend on the thread count. `samples` is a random-access
+    /// range of TrainingSample.
     template <class Samples>
     ValidationResult validate(const Samples& samples) {
         ValidationResult v;
-        if (samples.empty()) return v;
-        for (const TrainingSample& s : samples) {
-            ForwardModel F(s.sigma, s.atten);
-            Image scaled(s.target.extent());
-            for (std::size_t i = 0; i < scaled.size(); ++i) scaled[i] = static_cast<float>(opt_.loss.target_scale * s.target[i]);
-            const Image p = compensate(net_, s.target, s.observed, ctx_);
-            const Image fp = F.apply(p), f0 = F.apply(scaled);
-            v.psnr += psnr(fp, scaled);
-            v.ssim += ssim(fp, scaled);
-            v.psnr_uncompensated += psnr(f0, scaled);
-            v.ssim_uncompensated += ssim(f0, scaled);
+        const std::size_t n = std::size(samples);
+        if (n == 0) return v;
+        const std::size_t lanes = std::max<std::size_t>(1, std::min(num_threads(), n));
+        while (validation_contexts_.size() < lanes) validation_contexts_.push_back(std::make_unique<nn::Context<float>>());
+        std::vector<ValidationResult> per(n);
+        parallel_for(lanes, [&](std::size_t lane_begin, std::size_t lane_end) {
+            for (std::size_t i = 0; i < n; ++i) {
+                const std::size_t k = i % lanes;
+                if (k < lane_begin || k >= lane_end) continue;
+                const TrainingSample& s = samples[i];
+                ForwardModel F(s.sigma, s.atten);
+                Image scaled(s.target.extent());
+                for (std::size_t j = 0; j < scaled.size(); ++j) scaled[j] = static_cast<float>(opt_.loss.target_scale * s.target[j]);
+                const Image p = compensate(net_, s.target, s.observed, *validation_contexts_[k]);
+                const Image fp = F.apply(p), f0 = F.apply(scaled);
+                per[i] = {psnr(fp, scaled), ssim(fp, scaled), psnr(f0, scaled), ssim(f0, scaled)};
+            }
+        });
+        for (const ValidationResult& r : per) {
+            v.psnr += r.psnr;
+            v.ssim += r.ssim;
+            v.psnr_uncompensated += r.psnr_uncompensated;
+            v.ssim_uncompensated += r.ssim_uncompensated;
         }
-        const double n = double(samples.size());
-        v.psnr /= n; v.ssim /= n; v.psnr_uncompensated /= n; v.ssim_uncompensated /= n;
+        const double d = double(n);
+        v.psnr /= d; v.ssim /= d; v.psnr_uncompensated /= d; v.ssim_uncompensated /= d;
         return v;
     }
 
@@ -13145,12 +13211,112 @@ public:
     static constexpr std::uint32_t checkpoint_version = 2;
 
 private:
+    /// What one sample's forward and backward need besides the network.
+    struct Lane {
+        typename Net::Cache cache;
+        nn::Context<float> ctx;
+        Tensor<2> y, dy;  // [P̂ | T̂] and its gradient
+    };
+    /// A lane of the sample-parallel step: a replica of the network (current weights, its own
+    /// gradient) and the replica's parameter table.
+    struct Replica {
+        Net net;
+        Lane lane;
+        std::vector<nn::ParameterRef<float>> parameters;
+    };
+
+    static std::vector<nn::ParameterRef<float>> parameter_table(Net& net) {
+        std::vector<nn::ParameterRef<float>> t;
+        net.for_each_parameter([&](nn::ParameterRef<float> p) { t.push_back(std::move(p)); });
+        return t;
+    }
+
+    LossValue<float> accumulate(Net& net, Lane& lane, const TrainingSample& s) {
+        const Extent e = s.target.extent();
+        if (e.h % Net::input_multiple != 0 || e.w % Net::input_multiple != 0)
+            throw std::invalid_argument("prodeb: training crops must be multiples of " + std::to_string(Net::input_multiple) + ", got " +
+                                        to_string(e));
+        ForwardModel F(s.sigma, s.atten);
+        const Tensor<2> x = network_input(s.target, s.observed);
+        if (!(lane.y.extent() == e)) {
+            lane.y.resize(e);
+            lane.dy.resize(e);
+        }
+        net.forward_train(x.cview(), lane.y.view(), lane.cache, lane.ctx);
+        auto lv = loss_and_gradient(F, from_tensor(lane.y.cview(), 0), from_tensor(lane.y.cview(), 1), s.target, opt_.loss);
+        if (!std::isfinite(lv.total)) throw std::domain_error("prodeb: training loss is not finite");
+        lane.dy.fill(0);
+        for (std::size_t r = 0; r < e.h; ++r) {
+            std::memcpy(lane.dy.view().row(0, static_cast<std::ptrdiff_t>(r)), lv.d_p_hat.row(r), e.w * sizeof(float));
+            if (!lv.d_t_hat.empty())
+                std::memcpy(lane.dy.view().row(1, static_cast<std::ptrdiff_t>(r)), lv.d_t_hat.row(r), e.w * sizeof(float));
+        }
+        net.backward(x.cview(), lane.y.cview(), lane.dy.view(), TensorView<2, float>{}, lane.cache, lane.ctx, nn::GradMode::overwrite);
+        return lv;
+    }
+
+    /// The batch on `lanes` replicas; gradients summed into net_'s in sample order (see the
+    /// file comment).
+    template <class Source>
+    void step_on_lanes(const Source& source, std::uint64_t first, std::size_t lanes, std::vector<double>& loss,
+                       std::vector<double>& projection_ssim) {
+        while (replicas_.size() < lanes) replicas_.push_back(std::make_unique<Replica>());
+        const auto total = parameter_table(net_);
+        for (std::size_t k = 0; k < lanes; ++k) {
+            Replica& r = *replicas_[k];
+            r.parameters = parameter_table(r.net);
+            for (std::size_t p = 0; p < total.size(); ++p)
+                std::copy(total[p].values.begin(), total[p].values.end(), r.parameters[p].values.begin());
+            r.net.prepare();  // the table's spans stay valid; prepare() only repacks
+        }
+        std::mutex m;
+        std::condition_variable turn_cv;
+        std::size_t turn = 0;  // the sample whose gradient is added next
+        bool failed = false;
+        // A body may be handed several lanes (a busy pool runs them all on one thread): it
+        // visits their samples in increasing order, so the lowest unfinished sample never waits.
+        parallel_for(lanes, [&](std::size_t lane_begin, std::size_t lane_end) {
+            for (std::size_t i = 0; i < opt_.batch; ++i) {
+                const std::size_t k = i % lanes;
+                if (k < lane_begin || k >= lane_end) continue;
+                Replica& r = *replicas_[k];
+                try {
+                    {
+                        std::lock_guard<std::mutex> g(m);
+                        if (failed) return;
+                    }
+                    r.net.zero_grad();
+                    const auto lv = accumulate(r.net, r.lane, source.sample(first + i));
+                    loss[i] = lv.total;
+                    projection_ssim[i] = lv.projection_ssim;
+                    std::unique_lock<std::mutex> lk(m);
+                    turn_cv.wait(lk, [&] { return turn == i || failed; });
+                    if (failed) return;
+                    lk.unlock();  // only the sample whose turn it is adds
+                    for (std::size_t p = 0; p < total.size(); ++p) {
+                        float* dst = total[p].grads.data();
+                        const float* src = r.parameters[p].grads.data();
+                        for (std::size_t j = 0, n = total[p].grads.size(); j < n; ++j) dst[j] += src[j];
+                    }
+                    lk.lock();
+                    ++turn;
+                    turn_cv.notify_all();
+                } catch (...) {
+                    std::lock_guard<std::mutex> g(m);
+                    failed = true;
+                    turn_cv.notify_all();
+                    throw;
+                }
+            }
+        });
+    }
+
     TrainOptions opt_;
     Net net_;
     nn::Adam adam_;
-    typename Net::Cache cache_;
-    nn::Context<float> ctx_;
-    Tensor<2> y_, dy_;  // [P̂ | T̂] and its gradient
+    Lane main_lane_;
+    std::vector<std::unique_ptr<Replica>> replicas_;
+    std::vector<std::unique_ptr<nn::Context<float>>> validation_contexts_;
 };
 
 }  // namespace prodebnet

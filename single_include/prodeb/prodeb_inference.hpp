@@ -47,6 +47,20 @@
 #endif
 #endif
 
+// Fully unrolls a loop over a register block (accumulators indexed by compile-time counts).
+// GCC unrolls such loops at -O3 but not at -O2 (CMake's RelWithDebInfo), where the
+// accumulators then live in memory and the kernels run 3x slower; the pragma makes the
+// speed independent of the optimisation level. Clang honours the same pragma.
+// PRODEB_ALWAYS_INLINE does the same for the small compile-time helpers (lambdas over index
+// sequences) that a register block is built from: not inlined, their arrays go through memory.
+#if defined(__GNUC__)
+#define PRODEB_UNROLL _Pragma("GCC unroll 32")
+#define PRODEB_ALWAYS_INLINE __attribute__((always_inline))
+#else
+#define PRODEB_UNROLL
+#define PRODEB_ALWAYS_INLINE
+#endif
+
 #define PRODEB_BEGIN_NAMESPACE \
     namespace prodeb {         \
     inline namespace PRODEB_ABI_NAMESPACE {
@@ -1535,30 +1549,30 @@ inline void taps_block(const T* in_base, std::size_t in_plane, std::size_t in_st
     constexpr std::size_t W = simd::width<T>;
     constexpr std::size_t OB = Conv3x3Blocking<T>::OB;
     V acc[NOC][NX];
-    for (int o = 0; o < NOC; ++o) {
+    PRODEB_UNROLL for (int o = 0; o < NOC; ++o) {
         const V b = simd::broadcast(bias ? bias[o] : T(0));
-        for (int j = 0; j < NX; ++j)
+        PRODEB_UNROLL for (int j = 0; j < NX; ++j)
             if constexpr (Accumulate) acc[o][j] = simd::load(out_base + static_cast<std::size_t>(o) * out_plane + static_cast<std::size_t>(j) * W) + b;
             else acc[o][j] = b;
     }
     const T* wp = wblk;
     for (std::size_t ic = 0; ic < in_c; ++ic) {
         const T* p = in_base + ic * in_plane;
-        for (int ky = 0; ky < KY; ++ky) {
-            for (int kx = 0; kx < 3; ++kx) {
+        PRODEB_UNROLL for (int ky = 0; ky < KY; ++ky) {
+            PRODEB_UNROLL for (int kx = 0; kx < 3; ++kx) {
                 const T* q = p + static_cast<std::size_t>(ky) * in_stride + static_cast<std::size_t>(kx);
                 V v[NX];
-                for (int j = 0; j < NX; ++j) v[j] = simd::load(q + static_cast<std::size_t>(j) * W);
-                for (int o = 0; o < NOC; ++o) {
+                PRODEB_UNROLL for (int j = 0; j < NX; ++j) v[j] = simd::load(q + static_cast<std::size_t>(j) * W);
+                PRODEB_UNROLL for (int o = 0; o < NOC; ++o) {
                     const V wv = simd::broadcast(wp[o]);
-                    for (int j = 0; j < NX; ++j) acc[o][j] = simd::fma(wv, v[j], acc[o][j]);
+                    PRODEB_UNROLL for (int j = 0; j < NX; ++j) acc[o][j] = simd::fma(wv, v[j], acc[o][j]);
                 }
                 wp += OB;
             }
         }
     }
-    for (int o = 0; o < NOC; ++o)
-        for (int j = 0; j < NX; ++j)
+    PRODEB_UNROLL for (int o = 0; o < NOC; ++o)
+        PRODEB_UNROLL for (int j = 0; j < NX; ++j)
             simd::store(out_base + static_cast<std::size_t>(o) * out_plane + static_cast<std::size_t>(j) * W, Act::apply(acc[o][j]));
 }
 
@@ -1652,19 +1666,19 @@ void conv3x3_weight_grad(Planes<const T> in, Planes<const T> dz, T* dw, T* db) {
             const std::size_t g = t / I, i = t % I;
             const std::size_t o0 = g * DOB, no = std::min(DOB, O - o0);
             V acc[DOB][9];
-            for (std::size_t o = 0; o < DOB; ++o)
-                for (int k = 0; k < 9; ++k) acc[o][k] = simd::broadcast(T(0));
+            PRODEB_UNROLL for (std::size_t o = 0; o < DOB; ++o)
+                PRODEB_UNROLL for (int k = 0; k < 9; ++k) acc[o][k] = simd::broadcast(T(0));
             for (std::size_t y = 0; y < H; ++y) {
                 const T* ip = in.row(i, static_cast<std::ptrdiff_t>(y) - 1) - 1;
                 const T* dp[DOB];
-                for (std::size_t o = 0; o < DOB; ++o) dp[o] = dz.row(o0 + std::min(o, no - 1), static_cast<std::ptrdiff_t>(y));
+                PRODEB_UNROLL for (std::size_t o = 0; o < DOB; ++o) dp[o] = dz.row(o0 + std::min(o, no - 1), static_cast<std::ptrdiff_t>(y));
                 for (std::size_t v = 0; v < vectors; ++v) {
                     V d[DOB];
-                    for (std::size_t o = 0; o < DOB; ++o) d[o] = simd::load(dp[o] + v * W);
-                    for (int ky = 0; ky < 3; ++ky)
-                        for (int kx = 0; kx < 3; ++kx) {
+                    PRODEB_UNROLL for (std::size_t o = 0; o < DOB; ++o) d[o] = simd::load(dp[o] + v * W);
+                    PRODEB_UNROLL for (int ky = 0; ky < 3; ++ky)
+                        PRODEB_UNROLL for (int kx = 0; kx < 3; ++kx) {
                             const V xv = simd::load(ip + static_cast<std::size_t>(ky) * in.stride + static_cast<std::size_t>(kx) + v * W);
-                            for (std::size_t o = 0; o < DOB; ++o) acc[o][ky * 3 + kx] = simd::fma(d[o], xv, acc[o][ky * 3 + kx]);
+                            PRODEB_UNROLL for (std::size_t o = 0; o < DOB; ++o) acc[o][ky * 3 + kx] = simd::fma(d[o], xv, acc[o][ky * 3 + kx]);
                         }
                 }
             }
@@ -1933,8 +1947,8 @@ namespace detail {
 
 // Σ_r Row[r]·d[r] for a compile-time coefficient row: zero terms are skipped, ±1 are adds.
 template <class T, class Coef, std::size_t... R>
-inline simd::vec<T> combine(simd::vec<T> acc, const simd::vec<T>* d, std::index_sequence<R...>) {
-    auto term = [&]<std::size_t r>() {
+PRODEB_ALWAYS_INLINE inline simd::vec<T> combine(simd::vec<T> acc, const simd::vec<T>* d, std::index_sequence<R...>) {
+    auto term = [&]<std::size_t r>() PRODEB_ALWAYS_INLINE {
         constexpr double c = Coef::template at<r>();
         if constexpr (c == 1.0) acc = acc + d[r];
         else if constexpr (c == -1.0) acc = acc - d[r];
@@ -1961,8 +1975,8 @@ inline void winograd_input_rows(const T* const* in, T* out, std::size_t out_stri
     constexpr std::size_t n = M + 2, W = simd::width<T>;
     for (std::size_t v = 0; v < count; ++v) {
         simd::vec<T> d[n];
-        for (std::size_t r = 0; r < n; ++r) d[r] = simd::load(in[r] + v * W);
-        [&]<std::size_t... X>(std::index_sequence<X...>) {
+        PRODEB_UNROLL for (std::size_t r = 0; r < n; ++r) d[r] = simd::load(in[r] + v * W);
+        [&]<std::size_t... X>(std::index_sequence<X...>) PRODEB_ALWAYS_INLINE {
             ((simd::store(out + X * out_stride + v * W,
                           combine<T, BTRow<M, X>>(simd::broadcast(T(0)), d, std::make_index_sequence<n>{}))),
              ...);
@@ -1977,9 +1991,9 @@ inline void winograd_output_rows(const T* m, std::size_t m_stride, T bias, T* co
     const simd::vec<T> b = simd::broadcast(bias);
     for (std::size_t v = 0; v < count; ++v) {
         simd::vec<T> d[n];
-        for (std::size_t r = 0; r < n; ++r) d[r] = simd::load(m + r * m_stride + v * W);
-        [&]<std::size_t... J>(std::index_sequence<J...>) {
-            auto row = [&]<std::size_t j>() {
+        PRODEB_UNROLL for (std::size_t r = 0; r < n; ++r) d[r] = simd::load(m + r * m_stride + v * W);
+        [&]<std::size_t... J>(std::index_sequence<J...>) PRODEB_ALWAYS_INLINE {
+            auto row = [&]<std::size_t j>() PRODEB_ALWAYS_INLINE {
                 if (j >= rows) return;
                 simd::vec<T> acc = combine<T, ATRow<M, j>>(b, d, std::make_index_sequence<n>{});
                 if constexpr (Accumulate) acc = acc + simd::load(out[j] + v * W);
@@ -3001,6 +3015,7 @@ PRODEB_END_NAMESPACE
 
 #include <algorithm>
 #include <cstring>
+#include <utility>
 
 PRODEB_BEGIN_NAMESPACE
 namespace nn::kernels {
@@ -3018,24 +3033,28 @@ void upconv2_forward(Planes<const T> in, Planes<T> out, const T* w, const T* bia
             const std::size_t y = t / O, o = t % O;
             for (std::size_t dy = 0; dy < 2; ++dy) {
                 T* orow = out.row(o, static_cast<std::ptrdiff_t>(2 * y + dy));
-                for (std::size_t v0 = 0; v0 < vectors; v0 += NX) {
-                    const std::size_t nv = std::min(NX, vectors - v0);
-                    V a0[NX], a1[NX];
+                // N vectors of the row in registers (N = NX, and a compile-time tail).
+                auto block = [&]<std::size_t N>(std::size_t v0) {
+                    V a0[N], a1[N];
                     const V b = simd::broadcast(bias ? bias[o] : T(0));
-                    for (std::size_t j = 0; j < NX; ++j) { a0[j] = b; a1[j] = b; }
+                    PRODEB_UNROLL for (std::size_t j = 0; j < N; ++j) { a0[j] = b; a1[j] = b; }
                     for (std::size_t i = 0; i < I; ++i) {
                         const T* ir = in.row(i, static_cast<std::ptrdiff_t>(y)) + v0 * W;
                         const V w0 = simd::broadcast(w[((i * O + o) * 2 + dy) * 2 + 0]);
                         const V w1 = simd::broadcast(w[((i * O + o) * 2 + dy) * 2 + 1]);
-                        for (std::size_t j = 0; j < nv; ++j) {
+                        PRODEB_UNROLL for (std::size_t j = 0; j < N; ++j) {
                             const V xv = simd::load(ir + j * W);
                             a0[j] = simd::fma(w0, xv, a0[j]);
                             a1[j] = simd::fma(w1, xv, a1[j]);
                         }
                     }
-                    for (std::size_t j = 0; j < nv; ++j)
+                    PRODEB_UNROLL for (std::size_t j = 0; j < N; ++j)
                         simd::store_interleaved(orow + 2 * (v0 + j) * W, Act::apply(a0[j]), Act::apply(a1[j]));
-                }
+                };
+                std::size_t v0 = 0;
+                for (; v0 + NX <= vectors; v0 += NX) block.template operator()<NX>(v0);
+                static_assert(NX == 2, "extend the tail below");
+                if (v0 < vectors) block.template operator()<1>(v0);
                 const std::size_t spill = 2 * vectors * W - 2 * Wd;
                 if (spill) std::memset(orow + 2 * Wd, 0, spill * sizeof(T));
             }
@@ -3062,46 +3081,76 @@ void split_phases(Planes<const T> g, Planes<T> phases) {
 }
 
 /// dx[i] = Σ_{o,dy,dx} w[i][o][dy][dx] · phase[4o+2dy+dx]   (overwrites dx, or adds into it
-/// with `accumulate`)
+/// with `accumulate`). A register block is NI input channels × NV row vectors: independent
+/// FMA chains, each phase row loaded once per block. Every element sums over p in order,
+/// whatever the blocking or the thread split.
 template <class T>
 void upconv2_input_grad(Planes<const T> phases, Planes<T> dx, const T* w, bool accumulate = false) {
     using V = simd::vec<T>;
     constexpr std::size_t W = simd::width<T>;
+    constexpr std::size_t NX = simd::registers >= 32 ? 4 : 2, IB = simd::registers >= 32 ? 3 : 2;
     const std::size_t H = dx.extent.h, Wd = dx.extent.w, I = dx.channels, P = phases.channels;
     const std::size_t vectors = (Wd + W - 1) / W;
-    parallel_for(H * I, [&](std::size_t b, std::size_t e) {
+    const std::size_t iblocks = (I + IB - 1) / IB;
+    parallel_for(H * iblocks, [&](std::size_t b, std::size_t e) {
         for (std::size_t t = b; t < e; ++t) {
-            const std::size_t y = t / I, i = t % I;
-            T* orow = dx.row(i, static_cast<std::ptrdiff_t>(y));
-            for (std::size_t v = 0; v < vectors; ++v) {
-                V acc = accumulate ? simd::load(orow + v * W) : simd::broadcast(T(0));
-                for (std::size_t p = 0; p < P; ++p)
-                    acc = simd::fma(simd::broadcast(w[i * P + p]), simd::load(phases.row(p, static_cast<std::ptrdiff_t>(y)) + v * W), acc);
-                simd::store(orow + v * W, acc);
-            }
+            const std::size_t y = t / iblocks, i0 = (t % iblocks) * IB, ni = std::min(IB, I - i0);
+            auto block = [&]<std::size_t NI, std::size_t NV>(std::size_t v0) {
+                V acc[NI][NV];
+                PRODEB_UNROLL for (std::size_t k = 0; k < NI; ++k)
+                    PRODEB_UNROLL for (std::size_t j = 0; j < NV; ++j)
+                        acc[k][j] = accumulate ? simd::load(dx.row(i0 + k, static_cast<std::ptrdiff_t>(y)) + (v0 + j) * W) : simd::broadcast(T(0));
+                for (std::size_t p = 0; p < P; ++p) {
+                    const T* pr = phases.row(p, static_cast<std::ptrdiff_t>(y)) + v0 * W;
+                    V ph[NV];
+                    PRODEB_UNROLL for (std::size_t j = 0; j < NV; ++j) ph[j] = simd::load(pr + j * W);
+                    PRODEB_UNROLL for (std::size_t k = 0; k < NI; ++k) {
+                        const V wv = simd::broadcast(w[(i0 + k) * P + p]);
+                        PRODEB_UNROLL for (std::size_t j = 0; j < NV; ++j) acc[k][j] = simd::fma(wv, ph[j], acc[k][j]);
+                    }
+                }
+                PRODEB_UNROLL for (std::size_t k = 0; k < NI; ++k)
+                    PRODEB_UNROLL for (std::size_t j = 0; j < NV; ++j) simd::store(dx.row(i0 + k, static_cast<std::ptrdiff_t>(y)) + (v0 + j) * W, acc[k][j]);
+            };
+            auto row = [&]<std::size_t NI>() {
+                std::size_t v = 0;
+                for (; v + NX <= vectors; v += NX) block.template operator()<NI, NX>(v);
+                for (; v < vectors; ++v) block.template operator()<NI, 1>(v);
+            };
+            [&]<std::size_t... K>(std::index_sequence<K...>) { ((ni == K + 1 ? row.template operator()<K + 1>() : void()), ...); }(
+                std::make_index_sequence<IB>{});
             const std::size_t spill = vectors * W - Wd;
-            if (spill) std::memset(orow + Wd, 0, spill * sizeof(T));
+            if (spill)
+                for (std::size_t k = 0; k < ni; ++k) std::memset(dx.row(i0 + k, static_cast<std::ptrdiff_t>(y)) + Wd, 0, spill * sizeof(T));
         }
     });
 }
 
 /// gw[i][o][dy][dx] += Σ in[i]·phase[4o+2dy+dx];  gb[o] += Σ over the four phases of o.
+/// A task is one input channel × the four phases of one output: four FMA chains sharing each
+/// input load, each summed in a fixed order (rows, then vectors), whatever the thread split.
 template <class T>
 void upconv2_weight_grad(Planes<const T> in, Planes<const T> phases, T* gw, T* gb) {
     using V = simd::vec<T>;
     constexpr std::size_t W = simd::width<T>;
     const std::size_t H = in.extent.h, Wd = in.extent.w, I = in.channels, P = phases.channels;
     const std::size_t vectors = (Wd + W - 1) / W;
-    parallel_for(I * P, [&](std::size_t b, std::size_t e) {
+    const std::size_t O = P / 4;
+    parallel_for(I * O, [&](std::size_t b, std::size_t e) {
         for (std::size_t t = b; t < e; ++t) {
-            const std::size_t i = t / P, p = t % P;
-            V acc = simd::broadcast(T(0));
+            const std::size_t i = t / O, p0 = 4 * (t % O);
+            V acc[4];
+            PRODEB_UNROLL for (std::size_t q = 0; q < 4; ++q) acc[q] = simd::broadcast(T(0));
             for (std::size_t y = 0; y < H; ++y) {
                 const T* ir = in.row(i, static_cast<std::ptrdiff_t>(y));
-                const T* pr = phases.row(p, static_cast<std::ptrdiff_t>(y));
-                for (std::size_t v = 0; v < vectors; ++v) acc = simd::fma(simd::load(ir + v * W), simd::load(pr + v * W), acc);
+                const T* pr[4];
+                PRODEB_UNROLL for (std::size_t q = 0; q < 4; ++q) pr[q] = phases.row(p0 + q, static_cast<std::ptrdiff_t>(y));
+                for (std::size_t v = 0; v < vectors; ++v) {
+                    const V xv = simd::load(ir + v * W);
+                    PRODEB_UNROLL for (std::size_t q = 0; q < 4; ++q) acc[q] = simd::fma(xv, simd::load(pr[q] + v * W), acc[q]);
+                }
             }
-            gw[i * P + p] += simd::hsum(acc);
+            PRODEB_UNROLL for (std::size_t q = 0; q < 4; ++q) gw[i * P + p0 + q] += simd::hsum(acc[q]);
         }
     });
     if (gb) {

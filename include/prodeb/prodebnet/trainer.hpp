@@ -2,9 +2,18 @@
 // Adam, validation, and checkpoints that resume bit-identically.
 //
 // Samples come from any source with `TrainingSample sample(std::uint64_t index) const` that
-// is a pure function of the index (the scene sampler is). Step s uses samples
-// s·batch … s·batch + batch − 1, so a resumed run sees exactly the samples an uninterrupted
-// run would, and with the same thread count yields bit-identical weights.
+// is a pure function of the index and safe to call from several threads (the scene sampler
+// is). Step s uses samples s·batch … s·batch + batch − 1, so a resumed run sees exactly the
+// samples an uninterrupted run would.
+//
+// Threads work on whole samples: with k = min(threads, batch) > 1, sample i runs on lane
+// i mod k, a replica of the network holding only that sample's gradient, and the replicas'
+// gradients are added to the total in sample order 0, 1, …, batch − 1 (a lane waits for its
+// turn). Every kernel adds a sample's contribution to a parameter gradient in one addition,
+// so this is the same sequence of floating-point additions as the one-thread run: the
+// weights are bit-identical for any thread count. Sampling, the forward model and the loss
+// run on the lanes too, which is why this scales where splitting each layer over the threads
+// did not (small maps, and a serial loss).
 #pragma once
 
 #include "prodeb/config.hpp"
@@ -21,8 +30,14 @@
 #include "prodeb/prodebnet/network.hpp"
 #include "prodeb/scene/forward_model.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <condition_variable>
 #include <cstdint>
+#include <exception>
+#include <iterator>
+#include <memory>
+#include <mutex>
 #include <cstring>
 #include <sstream>
 #include <stdexcept>
@@ -66,64 +81,66 @@ public:
     const TrainOptions& options() const { return opt_; }
 
     /// Loss, its gradient and the accumulated parameter gradient for one sample.
-    LossValue<float> accumulate(const TrainingSample& s) {
-        const Extent e = s.target.extent();
-        if (e.h % Net::input_multiple != 0 || e.w % Net::input_multiple != 0)
-            throw std::invalid_argument("prodeb: training crops must be multiples of " + std::to_string(Net::input_multiple) + ", got " +
-                                        to_string(e));
-        ForwardModel F(s.sigma, s.atten);
-        const Tensor<2> x = network_input(s.target, s.observed);
-        if (!(y_.extent() == e)) {
-            y_.resize(e);
-            dy_.resize(e);
-        }
-        net_.forward_train(x.cview(), y_.view(), cache_, ctx_);
-        auto lv = loss_and_gradient(F, from_tensor(y_.cview(), 0), from_tensor(y_.cview(), 1), s.target, opt_.loss);
-        if (!std::isfinite(lv.total)) throw std::domain_error("prodeb: training loss is not finite");
-        dy_.fill(0);
-        for (std::size_t r = 0; r < e.h; ++r) {
-            std::memcpy(dy_.view().row(0, static_cast<std::ptrdiff_t>(r)), lv.d_p_hat.row(r), e.w * sizeof(float));
-            if (!lv.d_t_hat.empty()) std::memcpy(dy_.view().row(1, static_cast<std::ptrdiff_t>(r)), lv.d_t_hat.row(r), e.w * sizeof(float));
-        }
-        net_.backward(x.cview(), y_.cview(), dy_.view(), TensorView<2, float>{}, cache_, ctx_, nn::GradMode::overwrite);
-        return lv;
-    }
+    LossValue<float> accumulate(const TrainingSample& s) { return accumulate(net_, main_lane_, s); }
 
     /// One optimisation step on samples [step·batch, (step+1)·batch) of `source`.
     template <class Source>
     StepResult train_step(const Source& source) {
         net_.zero_grad();
-        StepResult res;
         const std::uint64_t first = adam_.steps() * opt_.batch;
+        std::vector<double> loss(opt_.batch), projection_ssim(opt_.batch);
+        const std::size_t lanes = std::min(num_threads(), opt_.batch);
+        if (lanes <= 1) {
+            for (std::size_t i = 0; i < opt_.batch; ++i) {
+                const auto lv = accumulate(net_, main_lane_, source.sample(first + i));
+                loss[i] = lv.total;
+                projection_ssim[i] = lv.projection_ssim;
+            }
+        } else {
+            step_on_lanes(source, first, lanes, loss, projection_ssim);
+        }
+        StepResult res;
         for (std::size_t i = 0; i < opt_.batch; ++i) {
-            const TrainingSample s = source.sample(first + i);
-            const auto lv = accumulate(s);
-            res.loss += lv.total / double(opt_.batch);
-            res.projection_ssim += lv.projection_ssim / double(opt_.batch);
+            res.loss += loss[i] / double(opt_.batch);
+            res.projection_ssim += projection_ssim[i] / double(opt_.batch);
         }
         res.grad_norm = adam_.step(net_, 1.0 / double(opt_.batch));  // Adam::step prepares the network
         return res;
     }
 
     /// Mean PSNR/SSIM of F(P) against T' over validation samples (deployment path: P from
-    /// T and R only).
+    /// T and R only). Samples run in parallel, one Context per lane; the means are summed in
+    /// sample order, so they do not depend on the thread count. `samples` is a random-access
+    /// range of TrainingSample.
     template <class Samples>
     ValidationResult validate(const Samples& samples) {
         ValidationResult v;
-        if (samples.empty()) return v;
-        for (const TrainingSample& s : samples) {
-            ForwardModel F(s.sigma, s.atten);
-            Image scaled(s.target.extent());
-            for (std::size_t i = 0; i < scaled.size(); ++i) scaled[i] = static_cast<float>(opt_.loss.target_scale * s.target[i]);
-            const Image p = compensate(net_, s.target, s.observed, ctx_);
-            const Image fp = F.apply(p), f0 = F.apply(scaled);
-            v.psnr += psnr(fp, scaled);
-            v.ssim += ssim(fp, scaled);
-            v.psnr_uncompensated += psnr(f0, scaled);
-            v.ssim_uncompensated += ssim(f0, scaled);
+        const std::size_t n = std::size(samples);
+        if (n == 0) return v;
+        const std::size_t lanes = std::max<std::size_t>(1, std::min(num_threads(), n));
+        while (validation_contexts_.size() < lanes) validation_contexts_.push_back(std::make_unique<nn::Context<float>>());
+        std::vector<ValidationResult> per(n);
+        parallel_for(lanes, [&](std::size_t lane_begin, std::size_t lane_end) {
+            for (std::size_t i = 0; i < n; ++i) {
+                const std::size_t k = i % lanes;
+                if (k < lane_begin || k >= lane_end) continue;
+                const TrainingSample& s = samples[i];
+                ForwardModel F(s.sigma, s.atten);
+                Image scaled(s.target.extent());
+                for (std::size_t j = 0; j < scaled.size(); ++j) scaled[j] = static_cast<float>(opt_.loss.target_scale * s.target[j]);
+                const Image p = compensate(net_, s.target, s.observed, *validation_contexts_[k]);
+                const Image fp = F.apply(p), f0 = F.apply(scaled);
+                per[i] = {psnr(fp, scaled), ssim(fp, scaled), psnr(f0, scaled), ssim(f0, scaled)};
+            }
+        });
+        for (const ValidationResult& r : per) {
+            v.psnr += r.psnr;
+            v.ssim += r.ssim;
+            v.psnr_uncompensated += r.psnr_uncompensated;
+            v.ssim_uncompensated += r.ssim_uncompensated;
         }
-        const double n = double(samples.size());
-        v.psnr /= n; v.ssim /= n; v.psnr_uncompensated /= n; v.ssim_uncompensated /= n;
+        const double d = double(n);
+        v.psnr /= d; v.ssim /= d; v.psnr_uncompensated /= d; v.ssim_uncompensated /= d;
         return v;
     }
 
@@ -178,12 +195,112 @@ public:
     static constexpr std::uint32_t checkpoint_version = 2;
 
 private:
+    /// What one sample's forward and backward need besides the network.
+    struct Lane {
+        typename Net::Cache cache;
+        nn::Context<float> ctx;
+        Tensor<2> y, dy;  // [P̂ | T̂] and its gradient
+    };
+    /// A lane of the sample-parallel step: a replica of the network (current weights, its own
+    /// gradient) and the replica's parameter table.
+    struct Replica {
+        Net net;
+        Lane lane;
+        std::vector<nn::ParameterRef<float>> parameters;
+    };
+
+    static std::vector<nn::ParameterRef<float>> parameter_table(Net& net) {
+        std::vector<nn::ParameterRef<float>> t;
+        net.for_each_parameter([&](nn::ParameterRef<float> p) { t.push_back(std::move(p)); });
+        return t;
+    }
+
+    LossValue<float> accumulate(Net& net, Lane& lane, const TrainingSample& s) {
+        const Extent e = s.target.extent();
+        if (e.h % Net::input_multiple != 0 || e.w % Net::input_multiple != 0)
+            throw std::invalid_argument("prodeb: training crops must be multiples of " + std::to_string(Net::input_multiple) + ", got " +
+                                        to_string(e));
+        ForwardModel F(s.sigma, s.atten);
+        const Tensor<2> x = network_input(s.target, s.observed);
+        if (!(lane.y.extent() == e)) {
+            lane.y.resize(e);
+            lane.dy.resize(e);
+        }
+        net.forward_train(x.cview(), lane.y.view(), lane.cache, lane.ctx);
+        auto lv = loss_and_gradient(F, from_tensor(lane.y.cview(), 0), from_tensor(lane.y.cview(), 1), s.target, opt_.loss);
+        if (!std::isfinite(lv.total)) throw std::domain_error("prodeb: training loss is not finite");
+        lane.dy.fill(0);
+        for (std::size_t r = 0; r < e.h; ++r) {
+            std::memcpy(lane.dy.view().row(0, static_cast<std::ptrdiff_t>(r)), lv.d_p_hat.row(r), e.w * sizeof(float));
+            if (!lv.d_t_hat.empty())
+                std::memcpy(lane.dy.view().row(1, static_cast<std::ptrdiff_t>(r)), lv.d_t_hat.row(r), e.w * sizeof(float));
+        }
+        net.backward(x.cview(), lane.y.cview(), lane.dy.view(), TensorView<2, float>{}, lane.cache, lane.ctx, nn::GradMode::overwrite);
+        return lv;
+    }
+
+    /// The batch on `lanes` replicas; gradients summed into net_'s in sample order (see the
+    /// file comment).
+    template <class Source>
+    void step_on_lanes(const Source& source, std::uint64_t first, std::size_t lanes, std::vector<double>& loss,
+                       std::vector<double>& projection_ssim) {
+        while (replicas_.size() < lanes) replicas_.push_back(std::make_unique<Replica>());
+        const auto total = parameter_table(net_);
+        for (std::size_t k = 0; k < lanes; ++k) {
+            Replica& r = *replicas_[k];
+            r.parameters = parameter_table(r.net);
+            for (std::size_t p = 0; p < total.size(); ++p)
+                std::copy(total[p].values.begin(), total[p].values.end(), r.parameters[p].values.begin());
+            r.net.prepare();  // the table's spans stay valid; prepare() only repacks
+        }
+        std::mutex m;
+        std::condition_variable turn_cv;
+        std::size_t turn = 0;  // the sample whose gradient is added next
+        bool failed = false;
+        // A body may be handed several lanes (a busy pool runs them all on one thread): it
+        // visits their samples in increasing order, so the lowest unfinished sample never waits.
+        parallel_for(lanes, [&](std::size_t lane_begin, std::size_t lane_end) {
+            for (std::size_t i = 0; i < opt_.batch; ++i) {
+                const std::size_t k = i % lanes;
+                if (k < lane_begin || k >= lane_end) continue;
+                Replica& r = *replicas_[k];
+                try {
+                    {
+                        std::lock_guard<std::mutex> g(m);
+                        if (failed) return;
+                    }
+                    r.net.zero_grad();
+                    const auto lv = accumulate(r.net, r.lane, source.sample(first + i));
+                    loss[i] = lv.total;
+                    projection_ssim[i] = lv.projection_ssim;
+                    std::unique_lock<std::mutex> lk(m);
+                    turn_cv.wait(lk, [&] { return turn == i || failed; });
+                    if (failed) return;
+                    lk.unlock();  // only the sample whose turn it is adds
+                    for (std::size_t p = 0; p < total.size(); ++p) {
+                        float* dst = total[p].grads.data();
+                        const float* src = r.parameters[p].grads.data();
+                        for (std::size_t j = 0, n = total[p].grads.size(); j < n; ++j) dst[j] += src[j];
+                    }
+                    lk.lock();
+                    ++turn;
+                    turn_cv.notify_all();
+                } catch (...) {
+                    std::lock_guard<std::mutex> g(m);
+                    failed = true;
+                    turn_cv.notify_all();
+                    throw;
+                }
+            }
+        });
+    }
+
     TrainOptions opt_;
     Net net_;
     nn::Adam adam_;
-    typename Net::Cache cache_;
-    nn::Context<float> ctx_;
-    Tensor<2> y_, dy_;  // [P̂ | T̂] and its gradient
+    Lane main_lane_;
+    std::vector<std::unique_ptr<Replica>> replicas_;
+    std::vector<std::unique_ptr<nn::Context<float>>> validation_contexts_;
 };
 
 }  // namespace prodebnet

@@ -74,30 +74,30 @@ inline void taps_block(const T* in_base, std::size_t in_plane, std::size_t in_st
     constexpr std::size_t W = simd::width<T>;
     constexpr std::size_t OB = Conv3x3Blocking<T>::OB;
     V acc[NOC][NX];
-    for (int o = 0; o < NOC; ++o) {
+    PRODEB_UNROLL for (int o = 0; o < NOC; ++o) {
         const V b = simd::broadcast(bias ? bias[o] : T(0));
-        for (int j = 0; j < NX; ++j)
+        PRODEB_UNROLL for (int j = 0; j < NX; ++j)
             if constexpr (Accumulate) acc[o][j] = simd::load(out_base + static_cast<std::size_t>(o) * out_plane + static_cast<std::size_t>(j) * W) + b;
             else acc[o][j] = b;
     }
     const T* wp = wblk;
     for (std::size_t ic = 0; ic < in_c; ++ic) {
         const T* p = in_base + ic * in_plane;
-        for (int ky = 0; ky < KY; ++ky) {
-            for (int kx = 0; kx < 3; ++kx) {
+        PRODEB_UNROLL for (int ky = 0; ky < KY; ++ky) {
+            PRODEB_UNROLL for (int kx = 0; kx < 3; ++kx) {
                 const T* q = p + static_cast<std::size_t>(ky) * in_stride + static_cast<std::size_t>(kx);
                 V v[NX];
-                for (int j = 0; j < NX; ++j) v[j] = simd::load(q + static_cast<std::size_t>(j) * W);
-                for (int o = 0; o < NOC; ++o) {
+                PRODEB_UNROLL for (int j = 0; j < NX; ++j) v[j] = simd::load(q + static_cast<std::size_t>(j) * W);
+                PRODEB_UNROLL for (int o = 0; o < NOC; ++o) {
                     const V wv = simd::broadcast(wp[o]);
-                    for (int j = 0; j < NX; ++j) acc[o][j] = simd::fma(wv, v[j], acc[o][j]);
+                    PRODEB_UNROLL for (int j = 0; j < NX; ++j) acc[o][j] = simd::fma(wv, v[j], acc[o][j]);
                 }
                 wp += OB;
             }
         }
     }
-    for (int o = 0; o < NOC; ++o)
-        for (int j = 0; j < NX; ++j)
+    PRODEB_UNROLL for (int o = 0; o < NOC; ++o)
+        PRODEB_UNROLL for (int j = 0; j < NX; ++j)
             simd::store(out_base + static_cast<std::size_t>(o) * out_plane + static_cast<std::size_t>(j) * W, Act::apply(acc[o][j]));
 }
 
@@ -191,19 +191,19 @@ void conv3x3_weight_grad(Planes<const T> in, Planes<const T> dz, T* dw, T* db) {
             const std::size_t g = t / I, i = t % I;
             const std::size_t o0 = g * DOB, no = std::min(DOB, O - o0);
             V acc[DOB][9];
-            for (std::size_t o = 0; o < DOB; ++o)
-                for (int k = 0; k < 9; ++k) acc[o][k] = simd::broadcast(T(0));
+            PRODEB_UNROLL for (std::size_t o = 0; o < DOB; ++o)
+                PRODEB_UNROLL for (int k = 0; k < 9; ++k) acc[o][k] = simd::broadcast(T(0));
             for (std::size_t y = 0; y < H; ++y) {
                 const T* ip = in.row(i, static_cast<std::ptrdiff_t>(y) - 1) - 1;
                 const T* dp[DOB];
-                for (std::size_t o = 0; o < DOB; ++o) dp[o] = dz.row(o0 + std::min(o, no - 1), static_cast<std::ptrdiff_t>(y));
+                PRODEB_UNROLL for (std::size_t o = 0; o < DOB; ++o) dp[o] = dz.row(o0 + std::min(o, no - 1), static_cast<std::ptrdiff_t>(y));
                 for (std::size_t v = 0; v < vectors; ++v) {
                     V d[DOB];
-                    for (std::size_t o = 0; o < DOB; ++o) d[o] = simd::load(dp[o] + v * W);
-                    for (int ky = 0; ky < 3; ++ky)
-                        for (int kx = 0; kx < 3; ++kx) {
+                    PRODEB_UNROLL for (std::size_t o = 0; o < DOB; ++o) d[o] = simd::load(dp[o] + v * W);
+                    PRODEB_UNROLL for (int ky = 0; ky < 3; ++ky)
+                        PRODEB_UNROLL for (int kx = 0; kx < 3; ++kx) {
                             const V xv = simd::load(ip + static_cast<std::size_t>(ky) * in.stride + static_cast<std::size_t>(kx) + v * W);
-                            for (std::size_t o = 0; o < DOB; ++o) acc[o][ky * 3 + kx] = simd::fma(d[o], xv, acc[o][ky * 3 + kx]);
+                            PRODEB_UNROLL for (std::size_t o = 0; o < DOB; ++o) acc[o][ky * 3 + kx] = simd::fma(d[o], xv, acc[o][ky * 3 + kx]);
                         }
                 }
             }

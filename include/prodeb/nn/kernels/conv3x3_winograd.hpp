@@ -109,8 +109,8 @@ namespace detail {
 
 // Σ_r Row[r]·d[r] for a compile-time coefficient row: zero terms are skipped, ±1 are adds.
 template <class T, class Coef, std::size_t... R>
-inline simd::vec<T> combine(simd::vec<T> acc, const simd::vec<T>* d, std::index_sequence<R...>) {
-    auto term = [&]<std::size_t r>() {
+PRODEB_ALWAYS_INLINE inline simd::vec<T> combine(simd::vec<T> acc, const simd::vec<T>* d, std::index_sequence<R...>) {
+    auto term = [&]<std::size_t r>() PRODEB_ALWAYS_INLINE {
         constexpr double c = Coef::template at<r>();
         if constexpr (c == 1.0) acc = acc + d[r];
         else if constexpr (c == -1.0) acc = acc - d[r];
@@ -137,8 +137,8 @@ inline void winograd_input_rows(const T* const* in, T* out, std::size_t out_stri
     constexpr std::size_t n = M + 2, W = simd::width<T>;
     for (std::size_t v = 0; v < count; ++v) {
         simd::vec<T> d[n];
-        for (std::size_t r = 0; r < n; ++r) d[r] = simd::load(in[r] + v * W);
-        [&]<std::size_t... X>(std::index_sequence<X...>) {
+        PRODEB_UNROLL for (std::size_t r = 0; r < n; ++r) d[r] = simd::load(in[r] + v * W);
+        [&]<std::size_t... X>(std::index_sequence<X...>) PRODEB_ALWAYS_INLINE {
             ((simd::store(out + X * out_stride + v * W,
                           combine<T, BTRow<M, X>>(simd::broadcast(T(0)), d, std::make_index_sequence<n>{}))),
              ...);
@@ -153,9 +153,9 @@ inline void winograd_output_rows(const T* m, std::size_t m_stride, T bias, T* co
     const simd::vec<T> b = simd::broadcast(bias);
     for (std::size_t v = 0; v < count; ++v) {
         simd::vec<T> d[n];
-        for (std::size_t r = 0; r < n; ++r) d[r] = simd::load(m + r * m_stride + v * W);
-        [&]<std::size_t... J>(std::index_sequence<J...>) {
-            auto row = [&]<std::size_t j>() {
+        PRODEB_UNROLL for (std::size_t r = 0; r < n; ++r) d[r] = simd::load(m + r * m_stride + v * W);
+        [&]<std::size_t... J>(std::index_sequence<J...>) PRODEB_ALWAYS_INLINE {
+            auto row = [&]<std::size_t j>() PRODEB_ALWAYS_INLINE {
                 if (j >= rows) return;
                 simd::vec<T> acc = combine<T, ATRow<M, j>>(b, d, std::make_index_sequence<n>{});
                 if constexpr (Accumulate) acc = acc + simd::load(out[j] + v * W);

@@ -15,6 +15,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <utility>
 
 PRODEB_BEGIN_NAMESPACE
 namespace nn::kernels {
@@ -32,24 +33,28 @@ void upconv2_forward(Planes<const T> in, Planes<T> out, const T* w, const T* bia
             const std::size_t y = t / O, o = t % O;
             for (std::size_t dy = 0; dy < 2; ++dy) {
                 T* orow = out.row(o, static_cast<std::ptrdiff_t>(2 * y + dy));
-                for (std::size_t v0 = 0; v0 < vectors; v0 += NX) {
-                    const std::size_t nv = std::min(NX, vectors - v0);
-                    V a0[NX], a1[NX];
+                // N vectors of the row in registers (N = NX, and a compile-time tail).
+                auto block = [&]<std::size_t N>(std::size_t v0) {
+                    V a0[N], a1[N];
                     const V b = simd::broadcast(bias ? bias[o] : T(0));
-                    for (std::size_t j = 0; j < NX; ++j) { a0[j] = b; a1[j] = b; }
+                    PRODEB_UNROLL for (std::size_t j = 0; j < N; ++j) { a0[j] = b; a1[j] = b; }
                     for (std::size_t i = 0; i < I; ++i) {
                         const T* ir = in.row(i, static_cast<std::ptrdiff_t>(y)) + v0 * W;
                         const V w0 = simd::broadcast(w[((i * O + o) * 2 + dy) * 2 + 0]);
                         const V w1 = simd::broadcast(w[((i * O + o) * 2 + dy) * 2 + 1]);
-                        for (std::size_t j = 0; j < nv; ++j) {
+                        PRODEB_UNROLL for (std::size_t j = 0; j < N; ++j) {
                             const V xv = simd::load(ir + j * W);
                             a0[j] = simd::fma(w0, xv, a0[j]);
                             a1[j] = simd::fma(w1, xv, a1[j]);
                         }
                     }
-                    for (std::size_t j = 0; j < nv; ++j)
+                    PRODEB_UNROLL for (std::size_t j = 0; j < N; ++j)
                         simd::store_interleaved(orow + 2 * (v0 + j) * W, Act::apply(a0[j]), Act::apply(a1[j]));
-                }
+                };
+                std::size_t v0 = 0;
+                for (; v0 + NX <= vectors; v0 += NX) block.template operator()<NX>(v0);
+                static_assert(NX == 2, "extend the tail below");
+                if (v0 < vectors) block.template operator()<1>(v0);
                 const std::size_t spill = 2 * vectors * W - 2 * Wd;
                 if (spill) std::memset(orow + 2 * Wd, 0, spill * sizeof(T));
             }
@@ -76,46 +81,76 @@ void split_phases(Planes<const T> g, Planes<T> phases) {
 }
 
 /// dx[i] = Σ_{o,dy,dx} w[i][o][dy][dx] · phase[4o+2dy+dx]   (overwrites dx, or adds into it
-/// with `accumulate`)
+/// with `accumulate`). A register block is NI input channels × NV row vectors: independent
+/// FMA chains, each phase row loaded once per block. Every element sums over p in order,
+/// whatever the blocking or the thread split.
 template <class T>
 void upconv2_input_grad(Planes<const T> phases, Planes<T> dx, const T* w, bool accumulate = false) {
     using V = simd::vec<T>;
     constexpr std::size_t W = simd::width<T>;
+    constexpr std::size_t NX = simd::registers >= 32 ? 4 : 2, IB = simd::registers >= 32 ? 3 : 2;
     const std::size_t H = dx.extent.h, Wd = dx.extent.w, I = dx.channels, P = phases.channels;
     const std::size_t vectors = (Wd + W - 1) / W;
-    parallel_for(H * I, [&](std::size_t b, std::size_t e) {
+    const std::size_t iblocks = (I + IB - 1) / IB;
+    parallel_for(H * iblocks, [&](std::size_t b, std::size_t e) {
         for (std::size_t t = b; t < e; ++t) {
-            const std::size_t y = t / I, i = t % I;
-            T* orow = dx.row(i, static_cast<std::ptrdiff_t>(y));
-            for (std::size_t v = 0; v < vectors; ++v) {
-                V acc = accumulate ? simd::load(orow + v * W) : simd::broadcast(T(0));
-                for (std::size_t p = 0; p < P; ++p)
-                    acc = simd::fma(simd::broadcast(w[i * P + p]), simd::load(phases.row(p, static_cast<std::ptrdiff_t>(y)) + v * W), acc);
-                simd::store(orow + v * W, acc);
-            }
+            const std::size_t y = t / iblocks, i0 = (t % iblocks) * IB, ni = std::min(IB, I - i0);
+            auto block = [&]<std::size_t NI, std::size_t NV>(std::size_t v0) {
+                V acc[NI][NV];
+                PRODEB_UNROLL for (std::size_t k = 0; k < NI; ++k)
+                    PRODEB_UNROLL for (std::size_t j = 0; j < NV; ++j)
+                        acc[k][j] = accumulate ? simd::load(dx.row(i0 + k, static_cast<std::ptrdiff_t>(y)) + (v0 + j) * W) : simd::broadcast(T(0));
+                for (std::size_t p = 0; p < P; ++p) {
+                    const T* pr = phases.row(p, static_cast<std::ptrdiff_t>(y)) + v0 * W;
+                    V ph[NV];
+                    PRODEB_UNROLL for (std::size_t j = 0; j < NV; ++j) ph[j] = simd::load(pr + j * W);
+                    PRODEB_UNROLL for (std::size_t k = 0; k < NI; ++k) {
+                        const V wv = simd::broadcast(w[(i0 + k) * P + p]);
+                        PRODEB_UNROLL for (std::size_t j = 0; j < NV; ++j) acc[k][j] = simd::fma(wv, ph[j], acc[k][j]);
+                    }
+                }
+                PRODEB_UNROLL for (std::size_t k = 0; k < NI; ++k)
+                    PRODEB_UNROLL for (std::size_t j = 0; j < NV; ++j) simd::store(dx.row(i0 + k, static_cast<std::ptrdiff_t>(y)) + (v0 + j) * W, acc[k][j]);
+            };
+            auto row = [&]<std::size_t NI>() {
+                std::size_t v = 0;
+                for (; v + NX <= vectors; v += NX) block.template operator()<NI, NX>(v);
+                for (; v < vectors; ++v) block.template operator()<NI, 1>(v);
+            };
+            [&]<std::size_t... K>(std::index_sequence<K...>) { ((ni == K + 1 ? row.template operator()<K + 1>() : void()), ...); }(
+                std::make_index_sequence<IB>{});
             const std::size_t spill = vectors * W - Wd;
-            if (spill) std::memset(orow + Wd, 0, spill * sizeof(T));
+            if (spill)
+                for (std::size_t k = 0; k < ni; ++k) std::memset(dx.row(i0 + k, static_cast<std::ptrdiff_t>(y)) + Wd, 0, spill * sizeof(T));
         }
     });
 }
 
 /// gw[i][o][dy][dx] += Σ in[i]·phase[4o+2dy+dx];  gb[o] += Σ over the four phases of o.
+/// A task is one input channel × the four phases of one output: four FMA chains sharing each
+/// input load, each summed in a fixed order (rows, then vectors), whatever the thread split.
 template <class T>
 void upconv2_weight_grad(Planes<const T> in, Planes<const T> phases, T* gw, T* gb) {
     using V = simd::vec<T>;
     constexpr std::size_t W = simd::width<T>;
     const std::size_t H = in.extent.h, Wd = in.extent.w, I = in.channels, P = phases.channels;
     const std::size_t vectors = (Wd + W - 1) / W;
-    parallel_for(I * P, [&](std::size_t b, std::size_t e) {
+    const std::size_t O = P / 4;
+    parallel_for(I * O, [&](std::size_t b, std::size_t e) {
         for (std::size_t t = b; t < e; ++t) {
-            const std::size_t i = t / P, p = t % P;
-            V acc = simd::broadcast(T(0));
+            const std::size_t i = t / O, p0 = 4 * (t % O);
+            V acc[4];
+            PRODEB_UNROLL for (std::size_t q = 0; q < 4; ++q) acc[q] = simd::broadcast(T(0));
             for (std::size_t y = 0; y < H; ++y) {
                 const T* ir = in.row(i, static_cast<std::ptrdiff_t>(y));
-                const T* pr = phases.row(p, static_cast<std::ptrdiff_t>(y));
-                for (std::size_t v = 0; v < vectors; ++v) acc = simd::fma(simd::load(ir + v * W), simd::load(pr + v * W), acc);
+                const T* pr[4];
+                PRODEB_UNROLL for (std::size_t q = 0; q < 4; ++q) pr[q] = phases.row(p0 + q, static_cast<std::ptrdiff_t>(y));
+                for (std::size_t v = 0; v < vectors; ++v) {
+                    const V xv = simd::load(ir + v * W);
+                    PRODEB_UNROLL for (std::size_t q = 0; q < 4; ++q) acc[q] = simd::fma(xv, simd::load(pr[q] + v * W), acc[q]);
+                }
             }
-            gw[i * P + p] += simd::hsum(acc);
+            PRODEB_UNROLL for (std::size_t q = 0; q < 4; ++q) gw[i * P + p0 + q] += simd::hsum(acc[q]);
         }
     });
     if (gb) {
