@@ -110,6 +110,15 @@ TEST_CASE("training is bit-identical for any thread count (samples run on lanes,
     b.train_step(src);
     b.train_step(src);
     CHECK(weights(b) == one.first);
+    // Called from inside a pool task, the step's lanes all run on the calling thread (the
+    // pool's fallback for nested and concurrent calls): same weights, no hang.
+    set_num_threads(2);
+    Trainer<4> c(o);
+    parallel_for(2, [&](std::size_t begin, std::size_t) {
+        if (begin == 0)
+            for (int s = 0; s < 3; ++s) c.train_step(src);
+    });
+    CHECK(weights(c) == one.first);
     set_num_threads(0);
 }
 

@@ -97,7 +97,12 @@ public:
                 projection_ssim[i] = lv.projection_ssim;
             }
         } else {
-            step_on_lanes(source, first, lanes, loss, projection_ssim);
+            try {
+                step_on_lanes(source, first, lanes, loss, projection_ssim);
+            } catch (...) {
+                net_.prepare();  // reading its parameter table marked net_ stale; keep it fast for validation
+                throw;
+            }
         }
         StepResult res;
         for (std::size_t i = 0; i < opt_.batch; ++i) {
