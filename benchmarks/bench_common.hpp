@@ -9,19 +9,6 @@
 
 namespace bench {
 
-/// Median wall time in seconds of `reps` runs of f (after one warm-up run).
-template <class F>
-double median_seconds(F&& f, int reps = 7) {
-    f();
-    std::vector<double> t;
-    for (int i = 0; i < reps; ++i) {
-        const auto a = std::chrono::steady_clock::now();
-        f();
-        t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count());
-    }
-    return prodeb::median_in_place(t);
-}
-
 /// Medians of several functions timed in turn (f0, f1, …, f0, f1, …, `reps` rounds after
 /// one warm-up round), so that a change in the machine's load during the run affects each of
 /// them alike: what a ratio between them needs. With warm_each_turn, each turn starts with an
@@ -45,6 +32,12 @@ std::array<double, sizeof...(F)> median_seconds_interleaved(int reps, bool warm_
     std::array<double, sizeof...(F)> m{};
     for (std::size_t k = 0; k < m.size(); ++k) m[k] = prodeb::median_in_place(t[k]);
     return m;
+}
+
+/// Median wall time in seconds of `reps` runs of f (after one warm-up run).
+template <class F>
+double median_seconds(F&& f, int reps = 7) {
+    return median_seconds_interleaved(reps, false, f)[0];
 }
 
 /// Measured float FMA peak in GFLOP/s on `threads` threads: independent FMA chains in

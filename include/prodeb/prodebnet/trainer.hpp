@@ -125,18 +125,15 @@ public:
         const std::size_t lanes = std::max<std::size_t>(1, std::min(num_threads(), n));
         while (validation_contexts_.size() < lanes) validation_contexts_.push_back(std::make_unique<nn::Context<float>>());
         std::vector<ValidationResult> per(n);
-        parallel_for(lanes, [&](std::size_t lane_begin, std::size_t lane_end) {
-            for (std::size_t i = 0; i < n; ++i) {
-                const std::size_t k = i % lanes;
-                if (k < lane_begin || k >= lane_end) continue;
-                const TrainingSample& s = samples[i];
-                ForwardModel F(s.sigma, s.atten);
-                Image scaled(s.target.extent());
-                for (std::size_t j = 0; j < scaled.size(); ++j) scaled[j] = static_cast<float>(opt_.loss.target_scale * s.target[j]);
-                const Image p = compensate(net_, s.target, s.observed, *validation_contexts_[k]);
-                const Image fp = F.apply(p), f0 = F.apply(scaled);
-                per[i] = {psnr(fp, scaled), ssim(fp, scaled), psnr(f0, scaled), ssim(f0, scaled)};
-            }
+        on_lanes(n, lanes, [&](std::size_t i, std::size_t k) {
+            const TrainingSample& s = samples[i];
+            ForwardModel F(s.sigma, s.atten);
+            Image scaled(s.target.extent());
+            for (std::size_t j = 0; j < scaled.size(); ++j) scaled[j] = static_cast<float>(opt_.loss.target_scale * s.target[j]);
+            const Image p = compensate(net_, s.target, s.observed, *validation_contexts_[k]);
+            const Image fp = F.apply(p), f0 = F.apply(scaled);
+            per[i] = {psnr(fp, scaled), ssim(fp, scaled), psnr(f0, scaled), ssim(f0, scaled)};
+            return true;
         });
         for (const ValidationResult& r : per) {
             v.psnr += r.psnr;
@@ -262,40 +259,49 @@ private:
         std::condition_variable turn_cv;
         std::size_t turn = 0;  // the sample whose gradient is added next
         bool failed = false;
-        // A body may be handed several lanes (a busy pool runs them all on one thread): it
-        // visits their samples in increasing order, so the lowest unfinished sample never waits.
-        parallel_for(lanes, [&](std::size_t lane_begin, std::size_t lane_end) {
-            for (std::size_t i = 0; i < opt_.batch; ++i) {
-                const std::size_t k = i % lanes;
-                if (k < lane_begin || k >= lane_end) continue;
-                Replica& r = *replicas_[k];
-                try {
-                    {
-                        std::lock_guard<std::mutex> g(m);
-                        if (failed) return;
-                    }
-                    r.net.zero_grad();
-                    const auto lv = accumulate(r.net, r.lane, source.sample(first + i));
-                    loss[i] = lv.total;
-                    projection_ssim[i] = lv.projection_ssim;
-                    std::unique_lock<std::mutex> lk(m);
-                    turn_cv.wait(lk, [&] { return turn == i || failed; });
-                    if (failed) return;
-                    lk.unlock();  // only the sample whose turn it is adds
-                    for (std::size_t p = 0; p < total.size(); ++p) {
-                        float* dst = total[p].grads.data();
-                        const float* src = r.parameters[p].grads.data();
-                        for (std::size_t j = 0, n = total[p].grads.size(); j < n; ++j) dst[j] += src[j];
-                    }
-                    lk.lock();
-                    ++turn;
-                    turn_cv.notify_all();
-                } catch (...) {
+        on_lanes(opt_.batch, lanes, [&](std::size_t i, std::size_t k) {
+            Replica& r = *replicas_[k];
+            try {
+                {
                     std::lock_guard<std::mutex> g(m);
-                    failed = true;
-                    turn_cv.notify_all();
-                    throw;
+                    if (failed) return false;
                 }
+                r.net.zero_grad();
+                const auto lv = accumulate(r.net, r.lane, source.sample(first + i));
+                loss[i] = lv.total;
+                projection_ssim[i] = lv.projection_ssim;
+                std::unique_lock<std::mutex> lk(m);
+                turn_cv.wait(lk, [&] { return turn == i || failed; });
+                if (failed) return false;
+                lk.unlock();  // only the sample whose turn it is adds
+                for (std::size_t p = 0; p < total.size(); ++p) {
+                    float* dst = total[p].grads.data();
+                    const float* src = r.parameters[p].grads.data();
+                    for (std::size_t j = 0, n = total[p].grads.size(); j < n; ++j) dst[j] += src[j];
+                }
+                lk.lock();
+                ++turn;
+                turn_cv.notify_all();
+                return true;
+            } catch (...) {
+                std::lock_guard<std::mutex> g(m);
+                failed = true;
+                turn_cv.notify_all();
+                throw;
+            }
+        });
+    }
+
+    /// Runs f(i, i mod lanes) for i in [0, n) on `lanes` threads. A pool part may be handed
+    /// several lanes (a busy pool runs them all on one thread): it visits their items in
+    /// increasing order, so an item that waits for a lower one never blocks the thread that
+    /// holds it. f returns false to stop its part.
+    template <class F>
+    static void on_lanes(std::size_t n, std::size_t lanes, F&& f) {
+        parallel_for(lanes, [&](std::size_t lane_begin, std::size_t lane_end) {
+            for (std::size_t i = 0; i < n; ++i) {
+                const std::size_t k = i % lanes;
+                if (k >= lane_begin && k < lane_end && !f(i, k)) return;
             }
         });
     }
