@@ -5,6 +5,7 @@
 // saturated targets, unattainable targets (a = 1e-3), odd sizes, NaN and invalid parameters.
 #include <doctest/doctest.h>
 #include "prodeb/prodeb.hpp"
+#include "image_test_helpers.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -20,14 +21,8 @@ using namespace prodeb;
 
 namespace {
 
-float uniform01(std::mt19937& g) { return static_cast<float>(g() >> 8) * (1.0f / 16777216.0f); }
-
-Image random_image(std::size_t h, std::size_t w, std::uint32_t seed, float lo = 0.0f, float hi = 1.0f) {
-    std::mt19937 g(seed);
-    Image img(h, w);
-    for (std::size_t i = 0; i < img.size(); ++i) img[i] = lo + (hi - lo) * uniform01(g);
-    return img;
-}
+using test_helpers::random_image;
+using test_helpers::uniform01;
 
 // A textured target: smooth shading, a step edge and fine stripes, scaled by s.
 Image textured_target(std::size_t h, std::size_t w, double s = 1.0 / (1.15 * 1.15)) {

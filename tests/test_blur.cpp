@@ -3,6 +3,7 @@
 // transcription of the scatter loop.
 #include <doctest/doctest.h>
 #include "prodeb/prodeb.hpp"
+#include "image_test_helpers.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -20,15 +21,8 @@ using namespace prodeb;
 
 namespace {
 
-// Uniform in [0, 1) from the raw (standard-specified) mt19937 output.
-float uniform01(std::mt19937& g) { return static_cast<float>(g() >> 8) * (1.0f / 16777216.0f); }
-
-Image random_image(std::size_t h, std::size_t w, std::uint32_t seed, float lo = 0.0f, float hi = 1.0f) {
-    std::mt19937 g(seed);
-    Image img(h, w);
-    for (std::size_t i = 0; i < img.size(); ++i) img[i] = lo + (hi - lo) * uniform01(g);
-    return img;
-}
+using test_helpers::random_image;
+using test_helpers::uniform01;
 
 // A smooth σ-map spanning exactly [0, smax] (plateaus at both ends).
 Image smooth_sigma(std::size_t h, std::size_t w, float smax) {

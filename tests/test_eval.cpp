@@ -321,6 +321,10 @@ TEST_CASE("eval: markdown table") {
           std::string::npos);
     CHECK(e.find("| zhang-nayar (10 it)  |   inf | 0.9900 |       30.00 |      0.9500 |          212 |           120 |      28.5 |") !=
           std::string::npos);
+    CHECK(e.find("Blur family") == std::string::npos);
+    EvalResult pill = tiny_result();
+    pill.blur = "pillbox";
+    CHECK(format_eval_table(pill).find("Blur family pillbox: F is the surface's true blur") != std::string::npos);
 }
 
 TEST_CASE("eval: CSV") {
@@ -332,14 +336,20 @@ TEST_CASE("eval: CSV") {
     CHECK(csv_number(0.1) == "0.1");
     const std::string c = format_csv(tiny_result());
     const std::string expected =
-        "kind,name,label,scenes,psnr_db,ssim,psnr_db_noisy,ssim_noisy,ms_1_thread,ms_2_threads,calibration_ms,noise_sigma,target_scale\n"
-        "method,none (uncompensated),,2,20.5,0.81234,20.25,0.8,0.0123,0.0456,,0.01,0.75\n"
-        "method,zhang-nayar (10 it),,2,inf,0.99,30,0.95,212,120.5,28.5,0.01,0.75\n"
-        "plot,Zhang-Nayar & co,1,2,25,0.9,,,1.5,,,0.01,0.75\n"
-        "plot,Zhang-Nayar & co,10,2,28,0.95,,,15,,,0.01,0.75\n"
-        "plot,Zhang-Nayar & co,100,2,30,0.97,,,150,,,0.01,0.75\n"
-        "plot,none,,2,20.5,0.81,,,0.0123,,,0.01,0.75\n";
+        "kind,name,label,scenes,psnr_db,ssim,psnr_db_noisy,ssim_noisy,ms_1_thread,ms_2_threads,calibration_ms,noise_sigma,target_scale,blur\n"
+        "method,none (uncompensated),,2,20.5,0.81234,20.25,0.8,0.0123,0.0456,,0.01,0.75,gauss\n"
+        "method,zhang-nayar (10 it),,2,inf,0.99,30,0.95,212,120.5,28.5,0.01,0.75,gauss\n"
+        "plot,Zhang-Nayar & co,1,2,25,0.9,,,1.5,,,0.01,0.75,gauss\n"
+        "plot,Zhang-Nayar & co,10,2,28,0.95,,,15,,,0.01,0.75,gauss\n"
+        "plot,Zhang-Nayar & co,100,2,30,0.97,,,150,,,0.01,0.75,gauss\n"
+        "plot,none,,2,20.5,0.81,,,0.0123,,,0.01,0.75,gauss\n";
     CHECK(c == expected);
+    // a second family's rows, appended to the same columns
+    EvalResult other = tiny_result();
+    other.blur = "pillbox";
+    const std::string rows = format_csv(other, false);
+    CHECK(rows.rfind("method,none (uncompensated),", 0) == 0);
+    CHECK(rows.find(",0.75,pillbox\n") != std::string::npos);
 }
 
 TEST_CASE("eval: SVG plot") {
@@ -496,6 +506,58 @@ TEST_CASE("eval: end to end on two 32x32 scenes") {
     bad = o;
     bad.noise_sigma = -1.0;
     CHECK_THROWS_AS(evaluate(set, methods, nets, bad), std::invalid_argument);
+}
+
+TEST_CASE("eval: a blur family is the true F; the classical methods keep the Gaussian one") {
+    Image depth(40, 40);
+    for (std::size_t y = 0; y < 40; ++y)
+        for (std::size_t x = 0; x < 40; ++x) depth(y, x) = static_cast<float>(255.0 * static_cast<double>(x) / 39.0);
+    const SceneSet set = make_scene_set({{"t1", synthetic_target(40, 1)}}, {{"ramp", depth}}, FocusChoice::fixed_values({0.0}));
+    // The stand-in network returns its observation R, so its score shows which F made R.
+    std::vector<Image> seen;
+    std::vector<NetworkModel> nets(1);
+    nets[0].name = "echo";
+    nets[0].width = 8;
+    nets[0].run = [&seen](const Image&, const Image& r) {
+        seen.push_back(r);
+        Image p(r.extent());
+        for (std::size_t i = 0; i < r.size(); ++i) p[i] = std::min(1.0f, std::max(0.0f, r[i]));
+        return p;
+    };
+    const auto methods = parse_method_list("none,zhang-nayar,prodebnet", nets);
+    EvalOptions o;
+    o.threads = {1};
+    o.repeats = 1;
+    o.noise_sigma = 0.0;
+    o.calibration = false;
+    o.params.blur_gain = 8.0;
+    const EvalResult g = evaluate(set, methods, nets, o);
+    const Image r_gauss = seen.front();
+    seen.clear();
+    o.blur = blur_model(BlurFamily::pillbox);
+    o.blur_name = "pillbox";
+    const EvalResult p = evaluate(set, methods, nets, o);
+    CHECK(g.blur == "gauss");
+    CHECK(p.blur == "pillbox");
+    // R came from the pillbox F ...
+    const ForwardModel F = forward_model_from_depth(depth, 0.0, o.params);
+    const SurfaceScene S = surface_scene(F.sigma(), F.attenuation(), o.blur);
+    const Image t = set.targets[0].image;
+    const Image r_pill = S.apply_model(t);
+    double d_pill = 0.0, d_gauss = 0.0;
+    for (std::size_t i = 0; i < t.size(); ++i) {
+        d_pill = std::max(d_pill, double(std::fabs(seen.front()[i] - r_pill[i])));
+        d_gauss = std::max(d_gauss, double(std::fabs(r_gauss[i] - F.apply(t)[i])));
+    }
+    CHECK(d_pill == 0.0);
+    CHECK(d_gauss == 0.0);
+    // ... and scores every method: the same P (none, Zhang-Nayar on the Gaussian F) scores differently.
+    CHECK(p.methods[0].psnr != g.methods[0].psnr);
+    CHECK(p.methods[1].psnr != g.methods[1].psnr);
+    CHECK(p.methods[1].psnr < g.methods[1].psnr);  // the classical method's model is now wrong
+    o.blur.shape.aspect = -1.0;
+    o.blur.shape.kind = BlurKind::elliptical;
+    CHECK_THROWS_AS(evaluate(set, methods, nets, o), std::invalid_argument);
 }
 
 TEST_CASE("eval: calibration time on a scene large enough for the dot pattern") {

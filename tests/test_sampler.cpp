@@ -47,11 +47,17 @@ bool identical(const Image& a, const Image& b) {
     return true;
 }
 
+double max_abs_difference(const Image& a, const Image& b) {
+    double m = 0.0;
+    for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, std::fabs(double(a[i]) - double(b[i])));
+    return m;
+}
+
 bool same_sample(const SceneSample& a, const SceneSample& b) {
     return identical(a.target, b.target) && identical(a.depth, b.depth) && identical(a.observed, b.observed) && identical(a.sigma(), b.sigma()) &&
            identical(a.attenuation(), b.attenuation()) && a.focus == b.focus && a.blur_gain == b.blur_gain && a.noise_sigma == b.noise_sigma &&
            a.subsurface_fraction == b.subsurface_fraction && a.shift_y == b.shift_y && a.shift_x == b.shift_x && a.image_index == b.image_index &&
-           a.depth_source == b.depth_source;
+           a.depth_source == b.depth_source && a.blur_family == b.blur_family && a.blur.shape == b.blur.shape;
 }
 
 struct TempDir {
@@ -325,6 +331,57 @@ TEST_CASE("sampler: noise-free, unperturbed samples are F(T) exactly") {
         CHECK(a.scene.active_stages() == std::vector<std::string_view>{"defocus", "attenuation"});
         CHECK(identical(a.observed, forward_model_from_depth(a.depth, a.focus).apply(a.target)));
     }
+}
+
+TEST_CASE("sampler: blur families are drawn per sample, with their parameters, and F stays exact") {
+    const DataSet& data = shared_data();
+    SamplerOptions o = small_options();
+    o.noise_max = 0.0;
+    o.misregistration_max = 0.0;
+    o.subsurface_probability = 0.0;
+    const SceneSampler gauss_only(data.images, data.depths, o);
+    o.blur_families = {BlurFamily::gauss, BlurFamily::pillbox, BlurFamily::anisotropic, BlurFamily::subsurface, BlurFamily::mixture};
+    const SceneSampler mixed(data.images, data.depths, o), again(data.images, data.depths, o);
+    std::set<BlurFamily> seen;
+    for (std::uint64_t i = 0; i < 40; ++i) {
+        const SceneSample a = mixed.sample(i), g = gauss_only.sample(i);
+        CAPTURE(i);
+        CHECK(same_sample(a, again.sample(i)));
+        seen.insert(a.blur_family);
+        // steps 1-8 are the default stream's: the same target, depth map and focus
+        CHECK(identical(a.target, g.target));
+        CHECK(identical(a.depth, g.depth));
+        CHECK(a.focus == g.focus);
+        const BlurShape& sh = a.scene.stage<Defocus>().options().shape;
+        CHECK(sh == a.blur.shape);
+        if (a.blur_family == BlurFamily::gauss) CHECK(sh.kind == BlurKind::gaussian);
+        if (a.blur_family == BlurFamily::anisotropic) {
+            CHECK(sh.kind == BlurKind::elliptical);
+            CHECK(sh.aspect >= 0.3);
+            CHECK(sh.aspect <= 1.0);
+        }
+        if (a.blur_family == BlurFamily::pillbox) CHECK(sh.kind == BlurKind::pillbox);
+        if (a.blur_family == BlurFamily::subsurface) CHECK(a.subsurface_fraction >= 0.05);
+        if (a.blur_family == BlurFamily::mixture) CHECK(sh.kind == BlurKind::mixture);
+        CHECK(a.blur.subsurface.fraction == a.subsurface_fraction);
+        // R = F(T) (no noise, no shift), F the family's: a ⊙ K(A T) with the shaped A
+        SurfaceScene f = surface_scene(a.sigma(), a.attenuation(), a.blur);
+        CHECK(max_abs_difference(a.observed, f.apply_model(a.target)) < 1e-6);
+        if (a.blur_family == BlurFamily::gauss) CHECK(identical(a.observed, g.observed));
+        else CHECK_FALSE(identical(a.observed, g.observed));
+        // and its adjoint is exact
+        const Image u = a.target;
+        double lhs = 0.0, rhs = 0.0;
+        const Image fu = a.scene.apply_model(a.target), ftu = a.scene.adjoint_model(u);
+        for (std::size_t k = 0; k < u.size(); ++k) {
+            lhs += double(fu[k]) * double(u[k]);
+            rhs += double(a.target[k]) * double(ftu[k]);
+        }
+        CHECK(lhs == doctest::Approx(rhs).epsilon(1e-5));
+    }
+    CHECK(seen.size() == 5);
+    o.blur_families.clear();
+    CHECK_THROWS_AS(SceneSampler(data.images, data.depths, o), std::invalid_argument);
 }
 
 TEST_CASE("sampler: a batch drawn in parallel equals samples drawn serially") {

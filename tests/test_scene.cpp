@@ -3,6 +3,7 @@
 // equivalence Scene<Defocus, Attenuation> == ForwardModel, and the CLI's scene-option helper.
 #include <doctest/doctest.h>
 #include "prodeb/prodeb.hpp"
+#include "image_test_helpers.hpp"
 
 #include "../tools/scene_args.hpp"
 
@@ -21,14 +22,8 @@ using namespace prodeb;
 
 namespace {
 
-float uniform01(std::mt19937& g) { return static_cast<float>(g() >> 8) * (1.0f / 16777216.0f); }
-
-Image random_image(std::size_t h, std::size_t w, std::uint32_t seed, float lo = 0.0f, float hi = 1.0f) {
-    std::mt19937 g(seed);
-    Image img(h, w);
-    for (std::size_t i = 0; i < img.size(); ++i) img[i] = lo + (hi - lo) * uniform01(g);
-    return img;
-}
+using test_helpers::random_image;
+using test_helpers::uniform01;
 
 // A smooth depth map in [0, 255] (a tilted, gently curved surface).
 Image test_depth(std::size_t h, std::size_t w) {

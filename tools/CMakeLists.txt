@@ -47,4 +47,21 @@ if(PRODEB_BUILD_TESTS)
   add_test(NAME cli_usage_error COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:prodeb_cli> -DEXPECT_RC=2
     "-DEXPECT_TEXT=unknown option"
     -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake compensate --no-such-option 1)
+  # Blur families (issue 10): project and eval take --blur; bad names and stray parameters are usage errors.
+  set(_sample ${PROJECT_SOURCE_DIR}/examples/data)
+  add_test(NAME cli_project_blur COMMAND prodeb_cli project --image ${_sample}/sample_image.png --depth ${_sample}/sample_depth.png
+    --blur anisotropic --blur-aspect 0.3 --blur-angle 60 --out ${CMAKE_CURRENT_BINARY_DIR}/cli_project_blur.pfm)
+  set_tests_properties(cli_project_blur PROPERTIES PASS_REGULAR_EXPRESSION "blur anisotropic")
+  add_test(NAME cli_eval_blur COMMAND prodeb_cli eval --images ${_sample} --depths procedural --crop 32 --methods none,zhang-nayar
+    --blur gauss,pillbox,mixture --pillbox-share 0.7 --threads-list 1 --repeats 1 --no-calibration)
+  set_tests_properties(cli_eval_blur PROPERTIES PASS_REGULAR_EXPRESSION "### blur: pillbox.*### blur: mixture")
+  add_test(NAME cli_blur_unknown COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:prodeb_cli> -DEXPECT_RC=2
+    "-DEXPECT_TEXT=unknown blur family 'disc'"
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake project --image x.png --depth d.png --blur disc --out y.png)
+  add_test(NAME cli_blur_stray_parameter COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:prodeb_cli> -DEXPECT_RC=2
+    "-DEXPECT_TEXT=--blur-aspect goes with --blur anisotropic"
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake project --image x.png --depth d.png --blur pillbox --blur-aspect 0.3 --out y.png)
+  add_test(NAME cli_train_blur_list_only COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:prodeb_cli> -DEXPECT_RC=2
+    "-DEXPECT_TEXT=unknown option --subsurface-fraction"
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake train --images x --depths y --out m.pdnm --blur random --subsurface-fraction 0.2)
 endif()

@@ -1,5 +1,6 @@
 // prodeb eval — the comparison harness (docs/design.md §4, §5, §7; issue 4): every method on every scene,
 // a markdown table on stdout, optionally a CSV and an SVG plot of quality against run time.
+#include "blur_args.hpp"
 #include "command.hpp"
 #include "prodebnet_models.hpp"
 #include "scene_args.hpp"
@@ -22,7 +23,7 @@ const std::string usage_text =
     "                   [--csv F] [--plot F.svg] [--crop 256] [--random-crop] [--max-images N] [--max-depths N]\n"
     "                   [--focus-values auto|median|LIST] [--procedural N] [--noise S] [--seed N]\n"
     "                   [--threads-list 1,2] [--repeats 3] [--models FILE[,FILE...]] [--no-calibration]\n"
-    "                   [--target-scale S] [--blur-gain G] [--atten-gain L]\n"
+    "                   [--target-scale S] [--blur-gain G] [--atten-gain L] [--blur F[,F...]]\n"
     "                   [--split all|training|validation] [--validation-every 10]\n\n"
     "Compares the compensation methods on scenes = images x depth maps x focus values and prints a\n"
     "markdown table: for every method the mean PSNR and SSIM of F(P) against T' = S*T, without and\n"
@@ -46,6 +47,11 @@ const std::string usage_text =
     "                       percentile; 'median'; or a list of focus values in [0,255] such as 64,128\n"
     "the forward model (the same rules as every command's):\n") +
     prodeb_cli::target_scale_help(23) + prodeb_cli::blur_gain_help(23) + prodeb_cli::atten_gain_help(23) +
+    prodeb_cli::blur_options_help(23, prodeb_cli::BlurUse::list) +
+    "  The blur family is the surface's true F: it makes ProDebNet's observation R and scores every\n"
+    "  method; the classical methods are given the Gaussian sigma-map (what they would calibrate: every\n"
+    "  family has the same per-axis second moment). With several families, the CSV has a row set per\n"
+    "  family (column blur) and --plot F.svg writes one plot per family, F.<family>.svg.\n"
     "\n"
     "methods (--methods, comma-separated; default none,closed-form,zhang-nayar,wiener,upper-limit,prodebnet):\n"
     "  none                 P = T' (uncompensated)\n"
@@ -124,7 +130,8 @@ ev::NetworkModel load_network(const prodeb_cli::ModelBytes& m, const std::string
 int run_eval(const std::vector<std::string>& argv) {
     const prodeb_cli::Args args(argv,
                                 {"images", "depths", "methods", "csv", "plot", "crop", "max-images", "max-depths", "focus-values", "procedural", "noise",
-                                 "seed", "threads-list", "repeats", "models", "target-scale", "blur-gain", "atten-gain", "split", "validation-every"},
+                                 "seed", "threads-list", "repeats", "models", "target-scale", "blur-gain", "atten-gain", "split", "validation-every",
+                                 "blur", "blur-aspect", "blur-angle", "pillbox-share", "subsurface-fraction"},
                                 {"random-crop", "no-calibration"});
     // ---- usage checks (exit 2), before anything is read ----
     const std::string image_dir = args.required("images");
@@ -164,6 +171,7 @@ int run_eval(const std::vector<std::string>& argv) {
     eo.params.target_scale = prodeb_cli::parse_target_scale(args);
     eo.params.blur_gain = prodeb_cli::parse_blur_gain(args);
     eo.params.atten_gain = prodeb_cli::parse_atten_gain(args);
+    const prodeb_cli::BlurChoice blur = prodeb_cli::parse_blur_choice(args, prodeb_cli::BlurUse::list);
     const std::optional<std::string> csv_path = args.get("csv"), plot_path = args.get("plot");
     if (plot_path) prodeb_cli::require_extension(*plot_path, ".svg", "plot", "'" + *plot_path + "' must end in .svg");
     eo.sweeps = plot_path.has_value();
@@ -209,14 +217,29 @@ int run_eval(const std::vector<std::string>& argv) {
         else std::fprintf(stderr, " %s;", e.step.c_str());
         std::fflush(stderr);
     };
-    const ev::EvalResult result = ev::evaluate(set, methods, networks, eo);
+    std::string csv;
+    for (std::size_t fi = 0; fi < blur.families.size(); ++fi) {
+        const BlurFamily family = blur.families[fi];
+        eo.blur = blur.model(family);
+        eo.blur_name = std::string(to_string(family));
+        if (blur.families.size() > 1) std::fprintf(stderr, "prodeb eval: blur family %s\n", eo.blur_name.c_str());
+        const ev::EvalResult result = ev::evaluate(set, methods, networks, eo);
+        for (const std::string& n : result.notes) std::fprintf(stderr, "prodeb eval: note: %s\n", n.c_str());
+        csv += ev::format_csv(result, fi == 0);
+        if (plot_path) {
+            std::string path = *plot_path, title = "prodeb eval: quality of F(P) vs time to compute P";
+            if (blur.families.size() > 1) {
+                path = path.substr(0, path.size() - 4) + "." + eo.blur_name + ".svg";
+                title += ", " + eo.blur_name + " blur";
+            }
+            ev::write_text_file(path, ev::render_svg_plot(result.series, title));
+        }
+        if (blur.families.size() > 1) std::printf("%s### blur: %s\n\n", fi ? "\n" : "", eo.blur_name.c_str());
+        std::fputs(ev::format_eval_table(result).c_str(), stdout);
+        std::fflush(stdout);
+    }
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    for (const std::string& n : result.notes) std::fprintf(stderr, "prodeb eval: note: %s\n", n.c_str());
-
-    if (csv_path) ev::write_text_file(*csv_path, ev::format_csv(result));
-    if (plot_path) ev::write_text_file(*plot_path, ev::render_svg_plot(result.series, "prodeb eval: quality of F(P) vs time to compute P"));
-    std::fputs(ev::format_eval_table(result).c_str(), stdout);
-    std::fflush(stdout);
+    if (csv_path) ev::write_text_file(*csv_path, csv);
     std::fprintf(stderr, "prodeb eval: done in %.1f s%s%s%s%s\n", seconds, csv_path ? "; wrote " : "", csv_path ? csv_path->c_str() : "",
                  plot_path ? (csv_path ? " and " : "; wrote ") : "", plot_path ? plot_path->c_str() : "");
     return 0;

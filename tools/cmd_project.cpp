@@ -1,4 +1,5 @@
 // prodeb project — R = F(X) (+ noise): what the camera sees when the projector shows X (docs/design.md §7).
+#include "blur_args.hpp"
 #include "command.hpp"
 #include "scene_args.hpp"
 
@@ -18,10 +19,11 @@ using namespace prodeb;
 
 const std::string usage =
     std::string("usage: prodeb project --image X (--depth D [--focus H] [--blur-gain G] [--atten-gain L] | --sigma-map S --atten-map A)\n"
-                "                      [--noise S] [--seed N] [--clip] [--target-scale S] --out R\n\n"
+                "                      [--blur F] [--noise S] [--seed N] [--clip] [--target-scale S] --out R\n\n"
                 "Writes R = F(X) + n, what a coaxial camera sees when the projector shows X on the scene:\n"
-                "F X = a * (A X) (docs/design.md §3: A the exact spatially varying Gaussian blur of the sigma map,\n"
-                "a = 1/Ri^2 the inverse-square attenuation), n ~ N(0, S^2). X is used as given (no target scale).\n\n"
+                "F X = a * K(A X) (docs/design.md §3: A the exact spatially varying blur of the sigma map, Gaussian\n"
+                "unless --blur says otherwise, K subsurface scattering (none unless the family has it), a = 1/Ri^2\n"
+                "the inverse-square attenuation), n ~ N(0, S^2). X is used as given (no target scale).\n\n"
                 "  --image X      the projected image (any readable format; colour becomes luma)\n"
                 "  --out R        .png (8-bit), .pgm (16-bit) or .pfm (float32), written atomically\n"
                 "  --noise S      camera noise sigma >= 0 (default 0: none)\n"
@@ -29,14 +31,14 @@ const std::string usage =
                 "  --clip         clamp R into [0,1] before writing. Without it, a .png/.pgm output whose\n"
                 "                 values leave [0,1] (noise; blur overlap; an attenuation map above 1) is an\n"
                 "                 error and nothing is written: use .pfm to keep every value.\n") +
-    prodeb_cli::target_scale_help(20) +
+    prodeb_cli::blur_options_help(20, prodeb_cli::BlurUse::one) + prodeb_cli::target_scale_help(20) +
     "                    accepted (and checked) like every command that builds F (docs/design.md\n"
     "                    §7); R does not depend on it because X is projected as given.\n";
 
 bool integer_format(const std::string& ext) { return ext == ".png" || ext == ".pgm"; }
 
 int run_project(const std::vector<std::string>& argv) {
-    const prodeb_cli::Args args(argv, prodeb_cli::with_target_scale_option(prodeb_cli::with_scene_options({"image", "out", "noise", "seed"})), {"clip"});
+    const prodeb_cli::Args args(argv, prodeb_cli::with_blur_options(prodeb_cli::with_target_scale_option(prodeb_cli::with_scene_options({"image", "out", "noise", "seed"})), prodeb_cli::BlurUse::one), {"clip"});
     (void)prodeb_cli::parse_target_scale(args);  // validated only: see --help
     const std::string image_path = args.required("image"), out_path = args.required("out");
     const std::string ext = prodeb_cli::require_image_extension(out_path, "out");
@@ -45,15 +47,14 @@ int run_project(const std::vector<std::string>& argv) {
     const auto seed = static_cast<std::uint64_t>(args.integer("seed", 0, 0, LLONG_MAX));
     const bool clip = args.flag("clip");
     const prodeb_cli::SceneOptions scene_opts = prodeb_cli::parse_scene_options(args);
+    const prodeb_cli::BlurChoice blur = prodeb_cli::parse_blur_choice(args, prodeb_cli::BlurUse::one);
+    const BlurFamily family = blur.families.front();
 
     // Usage is valid; from here on errors are runtime errors (exit 1).
     const Image x = read_image(image_path);
     const prodeb_cli::SceneMaps maps = prodeb_cli::load_scene_maps(scene_opts, x.extent(), "image '" + image_path + "'");
-    Scene<Defocus, Attenuation, Noise> scene;
-    scene.stage<Defocus>().set_sigma(maps.sigma);
-    scene.stage<Attenuation>().set(maps.attenuation);
-    scene.stage<Noise>().set(noise, seed);
-    Image r = scene.apply(x);
+    Image r = surface_scene(maps.sigma, maps.attenuation, blur.model(family)).apply_model(x);
+    Noise(noise, seed).apply(r, r);
 
     const auto [lo, hi] = std::minmax_element(r.data(), r.data() + r.size());
     const std::size_t outside = static_cast<std::size_t>(std::count_if(r.data(), r.data() + r.size(), [](float v) { return v < 0.0f || v > 1.0f; }));
@@ -67,8 +68,9 @@ int run_project(const std::vector<std::string>& argv) {
                                  " file cannot hold: write a .pfm, or pass --clip to clamp them; nothing was written");
     }
     write_image(out_path, r);
-    std::printf("prodeb project: wrote '%s' (%s) = F(X)%s; %s; %s%s\n", out_path.c_str(), to_string(r.extent()).c_str(), noise > 0.0 ? " + noise" : "",
-                maps.description.c_str(), range, clip && outside > 0 ? ", clamped" : "");
+    std::printf("prodeb project: wrote '%s' (%s) = F(X)%s; %s, blur %s; %s%s\n", out_path.c_str(), to_string(r.extent()).c_str(),
+                noise > 0.0 ? " + noise" : "", maps.description.c_str(), std::string(to_string(family)).c_str(), range,
+                clip && outside > 0 ? ", clamped" : "");
     return 0;
 }
 

@@ -1,4 +1,5 @@
 // prodeb train — trains ProDebNet on simulated scenes drawn from image and depth folders.
+#include "blur_args.hpp"
 #include "command.hpp"
 #include "prodebnet_models.hpp"
 #include "scene_args.hpp"
@@ -75,6 +76,7 @@ int train(const prodeb_cli::Args& args) {
     so.validation_every = static_cast<std::size_t>(args.integer("validation-every", 10, 0, 1000000));
     so.blur_gain_min = so.blur_gain_max = prodeb_cli::parse_blur_gain(args);
     so.atten_gain = prodeb_cli::parse_atten_gain(args);
+    so.blur_families = prodeb_cli::parse_blur_choice(args, prodeb_cli::BlurUse::training).families;
     std::cerr << "prodeb train: loading images from " << args.required("images") << " and depth maps from " << args.required("depths") << "\n";
     const SceneSampler sampler(args.required("images"), args.required("depths"), so);
     std::cerr << "  " << sampler.image_files().size() << " training images, " << sampler.image_files(Split::validation).size()
@@ -150,7 +152,7 @@ int run(const std::vector<std::string>& argv) {
                           prodeb_cli::with_threads_option(prodeb_cli::with_target_scale_option(
                               {"images", "depths", "width", "steps", "out", "batch", "crop", "lr", "clip", "schedule", "loss", "lambda", "seed",
                                "checkpoint-every", "validate-every", "validation-samples", "validation-every", "log", "noise-max", "procedural",
-                               "blur-gain", "atten-gain"})),
+                               "blur-gain", "atten-gain", "blur"})),
                           {"resume"});
     prodeb_cli::apply_threads_option(args);
     const auto width = static_cast<std::size_t>(args.integer("width", 16, 1, 1024));
@@ -170,7 +172,7 @@ const std::string usage =
         "                    [--loss ssim|l1|l1+ssim] [--lambda 1] [--seed 1] [--checkpoint-every 100]\n"
         "                    [--validate-every 250] [--validation-samples 16] [--validation-every 10] [--log F.csv]\n"
         "                    [--noise-max 0.02] [--procedural 0.5] [--blur-gain 3] [--atten-gain 0.15]\n"
-        "                    [--target-scale S] [--threads N]\n\n"
+        "                    [--blur F[,F...]|random] [--target-scale S] [--threads N]\n\n"
         "Draws (target crop, depth map, focus, noise) scenes reproducibly from --seed; every --validation-every-th\n"
         "file (by name) is held out for validation. Progress goes to stderr, the log (default MODEL.log.csv) gets\n"
         "one row per step with validation PSNR/SSIM of F(P) against T' every --validate-every steps. The model and\n"
@@ -186,6 +188,7 @@ const std::string usage =
         "  --validation-samples N   validation scenes scored every --validate-every steps (default 16; 0: none)\n"
         "the forward model (the same rules as every command's):\n") +
     prodeb_cli::blur_gain_help(27) + prodeb_cli::atten_gain_help(27) + prodeb_cli::target_scale_help(27) +
+    prodeb_cli::blur_options_help(27, prodeb_cli::BlurUse::training) +
     "training:\n"
     "  --width C                network width C: 8, 16, 32 or 64 (default 16)\n"
     "  --steps N                optimiser steps in all, also when resuming (default 1000)\n"

@@ -16,6 +16,8 @@
 #include "prodeb/scene/maps.hpp"
 #include "prodeb/scene/blur_exact.hpp"
 #include "prodeb/scene/blur_fast.hpp"
+#include "prodeb/scene/blur_shape.hpp"
+#include "prodeb/scene/blur_shaped.hpp"
 #include "prodeb/scene/noise.hpp"
 #include "prodeb/scene/forward_model.hpp"
 #include "prodeb/fft.hpp"

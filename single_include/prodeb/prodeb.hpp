@@ -142,6 +142,8 @@ inline vec<T> min(const vec<T>& a, const vec<T>& b) noexcept { return xsimd::min
 template <class T>
 inline vec<T> exp(const vec<T>& a) noexcept { return xsimd::exp(a); }
 template <class T>
+inline vec<T> sqrt(const vec<T>& a) noexcept { return xsimd::sqrt(a); }
+template <class T>
 inline vec<T> relu(const vec<T>& a) noexcept { return xsimd::max(a, vec<T>(T(0))); }
 /// Lanes where `m > 0` keep `a`, the others become 0 (ReLU's derivative mask).
 template <class T>
@@ -246,6 +248,8 @@ template <class T>
 inline vec<T> min(const vec<T>& a, const vec<T>& b) noexcept { return {b.v < a.v ? b.v : a.v}; }
 template <class T>
 inline vec<T> exp(const vec<T>& a) noexcept { return {std::exp(a.v)}; }
+template <class T>
+inline vec<T> sqrt(const vec<T>& a) noexcept { return {std::sqrt(a.v)}; }
 template <class T>
 inline vec<T> relu(const vec<T>& a) noexcept { return {a.v > T(0) ? a.v : T(0)}; }
 template <class T>
@@ -5586,6 +5590,22 @@ inline void validate_sigma_map(const Image& sigma, const std::string& what) {
     }
 }
 
+/// The in-image part of the square window of radius r around source (i, j) of an h×w image: rows
+/// [r0, r1], columns [c0, c1] (shared by every exact blur).
+struct BlurWindow {
+    std::size_t r0, r1, c0, c1;
+    std::size_t nrows() const { return r1 - r0 + 1; }
+    std::size_t ncols() const { return c1 - c0 + 1; }
+    std::ptrdiff_t row_d0(std::size_t i) const { return static_cast<std::ptrdiff_t>(r0) - static_cast<std::ptrdiff_t>(i); }
+    std::ptrdiff_t col_d0(std::size_t j) const { return static_cast<std::ptrdiff_t>(c0) - static_cast<std::ptrdiff_t>(j); }
+    // Row and column taps coincide (e.g. away from the borders): one tap vector serves both.
+    bool square(std::size_t i, std::size_t j) const { return row_d0(i) == col_d0(j) && nrows() == ncols(); }
+};
+inline BlurWindow blur_window(std::size_t i, std::size_t j, int r, std::size_t h, std::size_t w) {
+    const std::size_t ru = static_cast<std::size_t>(r);
+    return {i > ru ? i - ru : 0, std::min(h - 1, i + ru), j > ru ? j - ru : 0, std::min(w - 1, j + ru)};
+}
+
 /// Throws std::invalid_argument unless img has extent e.
 inline void require_extent(const Image& img, Extent e, const std::string& what) {
     if (img.height() != e.h || img.width() != e.w)
@@ -5869,20 +5889,8 @@ public:
     }
 
 private:
-    // The in-image part of the window of source (i, j): rows [r0, r1], columns [c0, c1].
-    struct Window {
-        std::size_t r0, r1, c0, c1;
-        std::size_t nrows() const { return r1 - r0 + 1; }
-        std::size_t ncols() const { return c1 - c0 + 1; }
-        std::ptrdiff_t row_d0(std::size_t i) const { return static_cast<std::ptrdiff_t>(r0) - static_cast<std::ptrdiff_t>(i); }
-        std::ptrdiff_t col_d0(std::size_t j) const { return static_cast<std::ptrdiff_t>(c0) - static_cast<std::ptrdiff_t>(j); }
-        // Row and column taps coincide (e.g. away from the borders): one tap vector serves both.
-        bool square(std::size_t i, std::size_t j) const { return row_d0(i) == col_d0(j) && nrows() == ncols(); }
-    };
-    Window window(std::size_t i, std::size_t j, int r) const {
-        const std::size_t ru = static_cast<std::size_t>(r);
-        return {i > ru ? i - ru : 0, std::min(h_ - 1, i + ru), j > ru ? j - ru : 0, std::min(w_ - 1, j + ru)};
-    }
+    using Window = detail::BlurWindow;
+    Window window(std::size_t i, std::size_t j, int r) const { return detail::blur_window(i, j, r, h_, w_); }
     std::size_t max_taps(std::size_t extent_len) const {
         return std::min(extent_len, 2 * static_cast<std::size_t>(rmax_) + 1);
     }
@@ -6594,6 +6602,432 @@ private:
 
 PRODEB_END_NAMESPACE
 // ---- end prodeb/scene/blur_fast.hpp ----
+// ---- begin prodeb/scene/blur_shape.hpp ----
+// prodeb — the shape of the defocus blur's point-spread function (issue 10: blur families beyond
+// the Gaussian of docs/design.md §3).
+//
+// Every shape is sized by the same σ-map, σ in pixels, and is built so that σ keeps its meaning:
+// the PSF's second moment per axis is σ² (for the ellipse: along its major axis). A Gaussian σ
+// calibrated from a dot pattern by moments (calibration/dot_fit.hpp) is therefore the σ of the map
+// whatever the true shape — what a user of the classical methods would have.
+//
+//   gaussian    exp(−d²/2σ²), |di|, |dj| ≤ ceil(3σ)                            (the reference A)
+//   pillbox     geometric defocus: a uniform disc of radius ρ = 2σ (per-axis variance ρ²/4 = σ²),
+//               anti-aliased: k(d) = clamp(ρ + ½ − |d|, 0, 1), |di|, |dj| ≤ ceil(ρ + ½) − 1
+//   elliptical  an anisotropic Gaussian, σ along the major axis, aspect·σ across it, the major axis
+//               at `angle_degrees` from the image's +x (column) axis towards +y (down)
+//   mixture     (1 − m)·gaussian + m·pillbox, each normalised to unit mass over its full window
+//
+// A kernel's taps are the same float values wherever they are used (scatter, gather and the
+// normalisers Z), so the adjoint is exact and Aᵀ1 = 1 holds to rounding (blur_shaped.hpp).
+
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+
+enum class BlurKind { gaussian, pillbox, elliptical, mixture };
+
+inline constexpr std::string_view to_string(BlurKind k) noexcept {
+    switch (k) {
+        case BlurKind::gaussian: return "gaussian";
+        case BlurKind::pillbox: return "pillbox";
+        case BlurKind::elliptical: return "elliptical";
+        case BlurKind::mixture: return "mixture";
+    }
+    return "?";
+}
+
+struct BlurShape {
+    BlurKind kind = BlurKind::gaussian;
+    double aspect = 0.5;          ///< elliptical: σ across / σ along the major axis, in (0, 1]
+    double angle_degrees = 30.0;  ///< elliptical: direction of the major axis (any finite value)
+    double pillbox_share = 0.5;   ///< mixture: the pillbox's share m, in [0, 1]
+
+    bool operator==(const BlurShape&) const = default;
+};
+
+/// Largest σ (px) a non-Gaussian shape accepts: its taps are not separable, so a kernel of
+/// (6σ+1)² floats is built per distinct σ (64 px: 385² taps, 0.6 MB). The Gaussian accepts up to
+/// max_blur_sigma.
+inline constexpr double max_shaped_blur_sigma = 64.0;
+
+/// Throws std::invalid_argument naming the bad field.
+inline void validate(const BlurShape& s) {
+    if (s.kind == BlurKind::elliptical) {
+        if (!std::isfinite(s.aspect) || !(s.aspect > 0.0) || s.aspect > 1.0)
+            throw std::invalid_argument("prodeb: BlurShape: elliptical aspect " + std::to_string(s.aspect) + " must be in (0, 1]");
+        if (!std::isfinite(s.angle_degrees)) throw std::invalid_argument("prodeb: BlurShape: elliptical angle must be finite");
+    }
+    if (s.kind == BlurKind::mixture && !(std::isfinite(s.pillbox_share) && s.pillbox_share >= 0.0 && s.pillbox_share <= 1.0))
+        throw std::invalid_argument("prodeb: BlurShape: mixture pillbox share " + std::to_string(s.pillbox_share) + " must be in [0, 1]");
+}
+
+namespace detail {
+
+inline int pillbox_radius(double s) {
+    const double rho = 2.0 * s;
+    return rho > 0.5 ? static_cast<int>(std::ceil(rho + 0.5)) - 1 : 0;
+}
+
+/// Window radius of a shape at σ = s (s validated): 0 means the identity at that pixel.
+inline int shape_radius(const BlurShape& shape, float s) {
+    if (shape.kind == BlurKind::pillbox) return pillbox_radius(static_cast<double>(s));
+    return blur_radius(s);  // gaussian, elliptical, mixture (ceil(3σ) ≥ the pillbox's radius)
+}
+
+/// The (2r+1)² taps of one σ, row-major with `stride` floats per row (zeros past 2r+1, room for
+/// a full vector read from any offset of the window), and their sum in double.
+struct ShapeKernel {
+    float sigma = -1.0f;
+    int r = 0;
+    std::size_t stride = 0;
+    std::vector<float> taps;
+    double total = 0.0;
+
+    const float* row(int di) const { return taps.data() + static_cast<std::size_t>(di + r) * stride; }
+};
+
+namespace shape_detail {
+// One row of a kernel, lane-wise in float: taps t < n of row di (dj = t − r), zeros after.
+enum class Profile { gaussian, pillbox, elliptical };
+inline void kernel_row(Profile pr, const BlurShape& shape, float s, int r, int di, float* row, std::size_t n, std::size_t stride) {
+    alignas(64) static constexpr float iota[64] = {0,  1,  2,  3,  4,  5,  6,  7,  8,  9,  10, 11, 12, 13, 14, 15,
+                                                   16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31,
+                                                   32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47,
+                                                   48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63};
+    static_assert(float_lanes <= 64);
+    using V = simd::vec<float>;
+    const V lane = simd::load_aligned(iota), half = simd::broadcast(-0.5f), zero = simd::broadcast(0.0f), one = simd::broadcast(1.0f);
+    const float fdi = static_cast<float>(di);
+    const double pi = 3.14159265358979323846, th = shape.angle_degrees * pi / 180.0;
+    const double minor = shape.aspect * static_cast<double>(s);
+    const V inv_s = simd::broadcast(static_cast<float>(1.0 / static_cast<double>(s)));
+    const V inv_b = simd::broadcast(minor > 1e-30 ? static_cast<float>(1.0 / minor) : 1e30f);
+    const V c = simd::broadcast(static_cast<float>(std::cos(th))), sn = simd::broadcast(static_cast<float>(std::sin(th)));
+    const V rim = simd::broadcast(static_cast<float>(2.0 * static_cast<double>(s) + 0.5)), vdi = simd::broadcast(fdi);
+    for (std::size_t t = 0; t < n; t += float_lanes) {
+        const V dj = simd::broadcast(static_cast<float>(static_cast<long>(t) - r)) + lane;
+        V v;
+        switch (pr) {
+            case Profile::gaussian: {
+                const V a = vdi * inv_s, b = dj * inv_s;
+                v = simd::exp(half * (a * a + b * b));
+                break;
+            }
+            case Profile::pillbox: v = simd::min(one, simd::max(zero, rim - simd::sqrt(vdi * vdi + dj * dj))); break;
+            case Profile::elliptical: {
+                const V u = (dj * c + vdi * sn) * inv_s, w = (vdi * c - dj * sn) * inv_b;
+                v = simd::exp(half * (u * u + w * w));
+                break;
+            }
+        }
+        simd::store(row + t, v);
+    }
+    std::fill(row + n, row + stride, 0.0f);
+}
+}  // namespace shape_detail
+
+inline void build_shape_kernel(const BlurShape& shape, float s, ShapeKernel& k) {
+    using shape_detail::Profile;
+    const int r = shape_radius(shape, s);
+    const std::size_t n = 2 * static_cast<std::size_t>(r) + 1;
+    k.sigma = s;
+    k.r = r;
+    k.stride = round_up_lanes(n) + float_lanes;
+    k.taps.assign(n * k.stride, 0.0f);
+    if (r == 0) {
+        k.taps[0] = 1.0f;
+        k.total = 1.0;
+        return;
+    }
+    auto fill = [&](Profile pr, std::vector<float>& taps) {
+        for (int di = -r; di <= r; ++di) shape_detail::kernel_row(pr, shape, s, r, di, taps.data() + static_cast<std::size_t>(di + r) * k.stride, n, k.stride);
+    };
+    auto sum = [&](const std::vector<float>& taps) {
+        double z = 0.0;
+        for (std::size_t i = 0; i < n; ++i)
+            for (std::size_t j = 0; j < n; ++j) z += static_cast<double>(taps[i * k.stride + j]);
+        return z;
+    };
+    switch (shape.kind) {
+        case BlurKind::gaussian: fill(Profile::gaussian, k.taps); break;
+        case BlurKind::pillbox: fill(Profile::pillbox, k.taps); break;
+        case BlurKind::elliptical: fill(Profile::elliptical, k.taps); break;
+        case BlurKind::mixture: {
+            std::vector<float> p(k.taps.size());
+            fill(Profile::gaussian, k.taps);
+            fill(Profile::pillbox, p);
+            const float wg = static_cast<float>((1.0 - shape.pillbox_share) / sum(k.taps)), wp = static_cast<float>(shape.pillbox_share / sum(p));
+            for (std::size_t i = 0; i < k.taps.size(); ++i) k.taps[i] = wg * k.taps[i] + wp * p[i];
+            break;
+        }
+    }
+    k.total = sum(k.taps);
+}
+
+/// A small direct-mapped cache of kernels by σ (σ-maps from 8-bit depth have few distinct values;
+/// continuous ones miss and rebuild). One per thread.
+class ShapeKernelCache {
+public:
+    explicit ShapeKernelCache(const BlurShape& shape) : shape_(shape) {}
+    const ShapeKernel& get(float s) {
+        ShapeKernel& k = slots_[hash(s)];
+        if (k.sigma != s) build_shape_kernel(shape_, s, k);
+        return k;
+    }
+
+private:
+    static constexpr std::size_t slots = 32;
+    static std::size_t hash(float s) {
+        std::uint32_t b = 0;
+        std::memcpy(&b, &s, sizeof b);
+        return (b * 2654435761u) >> 27;  // top 5 bits: 32 slots
+    }
+    BlurShape shape_;
+    ShapeKernel slots_[slots];
+};
+
+}  // namespace detail
+PRODEB_END_NAMESPACE
+// ---- end prodeb/scene/blur_shape.hpp ----
+// ---- begin prodeb/scene/blur_shaped.hpp ----
+// prodeb — the exact spatially varying blur A for any PSF shape (blur_shape.hpp), and its adjoint.
+//
+// The scatter form of docs/design.md §3 with a non-separable kernel: source pixel y with s = σ(y)
+// sends x(y)·k_s(di, dj)/Z(y) to y + (di, dj) within the shape's window, destinations outside the
+// image dropped, Z(y) the sum of the in-image taps (every source keeps its energy: Aᵀ1 = 1). A
+// pixel whose window radius is 0 is the identity. Aᵀ is the gather form of the same taps.
+//
+// ShapedSpatialBlur has SpatialBlur's interface. For the Gaussian shape it *is* SpatialBlur (the
+// separable reference, bit for bit); the other shapes run the 2-D code below:
+//   A   bands of destination rows; each band visits, in raster order, every source whose window
+//       reaches it and adds that source's taps to the band's rows of a padded accumulator, so every
+//       destination receives the same additions in the same order whatever the bands: results are
+//       bit-identical for any thread count;
+//   Aᵀ  each output pixel from its own window, over a zero-padded copy of (scale ⊙) u.
+// Cost: Σ_y (2r+1)·ceil((2r+1)/lanes) vector FMAs, as the Gaussian's, plus building a kernel for
+// each σ not in the per-thread cache (docs/benchmarks.md). σ up to max_shaped_blur_sigma.
+
+
+#include <algorithm>
+#include <cstddef>
+#include <cstring>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+
+class ShapedSpatialBlur {
+public:
+    /// Builds the blur of a σ-map (px) with a shape. Throws std::invalid_argument for a bad shape
+    /// or an empty map, std::domain_error for a NaN, infinite, negative or too large σ (the
+    /// Gaussian: max_blur_sigma; other shapes: max_shaped_blur_sigma).
+    explicit ShapedSpatialBlur(const Image& sigma, const BlurShape& shape = {}) : shape_(shape) {
+        validate(shape);
+        if (shape.kind == BlurKind::gaussian) {
+            gauss_.emplace(sigma);
+            return;
+        }
+        detail::validate_sigma_map(sigma, "ShapedSpatialBlur");
+        for (std::size_t i = 0; i < sigma.size(); ++i)
+            if (static_cast<double>(sigma[i]) > max_shaped_blur_sigma)
+                throw std::domain_error("prodeb: ShapedSpatialBlur: sigma map value " + std::to_string(sigma[i]) + " at " +
+                                        detail::pixel_position(i, sigma.width()) + " exceeds the largest sigma of a " +
+                                        std::string(to_string(shape.kind)) + " blur, " + std::to_string(max_shaped_blur_sigma) + " px");
+        h_ = sigma.height();
+        w_ = sigma.width();
+        sigma_ = sigma;
+        const std::size_t n = h_ * w_;
+        r_.resize(n);
+        inv_z_.assign(n, 1.0f);
+        std::vector<double> cost(h_, 0.0);
+        parallel_for(h_, [&](std::size_t b, std::size_t e) {
+            detail::ShapeKernelCache cache(shape_);
+            for (std::size_t i = b; i < e; ++i) {
+                double c = 0.0;
+                for (std::size_t j = 0; j < w_; ++j) {
+                    const std::size_t idx = i * w_ + j;
+                    const detail::ShapeKernel& k = cache.get(sigma_[idx]);
+                    r_[idx] = k.r;
+                    c += 1.0;
+                    if (k.r == 0) continue;
+                    const Window win = window(i, j, k.r);
+                    double z = 0.0;
+                    if (win.nrows() == 2 * static_cast<std::size_t>(k.r) + 1 && win.ncols() == 2 * static_cast<std::size_t>(k.r) + 1) {
+                        z = k.total;
+                    } else {
+                        for (std::size_t q = win.r0; q <= win.r1; ++q) {
+                            const float* t = k.row(static_cast<int>(q) - static_cast<int>(i)) + (win.c0 + k.r - j);
+                            for (std::size_t m = 0; m < win.ncols(); ++m) z += static_cast<double>(t[m]);
+                        }
+                    }
+                    inv_z_[idx] = static_cast<float>(1.0 / z);
+                    c += static_cast<double>(win.nrows() * (detail::round_up_lanes(win.ncols()) / detail::float_lanes));
+                }
+                cost[i] = c;
+            }
+        });
+        for (int r : r_) rmax_ = std::max(rmax_, r);
+        row_cost_.assign(h_ + 1, 0.0);
+        for (std::size_t i = 0; i < h_; ++i) row_cost_[i + 1] = row_cost_[i] + cost[i];
+    }
+
+    const BlurShape& shape() const noexcept { return shape_; }
+    Extent extent() const noexcept { return gauss_ ? gauss_->extent() : Extent{h_, w_}; }
+    /// True when every pixel's window has radius 0 (A = Aᵀ = identity).
+    bool is_identity() const noexcept { return gauss_ ? gauss_->is_identity() : rmax_ == 0; }
+    /// Largest window radius over the map.
+    int max_radius() const noexcept { return gauss_ ? gauss_->max_radius() : rmax_; }
+
+    /// out = A x (scatter form). out is resized if needed; out may be x itself.
+    void apply(const Image& x, Image& out) const {
+        if (gauss_) gauss_->apply(x, out);
+        else apply_impl(x, nullptr, out);
+    }
+    /// out = Aᵀ u (gather form). out is resized if needed; out may be u itself.
+    void adjoint(const Image& u, Image& out) const {
+        if (gauss_) gauss_->adjoint(u, out);
+        else adjoint_impl(u, nullptr, out);
+    }
+    Image apply(const Image& x) const { Image out; apply(x, out); return out; }
+    Image adjoint(const Image& u) const { Image out; adjoint(u, out); return out; }
+    /// out = scale ⊙ (A x) in one pass.
+    void apply_and_scale(const Image& x, const Image& scale, Image& out) const {
+        if (gauss_) return gauss_->apply_and_scale(x, scale, out);
+        detail::require_extent(scale, extent(), "ShapedSpatialBlur::apply_and_scale scale");
+        apply_impl(x, &scale, out);
+    }
+    /// out = Aᵀ (scale ⊙ u) in one pass.
+    void scale_and_adjoint(const Image& u, const Image& scale, Image& out) const {
+        if (gauss_) return gauss_->scale_and_adjoint(u, scale, out);
+        detail::require_extent(scale, extent(), "ShapedSpatialBlur::scale_and_adjoint scale");
+        adjoint_impl(u, &scale, out);
+    }
+
+private:
+    using Window = detail::BlurWindow;
+    Window window(std::size_t i, std::size_t j, int r) const { return detail::blur_window(i, j, r, h_, w_); }
+    // Padded rows: room for a full vector past the last column.
+    std::size_t stride() const { return detail::round_up_lanes(w_ + detail::float_lanes); }
+    std::size_t band_count() const { return std::max<std::size_t>(1, std::min(num_threads(), h_)); }
+
+    void copy_scaled_row(const float* src, const float* scale, float* dst) const {
+        if (scale)
+            for (std::size_t j = 0; j < w_; ++j) dst[j] = src[j] * scale[j];
+        else
+            std::memmove(dst, src, w_ * sizeof(float));
+    }
+
+    void identity_impl(const Image& in, const Image* scale, Image& out) const {
+        if (&out != &in) detail::ensure_extent(out, extent());
+        for (std::size_t i = 0; i < h_; ++i) copy_scaled_row(in.row(i), scale ? scale->row(i) : nullptr, out.row(i));
+    }
+
+    void apply_impl(const Image& x_in, const Image* scale, Image& out) const {
+        detail::require_extent(x_in, extent(), "ShapedSpatialBlur::apply input");
+        check_finite(x_in, "ShapedSpatialBlur::apply input");
+        if (rmax_ == 0) { identity_impl(x_in, scale, out); return; }
+        Image copy;
+        const Image& x = &x_in == &out ? (copy = x_in) : x_in;
+        detail::ensure_extent(out, extent());
+        const std::size_t S = stride(), parts = band_count();
+        std::vector<float> acc(h_ * S, 0.0f);
+        parallel_for(parts, [&](std::size_t p0, std::size_t p1) {
+            detail::ShapeKernelCache cache(shape_);
+            for (std::size_t p = p0; p < p1; ++p) {
+                const std::size_t b = detail::band_boundary(row_cost_, p, parts), e = detail::band_boundary(row_cost_, p + 1, parts);
+                if (b < e) scatter_band(x, cache, acc.data(), b, e);
+                for (std::size_t q = b; q < e; ++q) copy_scaled_row(acc.data() + q * S, scale ? scale->row(q) : nullptr, out.row(q));
+            }
+        });
+    }
+
+    // acc rows [b, e) += the contributions of every source that reaches them, sources in raster order.
+    void scatter_band(const Image& x, detail::ShapeKernelCache& cache, float* acc, std::size_t b, std::size_t e) const {
+        constexpr std::size_t L = detail::float_lanes;
+        const std::size_t R = static_cast<std::size_t>(rmax_), S = stride();
+        const std::size_t i_lo = b > R ? b - R : 0, i_hi = std::min(h_, e + R);
+        for (std::size_t i = i_lo; i < i_hi; ++i) {
+            const float* xr = x.row(i);
+            for (std::size_t j = 0; j < w_; ++j) {
+                const float v = xr[j];
+                if (v == 0.0f) continue;
+                const std::size_t idx = i * w_ + j;
+                const int r = r_[idx];
+                if (r == 0) {
+                    if (i >= b && i < e) acc[i * S + j] += v;
+                    continue;
+                }
+                const Window win = window(i, j, r);
+                const std::size_t q0 = std::max(win.r0, b), q1 = std::min(win.r1, e - 1);
+                if (q0 > q1) continue;
+                const detail::ShapeKernel& k = cache.get(sigma_[idx]);
+                const simd::vec<float> amp = simd::broadcast(v * inv_z_[idx]);
+                const std::size_t nv = detail::round_up_lanes(win.ncols()), off = win.c0 + static_cast<std::size_t>(r) - j;
+                for (std::size_t q = q0; q <= q1; ++q) {
+                    const float* t = k.row(static_cast<int>(q) - static_cast<int>(i)) + off;
+                    float* dst = acc + q * S + win.c0;
+                    for (std::size_t m = 0; m < nv; m += L) simd::store(dst + m, simd::fma(amp, simd::load(t + m), simd::load(dst + m)));
+                }
+            }
+        }
+    }
+
+    void adjoint_impl(const Image& u_in, const Image* scale, Image& out) const {
+        detail::require_extent(u_in, extent(), "ShapedSpatialBlur::adjoint input");
+        check_finite(u_in, "ShapedSpatialBlur::adjoint input");
+        if (rmax_ == 0) { identity_impl(u_in, scale, out); return; }
+        detail::ensure_extent(out, extent());
+        const std::size_t S = stride();
+        std::vector<float> su(h_ * S, 0.0f);  // (scale ⊙) u, zero past the last column
+        for (std::size_t q = 0; q < h_; ++q) copy_scaled_row(u_in.row(q), scale ? scale->row(q) : nullptr, su.data() + q * S);
+        constexpr std::size_t L = detail::float_lanes;
+        parallel_for(h_, [&](std::size_t b, std::size_t e) {
+            detail::ShapeKernelCache cache(shape_);
+            for (std::size_t i = b; i < e; ++i) {
+                float* orow = out.row(i);
+                for (std::size_t j = 0; j < w_; ++j) {
+                    const std::size_t idx = i * w_ + j;
+                    const int r = r_[idx];
+                    if (r == 0) { orow[j] = su[i * S + j]; continue; }
+                    const Window win = window(i, j, r);
+                    const detail::ShapeKernel& k = cache.get(sigma_[idx]);
+                    const std::size_t nv = detail::round_up_lanes(win.ncols()), off = win.c0 + static_cast<std::size_t>(r) - j;
+                    simd::vec<float> total = simd::broadcast(0.0f);
+                    for (std::size_t q = win.r0; q <= win.r1; ++q) {
+                        const float* t = k.row(static_cast<int>(q) - static_cast<int>(i)) + off;
+                        const float* src = su.data() + q * S + win.c0;
+                        for (std::size_t m = 0; m < nv; m += L) total = simd::fma(simd::load(src + m), simd::load(t + m), total);
+                    }
+                    orow[j] = simd::hsum(total) * inv_z_[idx];
+                }
+            }
+        });
+    }
+
+    BlurShape shape_;
+    std::optional<SpatialBlur> gauss_;
+    std::size_t h_ = 0, w_ = 0;
+    Image sigma_;
+    std::vector<int> r_;
+    std::vector<float> inv_z_;
+    std::vector<double> row_cost_;
+    int rmax_ = 0;
+};
+
+PRODEB_END_NAMESPACE
+// ---- end prodeb/scene/blur_shaped.hpp ----
 // ---- begin prodeb/scene/noise.hpp ----
 // prodeb — additive Gaussian camera noise n ~ N(0, σn²) (docs/design.md §3). Results are not clipped.
 //
@@ -6673,8 +7107,9 @@ PRODEB_END_NAMESPACE
 // ---- begin prodeb/scene/forward_model.hpp ----
 // prodeb — the forward model F of a scene (docs/design.md §3): F p = a ⊙ (A p), Fᵀ u = Aᵀ (a ⊙ u).
 //
-// A is the spatially varying Gaussian blur of the σ-map (exact: SpatialBlur, the default; or the
-// K-level FastSpatialBlur for training), a = 1/Ri² the per-pixel attenuation. Noise is added
+// A is the spatially varying blur of the σ-map (exact: ShapedSpatialBlur, Gaussian by default — the
+// separable SpatialBlur — or another PSF shape; or the K-level FastSpatialBlur of the Gaussian, for
+// training), a = 1/Ri² the per-pixel attenuation. Noise is added
 // separately (scene/noise.hpp), so F stays linear and Fᵀ is its exact adjoint.
 
 
@@ -6699,7 +7134,7 @@ inline void validate_forward_maps(const Image& sigma, const Image& atten, const 
 }
 }  // namespace detail
 
-/// F = diag(a)·A for a blur operator type (SpatialBlur or FastSpatialBlur).
+/// F = diag(a)·A for a blur operator type (ShapedSpatialBlur, SpatialBlur or FastSpatialBlur).
 template <class Blur>
 class BasicForwardModel {
 public:
@@ -6725,19 +7160,22 @@ protected:
         return {std::move(sigma), std::move(atten)};
     }
     template <class... BlurArgs>
-    explicit BasicForwardModel(Maps maps, BlurArgs... blur_args)
+    explicit BasicForwardModel(Maps maps, const BlurArgs&... blur_args)
         : sigma_(std::move(maps.sigma)), atten_(std::move(maps.atten)), blur_(sigma_, blur_args...) {}
 
     Image sigma_, atten_;
     Blur blur_;
 };
 
-/// The forward model with the exact blur (the reference; used by project, eval and the baselines).
-/// Throws std::invalid_argument when the maps differ in size, std::domain_error for an attenuation
-/// that is not finite and > 0 or an invalid σ (see SpatialBlur).
-class ForwardModel : public BasicForwardModel<SpatialBlur> {
+/// The forward model with the exact blur (the reference; used by project, eval and the baselines),
+/// Gaussian unless a shape is given. Throws std::invalid_argument when the maps differ in size or
+/// the shape is invalid, std::domain_error for an attenuation that is not finite and > 0 or an
+/// invalid σ (see ShapedSpatialBlur).
+class ForwardModel : public BasicForwardModel<ShapedSpatialBlur> {
 public:
-    ForwardModel(Image sigma, Image atten) : BasicForwardModel(validated(std::move(sigma), std::move(atten), "ForwardModel")) {}
+    ForwardModel(Image sigma, Image atten, const BlurShape& shape = {})
+        : BasicForwardModel(validated(std::move(sigma), std::move(atten), "ForwardModel"), shape) {}
+    const BlurShape& shape() const noexcept { return blur_.shape(); }
 };
 
 /// The forward model with the K-level fast blur (an option for training).
@@ -6748,8 +7186,8 @@ public:
 };
 
 /// The scene's exact forward model from a depth map in [0, 255] and a focus h in [0, 255].
-inline ForwardModel forward_model_from_depth(const Image& depth, double focus_h, const SceneParams& p = {}) {
-    return ForwardModel(sigma_map_from_depth(depth, focus_h, p), attenuation_from_depth(depth, p));
+inline ForwardModel forward_model_from_depth(const Image& depth, double focus_h, const SceneParams& p = {}, const BlurShape& shape = {}) {
+    return ForwardModel(sigma_map_from_depth(depth, focus_h, p), attenuation_from_depth(depth, p), shape);
 }
 
 PRODEB_END_NAMESPACE
@@ -7990,7 +8428,8 @@ PRODEB_END_NAMESPACE
 // ---- begin prodeb/scene/stages.hpp ----
 // prodeb — the stages a scene is composed from (docs/design.md §3; the stage contract: stage_traits.hpp).
 //
-//   Defocus          A, the spatially varying Gaussian blur of a σ-map (exact SpatialBlur);
+//   Defocus          A, the spatially varying blur of a σ-map, exact (ShapedSpatialBlur: the
+//                    Gaussian SpatialBlur by default, or another PSF shape, blur_shape.hpp);
 //   FastDefocus      the same with the K-level FastSpatialBlur (an option for training);
 //   Subsurface       uniform scattering, a heavy-tailed invariant kernel (subsurface.hpp);
 //   Attenuation      a ⊙ x, a = 1/Ri² (inverse-square law);
@@ -8015,9 +8454,14 @@ PRODEB_END_NAMESPACE
 PRODEB_BEGIN_NAMESPACE
 
 namespace detail {
-/// What a defocus stage's blur needs besides the σ-map: nothing for the exact blur.
+/// What a defocus stage's blur needs besides the σ-map: nothing for the Gaussian SpatialBlur.
 template <class Blur>
 struct DefocusOptions {};
+/// The exact blur of any shape: the PSF shape (default Gaussian).
+template <>
+struct DefocusOptions<ShapedSpatialBlur> {
+    BlurShape shape{};
+};
 /// The fast blur's level count K (docs/design.md §3: an option for training; error vs K in blur_fast.hpp).
 template <>
 struct DefocusOptions<FastSpatialBlur> {
@@ -8040,7 +8484,7 @@ public:
     explicit BasicDefocus(Options o) : options_(o) {}
     explicit BasicDefocus(Image sigma, Options o = {}) : options_(o) { set_sigma(std::move(sigma)); }
 
-    /// Options for the blurs built from now on (FastDefocus: the level count).
+    /// Options for the blurs built from now on (Defocus: the PSF shape; FastDefocus: the level count).
     void set_options(Options o) { options_ = o; }
     const Options& options() const noexcept { return options_; }
 
@@ -8048,6 +8492,7 @@ public:
     /// negative or too large σ).
     void set_sigma(Image sigma) {
         if constexpr (std::is_same_v<Blur, FastSpatialBlur>) blur_.emplace(sigma, options_.levels);
+        else if constexpr (std::is_same_v<Blur, ShapedSpatialBlur>) blur_.emplace(sigma, options_.shape);
         else blur_.emplace(sigma);
         sigma_ = std::move(sigma);
     }
@@ -8095,8 +8540,9 @@ private:
     std::optional<Blur> blur_;
 };
 
-/// Defocus with the exact blur (the reference, docs/design.md §3).
-using Defocus = BasicDefocus<SpatialBlur>;
+/// Defocus with the exact blur (the reference, docs/design.md §3), Gaussian unless options().shape
+/// says otherwise.
+using Defocus = BasicDefocus<ShapedSpatialBlur>;
 /// Defocus with the K-level approximation (K = options().levels, default 8).
 using FastDefocus = BasicDefocus<FastSpatialBlur>;
 
@@ -8850,7 +9296,11 @@ PRODEB_END_NAMESPACE
 //   6. subsurface scattering with probability subsurface_probability, its fraction uniform in
 //      [0, subsurface_fraction_max] (profile: options.subsurface_lobes);
 //   7. a misregistration shift, each axis uniform in [−misregistration_max, misregistration_max];
-//   8. the noise seed.
+//   8. the noise seed;
+//   9. the blur family, uniformly from options.blur_families (drawn only when there are several),
+//      and its random parameters (random_blur_model): the defocus PSF's shape and, for the
+//      families with a scattering tail, its fraction (which then replaces step 6's).
+// With the default families {gauss} steps 1–8 are all there is, so those samples are unchanged.
 // Stages left at their identity (no scattering, no shift, σn = 0) are skipped by the scene.
 //
 // The validation split is fixed: with validation_every = k > 0, the files at positions k−1,
@@ -8862,6 +9312,120 @@ PRODEB_END_NAMESPACE
 // folders, unreadable files, images smaller than the crop and depth values outside [0, 255] are
 // std::runtime_error naming the folder or file; bad options std::invalid_argument.
 
+// ---- begin prodeb/scene/blur_family.hpp ----
+// prodeb — named blur families: the PSF a surface really has, for `prodeb project`, `eval` and
+// `train` (`--blur`), issue 10.
+//
+//   gauss        the Gaussian defocus of docs/design.md §3 (the classical methods' model)
+//   pillbox      geometric defocus: a uniform disc of the same second moment (blur_shape.hpp)
+//   anisotropic  an elliptical Gaussian: aspect 0.5, major axis at 30° (e.g. a surface tilted
+//                against the projector's axis)
+//   subsurface   Gaussian defocus, then a subsurface-scattering tail: 30 % of the light spread by
+//                the default sum-of-Gaussians profile (subsurface.hpp)
+//   mixture      a lens and a material together: half pillbox, half Gaussian, then a 15 % tail
+//
+// All of them are sized by the same σ-map, so the σ a dot-pattern calibration measures by moments
+// is the same for every family: the classical methods get that Gaussian σ-map (what their user
+// has); a network gets only T and R.
+//
+// SurfaceScene is the surface's forward model, F = a ⊙ K(A p) with A the family's defocus and K its
+// scattering (the identity for the families without a tail). For gauss it is ForwardModel bit for bit.
+
+
+#include <array>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+
+enum class BlurFamily { gauss, pillbox, anisotropic, subsurface, mixture };
+
+/// Every family, in the order of the table above (the CLI's list and its help are derived from it).
+inline constexpr std::array<BlurFamily, 5> blur_families = {BlurFamily::gauss, BlurFamily::pillbox, BlurFamily::anisotropic,
+                                                            BlurFamily::subsurface, BlurFamily::mixture};
+
+inline constexpr std::string_view to_string(BlurFamily f) noexcept {
+    switch (f) {
+        case BlurFamily::gauss: return "gauss";
+        case BlurFamily::pillbox: return "pillbox";
+        case BlurFamily::anisotropic: return "anisotropic";
+        case BlurFamily::subsurface: return "subsurface";
+        case BlurFamily::mixture: return "mixture";
+    }
+    return "?";
+}
+
+/// The family of a name; std::invalid_argument listing the names otherwise.
+inline BlurFamily parse_blur_family(std::string_view name) {
+    for (BlurFamily f : blur_families)
+        if (name == to_string(f)) return f;
+    std::string all;
+    for (BlurFamily f : blur_families) {
+        if (!all.empty()) all += ", ";
+        all += to_string(f);
+    }
+    throw std::invalid_argument("prodeb: unknown blur family '" + std::string(name) + "' (one of: " + all + ")");
+}
+
+/// What a family is: the defocus PSF's shape and the scattering after it.
+struct BlurModel {
+    BlurShape shape{};
+    SubsurfaceParams subsurface{};  ///< fraction 0: no scattering
+
+    bool is_gaussian() const noexcept { return shape.kind == BlurKind::gaussian && subsurface.fraction == 0.0; }
+};
+
+/// A family's model with its default parameters (the table above).
+inline BlurModel blur_model(BlurFamily f) {
+    BlurModel m;
+    switch (f) {
+        case BlurFamily::gauss: break;
+        case BlurFamily::pillbox: m.shape.kind = BlurKind::pillbox; break;
+        case BlurFamily::anisotropic:
+            m.shape.kind = BlurKind::elliptical;
+            m.shape.aspect = 0.5;
+            m.shape.angle_degrees = 30.0;
+            break;
+        case BlurFamily::subsurface: m.subsurface.fraction = 0.3; break;
+        case BlurFamily::mixture:
+            m.shape.kind = BlurKind::mixture;
+            m.shape.pillbox_share = 0.5;
+            m.subsurface.fraction = 0.15;
+            break;
+    }
+    return m;
+}
+
+/// Throws std::invalid_argument for a bad shape or scattering profile.
+inline void validate(const BlurModel& m) {
+    validate(m.shape);
+    Subsurface check(m.subsurface);
+}
+
+/// The surface's forward model F (linear; noise is added by the caller).
+using SurfaceScene = Scene<Defocus, Subsurface, Attenuation>;
+
+/// F of a scene from its maps (σ px, a = 1/Ri²) and a blur model.
+inline SurfaceScene surface_scene(Image sigma, Image atten, const BlurModel& m) {
+    validate(m);
+    SurfaceScene s;
+    s.stage<Defocus>().set_options({m.shape});
+    s.stage<Defocus>().set_sigma(std::move(sigma));
+    s.stage<Subsurface>().set(m.subsurface);
+    s.stage<Attenuation>().set(std::move(atten));
+    return s;
+}
+
+/// F of a scene from a depth map in [0, 255], a focus h and a blur model.
+inline SurfaceScene surface_scene_from_depth(const Image& depth, double focus_h, const SceneParams& p, const BlurModel& m) {
+    return surface_scene(sigma_map_from_depth(depth, focus_h, p), attenuation_from_depth(depth, p), m);
+}
+
+PRODEB_END_NAMESPACE
+// ---- end prodeb/scene/blur_family.hpp ----
 
 #include <algorithm>
 #include <cmath>
@@ -8894,12 +9458,36 @@ struct SamplerOptions {
     double subsurface_fraction_max = 0.5;
     std::vector<SubsurfaceLobe> subsurface_lobes = SubsurfaceParams{}.lobes;
     double misregistration_max = 0.0;       ///< px per axis; 0 = none
+    std::vector<BlurFamily> blur_families = {BlurFamily::gauss};  ///< drawn uniformly per sample
     std::size_t validation_every = 10;      ///< k: every k-th file by name is validation; 0 = none
     std::uint64_t seed = 0;
     ReadOptions read{};
 };
 
 enum class Split : std::uint64_t { training = 0, validation = 1 };
+
+/// A family's parameters drawn at random (the training distribution): pillbox and gauss have none;
+/// anisotropic: aspect uniform in [0.3, 1], angle uniform in [0°, 180°); subsurface: fraction
+/// uniform in [0.05, fraction_max]; mixture: pillbox share uniform in [0, 1] and a tail fraction
+/// uniform in [0, fraction_max / 2].
+inline BlurModel random_blur_model(BlurFamily f, SceneRng& rng, double fraction_max, const std::vector<SubsurfaceLobe>& lobes) {
+    BlurModel m = blur_model(f);
+    m.subsurface.lobes = lobes;
+    switch (f) {
+        case BlurFamily::gauss:
+        case BlurFamily::pillbox: break;
+        case BlurFamily::anisotropic:
+            m.shape.aspect = rng.uniform(0.3, 1.0);
+            m.shape.angle_degrees = rng.uniform(0.0, 180.0);
+            break;
+        case BlurFamily::subsurface: m.subsurface.fraction = rng.uniform(std::min(0.05, fraction_max), fraction_max); break;
+        case BlurFamily::mixture:
+            m.shape.pillbox_share = rng.uniform(0.0, 1.0);
+            m.subsurface.fraction = rng.uniform(0.0, 0.5 * fraction_max);
+            break;
+    }
+    return m;
+}
 
 /// The scene a sampler draws: everything docs/design.md §3 and §6 name.
 using SamplerScene = TrainingScene<Defocus, Subsurface, Attenuation, Misregistration, Noise>;
@@ -8912,6 +9500,8 @@ struct SceneSample {
     double blur_gain = 0.0;
     double noise_sigma = 0.0;  ///< σn before its spatial variation
     double subsurface_fraction = 0.0;
+    BlurFamily blur_family = BlurFamily::gauss;
+    BlurModel blur;        ///< the family's drawn parameters (blur.subsurface.fraction = subsurface_fraction)
     double shift_y = 0.0, shift_x = 0.0;
     SamplerScene scene;    ///< the stages that made R; scene.apply_model / adjoint_model are F and Fᵀ
     std::size_t image_index = 0;  ///< into image_files(split)
@@ -9065,13 +9655,22 @@ public:
         s.shift_y = rng.uniform(-o_.misregistration_max, o_.misregistration_max);
         s.shift_x = rng.uniform(-o_.misregistration_max, o_.misregistration_max);
         const std::uint64_t noise_seed = rng.next();
+        // 9. the blur family and its parameters
+        const std::size_t nf = o_.blur_families.size();
+        s.blur_family = nf > 1 ? o_.blur_families[static_cast<std::size_t>(rng.below(nf))] : o_.blur_families.front();
+        if (s.blur_family != BlurFamily::gauss) {
+            s.blur = random_blur_model(s.blur_family, rng, o_.subsurface_fraction_max, o_.subsurface_lobes);
+            if (s.blur_family == BlurFamily::subsurface || s.blur_family == BlurFamily::mixture) s.subsurface_fraction = s.blur.subsurface.fraction;
+        }
+        s.blur.subsurface = {s.subsurface_fraction, o_.subsurface_lobes};
 
         SceneParams p;
         p.blur_gain = s.blur_gain;
         p.atten_gain = o_.atten_gain;
         p.atten_offset = o_.atten_offset;
+        s.scene.stage<Defocus>().set_options({s.blur.shape});
         s.scene.set_from_depth(s.depth, s.focus, p);
-        s.scene.stage<Subsurface>().set({s.subsurface_fraction, o_.subsurface_lobes});
+        s.scene.stage<Subsurface>().set(s.blur.subsurface);
         s.scene.stage<Misregistration>().set(s.shift_y, s.shift_x);
         if (noise_map.empty()) s.scene.stage<Noise>().set(s.noise_sigma, noise_seed);
         else s.scene.stage<Noise>().set(std::move(noise_map), noise_seed);
@@ -9129,6 +9728,7 @@ private:
             throw std::invalid_argument("prodeb: SamplerOptions: atten_gain + atten_offset must be > 0 (Ri > 0 at D = 255)");
         Subsurface check;
         check.set({o_.subsurface_fraction_max, o_.subsurface_lobes});
+        if (o_.blur_families.empty()) throw std::invalid_argument("prodeb: SamplerOptions: blur_families is empty");
     }
 
     SamplerOptions o_;
@@ -11141,6 +11741,7 @@ struct EvalResult {
     std::vector<std::size_t> threads;  ///< the thread counts of MethodSummary::ms
     double noise_sigma = 0.0;          ///< σn of the "with noise" columns
     double target_scale = 0.0;         ///< s in T' = s·T
+    std::string blur = "gauss";        ///< the surface's blur family (EvalOptions::blur_name)
     std::vector<MethodSummary> methods;
     double calibration_ms = not_available;  ///< median over scenes of the σ-map calibration time (fit + interpolation)
     std::size_t calibration_failures = 0;   ///< scenes whose calibration failed (not in the median)
@@ -11612,6 +12213,10 @@ PRODEB_END_NAMESPACE
 // quality of what lands on the surface and the time it takes to compute P.
 //
 // Per scene (target T, depth map D, focus h): F from D and h (docs/design.md §3, exact blur), T' = s·T.
+//   blur family        options.blur (blur_family.hpp) is the surface's true F, a ⊙ K(A p) with the
+//                      family's PSF and scattering: it makes ProDebNet's observation R and scores every
+//                      method. The classical methods (and the calibration) are given the Gaussian F of
+//                      the same σ-map — what a user of them calibrates. For gauss both are the same F.
 //   quality            PSNR and SSIM (docs/design.md §5) of F(P) against T', mean over the scenes;
 //   "with noise"       camera noise n ~ N(0, σn²) on every capture: ProDebNet gets R = F(T) + n1
 //                      instead of F(T), and every method is scored on F(P) + n2 against T' (n2 the
@@ -11639,6 +12244,7 @@ PRODEB_END_NAMESPACE
 #include <cstdio>
 #include <exception>
 #include <functional>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -11663,6 +12269,8 @@ struct EvalOptions {
     double noise_sigma = 0.01;                ///< σn of the "with noise" columns (≥ 0)
     std::uint64_t seed = 0;
     SceneParams params;                       ///< blur gain, attenuation, target scale s
+    BlurModel blur{};                         ///< the surface's true blur (default: the Gaussian F)
+    std::string blur_name = "gauss";          ///< its name in the result (EvalResult::blur)
     bool calibration = true;                  ///< time the σ-map calibration per scene
     bool sweeps = false;                      ///< run the plot's sweeps
     std::vector<int> zhang_nayar_sweep{1, 2, 3, 5, 10, 20, 50, 100, 200};
@@ -11681,6 +12289,7 @@ inline void validate(const EvalOptions& o) {
     if (!std::isfinite(o.noise_sigma) || o.noise_sigma < 0.0)
         throw std::invalid_argument("prodeb: evaluation: noise sigma " + std::to_string(o.noise_sigma) + " must be finite and >= 0");
     validate(o.params);
+    validate(o.blur);
     for (int k : o.zhang_nayar_sweep)
         if (k < 0) throw std::invalid_argument("prodeb: evaluation: Zhang-Nayar sweep iterations must be >= 0");
     for (double K : o.wiener_sweep)
@@ -11754,6 +12363,7 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
     res.noise_sigma = o.noise_sigma;
     res.target_scale = o.params.target_scale;
     res.plot_threads = o.threads.front();
+    res.blur = o.blur_name;
 
     auto tell = [&](std::size_t si, const std::string& name, const std::string& step, bool done, double secs) {
         if (!o.progress) return;
@@ -11775,12 +12385,15 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
         const Image& T = set.targets.at(sc.target).image;
         const Image& D = set.depths.at(sc.depth).image;
         set_num_threads(o.threads.front());
-        const ForwardModel F = forward_model_from_depth(D, sc.focus, o.params);
+        const ForwardModel F = forward_model_from_depth(D, sc.focus, o.params);  // what the classical methods are given
+        std::optional<SurfaceScene> surface;                                      // the true F when it is not F
+        if (!o.blur.is_gaussian()) surface.emplace(surface_scene(F.sigma(), F.attenuation(), o.blur));
+        auto project = [&](const Image& p) { return surface ? surface->apply_model(p) : F.apply(p); };
         Image Ts(T.extent());
         for (std::size_t i = 0; i < T.size(); ++i) Ts[i] = static_cast<float>(static_cast<double>(T[i]) * o.params.target_scale);
         Image R_clean, R_noisy;
         if (any_network) {
-            R_clean = F.apply(T);
+            R_clean = project(T);
             R_noisy = R_clean;
             add_gaussian_noise(R_noisy, o.noise_sigma, detail::capture_seed(o.seed, si, 1));
         }
@@ -11789,7 +12402,7 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
 
         // Scores F(P) (and F(P) + n2) against T'.
         auto score = [&](const Image& p, double& ps, double& ss, double* ps_noisy, double* ss_noisy) {
-            Image fp = F.apply(p);
+            Image fp = project(p);
             ps = psnr(fp, Ts);
             ss = ssim(fp, Ts);
             if (ps_noisy) {
@@ -11939,7 +12552,7 @@ PRODEB_END_NAMESPACE
 // One header line, then one row per table method (kind "method") and one per plot point (kind
 // "plot"). Columns:
 //   kind, name, label, scenes, psnr_db, ssim, psnr_db_noisy, ssim_noisy,
-//   ms_<t>_threads for every timed thread count t, calibration_ms, noise_sigma, target_scale
+//   ms_<t>_threads for every timed thread count t, calibration_ms, noise_sigma, target_scale, blur (the family)
 // Plot rows carry their time in the column of EvalResult::plot_threads and leave the noisy columns
 // empty. Unavailable numbers are empty fields; an infinite PSNR (an exact result) is "inf".
 // Numbers use up to 7 significant digits; fields with a comma, quote or line break are quoted
@@ -11976,11 +12589,15 @@ inline std::string csv_number(double v) {
     return buf;
 }
 
-/// The whole CSV text (LF line ends).
-inline std::string format_csv(const EvalResult& r) {
-    std::string out = "kind,name,label,scenes,psnr_db,ssim,psnr_db_noisy,ssim_noisy";
-    for (std::size_t t : r.threads) out += ",ms_" + std::to_string(t) + (t == 1 ? "_thread" : "_threads");
-    out += ",calibration_ms,noise_sigma,target_scale\n";
+/// The whole CSV text (LF line ends); without `header` only the rows (to append another blur
+/// family's result to a file with the same columns).
+inline std::string format_csv(const EvalResult& r, bool header = true) {
+    std::string out;
+    if (header) {
+        out = "kind,name,label,scenes,psnr_db,ssim,psnr_db_noisy,ssim_noisy";
+        for (std::size_t t : r.threads) out += ",ms_" + std::to_string(t) + (t == 1 ? "_thread" : "_threads");
+        out += ",calibration_ms,noise_sigma,target_scale,blur\n";
+    }
     auto line = [&](const std::vector<std::string>& f) {
         for (std::size_t i = 0; i < f.size(); ++i) {
             if (i) out += ',';
@@ -11995,6 +12612,7 @@ inline std::string format_csv(const EvalResult& r) {
         f.push_back(m.needs_calibration ? csv_number(r.calibration_ms) : "");
         f.push_back(csv_number(r.noise_sigma));
         f.push_back(csv_number(r.target_scale));
+        f.push_back(r.blur);
         line(f);
     }
     for (const PlotSeries& s : r.series)
@@ -12004,6 +12622,7 @@ inline std::string format_csv(const EvalResult& r) {
             f.push_back("");
             f.push_back(csv_number(r.noise_sigma));
             f.push_back(csv_number(r.target_scale));
+            f.push_back(r.blur);
             line(f);
         }
     return out;
@@ -12124,6 +12743,9 @@ inline std::string format_eval_table(const EvalResult& r) {
                   "sigma-map, so only n2 reaches them.\n",
                   r.noise_sigma);
     out += buf;
+    if (r.blur != "gauss")
+        out += "Blur family " + r.blur + ": F is the surface's true blur (prodeb/scene/blur_family.hpp); the classical methods are given the "
+               "Gaussian F of the same sigma-map (what they calibrate), ProDebNet only T and R.\n";
     std::string threads;
     for (std::size_t t : r.threads) threads += (threads.empty() ? "" : ", ") + std::to_string(t);
     out += "Times: median ms per image of computing P on " + threads +

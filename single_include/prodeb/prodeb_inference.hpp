@@ -1153,6 +1153,8 @@ inline vec<T> min(const vec<T>& a, const vec<T>& b) noexcept { return xsimd::min
 template <class T>
 inline vec<T> exp(const vec<T>& a) noexcept { return xsimd::exp(a); }
 template <class T>
+inline vec<T> sqrt(const vec<T>& a) noexcept { return xsimd::sqrt(a); }
+template <class T>
 inline vec<T> relu(const vec<T>& a) noexcept { return xsimd::max(a, vec<T>(T(0))); }
 /// Lanes where `m > 0` keep `a`, the others become 0 (ReLU's derivative mask).
 template <class T>
@@ -1257,6 +1259,8 @@ template <class T>
 inline vec<T> min(const vec<T>& a, const vec<T>& b) noexcept { return {b.v < a.v ? b.v : a.v}; }
 template <class T>
 inline vec<T> exp(const vec<T>& a) noexcept { return {std::exp(a.v)}; }
+template <class T>
+inline vec<T> sqrt(const vec<T>& a) noexcept { return {std::sqrt(a.v)}; }
 template <class T>
 inline vec<T> relu(const vec<T>& a) noexcept { return {a.v > T(0) ? a.v : T(0)}; }
 template <class T>

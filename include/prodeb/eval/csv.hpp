@@ -3,7 +3,7 @@
 // One header line, then one row per table method (kind "method") and one per plot point (kind
 // "plot"). Columns:
 //   kind, name, label, scenes, psnr_db, ssim, psnr_db_noisy, ssim_noisy,
-//   ms_<t>_threads for every timed thread count t, calibration_ms, noise_sigma, target_scale
+//   ms_<t>_threads for every timed thread count t, calibration_ms, noise_sigma, target_scale, blur (the family)
 // Plot rows carry their time in the column of EvalResult::plot_threads and leave the noisy columns
 // empty. Unavailable numbers are empty fields; an infinite PSNR (an exact result) is "inf".
 // Numbers use up to 7 significant digits; fields with a comma, quote or line break are quoted
@@ -44,11 +44,15 @@ inline std::string csv_number(double v) {
     return buf;
 }
 
-/// The whole CSV text (LF line ends).
-inline std::string format_csv(const EvalResult& r) {
-    std::string out = "kind,name,label,scenes,psnr_db,ssim,psnr_db_noisy,ssim_noisy";
-    for (std::size_t t : r.threads) out += ",ms_" + std::to_string(t) + (t == 1 ? "_thread" : "_threads");
-    out += ",calibration_ms,noise_sigma,target_scale\n";
+/// The whole CSV text (LF line ends); without `header` only the rows (to append another blur
+/// family's result to a file with the same columns).
+inline std::string format_csv(const EvalResult& r, bool header = true) {
+    std::string out;
+    if (header) {
+        out = "kind,name,label,scenes,psnr_db,ssim,psnr_db_noisy,ssim_noisy";
+        for (std::size_t t : r.threads) out += ",ms_" + std::to_string(t) + (t == 1 ? "_thread" : "_threads");
+        out += ",calibration_ms,noise_sigma,target_scale,blur\n";
+    }
     auto line = [&](const std::vector<std::string>& f) {
         for (std::size_t i = 0; i < f.size(); ++i) {
             if (i) out += ',';
@@ -63,6 +67,7 @@ inline std::string format_csv(const EvalResult& r) {
         f.push_back(m.needs_calibration ? csv_number(r.calibration_ms) : "");
         f.push_back(csv_number(r.noise_sigma));
         f.push_back(csv_number(r.target_scale));
+        f.push_back(r.blur);
         line(f);
     }
     for (const PlotSeries& s : r.series)
@@ -72,6 +77,7 @@ inline std::string format_csv(const EvalResult& r) {
             f.push_back("");
             f.push_back(csv_number(r.noise_sigma));
             f.push_back(csv_number(r.target_scale));
+            f.push_back(r.blur);
             line(f);
         }
     return out;

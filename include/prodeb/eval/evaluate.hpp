@@ -2,6 +2,10 @@
 // quality of what lands on the surface and the time it takes to compute P.
 //
 // Per scene (target T, depth map D, focus h): F from D and h (docs/design.md §3, exact blur), T' = s·T.
+//   blur family        options.blur (blur_family.hpp) is the surface's true F, a ⊙ K(A p) with the
+//                      family's PSF and scattering: it makes ProDebNet's observation R and scores every
+//                      method. The classical methods (and the calibration) are given the Gaussian F of
+//                      the same σ-map — what a user of them calibrates. For gauss both are the same F.
 //   quality            PSNR and SSIM (docs/design.md §5) of F(P) against T', mean over the scenes;
 //   "with noise"       camera noise n ~ N(0, σn²) on every capture: ProDebNet gets R = F(T) + n1
 //                      instead of F(T), and every method is scored on F(P) + n2 against T' (n2 the
@@ -30,6 +34,7 @@
 #include "prodeb/image.hpp"
 #include "prodeb/metrics/psnr.hpp"
 #include "prodeb/metrics/ssim.hpp"
+#include "prodeb/scene/blur_family.hpp"
 #include "prodeb/scene/forward_model.hpp"
 #include "prodeb/scene/noise.hpp"
 #include "prodeb/thread_pool.hpp"
@@ -42,6 +47,7 @@
 #include <cstdio>
 #include <exception>
 #include <functional>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -66,6 +72,8 @@ struct EvalOptions {
     double noise_sigma = 0.01;                ///< σn of the "with noise" columns (≥ 0)
     std::uint64_t seed = 0;
     SceneParams params;                       ///< blur gain, attenuation, target scale s
+    BlurModel blur{};                         ///< the surface's true blur (default: the Gaussian F)
+    std::string blur_name = "gauss";          ///< its name in the result (EvalResult::blur)
     bool calibration = true;                  ///< time the σ-map calibration per scene
     bool sweeps = false;                      ///< run the plot's sweeps
     std::vector<int> zhang_nayar_sweep{1, 2, 3, 5, 10, 20, 50, 100, 200};
@@ -84,6 +92,7 @@ inline void validate(const EvalOptions& o) {
     if (!std::isfinite(o.noise_sigma) || o.noise_sigma < 0.0)
         throw std::invalid_argument("prodeb: evaluation: noise sigma " + std::to_string(o.noise_sigma) + " must be finite and >= 0");
     validate(o.params);
+    validate(o.blur);
     for (int k : o.zhang_nayar_sweep)
         if (k < 0) throw std::invalid_argument("prodeb: evaluation: Zhang-Nayar sweep iterations must be >= 0");
     for (double K : o.wiener_sweep)
@@ -157,6 +166,7 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
     res.noise_sigma = o.noise_sigma;
     res.target_scale = o.params.target_scale;
     res.plot_threads = o.threads.front();
+    res.blur = o.blur_name;
 
     auto tell = [&](std::size_t si, const std::string& name, const std::string& step, bool done, double secs) {
         if (!o.progress) return;
@@ -178,12 +188,15 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
         const Image& T = set.targets.at(sc.target).image;
         const Image& D = set.depths.at(sc.depth).image;
         set_num_threads(o.threads.front());
-        const ForwardModel F = forward_model_from_depth(D, sc.focus, o.params);
+        const ForwardModel F = forward_model_from_depth(D, sc.focus, o.params);  // what the classical methods are given
+        std::optional<SurfaceScene> surface;                                      // the true F when it is not F
+        if (!o.blur.is_gaussian()) surface.emplace(surface_scene(F.sigma(), F.attenuation(), o.blur));
+        auto project = [&](const Image& p) { return surface ? surface->apply_model(p) : F.apply(p); };
         Image Ts(T.extent());
         for (std::size_t i = 0; i < T.size(); ++i) Ts[i] = static_cast<float>(static_cast<double>(T[i]) * o.params.target_scale);
         Image R_clean, R_noisy;
         if (any_network) {
-            R_clean = F.apply(T);
+            R_clean = project(T);
             R_noisy = R_clean;
             add_gaussian_noise(R_noisy, o.noise_sigma, detail::capture_seed(o.seed, si, 1));
         }
@@ -192,7 +205,7 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
 
         // Scores F(P) (and F(P) + n2) against T'.
         auto score = [&](const Image& p, double& ps, double& ss, double* ps_noisy, double* ss_noisy) {
-            Image fp = F.apply(p);
+            Image fp = project(p);
             ps = psnr(fp, Ts);
             ss = ssim(fp, Ts);
             if (ps_noisy) {

@@ -106,6 +106,9 @@ inline std::string format_eval_table(const EvalResult& r) {
                   "sigma-map, so only n2 reaches them.\n",
                   r.noise_sigma);
     out += buf;
+    if (r.blur != "gauss")
+        out += "Blur family " + r.blur + ": F is the surface's true blur (prodeb/scene/blur_family.hpp); the classical methods are given the "
+               "Gaussian F of the same sigma-map (what they calibrate), ProDebNet only T and R.\n";
     std::string threads;
     for (std::size_t t : r.threads) threads += (threads.empty() ? "" : ", ") + std::to_string(t);
     out += "Times: median ms per image of computing P on " + threads +

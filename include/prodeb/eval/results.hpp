@@ -47,6 +47,7 @@ struct EvalResult {
     std::vector<std::size_t> threads;  ///< the thread counts of MethodSummary::ms
     double noise_sigma = 0.0;          ///< σn of the "with noise" columns
     double target_scale = 0.0;         ///< s in T' = s·T
+    std::string blur = "gauss";        ///< the surface's blur family (EvalOptions::blur_name)
     std::vector<MethodSummary> methods;
     double calibration_ms = not_available;  ///< median over scenes of the σ-map calibration time (fit + interpolation)
     std::size_t calibration_failures = 0;   ///< scenes whose calibration failed (not in the median)

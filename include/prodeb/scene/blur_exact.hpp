@@ -107,20 +107,8 @@ public:
     }
 
 private:
-    // The in-image part of the window of source (i, j): rows [r0, r1], columns [c0, c1].
-    struct Window {
-        std::size_t r0, r1, c0, c1;
-        std::size_t nrows() const { return r1 - r0 + 1; }
-        std::size_t ncols() const { return c1 - c0 + 1; }
-        std::ptrdiff_t row_d0(std::size_t i) const { return static_cast<std::ptrdiff_t>(r0) - static_cast<std::ptrdiff_t>(i); }
-        std::ptrdiff_t col_d0(std::size_t j) const { return static_cast<std::ptrdiff_t>(c0) - static_cast<std::ptrdiff_t>(j); }
-        // Row and column taps coincide (e.g. away from the borders): one tap vector serves both.
-        bool square(std::size_t i, std::size_t j) const { return row_d0(i) == col_d0(j) && nrows() == ncols(); }
-    };
-    Window window(std::size_t i, std::size_t j, int r) const {
-        const std::size_t ru = static_cast<std::size_t>(r);
-        return {i > ru ? i - ru : 0, std::min(h_ - 1, i + ru), j > ru ? j - ru : 0, std::min(w_ - 1, j + ru)};
-    }
+    using Window = detail::BlurWindow;
+    Window window(std::size_t i, std::size_t j, int r) const { return detail::blur_window(i, j, r, h_, w_); }
     std::size_t max_taps(std::size_t extent_len) const {
         return std::min(extent_len, 2 * static_cast<std::size_t>(rmax_) + 1);
     }

@@ -1,7 +1,8 @@
 // prodeb — the forward model F of a scene (docs/design.md §3): F p = a ⊙ (A p), Fᵀ u = Aᵀ (a ⊙ u).
 //
-// A is the spatially varying Gaussian blur of the σ-map (exact: SpatialBlur, the default; or the
-// K-level FastSpatialBlur for training), a = 1/Ri² the per-pixel attenuation. Noise is added
+// A is the spatially varying blur of the σ-map (exact: ShapedSpatialBlur, Gaussian by default — the
+// separable SpatialBlur — or another PSF shape; or the K-level FastSpatialBlur of the Gaussian, for
+// training), a = 1/Ri² the per-pixel attenuation. Noise is added
 // separately (scene/noise.hpp), so F stays linear and Fᵀ is its exact adjoint.
 #pragma once
 
@@ -9,6 +10,7 @@
 #include "prodeb/image.hpp"
 #include "prodeb/scene/blur_exact.hpp"
 #include "prodeb/scene/blur_fast.hpp"
+#include "prodeb/scene/blur_shaped.hpp"
 #include "prodeb/scene/maps.hpp"
 #include "prodeb/scene/noise.hpp"
 
@@ -33,7 +35,7 @@ inline void validate_forward_maps(const Image& sigma, const Image& atten, const 
 }
 }  // namespace detail
 
-/// F = diag(a)·A for a blur operator type (SpatialBlur or FastSpatialBlur).
+/// F = diag(a)·A for a blur operator type (ShapedSpatialBlur, SpatialBlur or FastSpatialBlur).
 template <class Blur>
 class BasicForwardModel {
 public:
@@ -59,19 +61,22 @@ protected:
         return {std::move(sigma), std::move(atten)};
     }
     template <class... BlurArgs>
-    explicit BasicForwardModel(Maps maps, BlurArgs... blur_args)
+    explicit BasicForwardModel(Maps maps, const BlurArgs&... blur_args)
         : sigma_(std::move(maps.sigma)), atten_(std::move(maps.atten)), blur_(sigma_, blur_args...) {}
 
     Image sigma_, atten_;
     Blur blur_;
 };
 
-/// The forward model with the exact blur (the reference; used by project, eval and the baselines).
-/// Throws std::invalid_argument when the maps differ in size, std::domain_error for an attenuation
-/// that is not finite and > 0 or an invalid σ (see SpatialBlur).
-class ForwardModel : public BasicForwardModel<SpatialBlur> {
+/// The forward model with the exact blur (the reference; used by project, eval and the baselines),
+/// Gaussian unless a shape is given. Throws std::invalid_argument when the maps differ in size or
+/// the shape is invalid, std::domain_error for an attenuation that is not finite and > 0 or an
+/// invalid σ (see ShapedSpatialBlur).
+class ForwardModel : public BasicForwardModel<ShapedSpatialBlur> {
 public:
-    ForwardModel(Image sigma, Image atten) : BasicForwardModel(validated(std::move(sigma), std::move(atten), "ForwardModel")) {}
+    ForwardModel(Image sigma, Image atten, const BlurShape& shape = {})
+        : BasicForwardModel(validated(std::move(sigma), std::move(atten), "ForwardModel"), shape) {}
+    const BlurShape& shape() const noexcept { return blur_.shape(); }
 };
 
 /// The forward model with the K-level fast blur (an option for training).
@@ -82,8 +87,8 @@ public:
 };
 
 /// The scene's exact forward model from a depth map in [0, 255] and a focus h in [0, 255].
-inline ForwardModel forward_model_from_depth(const Image& depth, double focus_h, const SceneParams& p = {}) {
-    return ForwardModel(sigma_map_from_depth(depth, focus_h, p), attenuation_from_depth(depth, p));
+inline ForwardModel forward_model_from_depth(const Image& depth, double focus_h, const SceneParams& p = {}, const BlurShape& shape = {}) {
+    return ForwardModel(sigma_map_from_depth(depth, focus_h, p), attenuation_from_depth(depth, p), shape);
 }
 
 PRODEB_END_NAMESPACE

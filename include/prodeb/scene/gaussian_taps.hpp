@@ -114,6 +114,22 @@ inline void validate_sigma_map(const Image& sigma, const std::string& what) {
     }
 }
 
+/// The in-image part of the square window of radius r around source (i, j) of an h×w image: rows
+/// [r0, r1], columns [c0, c1] (shared by every exact blur).
+struct BlurWindow {
+    std::size_t r0, r1, c0, c1;
+    std::size_t nrows() const { return r1 - r0 + 1; }
+    std::size_t ncols() const { return c1 - c0 + 1; }
+    std::ptrdiff_t row_d0(std::size_t i) const { return static_cast<std::ptrdiff_t>(r0) - static_cast<std::ptrdiff_t>(i); }
+    std::ptrdiff_t col_d0(std::size_t j) const { return static_cast<std::ptrdiff_t>(c0) - static_cast<std::ptrdiff_t>(j); }
+    // Row and column taps coincide (e.g. away from the borders): one tap vector serves both.
+    bool square(std::size_t i, std::size_t j) const { return row_d0(i) == col_d0(j) && nrows() == ncols(); }
+};
+inline BlurWindow blur_window(std::size_t i, std::size_t j, int r, std::size_t h, std::size_t w) {
+    const std::size_t ru = static_cast<std::size_t>(r);
+    return {i > ru ? i - ru : 0, std::min(h - 1, i + ru), j > ru ? j - ru : 0, std::min(w - 1, j + ru)};
+}
+
 /// Throws std::invalid_argument unless img has extent e.
 inline void require_extent(const Image& img, Extent e, const std::string& what) {
     if (img.height() != e.h || img.width() != e.w)

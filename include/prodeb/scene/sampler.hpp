@@ -19,7 +19,11 @@
 //   6. subsurface scattering with probability subsurface_probability, its fraction uniform in
 //      [0, subsurface_fraction_max] (profile: options.subsurface_lobes);
 //   7. a misregistration shift, each axis uniform in [−misregistration_max, misregistration_max];
-//   8. the noise seed.
+//   8. the noise seed;
+//   9. the blur family, uniformly from options.blur_families (drawn only when there are several),
+//      and its random parameters (random_blur_model): the defocus PSF's shape and, for the
+//      families with a scattering tail, its fraction (which then replaces step 6's).
+// With the default families {gauss} steps 1–8 are all there is, so those samples are unchanged.
 // Stages left at their identity (no scattering, no shift, σn = 0) are skipped by the scene.
 //
 // The validation split is fixed: with validation_every = k > 0, the files at positions k−1,
@@ -36,6 +40,7 @@
 #include "prodeb/image.hpp"
 #include "prodeb/io/image_io.hpp"
 #include "prodeb/scene/augment.hpp"
+#include "prodeb/scene/blur_family.hpp"
 #include "prodeb/scene/depth_sources.hpp"
 #include "prodeb/scene/maps.hpp"
 #include "prodeb/scene/rng.hpp"
@@ -74,12 +79,36 @@ struct SamplerOptions {
     double subsurface_fraction_max = 0.5;
     std::vector<SubsurfaceLobe> subsurface_lobes = SubsurfaceParams{}.lobes;
     double misregistration_max = 0.0;       ///< px per axis; 0 = none
+    std::vector<BlurFamily> blur_families = {BlurFamily::gauss};  ///< drawn uniformly per sample
     std::size_t validation_every = 10;      ///< k: every k-th file by name is validation; 0 = none
     std::uint64_t seed = 0;
     ReadOptions read{};
 };
 
 enum class Split : std::uint64_t { training = 0, validation = 1 };
+
+/// A family's parameters drawn at random (the training distribution): pillbox and gauss have none;
+/// anisotropic: aspect uniform in [0.3, 1], angle uniform in [0°, 180°); subsurface: fraction
+/// uniform in [0.05, fraction_max]; mixture: pillbox share uniform in [0, 1] and a tail fraction
+/// uniform in [0, fraction_max / 2].
+inline BlurModel random_blur_model(BlurFamily f, SceneRng& rng, double fraction_max, const std::vector<SubsurfaceLobe>& lobes) {
+    BlurModel m = blur_model(f);
+    m.subsurface.lobes = lobes;
+    switch (f) {
+        case BlurFamily::gauss:
+        case BlurFamily::pillbox: break;
+        case BlurFamily::anisotropic:
+            m.shape.aspect = rng.uniform(0.3, 1.0);
+            m.shape.angle_degrees = rng.uniform(0.0, 180.0);
+            break;
+        case BlurFamily::subsurface: m.subsurface.fraction = rng.uniform(std::min(0.05, fraction_max), fraction_max); break;
+        case BlurFamily::mixture:
+            m.shape.pillbox_share = rng.uniform(0.0, 1.0);
+            m.subsurface.fraction = rng.uniform(0.0, 0.5 * fraction_max);
+            break;
+    }
+    return m;
+}
 
 /// The scene a sampler draws: everything docs/design.md §3 and §6 name.
 using SamplerScene = TrainingScene<Defocus, Subsurface, Attenuation, Misregistration, Noise>;
@@ -92,6 +121,8 @@ struct SceneSample {
     double blur_gain = 0.0;
     double noise_sigma = 0.0;  ///< σn before its spatial variation
     double subsurface_fraction = 0.0;
+    BlurFamily blur_family = BlurFamily::gauss;
+    BlurModel blur;        ///< the family's drawn parameters (blur.subsurface.fraction = subsurface_fraction)
     double shift_y = 0.0, shift_x = 0.0;
     SamplerScene scene;    ///< the stages that made R; scene.apply_model / adjoint_model are F and Fᵀ
     std::size_t image_index = 0;  ///< into image_files(split)
@@ -245,13 +276,22 @@ public:
         s.shift_y = rng.uniform(-o_.misregistration_max, o_.misregistration_max);
         s.shift_x = rng.uniform(-o_.misregistration_max, o_.misregistration_max);
         const std::uint64_t noise_seed = rng.next();
+        // 9. the blur family and its parameters
+        const std::size_t nf = o_.blur_families.size();
+        s.blur_family = nf > 1 ? o_.blur_families[static_cast<std::size_t>(rng.below(nf))] : o_.blur_families.front();
+        if (s.blur_family != BlurFamily::gauss) {
+            s.blur = random_blur_model(s.blur_family, rng, o_.subsurface_fraction_max, o_.subsurface_lobes);
+            if (s.blur_family == BlurFamily::subsurface || s.blur_family == BlurFamily::mixture) s.subsurface_fraction = s.blur.subsurface.fraction;
+        }
+        s.blur.subsurface = {s.subsurface_fraction, o_.subsurface_lobes};
 
         SceneParams p;
         p.blur_gain = s.blur_gain;
         p.atten_gain = o_.atten_gain;
         p.atten_offset = o_.atten_offset;
+        s.scene.stage<Defocus>().set_options({s.blur.shape});
         s.scene.set_from_depth(s.depth, s.focus, p);
-        s.scene.stage<Subsurface>().set({s.subsurface_fraction, o_.subsurface_lobes});
+        s.scene.stage<Subsurface>().set(s.blur.subsurface);
         s.scene.stage<Misregistration>().set(s.shift_y, s.shift_x);
         if (noise_map.empty()) s.scene.stage<Noise>().set(s.noise_sigma, noise_seed);
         else s.scene.stage<Noise>().set(std::move(noise_map), noise_seed);
@@ -309,6 +349,7 @@ private:
             throw std::invalid_argument("prodeb: SamplerOptions: atten_gain + atten_offset must be > 0 (Ri > 0 at D = 255)");
         Subsurface check;
         check.set({o_.subsurface_fraction_max, o_.subsurface_lobes});
+        if (o_.blur_families.empty()) throw std::invalid_argument("prodeb: SamplerOptions: blur_families is empty");
     }
 
     SamplerOptions o_;

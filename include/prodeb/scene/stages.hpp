@@ -1,6 +1,7 @@
 // prodeb — the stages a scene is composed from (docs/design.md §3; the stage contract: stage_traits.hpp).
 //
-//   Defocus          A, the spatially varying Gaussian blur of a σ-map (exact SpatialBlur);
+//   Defocus          A, the spatially varying blur of a σ-map, exact (ShapedSpatialBlur: the
+//                    Gaussian SpatialBlur by default, or another PSF shape, blur_shape.hpp);
 //   FastDefocus      the same with the K-level FastSpatialBlur (an option for training);
 //   Subsurface       uniform scattering, a heavy-tailed invariant kernel (subsurface.hpp);
 //   Attenuation      a ⊙ x, a = 1/Ri² (inverse-square law);
@@ -15,6 +16,8 @@
 #include "prodeb/image.hpp"
 #include "prodeb/scene/blur_exact.hpp"
 #include "prodeb/scene/blur_fast.hpp"
+#include "prodeb/scene/blur_shape.hpp"
+#include "prodeb/scene/blur_shaped.hpp"
 #include "prodeb/scene/maps.hpp"
 #include "prodeb/scene/misregistration.hpp"
 #include "prodeb/scene/noise.hpp"
@@ -37,9 +40,14 @@
 PRODEB_BEGIN_NAMESPACE
 
 namespace detail {
-/// What a defocus stage's blur needs besides the σ-map: nothing for the exact blur.
+/// What a defocus stage's blur needs besides the σ-map: nothing for the Gaussian SpatialBlur.
 template <class Blur>
 struct DefocusOptions {};
+/// The exact blur of any shape: the PSF shape (default Gaussian).
+template <>
+struct DefocusOptions<ShapedSpatialBlur> {
+    BlurShape shape{};
+};
 /// The fast blur's level count K (docs/design.md §3: an option for training; error vs K in blur_fast.hpp).
 template <>
 struct DefocusOptions<FastSpatialBlur> {
@@ -62,7 +70,7 @@ public:
     explicit BasicDefocus(Options o) : options_(o) {}
     explicit BasicDefocus(Image sigma, Options o = {}) : options_(o) { set_sigma(std::move(sigma)); }
 
-    /// Options for the blurs built from now on (FastDefocus: the level count).
+    /// Options for the blurs built from now on (Defocus: the PSF shape; FastDefocus: the level count).
     void set_options(Options o) { options_ = o; }
     const Options& options() const noexcept { return options_; }
 
@@ -70,6 +78,7 @@ public:
     /// negative or too large σ).
     void set_sigma(Image sigma) {
         if constexpr (std::is_same_v<Blur, FastSpatialBlur>) blur_.emplace(sigma, options_.levels);
+        else if constexpr (std::is_same_v<Blur, ShapedSpatialBlur>) blur_.emplace(sigma, options_.shape);
         else blur_.emplace(sigma);
         sigma_ = std::move(sigma);
     }
@@ -117,8 +126,9 @@ private:
     std::optional<Blur> blur_;
 };
 
-/// Defocus with the exact blur (the reference, docs/design.md §3).
-using Defocus = BasicDefocus<SpatialBlur>;
+/// Defocus with the exact blur (the reference, docs/design.md §3), Gaussian unless options().shape
+/// says otherwise.
+using Defocus = BasicDefocus<ShapedSpatialBlur>;
 /// Defocus with the K-level approximation (K = options().levels, default 8).
 using FastDefocus = BasicDefocus<FastSpatialBlur>;
 

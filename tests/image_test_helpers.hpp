@@ -1,0 +1,22 @@
+// Helpers shared by the image-operator suites (blur, shapes, forward model, scene, baselines):
+// reproducible random images from the raw, standard-specified mt19937 output.
+// Include it after prodeb's header.
+#pragma once
+
+#include <cstdint>
+#include <random>
+
+namespace test_helpers {
+
+/// Uniform in [0, 1) from the raw mt19937 output (the same numbers on every standard library).
+inline float uniform01(std::mt19937& g) { return static_cast<float>(g() >> 8) * (1.0f / 16777216.0f); }
+
+/// An h×w image of values uniform in [lo, hi).
+inline prodeb::Image random_image(std::size_t h, std::size_t w, std::uint32_t seed, float lo = 0.0f, float hi = 1.0f) {
+    std::mt19937 g(seed);
+    prodeb::Image img(h, w);
+    for (std::size_t i = 0; i < img.size(); ++i) img[i] = lo + (hi - lo) * uniform01(g);
+    return img;
+}
+
+}  // namespace test_helpers
