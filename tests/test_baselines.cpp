@@ -394,6 +394,39 @@ TEST_CASE("baselines: upper limit matches a double-precision optimum with a dens
     CHECK(fixed.objective == doctest::Approx(ref_objective).epsilon(1e-6));
 }
 
+TEST_CASE("baselines: Zhang-Nayar from a given start (warm start: network + refinement)") {
+    const std::size_t h = 14, w = 18;
+    const Image sigma = smooth_sigma(h, w, 0.3f, 2.0f), atten = ramp_attenuation(h, w);
+    const ForwardModel model(sigma, atten);
+    const Image t = textured_target(h, w);
+    // Starting from clip(T') is the default run, bit for bit.
+    const BaselineResult cold = zhang_nayar(t, model);
+    Image t0 = t;
+    for (std::size_t i = 0; i < t0.size(); ++i) t0[i] = std::min(1.0f, std::max(0.0f, t0[i]));
+    const BaselineResult same = zhang_nayar(t, model, ZhangNayarOptions{.start = &t0});
+    CHECK(std::equal(same.projector.data(), same.projector.data() + same.projector.size(), cold.projector.data()));
+    // 10 iterations from Zhang-Nayar-10's result continue its path: Zhang-Nayar-20 up to rounding
+    // (the continued run recomputes F p where the long one derives it by linearity).
+    const BaselineResult twenty = zhang_nayar(t, model, ZhangNayarOptions{.iterations = 20});
+    const BaselineResult resumed = zhang_nayar(t, model, ZhangNayarOptions{.iterations = 10, .start = &cold.projector});
+    CHECK(resumed.objective == doctest::Approx(twenty.objective).epsilon(1e-4));
+    CHECK(resumed.objective_history.front() == doctest::Approx(cold.objective).epsilon(1e-6));
+    // A start near the optimum (the upper limit's P) needs no iteration to beat a cold start.
+    const BaselineResult ul = upper_limit(t, model, UpperLimitOptions{.max_iterations = 3000, .tolerance = 1e-7});
+    const BaselineResult warm = zhang_nayar(t, model, ZhangNayarOptions{.iterations = 2, .start = &ul.projector});
+    CHECK(warm.objective <= cold.objective);
+    CHECK(warm.objective <= ul.objective * (1.0 + 1e-3) + 1e-9);
+    // Bad starts are clear errors.
+    const Image wrong(h, w + 1, 0.5f);
+    CHECK_THROWS_WITH_AS(zhang_nayar(t, model, ZhangNayarOptions{.start = &wrong}), doctest::Contains("the start is"), std::invalid_argument);
+    Image outside = t0;
+    outside(2, 3) = 1.5f;
+    CHECK_THROWS_WITH_AS(zhang_nayar(t, model, ZhangNayarOptions{.start = &outside}), doctest::Contains("row 2, column 3 is outside [0, 1]"),
+                         std::domain_error);
+    outside(2, 3) = std::nanf("");
+    CHECK_THROWS_AS(zhang_nayar(t, model, ZhangNayarOptions{.start = &outside}), std::domain_error);
+}
+
 TEST_CASE("baselines: closed form equals plain loops") {
     const std::size_t h = 11, w = 13;
     const Image sigma = smooth_sigma(h, w, 0.0f, 2.2f);

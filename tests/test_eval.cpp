@@ -448,7 +448,7 @@ TEST_CASE("eval: end to end on two 32x32 scenes") {
     REQUIRE(r.methods.size() == 4);
     CHECK(r.scenes == 2);
     CHECK(events > 0);
-    CHECK(calls == 2 * (2 * 2 + 1));  // per scene: 2 threads × 2 repeats + the noisy run
+    CHECK(calls == 2 * (2 * 2 + 1 + 2));  // per scene: 2 threads × 2 repeats + the noisy run + the 2-point refinement sweep
     for (const MethodSummary& m : r.methods) {
         CAPTURE(m.name);
         CHECK(m.scenes == 2);
@@ -472,14 +472,17 @@ TEST_CASE("eval: end to end on two 32x32 scenes") {
     CHECK(r.calibration_failures == 2);
     REQUIRE(!r.notes.empty());
     CHECK(r.notes[0].find("calibration failed on scene 1") == 0);
-    // Plot: the two sweeps, the network, the single point of none.
-    REQUIRE(r.series.size() == 4);
+    // Plot: the two sweeps, the network's refinement sweep, the network, the single point of none.
+    REQUIRE(r.series.size() == 5);
     CHECK(r.series[0].points.size() == 2);
     CHECK(r.series[0].points[1].psnr > r.series[0].points[0].psnr);  // 5 iterations beat 1
     CHECK(r.series[1].points.size() == 2);
-    CHECK(r.series[2].name == "ProDebNet");
-    CHECK(r.series[3].name == none.name);
-    CHECK(!r.series[3].connected);
+    CHECK(r.series[2].name == "ProDebNet C=8 + Zhang-Nayar (1-5 it)");
+    REQUIRE(r.series[2].points.size() == 2);
+    CHECK(r.series[2].points[1].psnr > r.series[2].points[0].psnr);
+    CHECK(r.series[3].name == "ProDebNet");
+    CHECK(r.series[4].name == none.name);
+    CHECK(!r.series[4].connected);
     check_balanced(render_svg_plot(r.series));
 
     // Deterministic by seed (times aside); another seed changes the noisy numbers only.
@@ -558,6 +561,47 @@ TEST_CASE("eval: a blur family is the true F; the classical methods keep the Gau
     o.blur.shape.aspect = -1.0;
     o.blur.shape.kind = BlurKind::elliptical;
     CHECK_THROWS_AS(evaluate(set, methods, nets, o), std::invalid_argument);
+}
+
+TEST_CASE("eval: network + refinement (prodebnet+zn): a row, a curve, and the iterations to the upper limit") {
+    Image depth(32, 32);
+    for (std::size_t y = 0; y < 32; ++y)
+        for (std::size_t x = 0; x < 32; ++x) depth(y, x) = static_cast<float>(255.0 * static_cast<double>(y) / 31.0);
+    const SceneSet set = make_scene_set({{"t1", synthetic_target(32, 3)}}, {{"ramp", depth}}, FocusChoice::fixed_values({128.0}));
+    std::vector<NetworkModel> nets(1);
+    nets[0].name = "clip-net";
+    nets[0].width = 8;
+    nets[0].run = [](const Image& t, const Image&) {  // a crude "network": P = clip(T)
+        Image p(t.extent());
+        for (std::size_t i = 0; i < t.size(); ++i) p[i] = std::min(1.0f, std::max(0.0f, t[i]));
+        return p;
+    };
+    const auto methods = parse_method_list("zhang-nayar:5,upper-limit,prodebnet,prodebnet+zn:5", nets);
+    REQUIRE(methods.size() == 4);
+    CHECK(methods[3].kind == MethodKind::network_refined);
+    CHECK(methods[3].name == "clip-net + zhang-nayar (5 it)");
+    CHECK(methods[3].needs_calibration());
+    EvalOptions o;
+    o.threads = {1};
+    o.repeats = 1;
+    o.calibration = false;
+    o.sweeps = true;
+    o.zhang_nayar_sweep = {1, 5, 400};
+    o.wiener_sweep = {};
+    const EvalResult r = evaluate(set, methods, nets, o);
+    CHECK(r.methods[3].psnr > r.methods[2].psnr);           // refinement improves the network's P
+    CHECK(r.methods[3].psnr <= r.methods[1].psnr + 0.05);   // and stays below the optimum
+    std::size_t reached = 0;
+    for (const std::string& n : r.notes)
+        if (n.find("within 0.5 dB of the upper limit") != std::string::npos) {
+            ++reached;
+            CHECK((n.find("cold start") != std::string::npos || n.find("warm-started from clip-net") != std::string::npos));
+        }
+    CHECK(reached == 2);
+    CHECK_THROWS_AS(parse_method_list("prodebnet+zn:x", nets), std::invalid_argument);
+    std::vector<std::string> notes;
+    CHECK_THROWS_AS(parse_method_list("prodebnet+zn", {}, {}, &notes), std::invalid_argument);  // nothing left to run
+    CHECK(notes.size() == 1);
 }
 
 TEST_CASE("eval: calibration time on a scene large enough for the dot pattern") {

@@ -61,6 +61,13 @@ if(PRODEB_BUILD_TESTS)
   add_test(NAME cli_blur_stray_parameter COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:prodeb_cli> -DEXPECT_RC=2
     "-DEXPECT_TEXT=--blur-aspect goes with --blur anisotropic"
     -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake project --image x.png --depth d.png --blur pillbox --blur-aspect 0.3 --out y.png)
+  # Network + refinement: Zhang-Nayar warm-started from the network's P (needs the scene; refused without --refine).
+  add_test(NAME cli_compensate_refine COMMAND prodeb_cli compensate --target ${_sample}/sample_image.png --observed ${_sample}/sample_image.png
+    --refine 3 --depth ${_sample}/sample_depth.png --out ${CMAKE_CURRENT_BINARY_DIR}/cli_compensate_refine.pfm)
+  set_tests_properties(cli_compensate_refine PROPERTIES PASS_REGULAR_EXPRESSION "\\+ 3 Zhang-Nayar iterations")
+  add_test(NAME cli_compensate_scene_needs_refine COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:prodeb_cli> -DEXPECT_RC=2
+    "-DEXPECT_TEXT=--depth goes with --refine N"
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake compensate --target x.png --observed y.png --depth d.png --out p.png)
   add_test(NAME cli_train_blur_list_only COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:prodeb_cli> -DEXPECT_RC=2
     "-DEXPECT_TEXT=unknown option --subsurface-fraction"
     -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake train --images x --depths y --out m.pdnm --blur random --subsurface-fraction 0.2)

@@ -61,6 +61,8 @@ const std::string usage_text =
     "  wiener[:K]           tiled Wiener pre-conditioning, tile 64, constant K (default 0.01)\n"
     "  prodebnet            one row per model: the built-in default model (when this build has one) and\n"
     "                       every --models FILE; without any model it is skipped with a note\n"
+    "  prodebnet+zn[:N]     network + refinement: each model's P, then N Zhang-Nayar iterations warm-started\n"
+    "                       from it (default 10; it needs the sigma-map, like the classical methods)\n"
     "  --models F1,F2,...   ProDebNet model files to evaluate besides the built-in one\n"
     "  The classical methods get the true sigma-map; the time to calibrate it from the 17x17 dot\n"
     "  pattern (fit + interpolation, median per scene) is its own column.\n"
@@ -76,8 +78,11 @@ const std::string usage_text =
     "  --csv F              the table and the plot's points as CSV (written atomically)\n"
     "  --plot F.svg         SVG with two panels, SSIM and PSNR against run time (log axis, on the first\n"
     "                       thread count): Zhang-Nayar after 1,2,3,5,10,20,50,100,200 iterations, Wiener\n"
-    "                       for K = 1e-4 ... 1e-1, ProDebNet by width, and single points for closed form,\n"
-    "                       upper limit and none (the sweeps run only with --plot)\n\n"
+    "                       for K = 1e-4 ... 1e-1, Zhang-Nayar warm-started from each ProDebNet model's P\n"
+    "                       (network + refinement, same iteration counts), ProDebNet by width, and single\n"
+    "                       points for closed form, upper limit and none (the sweeps run only with --plot);\n"
+    "                       with upper-limit listed, a note gives the iterations each Zhang-Nayar curve needs\n"
+    "                       to come within 0.5 dB of the upper limit's PSNR\n\n"
     "Progress goes to stderr. Exit codes: 0 success, 1 runtime error (unreadable folder or file, no image\n"
     "in a folder), 2 usage error (unknown method or option, bad value).\n";
 

@@ -9961,7 +9961,8 @@ PRODEB_END_NAMESPACE
 // ---- begin prodeb/baselines/zhang_nayar.hpp ----
 // prodeb — the Zhang–Nayar baseline (docs/design.md §4, paper ref. 7): minimise ‖F p − T'‖² subject to
 // 0 ≤ p ≤ 1 by projected steepest descent from p0 = T' (clipped into [0, 1] should T' exceed 1, e.g.
-// with a target scale above 1; the paper runs 10 iterations).
+// with a target scale above 1; the paper runs 10 iterations), or from a given start (options.start:
+// e.g. ProDebNet's P, "network + refinement", issue 10).
 //
 // One iteration, with g = Fᵀ(F p − T'):
 //   1. hold the pixels at a bound whose gradient points out of the box: g_i = 0 where p_i = 0 and
@@ -10003,6 +10004,7 @@ struct ZhangNayarOptions {
     bool incremental_forward = true;  ///< derive F p_new by linearity where that is exact
     bool monotone = true;             ///< halve α when clipping would increase the objective
     int max_backtracks = 10;          ///< halvings per iteration before stopping as stalled (≥ 0)
+    const Image* start = nullptr;     ///< p0 (the model's size, finite, in [0, 1]); null: clip(T')
 };
 
 /// Throws std::invalid_argument for iterations < 0, a tolerance that is NaN, infinite or < 0, or
@@ -10027,7 +10029,22 @@ BaselineResult zhang_nayar(const Image& target_scaled, const Model& model, const
     const std::size_t h = t.height(), w = t.width(), n = t.size();
     BaselineResult res;
     std::size_t clipped = 0;
-    Image p = detail::clipped_copy(t, &clipped);
+    Image p;
+    if (o.start) {
+        const Image& p0 = *o.start;
+        if (p0.extent() != t.extent())
+            throw std::invalid_argument("prodeb: zhang_nayar: the start is " + to_string(p0.extent()) + ", the target " + to_string(t.extent()));
+        check_finite(p0, "zhang_nayar: start");
+        for (std::size_t i = 0; i < n; ++i) {
+            if (p0[i] < 0.0f || p0[i] > 1.0f)
+                throw std::domain_error("prodeb: zhang_nayar: start value " + std::to_string(p0[i]) + " at " + detail::pixel_position(i, w) +
+                                        " is outside [0, 1]");
+            clipped += p0[i] == 0.0f || p0[i] == 1.0f;
+        }
+        p = p0;
+    } else {
+        p = detail::clipped_copy(t, &clipped);
+    }
     Image fp;
     model.apply(p, fp);
     ++res.forward_applications;
@@ -11996,6 +12013,8 @@ PRODEB_END_NAMESPACE
 //   wiener[:K]           tiled Wiener pre-conditioning with constant K (default 0.01, tile 64)
 //   prodebnet            every ProDebNet model the caller supplies (one row per model); with none
 //                        available the entry is skipped with a note, not an error
+//   prodebnet+zn[:N]     network + refinement (issue 10): each model's P, then N Zhang–Nayar
+//                        iterations warm-started from it (default 10); it needs the σ-map
 // Every classical method uses the scene's true σ-map and attenuation (their calibration cost is
 // reported separately); ProDebNet sees only T and the observation R = F(T) (+ noise).
 
@@ -12014,7 +12033,7 @@ PRODEB_END_NAMESPACE
 PRODEB_BEGIN_NAMESPACE
 namespace eval {
 
-enum class MethodKind { none, closed_form, zhang_nayar, upper_limit, wiener, network };
+enum class MethodKind { none, closed_form, zhang_nayar, upper_limit, wiener, network, network_refined };
 
 /// A ProDebNet model loaded by the caller: run(T, R) → P.
 struct NetworkModel {
@@ -12034,18 +12053,19 @@ struct MethodDefaults {
 struct MethodSpec {
     MethodKind kind = MethodKind::none;
     std::string name;              ///< row label
-    int iterations = 0;            ///< zhang-nayar: iterations; upper-limit: the cap
+    int iterations = 0;            ///< zhang-nayar, network_refined: iterations; upper-limit: the cap
     double tolerance = 0.0;        ///< upper-limit
     WienerOptions wiener;          ///< wiener
-    std::size_t network = 0;       ///< network: index into the NetworkModel list
-    std::size_t network_width = 0; ///< network: C
+    std::size_t network = 0;       ///< network, network_refined: index into the NetworkModel list
+    std::size_t network_width = 0; ///< network, network_refined: C
 
     /// Whether the method needs the σ-map (and so the calibration step) to run.
     bool needs_calibration() const { return kind != MethodKind::none && kind != MethodKind::network; }
 };
 
 inline constexpr const char* default_method_list = "none,closed-form,zhang-nayar,wiener,upper-limit,prodebnet";
-inline constexpr const char* method_list_help = "none, closed-form, zhang-nayar[:ITERS], upper-limit[:ITERS], wiener[:K], prodebnet";
+inline constexpr const char* method_list_help =
+    "none, closed-form, zhang-nayar[:ITERS], upper-limit[:ITERS], wiener[:K], prodebnet, prodebnet+zn[:ITERS]";
 
 namespace detail {
 inline std::string number_text(double v) {
@@ -12069,6 +12089,17 @@ inline MethodSpec zhang_nayar_spec(int n) {
     m.kind = MethodKind::zhang_nayar;
     m.iterations = n;
     m.name = "zhang-nayar (" + std::to_string(n) + " it)";
+    return m;
+}
+
+/// Network `index` of `networks`, then n Zhang–Nayar iterations warm-started from its P.
+inline MethodSpec refined_network_spec(const std::vector<NetworkModel>& networks, std::size_t index, int n) {
+    MethodSpec m;
+    m.kind = MethodKind::network_refined;
+    m.iterations = n;
+    m.network = index;
+    m.network_width = networks.at(index).width;
+    m.name = networks[index].name + " + zhang-nayar (" + std::to_string(n) + " it)";
     return m;
 }
 
@@ -12146,6 +12177,14 @@ inline std::vector<MethodSpec> parse_method_list(std::string_view text, const st
                 out.push_back(std::move(n));
             }
             continue;
+        } else if (base == "prodebnet+zn") {
+            const int n = has_arg ? detail::parse_iterations(item, arg) : d.zhang_nayar_iterations;
+            if (networks.empty()) {
+                if (notes) notes->push_back("no ProDebNet model is available (no built-in default model and no --models): skipping prodebnet+zn");
+                continue;
+            }
+            for (std::size_t i = 0; i < networks.size(); ++i) out.push_back(refined_network_spec(networks, i, n));
+            continue;
         } else {
             throw std::invalid_argument("prodeb: unknown method '" + item + "' (expected some of " + std::string(method_list_help) + ")");
         }
@@ -12188,10 +12227,20 @@ inline Image run_method(const MethodSpec& m, const MethodInputs& in, const std::
             break;
         }
         case MethodKind::wiener: p = wiener_precondition(in.target_scaled, in.model.sigma(), in.model.attenuation(), m.wiener); break;
-        case MethodKind::network: {
+        case MethodKind::network:
+        case MethodKind::network_refined: {
             if (m.network >= networks.size() || !networks[m.network].run)
                 throw std::invalid_argument("prodeb: method '" + m.name + "': no such network model");
             p = networks[m.network].run(in.target, in.observed);
+            if (m.kind == MethodKind::network) break;
+            for (std::size_t i = 0; i < p.size(); ++i)  // the network's own contract, checked before it seeds the solver
+                if (!(p[i] >= 0.0f && p[i] <= 1.0f))
+                    throw std::runtime_error("prodeb: method '" + m.name + "': the network returned P = " + std::to_string(p[i]) + " at " +
+                                             prodeb::detail::pixel_position(i, p.width()) + ", outside [0, 1]");
+            ZhangNayarOptions o;
+            o.iterations = m.iterations;
+            o.start = &p;
+            p = zhang_nayar(in.target_scaled, in.model, o).projector;
             break;
         }
     }
@@ -12231,8 +12280,12 @@ PRODEB_END_NAMESPACE
 //                      partial fits allowed), once per scene on threads[0]: the time of the fit and
 //                      the interpolation (the simulated capture is not counted), median over scenes.
 //   plot               optional sweeps on threads[0], one run per scene: Zhang–Nayar after 1…200
-//                      iterations and Wiener over K; plus one point per network (connected by width)
+//                      iterations and Wiener over K; for every network of the list, Zhang–Nayar after
+//                      the same counts warm-started from its P ("network + refinement", its time
+//                      includes the network's); plus one point per network (connected by width)
 //                      and single points for closed form, upper limit and none (from the table).
+//                      With upper-limit in the list, a note says after how many iterations each
+//                      Zhang–Nayar curve comes within 0.5 dB of the upper limit's PSNR.
 // Everything except the times is deterministic for a given seed.
 
 
@@ -12348,12 +12401,19 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
     if (methods.empty()) throw std::invalid_argument("prodeb: evaluation: no methods");
     const detail::ThreadCountGuard guard;
     const std::size_t n_threads = o.threads.size();
-    const bool any_network = std::any_of(methods.begin(), methods.end(), [](const MethodSpec& m) { return m.kind == MethodKind::network; });
+    auto is_network = [](const MethodSpec& m) { return m.kind == MethodKind::network || m.kind == MethodKind::network_refined; };
+    const bool any_network = std::any_of(methods.begin(), methods.end(), is_network);
+    std::vector<std::size_t> swept_networks;  // the networks of the list, in order of first use
+    for (const MethodSpec& m : methods)
+        if (is_network(m) && std::find(swept_networks.begin(), swept_networks.end(), m.network) == swept_networks.end())
+            swept_networks.push_back(m.network);
+    if (!o.sweeps) swept_networks.clear();
     const bool any_classical = std::any_of(methods.begin(), methods.end(), [](const MethodSpec& m) { return m.needs_calibration(); });
 
     std::vector<detail::MethodSamples> samples(methods.size());
     for (auto& s : samples) s.ms.assign(n_threads, {});
     std::vector<detail::PointSamples> zn_points(o.sweeps ? o.zhang_nayar_sweep.size() : 0), wiener_points(o.sweeps ? o.wiener_sweep.size() : 0);
+    std::vector<std::vector<detail::PointSamples>> refined_points(swept_networks.size(), std::vector<detail::PointSamples>(o.zhang_nayar_sweep.size()));
     std::vector<double> calibration_ms;
     EvalResult res;
     res.scenes = set.scenes.size();
@@ -12447,7 +12507,7 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
             }
             set_num_threads(o.threads.front());
             double ps, ss, psn, ssn;
-            if (m.kind == MethodKind::network) {
+            if (is_network(m)) {
                 score(p0, ps, ss, nullptr, nullptr);
                 const Image pn = run_method(m, MethodInputs{T, Ts, F, R_noisy}, networks);
                 double clean_p, clean_s;  // of P from the noisy observation: not reported
@@ -12477,6 +12537,11 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
             for (std::size_t k = 0; k < o.zhang_nayar_sweep.size(); ++k) sweep_point(zhang_nayar_spec(o.zhang_nayar_sweep[k]), zn_points[k]);
             tell(si, scene_name, "wiener sweep", false, 0.0);
             for (std::size_t k = 0; k < o.wiener_sweep.size(); ++k) sweep_point(wiener_spec(o.wiener_sweep[k], o.wiener_tile), wiener_points[k]);
+            for (std::size_t n = 0; n < swept_networks.size(); ++n) {
+                tell(si, scene_name, "refinement sweep of " + networks.at(swept_networks[n]).name, false, 0.0);
+                for (std::size_t k = 0; k < o.zhang_nayar_sweep.size(); ++k)
+                    sweep_point(refined_network_spec(networks, swept_networks[n], o.zhang_nayar_sweep[k]), refined_points[n][k]);
+            }
         }
         tell(si, scene_name, "", true, detail::ms_since(scene_t0) / 1000.0);
     }
@@ -12518,8 +12583,34 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
             wi.points.push_back(detail::summarise(wiener_points[k], "K=" + detail::number_text(o.wiener_sweep[k])));
             wi.points.back().show_label = k == 0 || k + 1 == wiener_points.size();
         }
+        // Iterations to come within 0.5 dB of the upper limit's PSNR, cold and warm-started.
+        const auto ul = std::find_if(methods.begin(), methods.end(), [](const MethodSpec& m) { return m.kind == MethodKind::upper_limit; });
+        auto reach = [&](const PlotSeries& curve, const std::string& what) {
+            if (ul == methods.end() || curve.points.empty()) return;
+            const double goal = res.methods[static_cast<std::size_t>(ul - methods.begin())].psnr - 0.5;
+            std::string when = "not within the sweep (at most " + std::to_string(o.zhang_nayar_sweep.back()) + ")";
+            for (std::size_t k = 0; k < curve.points.size(); ++k)
+                if (curve.points[k].psnr >= goal) {
+                    when = std::to_string(o.zhang_nayar_sweep[k]);
+                    break;
+                }
+            res.notes.push_back("Zhang-Nayar " + what + " comes within 0.5 dB of the upper limit's PSNR (" + detail::number_text(goal + 0.5) +
+                                " dB) after " + when + " iterations");
+        };
+        reach(zn, "from T' (cold start)");
         if (!zn.points.empty()) res.series.push_back(std::move(zn));
         if (!wi.points.empty()) res.series.push_back(std::move(wi));
+        for (std::size_t n = 0; n < swept_networks.size() && !o.zhang_nayar_sweep.empty(); ++n) {
+            const std::size_t width = networks[swept_networks[n]].width;
+            PlotSeries rs{"ProDebNet C=" + std::to_string(width) + " + Zhang-Nayar (" + std::to_string(o.zhang_nayar_sweep.front()) + "-" +
+                              std::to_string(o.zhang_nayar_sweep.back()) + " it)",
+                          {},
+                          true};
+            for (std::size_t k = 0; k < refined_points[n].size(); ++k)
+                rs.points.push_back(detail::summarise(refined_points[n][k], std::to_string(o.zhang_nayar_sweep[k])));
+            reach(rs, "warm-started from " + networks[swept_networks[n]].name);
+            res.series.push_back(std::move(rs));
+        }
     }
     std::vector<std::size_t> nets;
     for (std::size_t mi = 0; mi < methods.size(); ++mi)

@@ -1,6 +1,7 @@
 // prodeb — the Zhang–Nayar baseline (docs/design.md §4, paper ref. 7): minimise ‖F p − T'‖² subject to
 // 0 ≤ p ≤ 1 by projected steepest descent from p0 = T' (clipped into [0, 1] should T' exceed 1, e.g.
-// with a target scale above 1; the paper runs 10 iterations).
+// with a target scale above 1; the paper runs 10 iterations), or from a given start (options.start:
+// e.g. ProDebNet's P, "network + refinement", issue 10).
 //
 // One iteration, with g = Fᵀ(F p − T'):
 //   1. hold the pixels at a bound whose gradient points out of the box: g_i = 0 where p_i = 0 and
@@ -29,6 +30,7 @@
 #include "prodeb/baselines/result.hpp"
 #include "prodeb/config.hpp"
 #include "prodeb/image.hpp"
+#include "prodeb/scene/gaussian_taps.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -46,6 +48,7 @@ struct ZhangNayarOptions {
     bool incremental_forward = true;  ///< derive F p_new by linearity where that is exact
     bool monotone = true;             ///< halve α when clipping would increase the objective
     int max_backtracks = 10;          ///< halvings per iteration before stopping as stalled (≥ 0)
+    const Image* start = nullptr;     ///< p0 (the model's size, finite, in [0, 1]); null: clip(T')
 };
 
 /// Throws std::invalid_argument for iterations < 0, a tolerance that is NaN, infinite or < 0, or
@@ -70,7 +73,22 @@ BaselineResult zhang_nayar(const Image& target_scaled, const Model& model, const
     const std::size_t h = t.height(), w = t.width(), n = t.size();
     BaselineResult res;
     std::size_t clipped = 0;
-    Image p = detail::clipped_copy(t, &clipped);
+    Image p;
+    if (o.start) {
+        const Image& p0 = *o.start;
+        if (p0.extent() != t.extent())
+            throw std::invalid_argument("prodeb: zhang_nayar: the start is " + to_string(p0.extent()) + ", the target " + to_string(t.extent()));
+        check_finite(p0, "zhang_nayar: start");
+        for (std::size_t i = 0; i < n; ++i) {
+            if (p0[i] < 0.0f || p0[i] > 1.0f)
+                throw std::domain_error("prodeb: zhang_nayar: start value " + std::to_string(p0[i]) + " at " + detail::pixel_position(i, w) +
+                                        " is outside [0, 1]");
+            clipped += p0[i] == 0.0f || p0[i] == 1.0f;
+        }
+        p = p0;
+    } else {
+        p = detail::clipped_copy(t, &clipped);
+    }
     Image fp;
     model.apply(p, fp);
     ++res.forward_applications;

@@ -20,8 +20,12 @@
 //                      partial fits allowed), once per scene on threads[0]: the time of the fit and
 //                      the interpolation (the simulated capture is not counted), median over scenes.
 //   plot               optional sweeps on threads[0], one run per scene: Zhang–Nayar after 1…200
-//                      iterations and Wiener over K; plus one point per network (connected by width)
+//                      iterations and Wiener over K; for every network of the list, Zhang–Nayar after
+//                      the same counts warm-started from its P ("network + refinement", its time
+//                      includes the network's); plus one point per network (connected by width)
 //                      and single points for closed form, upper limit and none (from the table).
+//                      With upper-limit in the list, a note says after how many iterations each
+//                      Zhang–Nayar curve comes within 0.5 dB of the upper limit's PSNR.
 // Everything except the times is deterministic for a given seed.
 #pragma once
 
@@ -151,12 +155,19 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
     if (methods.empty()) throw std::invalid_argument("prodeb: evaluation: no methods");
     const detail::ThreadCountGuard guard;
     const std::size_t n_threads = o.threads.size();
-    const bool any_network = std::any_of(methods.begin(), methods.end(), [](const MethodSpec& m) { return m.kind == MethodKind::network; });
+    auto is_network = [](const MethodSpec& m) { return m.kind == MethodKind::network || m.kind == MethodKind::network_refined; };
+    const bool any_network = std::any_of(methods.begin(), methods.end(), is_network);
+    std::vector<std::size_t> swept_networks;  // the networks of the list, in order of first use
+    for (const MethodSpec& m : methods)
+        if (is_network(m) && std::find(swept_networks.begin(), swept_networks.end(), m.network) == swept_networks.end())
+            swept_networks.push_back(m.network);
+    if (!o.sweeps) swept_networks.clear();
     const bool any_classical = std::any_of(methods.begin(), methods.end(), [](const MethodSpec& m) { return m.needs_calibration(); });
 
     std::vector<detail::MethodSamples> samples(methods.size());
     for (auto& s : samples) s.ms.assign(n_threads, {});
     std::vector<detail::PointSamples> zn_points(o.sweeps ? o.zhang_nayar_sweep.size() : 0), wiener_points(o.sweeps ? o.wiener_sweep.size() : 0);
+    std::vector<std::vector<detail::PointSamples>> refined_points(swept_networks.size(), std::vector<detail::PointSamples>(o.zhang_nayar_sweep.size()));
     std::vector<double> calibration_ms;
     EvalResult res;
     res.scenes = set.scenes.size();
@@ -250,7 +261,7 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
             }
             set_num_threads(o.threads.front());
             double ps, ss, psn, ssn;
-            if (m.kind == MethodKind::network) {
+            if (is_network(m)) {
                 score(p0, ps, ss, nullptr, nullptr);
                 const Image pn = run_method(m, MethodInputs{T, Ts, F, R_noisy}, networks);
                 double clean_p, clean_s;  // of P from the noisy observation: not reported
@@ -280,6 +291,11 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
             for (std::size_t k = 0; k < o.zhang_nayar_sweep.size(); ++k) sweep_point(zhang_nayar_spec(o.zhang_nayar_sweep[k]), zn_points[k]);
             tell(si, scene_name, "wiener sweep", false, 0.0);
             for (std::size_t k = 0; k < o.wiener_sweep.size(); ++k) sweep_point(wiener_spec(o.wiener_sweep[k], o.wiener_tile), wiener_points[k]);
+            for (std::size_t n = 0; n < swept_networks.size(); ++n) {
+                tell(si, scene_name, "refinement sweep of " + networks.at(swept_networks[n]).name, false, 0.0);
+                for (std::size_t k = 0; k < o.zhang_nayar_sweep.size(); ++k)
+                    sweep_point(refined_network_spec(networks, swept_networks[n], o.zhang_nayar_sweep[k]), refined_points[n][k]);
+            }
         }
         tell(si, scene_name, "", true, detail::ms_since(scene_t0) / 1000.0);
     }
@@ -321,8 +337,34 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
             wi.points.push_back(detail::summarise(wiener_points[k], "K=" + detail::number_text(o.wiener_sweep[k])));
             wi.points.back().show_label = k == 0 || k + 1 == wiener_points.size();
         }
+        // Iterations to come within 0.5 dB of the upper limit's PSNR, cold and warm-started.
+        const auto ul = std::find_if(methods.begin(), methods.end(), [](const MethodSpec& m) { return m.kind == MethodKind::upper_limit; });
+        auto reach = [&](const PlotSeries& curve, const std::string& what) {
+            if (ul == methods.end() || curve.points.empty()) return;
+            const double goal = res.methods[static_cast<std::size_t>(ul - methods.begin())].psnr - 0.5;
+            std::string when = "not within the sweep (at most " + std::to_string(o.zhang_nayar_sweep.back()) + ")";
+            for (std::size_t k = 0; k < curve.points.size(); ++k)
+                if (curve.points[k].psnr >= goal) {
+                    when = std::to_string(o.zhang_nayar_sweep[k]);
+                    break;
+                }
+            res.notes.push_back("Zhang-Nayar " + what + " comes within 0.5 dB of the upper limit's PSNR (" + detail::number_text(goal + 0.5) +
+                                " dB) after " + when + " iterations");
+        };
+        reach(zn, "from T' (cold start)");
         if (!zn.points.empty()) res.series.push_back(std::move(zn));
         if (!wi.points.empty()) res.series.push_back(std::move(wi));
+        for (std::size_t n = 0; n < swept_networks.size() && !o.zhang_nayar_sweep.empty(); ++n) {
+            const std::size_t width = networks[swept_networks[n]].width;
+            PlotSeries rs{"ProDebNet C=" + std::to_string(width) + " + Zhang-Nayar (" + std::to_string(o.zhang_nayar_sweep.front()) + "-" +
+                              std::to_string(o.zhang_nayar_sweep.back()) + " it)",
+                          {},
+                          true};
+            for (std::size_t k = 0; k < refined_points[n].size(); ++k)
+                rs.points.push_back(detail::summarise(refined_points[n][k], std::to_string(o.zhang_nayar_sweep[k])));
+            reach(rs, "warm-started from " + networks[swept_networks[n]].name);
+            res.series.push_back(std::move(rs));
+        }
     }
     std::vector<std::size_t> nets;
     for (std::size_t mi = 0; mi < methods.size(); ++mi)

@@ -11,6 +11,8 @@
 //   wiener[:K]           tiled Wiener pre-conditioning with constant K (default 0.01, tile 64)
 //   prodebnet            every ProDebNet model the caller supplies (one row per model); with none
 //                        available the entry is skipped with a note, not an error
+//   prodebnet+zn[:N]     network + refinement (issue 10): each model's P, then N Zhang–Nayar
+//                        iterations warm-started from it (default 10); it needs the σ-map
 // Every classical method uses the scene's true σ-map and attenuation (their calibration cost is
 // reported separately); ProDebNet sees only T and the observation R = F(T) (+ noise).
 #pragma once
@@ -34,7 +36,7 @@
 PRODEB_BEGIN_NAMESPACE
 namespace eval {
 
-enum class MethodKind { none, closed_form, zhang_nayar, upper_limit, wiener, network };
+enum class MethodKind { none, closed_form, zhang_nayar, upper_limit, wiener, network, network_refined };
 
 /// A ProDebNet model loaded by the caller: run(T, R) → P.
 struct NetworkModel {
@@ -54,18 +56,19 @@ struct MethodDefaults {
 struct MethodSpec {
     MethodKind kind = MethodKind::none;
     std::string name;              ///< row label
-    int iterations = 0;            ///< zhang-nayar: iterations; upper-limit: the cap
+    int iterations = 0;            ///< zhang-nayar, network_refined: iterations; upper-limit: the cap
     double tolerance = 0.0;        ///< upper-limit
     WienerOptions wiener;          ///< wiener
-    std::size_t network = 0;       ///< network: index into the NetworkModel list
-    std::size_t network_width = 0; ///< network: C
+    std::size_t network = 0;       ///< network, network_refined: index into the NetworkModel list
+    std::size_t network_width = 0; ///< network, network_refined: C
 
     /// Whether the method needs the σ-map (and so the calibration step) to run.
     bool needs_calibration() const { return kind != MethodKind::none && kind != MethodKind::network; }
 };
 
 inline constexpr const char* default_method_list = "none,closed-form,zhang-nayar,wiener,upper-limit,prodebnet";
-inline constexpr const char* method_list_help = "none, closed-form, zhang-nayar[:ITERS], upper-limit[:ITERS], wiener[:K], prodebnet";
+inline constexpr const char* method_list_help =
+    "none, closed-form, zhang-nayar[:ITERS], upper-limit[:ITERS], wiener[:K], prodebnet, prodebnet+zn[:ITERS]";
 
 namespace detail {
 inline std::string number_text(double v) {
@@ -89,6 +92,17 @@ inline MethodSpec zhang_nayar_spec(int n) {
     m.kind = MethodKind::zhang_nayar;
     m.iterations = n;
     m.name = "zhang-nayar (" + std::to_string(n) + " it)";
+    return m;
+}
+
+/// Network `index` of `networks`, then n Zhang–Nayar iterations warm-started from its P.
+inline MethodSpec refined_network_spec(const std::vector<NetworkModel>& networks, std::size_t index, int n) {
+    MethodSpec m;
+    m.kind = MethodKind::network_refined;
+    m.iterations = n;
+    m.network = index;
+    m.network_width = networks.at(index).width;
+    m.name = networks[index].name + " + zhang-nayar (" + std::to_string(n) + " it)";
     return m;
 }
 
@@ -166,6 +180,14 @@ inline std::vector<MethodSpec> parse_method_list(std::string_view text, const st
                 out.push_back(std::move(n));
             }
             continue;
+        } else if (base == "prodebnet+zn") {
+            const int n = has_arg ? detail::parse_iterations(item, arg) : d.zhang_nayar_iterations;
+            if (networks.empty()) {
+                if (notes) notes->push_back("no ProDebNet model is available (no built-in default model and no --models): skipping prodebnet+zn");
+                continue;
+            }
+            for (std::size_t i = 0; i < networks.size(); ++i) out.push_back(refined_network_spec(networks, i, n));
+            continue;
         } else {
             throw std::invalid_argument("prodeb: unknown method '" + item + "' (expected some of " + std::string(method_list_help) + ")");
         }
@@ -208,10 +230,20 @@ inline Image run_method(const MethodSpec& m, const MethodInputs& in, const std::
             break;
         }
         case MethodKind::wiener: p = wiener_precondition(in.target_scaled, in.model.sigma(), in.model.attenuation(), m.wiener); break;
-        case MethodKind::network: {
+        case MethodKind::network:
+        case MethodKind::network_refined: {
             if (m.network >= networks.size() || !networks[m.network].run)
                 throw std::invalid_argument("prodeb: method '" + m.name + "': no such network model");
             p = networks[m.network].run(in.target, in.observed);
+            if (m.kind == MethodKind::network) break;
+            for (std::size_t i = 0; i < p.size(); ++i)  // the network's own contract, checked before it seeds the solver
+                if (!(p[i] >= 0.0f && p[i] <= 1.0f))
+                    throw std::runtime_error("prodeb: method '" + m.name + "': the network returned P = " + std::to_string(p[i]) + " at " +
+                                             prodeb::detail::pixel_position(i, p.width()) + ", outside [0, 1]");
+            ZhangNayarOptions o;
+            o.iterations = m.iterations;
+            o.start = &p;
+            p = zhang_nayar(in.target_scaled, in.model, o).projector;
             break;
         }
     }
