@@ -57,7 +57,7 @@ bool same_sample(const SceneSample& a, const SceneSample& b) {
     return identical(a.target, b.target) && identical(a.depth, b.depth) && identical(a.observed, b.observed) && identical(a.sigma(), b.sigma()) &&
            identical(a.attenuation(), b.attenuation()) && a.focus == b.focus && a.blur_gain == b.blur_gain && a.noise_sigma == b.noise_sigma &&
            a.subsurface_fraction == b.subsurface_fraction && a.shift_y == b.shift_y && a.shift_x == b.shift_x && a.image_index == b.image_index &&
-           a.depth_source == b.depth_source && a.blur_family == b.blur_family && a.blur.shape == b.blur.shape;
+           a.depth_source == b.depth_source && a.blur_family == b.blur_family && a.blur.shape == b.blur.shape && a.synthetic == b.synthetic;
 }
 
 struct TempDir {
@@ -382,6 +382,67 @@ TEST_CASE("sampler: blur families are drawn per sample, with their parameters, a
     CHECK(seen.size() == 5);
     o.blur_families.clear();
     CHECK_THROWS_AS(SceneSampler(data.images, data.depths, o), std::invalid_argument);
+}
+
+TEST_CASE("synthetic content: in [0, 1], reproducible, with hard edges") {
+    for (std::uint64_t k = 0; k < 12; ++k) {
+        SceneRng a = SceneRng::for_item(3, 0, k), b = SceneRng::for_item(3, 0, k);
+        const Image x = synthetic_target({48, 40}, a), y = synthetic_target({48, 40}, b);
+        CHECK(identical(x, y));
+        const auto [lo, hi] = std::minmax_element(x.data(), x.data() + x.size());
+        CHECK(*lo >= 0.0f);
+        CHECK(*hi <= 1.0f);
+        CHECK(*hi - *lo > 0.05f);  // not flat
+    }
+    // Over a few targets, some neighbouring pixels differ by more than half the range: hard edges.
+    double largest_step = 0.0;
+    for (std::uint64_t k = 0; k < 6; ++k) {
+        SceneRng r = SceneRng::for_item(9, 0, k);
+        const Image x = synthetic_target({64, 64}, r);
+        for (std::size_t i = 0; i < 64; ++i)
+            for (std::size_t j = 1; j < 64; ++j) largest_step = std::max(largest_step, double(std::fabs(x(i, j) - x(i, j - 1))));
+    }
+    CHECK(largest_step > 0.5);
+}
+
+TEST_CASE("sampler: target augmentation (synthetic, rotations, gamma, contrast) draws from its own stream") {
+    const DataSet& data = shared_data();
+    SamplerOptions o = small_options();
+    o.crop = {32, 32};  // square: rotations apply
+    o.noise_max = 0.0;
+    o.misregistration_max = 0.0;
+    o.subsurface_probability = 0.0;
+    const SceneSampler plain(data.images, data.depths, o);
+    o.synthetic_probability = 0.4;
+    o.target_rotations = true;
+    o.gamma_min = 0.5;
+    o.gamma_max = 2.0;
+    o.contrast_min = 0.6;
+    const SceneSampler aug(data.images, data.depths, o), again(data.images, data.depths, o);
+    std::size_t synthetic = 0, changed = 0;
+    for (std::uint64_t i = 0; i < 30; ++i) {
+        const SceneSample a = aug.sample(i), p = plain.sample(i);
+        CHECK(same_sample(a, again.sample(i)));
+        synthetic += a.synthetic;
+        changed += !identical(a.target, p.target);
+        // everything but the target is the plain sample's
+        CHECK(identical(a.depth, p.depth));
+        CHECK(a.focus == p.focus);
+        const auto [lo, hi] = std::minmax_element(a.target.data(), a.target.data() + a.target.size());
+        CHECK(*lo >= 0.0f);
+        CHECK(*hi <= 1.0f + 1e-6f);
+        // and R is F of the augmented target
+        CHECK(identical(a.observed, a.scene.apply(a.target)));
+    }
+    CHECK(synthetic >= 4);
+    CHECK(synthetic <= 22);
+    CHECK(changed >= 28);
+    SamplerOptions bad = o;
+    bad.gamma_min = 0.0;
+    CHECK_THROWS_AS(SceneSampler(data.images, data.depths, bad), std::invalid_argument);
+    bad = o;
+    bad.synthetic_probability = 1.5;
+    CHECK_THROWS_AS(SceneSampler(data.images, data.depths, bad), std::invalid_argument);
 }
 
 TEST_CASE("sampler: a batch drawn in parallel equals samples drawn serially") {

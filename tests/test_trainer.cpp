@@ -4,6 +4,7 @@
 #include "prodeb/prodebnet/trainer.hpp"
 
 #include <cmath>
+#include <map>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -145,6 +146,38 @@ TEST_CASE("an error in one thread's lane of a parallel step propagates, without 
         CHECK(t.step() == 1);
     }
     set_num_threads(0);
+}
+
+TEST_CASE("fine-tuning starts from a model file's weights; the T-hat head keeps its initialisation") {
+    Trainer<4> a(small_options());
+    TrainOptions other = small_options();
+    other.seed = 99;
+    Trainer<4> b(other), c(other);
+    const std::vector<unsigned char> bytes = model_bytes(a.network());
+    b.initialise_from(bytes, "a.pdnm");
+    std::size_t same = 0, differ = 0;
+    std::vector<std::string> differing;
+    std::map<std::string, std::vector<float>> wa, wc;
+    a.network().for_each_parameter([&](nn::ParameterRef<float> p) { wa[p.name].assign(p.values.begin(), p.values.end()); });
+    c.network().for_each_parameter([&](nn::ParameterRef<float> p) { wc[p.name].assign(p.values.begin(), p.values.end()); });
+    b.network().for_each_parameter([&](nn::ParameterRef<float> p) {
+        const std::vector<float> v(p.values.begin(), p.values.end());
+        if (v == wa[p.name]) ++same;
+        else {
+            ++differ;
+            differing.push_back(p.name);
+            CHECK(v == wc[p.name]);  // untouched: seed 99's initialisation
+        }
+    });
+    CHECK(same > 20);
+    REQUIRE(differ >= 1);
+    for (const std::string& n : differing) CHECK(n.rfind("t_head", 0) == 0);
+    std::vector<unsigned char> corrupt = bytes;
+    corrupt[corrupt.size() / 2] ^= 0x5a;
+    Trainer<4> d(other);
+    CHECK_THROWS_AS(d.initialise_from(corrupt, "corrupt.pdnm"), std::runtime_error);
+    Trainer<8> wrong_width(other);
+    CHECK_THROWS_AS(wrong_width.initialise_from(bytes, "a.pdnm"), std::runtime_error);
 }
 
 TEST_CASE("the loss decreases over a short run (1 thread, deterministic)") {

@@ -77,6 +77,15 @@ int train(const prodeb_cli::Args& args) {
     so.blur_gain_min = so.blur_gain_max = prodeb_cli::parse_blur_gain(args);
     so.atten_gain = prodeb_cli::parse_atten_gain(args);
     so.blur_families = prodeb_cli::parse_blur_choice(args, prodeb_cli::BlurUse::training).families;
+    so.blur_gain_max = args.number("blur-gain-max", so.blur_gain_min, so.blur_gain_min, prodeb::max_blur_sigma);
+    so.synthetic_probability = args.number("synthetic", 0.0, 0.0, 1.0);
+    so.target_rotations = args.flag("rotate");
+    const double gamma = args.number("gamma-max", 1.0, 1.0, 10.0);
+    so.gamma_min = 1.0 / gamma;
+    so.gamma_max = gamma;
+    so.contrast_min = args.number("contrast-min", 1.0, 0.0, 1.0);
+    const std::optional<std::string> init = args.get("init");
+    if (init && args.flag("resume")) throw prodeb_cli::UsageError("--init starts a new run; --resume continues one: give one of them");
     std::cerr << "prodeb train: loading images from " << args.required("images") << " and depth maps from " << args.required("depths") << "\n";
     const SceneSampler sampler(args.required("images"), args.required("depths"), so);
     std::cerr << "  " << sampler.image_files().size() << " training images, " << sampler.image_files(Split::validation).size()
@@ -91,6 +100,10 @@ int train(const prodeb_cli::Args& args) {
     }
 
     Trainer<C> trainer(to);
+    if (init) {
+        trainer.initialise_from(prodeb::prodebnet::read_model_file(*init), *init);
+        std::cerr << "  initialised from " << *init << "\n";
+    }
     const bool resume = args.flag("resume");
     if (resume) {
         trainer.load_checkpoint_file(ckpt);
@@ -152,8 +165,8 @@ int run(const std::vector<std::string>& argv) {
                           prodeb_cli::with_threads_option(prodeb_cli::with_target_scale_option(
                               {"images", "depths", "width", "steps", "out", "batch", "crop", "lr", "clip", "schedule", "loss", "lambda", "seed",
                                "checkpoint-every", "validate-every", "validation-samples", "validation-every", "log", "noise-max", "procedural",
-                               "blur-gain", "atten-gain", "blur"})),
-                          {"resume"});
+                               "blur-gain", "atten-gain", "blur", "blur-gain-max", "synthetic", "gamma-max", "contrast-min", "init"})),
+                          {"resume", "rotate"});
     prodeb_cli::apply_threads_option(args);
     const auto width = static_cast<std::size_t>(args.integer("width", 16, 1, 1024));
     bool known = false;
@@ -172,7 +185,8 @@ const std::string usage =
         "                    [--loss ssim|l1|l1+ssim] [--lambda 1] [--seed 1] [--checkpoint-every 100]\n"
         "                    [--validate-every 250] [--validation-samples 16] [--validation-every 10] [--log F.csv]\n"
         "                    [--noise-max 0.02] [--procedural 0.5] [--blur-gain 3] [--atten-gain 0.15]\n"
-        "                    [--blur F[,F...]|random] [--target-scale S] [--threads N]\n\n"
+        "                    [--blur F[,F...]|random] [--blur-gain-max G2] [--synthetic P] [--rotate] [--gamma-max G]\n"
+        "                    [--contrast-min C] [--init MODEL] [--target-scale S] [--threads N]\n\n"
         "Draws (target crop, depth map, focus, noise) scenes reproducibly from --seed; every --validation-every-th\n"
         "file (by name) is held out for validation. Progress goes to stderr, the log (default MODEL.log.csv) gets\n"
         "one row per step with validation PSNR/SSIM of F(P) against T' every --validate-every steps. The model and\n"
@@ -186,6 +200,12 @@ const std::string usage =
         "  --noise-max S            camera noise sigma drawn from [0, S], S in [0,1] (default 0.02)\n"
         "  --validation-every K     every K-th file of each folder (by name) is validation; 0: none (default 10)\n"
         "  --validation-samples N   validation scenes scored every --validate-every steps (default 16; 0: none)\n"
+        "augmentation (off by default; validation scenes are drawn the same way):\n"
+        "  --synthetic P            share of targets replaced by synthetic edges, lines, discs, stripes and text\n"
+        "  --rotate                 quarter turns of the target crop\n"
+        "  --gamma-max G            target gamma T^g, g log-uniform in [1/G, G], G in [1, 10] (default 1)\n"
+        "  --contrast-min C         target contrast scaled about its mean by c uniform in [C, 1] (default 1)\n"
+        "  --blur-gain-max G2       blur gain uniform in [--blur-gain, G2] per scene (default: --blur-gain)\n"
         "the forward model (the same rules as every command's):\n") +
     prodeb_cli::blur_gain_help(27) + prodeb_cli::atten_gain_help(27) + prodeb_cli::target_scale_help(27) +
     prodeb_cli::blur_options_help(27, prodeb_cli::BlurUse::training) +

@@ -9301,6 +9301,13 @@ PRODEB_END_NAMESPACE
 //      and its random parameters (random_blur_model): the defocus PSF's shape and, for the
 //      families with a scattering tail, its fraction (which then replaces step 6's).
 // With the default families {gauss} steps 1–8 are all there is, so those samples are unchanged.
+// Target augmentation (issue 10's recipe; all off by default) draws from its own stream,
+// SceneRng::for_item(seed, 16 + split, index), so it changes nothing else of a sample. After step 1:
+//   a. with probability synthetic_probability the target is replaced by synthetic content (edges,
+//      lines, discs, stripes, text: synthetic_content.hpp);
+//   b. target_rotations (square crops): a uniform number of quarter turns;
+//   c. gamma: T ← T^γ, γ log-uniform in [gamma_min, gamma_max];
+//   d. contrast: T ← m + c·(T − m), c uniform in [contrast_min, 1], m the crop's mean (stays in [0, 1]).
 // Stages left at their identity (no scattering, no shift, σn = 0) are skipped by the scene.
 //
 // The validation split is fixed: with validation_every = k > 0, the files at positions k−1,
@@ -9426,6 +9433,111 @@ inline SurfaceScene surface_scene_from_depth(const Image& depth, double focus_h,
 
 PRODEB_END_NAMESPACE
 // ---- end prodeb/scene/blur_family.hpp ----
+// ---- begin prodeb/scene/synthetic_content.hpp ----
+// prodeb — synthetic training targets: edges, lines, discs, stripes and text-like glyph rows (issue
+// 10's training recipe). Photographs rarely hold the hard, high-contrast edges of slides and text
+// that a projector shows; these targets add them, drawn from a SceneRng so a sample stays a pure
+// function of (seed, split, index).
+//
+// A target is a background level plus 4–11 shapes, each painted over the previous ones with its own
+// intensity in [0, 1]: axis rectangles, rotated thin bars (lines), discs, stripe patches (period
+// 2–12 px) and rows of glyph-like blocks (text). Shapes are anti-aliased by 4×4 supersampling of
+// their coverage, so edges are sharp but not aliased. Values are in [0, 1].
+
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <functional>
+
+PRODEB_BEGIN_NAMESPACE
+
+namespace detail {
+/// Paints value v over img where inside(y, x) (pixel centres at integer + ½), coverage from 4×4 samples
+/// within the bounding box [y0, y1) × [x0, x1) (clipped to the image).
+inline void paint(Image& img, double y0, double y1, double x0, double x1, float v, const std::function<bool(double, double)>& inside) {
+    const long H = static_cast<long>(img.height()), W = static_cast<long>(img.width());
+    const long i0 = std::max(0L, static_cast<long>(std::floor(y0))), i1 = std::min(H, static_cast<long>(std::ceil(y1)));
+    const long j0 = std::max(0L, static_cast<long>(std::floor(x0))), j1 = std::min(W, static_cast<long>(std::ceil(x1)));
+    for (long i = i0; i < i1; ++i)
+        for (long j = j0; j < j1; ++j) {
+            int hits = 0;
+            for (int a = 0; a < 4; ++a)
+                for (int b = 0; b < 4; ++b) hits += inside(static_cast<double>(i) + (a + 0.5) / 4.0, static_cast<double>(j) + (b + 0.5) / 4.0);
+            if (hits == 0) continue;
+            float& p = img(static_cast<std::size_t>(i), static_cast<std::size_t>(j));
+            const float c = static_cast<float>(hits) / 16.0f;
+            p = (1.0f - c) * p + c * v;
+        }
+}
+}  // namespace detail
+
+/// A synthetic target of extent e (see the file comment).
+inline Image synthetic_target(Extent e, SceneRng& rng) {
+    Image img(e.h, e.w, static_cast<float>(rng.uniform(0.0, 1.0)));
+    const double H = static_cast<double>(e.h), W = static_cast<double>(e.w), S = std::min(H, W);
+    const int shapes = 4 + static_cast<int>(rng.below(8));
+    for (int k = 0; k < shapes; ++k) {
+        const float v = static_cast<float>(rng.uniform(0.0, 1.0));
+        const double cy = rng.uniform(0.0, H), cx = rng.uniform(0.0, W);
+        switch (rng.below(5)) {
+            case 0: {  // rectangle
+                const double hh = rng.uniform(0.05, 0.4) * S, hw = rng.uniform(0.05, 0.4) * S;
+                detail::paint(img, cy - hh, cy + hh, cx - hw, cx + hw, v, [](double, double) { return true; });
+                break;
+            }
+            case 1: {  // a thin bar (line) at a random angle
+                const double len = rng.uniform(0.2, 0.9) * S, half_w = rng.uniform(0.5, 3.0), th = rng.uniform(0.0, 3.14159265358979323846);
+                const double c = std::cos(th), s = std::sin(th), ext = len / 2 + half_w;
+                detail::paint(img, cy - ext, cy + ext, cx - ext, cx + ext, v, [=](double y, double x) {
+                    const double u = (x - cx) * c + (y - cy) * s, w = -(x - cx) * s + (y - cy) * c;
+                    return std::fabs(u) <= len / 2 && std::fabs(w) <= half_w;
+                });
+                break;
+            }
+            case 2: {  // disc
+                const double r = rng.uniform(0.03, 0.3) * S;
+                detail::paint(img, cy - r, cy + r, cx - r, cx + r, v, [=](double y, double x) { return (y - cy) * (y - cy) + (x - cx) * (x - cx) <= r * r; });
+                break;
+            }
+            case 3: {  // stripes: a patch of bars of period 2–12 px, horizontal or vertical
+                const double hh = rng.uniform(0.1, 0.35) * S, hw = rng.uniform(0.1, 0.35) * S, period = rng.uniform(2.0, 12.0);
+                const bool vertical = rng.bernoulli(0.5);
+                detail::paint(img, cy - hh, cy + hh, cx - hw, cx + hw, v, [=](double y, double x) {
+                    const double t = vertical ? x - cx : y - cy;
+                    return std::fmod(std::fabs(t), period) < period / 2;
+                });
+                break;
+            }
+            default: {  // text: rows of glyph-like blocks with gaps
+                const double glyph_h = rng.uniform(4.0, 14.0), y_top = cy - glyph_h * 2;
+                const int rows = 1 + static_cast<int>(rng.below(4));
+                for (int row = 0; row < rows; ++row) {
+                    double x = rng.uniform(0.0, 0.3) * W;
+                    const double y = y_top + row * glyph_h * 1.6, x_end = std::min(W, x + rng.uniform(0.3, 0.9) * W);
+                    while (x < x_end) {
+                        const double gw = rng.uniform(0.3, 0.9) * glyph_h, stroke = std::max(1.0, glyph_h / 6);
+                        const int form = static_cast<int>(rng.below(3));
+                        const double gx = x;
+                        detail::paint(img, y, y + glyph_h, gx, gx + gw, v, [=](double py, double px) {
+                            const double u = px - gx, w = py - y;
+                            if (form == 0) return u < stroke || u > gw - stroke;                     // two stems
+                            if (form == 1) return w < stroke || w > glyph_h - stroke || u < stroke;  // a "C"
+                            return u < stroke || std::fabs(w - glyph_h / 2) < stroke / 2;            // an "F"-like stem and bar
+                        });
+                        x += gw + rng.uniform(0.15, 0.6) * glyph_h;
+                        if (rng.bernoulli(0.15)) x += glyph_h;  // a word gap
+                    }
+                }
+                break;
+            }
+        }
+    }
+    return img;
+}
+
+PRODEB_END_NAMESPACE
+// ---- end prodeb/scene/synthetic_content.hpp ----
 
 #include <algorithm>
 #include <cmath>
@@ -9459,6 +9571,11 @@ struct SamplerOptions {
     std::vector<SubsurfaceLobe> subsurface_lobes = SubsurfaceParams{}.lobes;
     double misregistration_max = 0.0;       ///< px per axis; 0 = none
     std::vector<BlurFamily> blur_families = {BlurFamily::gauss};  ///< drawn uniformly per sample
+    double synthetic_probability = 0.0;     ///< share of synthetic targets
+    bool target_rotations = false;          ///< quarter turns of T (square crops only)
+    double gamma_min = 1.0;                 ///< T ← T^γ, γ log-uniform in [gamma_min, gamma_max]
+    double gamma_max = 1.0;
+    double contrast_min = 1.0;              ///< contrast factor uniform in [contrast_min, 1]
     std::size_t validation_every = 10;      ///< k: every k-th file by name is validation; 0 = none
     std::uint64_t seed = 0;
     ReadOptions read{};
@@ -9500,6 +9617,7 @@ struct SceneSample {
     double blur_gain = 0.0;
     double noise_sigma = 0.0;  ///< σn before its spatial variation
     double subsurface_fraction = 0.0;
+    bool synthetic = false;  ///< T is synthetic content, not a crop of an image
     BlurFamily blur_family = BlurFamily::gauss;
     BlurModel blur;        ///< the family's drawn parameters (blur.subsurface.fraction = subsurface_fraction)
     double shift_y = 0.0, shift_x = 0.0;
@@ -9624,6 +9742,7 @@ public:
         const std::size_t x0 = static_cast<std::size_t>(rng.below(img.width() - c.w + 1));
         s.target = crop(img, y0, x0, c.h, c.w);
         if (o_.image_flips && rng.bernoulli(0.5)) s.target = flip_horizontal(s.target);
+        augment_target(s, i, split);
         // 2. the depth map
         if (rng.bernoulli(o_.procedural_probability)) {
             DepthShape shape{};
@@ -9699,6 +9818,29 @@ public:
 private:
     static std::size_t index(Split s) { return s == Split::training ? 0 : 1; }
 
+    // Steps a–d of the file comment, from their own stream.
+    void augment_target(SceneSample& s, std::uint64_t i, Split split) const {
+        const bool any = o_.synthetic_probability > 0.0 || o_.target_rotations || o_.gamma_min != 1.0 || o_.gamma_max != 1.0 || o_.contrast_min != 1.0;
+        if (!any) return;
+        SceneRng aug = SceneRng::for_item(o_.seed, 16 + static_cast<std::uint64_t>(split), i);
+        if (aug.bernoulli(o_.synthetic_probability)) {
+            s.target = synthetic_target(o_.crop, aug);
+            s.synthetic = true;
+        }
+        if (o_.target_rotations && o_.crop.h == o_.crop.w) s.target = rotate90(s.target, static_cast<int>(aug.below(4)));
+        if (o_.gamma_min != 1.0 || o_.gamma_max != 1.0) {
+            const double g = std::exp(aug.uniform(std::log(o_.gamma_min), std::log(o_.gamma_max)));
+            for (std::size_t k = 0; k < s.target.size(); ++k) s.target[k] = static_cast<float>(std::pow(static_cast<double>(s.target[k]), g));
+        }
+        if (o_.contrast_min != 1.0) {
+            const double c = aug.uniform(o_.contrast_min, 1.0);
+            double m = 0.0;
+            for (std::size_t k = 0; k < s.target.size(); ++k) m += s.target[k];
+            m /= static_cast<double>(s.target.size());
+            for (std::size_t k = 0; k < s.target.size(); ++k) s.target[k] = static_cast<float>(m + c * (static_cast<double>(s.target[k]) - m));
+        }
+    }
+
     bool held_out(std::size_t k) const { return o_.validation_every > 0 && k % o_.validation_every == o_.validation_every - 1; }
 
     void assign(const std::vector<std::filesystem::path>& files, std::vector<Image>& loaded, std::vector<std::string> (&names)[2],
@@ -9729,6 +9871,9 @@ private:
         Subsurface check;
         check.set({o_.subsurface_fraction_max, o_.subsurface_lobes});
         if (o_.blur_families.empty()) throw std::invalid_argument("prodeb: SamplerOptions: blur_families is empty");
+        detail::check_range(o_.synthetic_probability, o_.synthetic_probability, 0.0, 1.0, "synthetic_probability");
+        detail::check_range(o_.gamma_min, o_.gamma_max, 0.1, 10.0, "gamma");
+        detail::check_range(o_.contrast_min, o_.contrast_min, 0.0, 1.0, "contrast_min");
     }
 
     SamplerOptions o_;
@@ -13921,6 +14066,15 @@ public:
     void load_checkpoint_file(const std::string& path) {
         const auto b = io_detail::read_file_bytes(path, std::uint64_t(1) << 33);
         load_checkpoint(b, path);
+    }
+
+    /// Fine-tuning: starts from a model file's weights (checked, test vector included: load_model);
+    /// the training-only T̂ head keeps its He initialisation. Only before the first step
+    /// (std::logic_error after); std::runtime_error for a bad model or one of another width.
+    void initialise_from(std::span<const unsigned char> model_bytes, const std::string& source) {
+        if (adam_.steps() != 0) throw std::logic_error("prodeb: Trainer::initialise_from: training has already started");
+        load_model(net_, model_bytes, source);
+        net_.prepare();
     }
 
     static constexpr std::uint32_t checkpoint_version = 2;

@@ -194,6 +194,15 @@ public:
         load_checkpoint(b, path);
     }
 
+    /// Fine-tuning: starts from a model file's weights (checked, test vector included: load_model);
+    /// the training-only T̂ head keeps its He initialisation. Only before the first step
+    /// (std::logic_error after); std::runtime_error for a bad model or one of another width.
+    void initialise_from(std::span<const unsigned char> model_bytes, const std::string& source) {
+        if (adam_.steps() != 0) throw std::logic_error("prodeb: Trainer::initialise_from: training has already started");
+        load_model(net_, model_bytes, source);
+        net_.prepare();
+    }
+
     static constexpr std::uint32_t checkpoint_version = 2;
 
 private:

@@ -24,6 +24,13 @@
 //      and its random parameters (random_blur_model): the defocus PSF's shape and, for the
 //      families with a scattering tail, its fraction (which then replaces step 6's).
 // With the default families {gauss} steps 1–8 are all there is, so those samples are unchanged.
+// Target augmentation (issue 10's recipe; all off by default) draws from its own stream,
+// SceneRng::for_item(seed, 16 + split, index), so it changes nothing else of a sample. After step 1:
+//   a. with probability synthetic_probability the target is replaced by synthetic content (edges,
+//      lines, discs, stripes, text: synthetic_content.hpp);
+//   b. target_rotations (square crops): a uniform number of quarter turns;
+//   c. gamma: T ← T^γ, γ log-uniform in [gamma_min, gamma_max];
+//   d. contrast: T ← m + c·(T − m), c uniform in [contrast_min, 1], m the crop's mean (stays in [0, 1]).
 // Stages left at their identity (no scattering, no shift, σn = 0) are skipped by the scene.
 //
 // The validation split is fixed: with validation_every = k > 0, the files at positions k−1,
@@ -46,6 +53,7 @@
 #include "prodeb/scene/rng.hpp"
 #include "prodeb/scene/scene.hpp"
 #include "prodeb/scene/stages.hpp"
+#include "prodeb/scene/synthetic_content.hpp"
 #include "prodeb/thread_pool.hpp"
 
 #include <algorithm>
@@ -80,6 +88,11 @@ struct SamplerOptions {
     std::vector<SubsurfaceLobe> subsurface_lobes = SubsurfaceParams{}.lobes;
     double misregistration_max = 0.0;       ///< px per axis; 0 = none
     std::vector<BlurFamily> blur_families = {BlurFamily::gauss};  ///< drawn uniformly per sample
+    double synthetic_probability = 0.0;     ///< share of synthetic targets
+    bool target_rotations = false;          ///< quarter turns of T (square crops only)
+    double gamma_min = 1.0;                 ///< T ← T^γ, γ log-uniform in [gamma_min, gamma_max]
+    double gamma_max = 1.0;
+    double contrast_min = 1.0;              ///< contrast factor uniform in [contrast_min, 1]
     std::size_t validation_every = 10;      ///< k: every k-th file by name is validation; 0 = none
     std::uint64_t seed = 0;
     ReadOptions read{};
@@ -121,6 +134,7 @@ struct SceneSample {
     double blur_gain = 0.0;
     double noise_sigma = 0.0;  ///< σn before its spatial variation
     double subsurface_fraction = 0.0;
+    bool synthetic = false;  ///< T is synthetic content, not a crop of an image
     BlurFamily blur_family = BlurFamily::gauss;
     BlurModel blur;        ///< the family's drawn parameters (blur.subsurface.fraction = subsurface_fraction)
     double shift_y = 0.0, shift_x = 0.0;
@@ -245,6 +259,7 @@ public:
         const std::size_t x0 = static_cast<std::size_t>(rng.below(img.width() - c.w + 1));
         s.target = crop(img, y0, x0, c.h, c.w);
         if (o_.image_flips && rng.bernoulli(0.5)) s.target = flip_horizontal(s.target);
+        augment_target(s, i, split);
         // 2. the depth map
         if (rng.bernoulli(o_.procedural_probability)) {
             DepthShape shape{};
@@ -320,6 +335,29 @@ public:
 private:
     static std::size_t index(Split s) { return s == Split::training ? 0 : 1; }
 
+    // Steps a–d of the file comment, from their own stream.
+    void augment_target(SceneSample& s, std::uint64_t i, Split split) const {
+        const bool any = o_.synthetic_probability > 0.0 || o_.target_rotations || o_.gamma_min != 1.0 || o_.gamma_max != 1.0 || o_.contrast_min != 1.0;
+        if (!any) return;
+        SceneRng aug = SceneRng::for_item(o_.seed, 16 + static_cast<std::uint64_t>(split), i);
+        if (aug.bernoulli(o_.synthetic_probability)) {
+            s.target = synthetic_target(o_.crop, aug);
+            s.synthetic = true;
+        }
+        if (o_.target_rotations && o_.crop.h == o_.crop.w) s.target = rotate90(s.target, static_cast<int>(aug.below(4)));
+        if (o_.gamma_min != 1.0 || o_.gamma_max != 1.0) {
+            const double g = std::exp(aug.uniform(std::log(o_.gamma_min), std::log(o_.gamma_max)));
+            for (std::size_t k = 0; k < s.target.size(); ++k) s.target[k] = static_cast<float>(std::pow(static_cast<double>(s.target[k]), g));
+        }
+        if (o_.contrast_min != 1.0) {
+            const double c = aug.uniform(o_.contrast_min, 1.0);
+            double m = 0.0;
+            for (std::size_t k = 0; k < s.target.size(); ++k) m += s.target[k];
+            m /= static_cast<double>(s.target.size());
+            for (std::size_t k = 0; k < s.target.size(); ++k) s.target[k] = static_cast<float>(m + c * (static_cast<double>(s.target[k]) - m));
+        }
+    }
+
     bool held_out(std::size_t k) const { return o_.validation_every > 0 && k % o_.validation_every == o_.validation_every - 1; }
 
     void assign(const std::vector<std::filesystem::path>& files, std::vector<Image>& loaded, std::vector<std::string> (&names)[2],
@@ -350,6 +388,9 @@ private:
         Subsurface check;
         check.set({o_.subsurface_fraction_max, o_.subsurface_lobes});
         if (o_.blur_families.empty()) throw std::invalid_argument("prodeb: SamplerOptions: blur_families is empty");
+        detail::check_range(o_.synthetic_probability, o_.synthetic_probability, 0.0, 1.0, "synthetic_probability");
+        detail::check_range(o_.gamma_min, o_.gamma_max, 0.1, 10.0, "gamma");
+        detail::check_range(o_.contrast_min, o_.contrast_min, 0.0, 1.0, "contrast_min");
     }
 
     SamplerOptions o_;
