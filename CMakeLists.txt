@@ -6,6 +6,7 @@ option(PRODEB_USE_SINGLE_HEADER "prodeb::prodeb uses single_include/ instead of 
 option(PRODEB_BUILD_TESTS "Build the test suite" ON)
 option(PRODEB_BUILD_TOOLS "Build the prodeb command-line tool" ON)
 option(PRODEB_BUILD_BENCHMARKS "Build the benchmarks" ON)
+option(PRODEB_BENCHMARKS_IN_ALL "Benchmarks are part of the default build target (OFF: configured, built only on request)" ON)
 option(PRODEB_BUILD_EXAMPLES "Build the examples" ON)
 option(PRODEB_WERROR "Treat warnings as errors in prodeb's own targets" OFF)
 option(PRODEB_SANITIZE "Build with AddressSanitizer + UBSan" OFF)
@@ -64,7 +65,7 @@ endif()
 
 # Unity builds of prodeb's multi-file targets. The library is header-only, so every translation
 # unit compiles (and optimises) the inline code it uses again; grouping a target's files into
-# one batch per core compiles most of it once, which halves the build of the suites. Files are
+# two batches per core compiles most of it once, which halves the build of the suites. Files are
 # dealt to the batches in turn (sorted names, so the heavy network suites spread over all of
 # them); files marked SKIP_UNITY_BUILD_INCLUSION (doctest's main, the every-header checks) stay alone.
 cmake_host_system_information(RESULT _prodeb_cores QUERY NUMBER_OF_LOGICAL_CORES)
@@ -91,6 +92,9 @@ function(prodeb_unity_build target)
   if(_n EQUAL 0)
     return()
   endif()
+  # Two batches per core: the suites' files differ a lot in cost (the network tests instantiate whole
+  # networks), and smaller batches let the build tool keep every core busy to the end.
+  math(EXPR _batches "${_batches} * 2")
   math(EXPR _size "(${_n} + ${_batches} - 1) / ${_batches}")
   math(EXPR _batches "(${_n} + ${_size} - 1) / ${_size}")
   # Batch b takes files b, b + batches, ...: reorder so that consecutive runs are those sets.

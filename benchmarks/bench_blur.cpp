@@ -9,6 +9,10 @@
 // worst-case estimate. Times: median and best of repeated runs (build = constructor, median); the
 // best is the better estimate on a machine shared with other work.
 //
+// "pillbox", "ellipse" and "mixture" rows: the exact blur with those PSF shapes (ShapedSpatialBlur,
+// issue 10) on the same σ-map, for their cost against the Gaussian's (their error column is their
+// difference from the Gaussian, which is the point of them, not an error).
+//
 // Usage: bench_blur [--quick] [--image FILE]   (FILE, e.g. a natural image, replaces the
 // checkerboard of the errA_check column: it is read as luma and tiled or cropped to each size)
 #include "prodeb/prodeb.hpp"
@@ -133,6 +137,16 @@ int main(int argc, char** argv) {
                 const Timing tt = time_ms(sz.reps, [&] { exact.adjoint(noise, out); });
                 std::printf("%-9s %3zu %-9s %8.2f %16s %16s %11s %11s %11s %11s\n", size.c_str(), threads, "exact", tb.median, cell(ta).c_str(),
                             cell(tt).c_str(), "0", "0", "0", "0");
+            }
+            for (auto shape : {std::pair{BlurShape{BlurKind::pillbox}, "pillbox"}, std::pair{BlurShape{BlurKind::elliptical, 0.5, 30.0}, "ellipse"},
+                               std::pair{BlurShape{BlurKind::mixture}, "mixture"}}) {
+                const ShapedSpatialBlur b(sigma, shape.first);
+                const Timing tb = time_ms(std::max(1, sz.reps / 4), [&] { ShapedSpatialBlur c(sigma, shape.first); });
+                const Timing ta = time_ms(sz.reps, [&] { b.apply(noise, out); });
+                const Timing tt = time_ms(sz.reps, [&] { b.adjoint(noise, out); });
+                const double ea = max_abs_diff(b.apply(noise), ref_a), et = max_abs_diff(b.adjoint(noise), ref_at);
+                std::printf("%-9s %3zu %-9s %8.2f %16s %16s %11.3e %11.3e %11s %11s\n", size.c_str(), threads, shape.second, tb.median, cell(ta).c_str(),
+                            cell(tt).c_str(), ea, et, "-", "-");
             }
             for (auto variant : {std::pair{FastBlurScheme::warped_variance, "fast"}, std::pair{FastBlurScheme::uniform_linear, "lin"}})
             for (int K : {4, 8, 13, 25}) {

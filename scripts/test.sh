@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The whole test suite: installs what is missing, checks the single header is fresh, then
 # builds and runs the tests in these configurations (warnings are errors in all of them):
-#   gcc   Release -march=native           everything (tools, benchmarks, examples), every test
+#   gcc   Release -march=native           everything (tools, examples; the benchmarks, which no test
+#                                         runs, get gcc's front-end check only), every test
 #   clang ASan+UBSan -march=native        the whole unit suite
 #   clang -fsyntax-only                   clang's warnings on the CLI, benchmarks and examples
 #   clang ThreadSanitizer -march=native   the concurrency tests (one model, many threads)
@@ -34,9 +35,14 @@ sanitizer_flags=(-DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-O1 -g1" -DPR
 core_flags=(-DCMAKE_BUILD_TYPE=Release "-DCMAKE_CXX_FLAGS_RELEASE=-O2 -DNDEBUG" -DPRODEB_BUILD_EXTRA_TESTS=ON
   -DPRODEB_BUILD_BENCHMARKS=OFF -DPRODEB_BUILD_EXAMPLES=OFF -DPRODEB_BUILD_TOOLS=OFF)
 
-# Everything (library, tools, tests, benchmarks, examples), every test.
+# Everything (library, tools, tests, examples), every test; the benchmarks are configured but
+# compiled only by gcc's front end (-fsyntax-only with -Werror): compiling them took a third of
+# this configuration's time, and their code paths are compiled in the suites and the tool anyway.
 run_config build-test-gcc-native all '^(unit|unit_single_header|compile_fail_channel_mismatch|compile_ok_channel_control|install_and_consume|cli_.*|example_.*)$' \
-  -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=g++ -DPRODEB_MARCH=native
+  -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=g++ -DPRODEB_MARCH=native -DPRODEB_BENCHMARKS_IN_ALL=OFF -DCMAKE_EXPORT_COMPILE_COMMANDS=ON
+start=$SECONDS
+python3 scripts/syntax_check.py build-test-gcc-native benchmarks/
+echo "=== build-test-gcc-native benchmarks (syntax): $((SECONDS - start)) s" >&2
 if [ "${1:-}" = "quick" ]; then exit 0; fi
 # AddressSanitizer + UBSan (clang: half gcc's compile time with the sanitizers) on the whole unit suite.
 run_config build-test-clang-asan prodeb_tests '^unit$' -DCMAKE_CXX_COMPILER=clang++ -DPRODEB_MARCH=native \

@@ -385,6 +385,33 @@ TEST_CASE("eval: SVG plot") {
     CHECK(eval::detail::decade_label(7) == "1e+7");
 }
 
+TEST_CASE("eval: a linear x axis (the training plot) and the training log's curves") {
+    const std::string log =
+        "step,loss,projection_ssim,grad_norm,val_psnr,val_ssim,val_psnr_uncompensated,val_ssim_uncompensated,seconds\n"
+        "1,0.5,0.9,0.1,,,,,1.0\n"
+        "250,0.4,0.91,0.1,30.5,0.93,26.0,0.90,100\n"
+        "251,0.4,0.91,0.1,,,,,101\n"
+        "500,0.3,0.92,0.1,32.25,0.95,26.0,0.90,200\n"
+        "750,0.3,0.92,0.1,33.0,0.955,26.0,0.90,300\n";
+    const auto series = prodebnet::training_plot_series(log);
+    REQUIRE(series.size() == 2);
+    REQUIRE(series[0].points.size() == 3);
+    CHECK(series[0].points[1].ms == 500.0);
+    CHECK(series[0].points[1].psnr == 32.25);
+    CHECK(series[1].points[2].ssim == 0.90);
+    const std::string svg = prodebnet::render_training_plot(log, "run");
+    check_balanced(svg);
+    CHECK(svg.find("training step") != std::string::npos);
+    CHECK(svg.find("log scale") == std::string::npos);
+    CHECK(svg.find("class=\"minor-tick\"") == std::string::npos);
+    for (const char* lab : {">200<", ">400<", ">600<", ">800<"}) {
+        CAPTURE(lab);
+        CHECK(svg.find(lab) != std::string::npos);
+    }
+    CHECK_THROWS_AS(prodebnet::training_plot_series("step,loss\n1,2\n"), std::invalid_argument);   // no validation columns
+    CHECK_THROWS_AS(prodebnet::render_training_plot(log.substr(0, log.find("250,")), "x"), std::invalid_argument);  // no validation row
+}
+
 TEST_CASE("eval: montage") {
     const Image a(4, 3, 0.25f), b(4, 3, 0.5f);
     const Image m = montage({&a, &b}, 1.0f);

@@ -6,6 +6,7 @@
 
 #include <prodeb/prodeb.hpp>
 #include <prodeb/prodebnet/trainer.hpp>
+#include <prodeb/prodebnet/training_plot.hpp>
 #include <prodeb/scene/sampler.hpp>
 
 #include <atomic>
@@ -14,6 +15,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <iostream>
 #include <sstream>
 
@@ -85,6 +87,8 @@ int train(const prodeb_cli::Args& args) {
     so.gamma_max = gamma;
     so.contrast_min = args.number("contrast-min", 1.0, 0.0, 1.0);
     const std::optional<std::string> init = args.get("init");
+    const std::optional<std::string> plot_path = args.get("plot");
+    if (plot_path) prodeb_cli::require_extension(*plot_path, ".svg", "plot", "'" + *plot_path + "' must end in .svg");
     if (init && args.flag("resume")) throw prodeb_cli::UsageError("--init starts a new run; --resume continues one: give one of them");
     std::cerr << "prodeb train: loading images from " << args.required("images") << " and depth maps from " << args.required("depths") << "\n";
     const SceneSampler sampler(args.required("images"), args.required("depths"), so);
@@ -124,6 +128,11 @@ int train(const prodeb_cli::Args& args) {
         log << trainer.step() << "," << r.loss << "," << r.projection_ssim << "," << r.grad_norm << "," << v.psnr << "," << v.ssim << ","
             << v.psnr_uncompensated << "," << v.ssim_uncompensated << "," << elapsed << "\n";
         log.flush();
+        if (plot_path) {  // the whole log, earlier runs joined by --resume included
+            std::ifstream in(log_path, std::ios::binary);
+            const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+            prodeb::eval::write_text_file(*plot_path, prodeb::prodebnet::render_training_plot(text, "prodeb train: validation of " + out));
+        }
         std::fprintf(stderr, "\n  step %llu: validation PSNR %.2f dB SSIM %.4f (uncompensated %.2f dB, %.4f)\n",
                      static_cast<unsigned long long>(trainer.step()), v.psnr, v.ssim, v.psnr_uncompensated, v.ssim_uncompensated);
     };
@@ -165,7 +174,7 @@ int run(const std::vector<std::string>& argv) {
                           prodeb_cli::with_threads_option(prodeb_cli::with_target_scale_option(
                               {"images", "depths", "width", "steps", "out", "batch", "crop", "lr", "clip", "schedule", "loss", "lambda", "seed",
                                "checkpoint-every", "validate-every", "validation-samples", "validation-every", "log", "noise-max", "procedural",
-                               "blur-gain", "atten-gain", "blur", "blur-gain-max", "synthetic", "gamma-max", "contrast-min", "init"})),
+                               "blur-gain", "atten-gain", "blur", "blur-gain-max", "synthetic", "gamma-max", "contrast-min", "init", "plot"})),
                           {"resume", "rotate"});
     prodeb_cli::apply_threads_option(args);
     const auto width = static_cast<std::size_t>(args.integer("width", 16, 1, 1024));
@@ -186,7 +195,7 @@ const std::string usage =
         "                    [--validate-every 250] [--validation-samples 16] [--validation-every 10] [--log F.csv]\n"
         "                    [--noise-max 0.02] [--procedural 0.5] [--blur-gain 3] [--atten-gain 0.15]\n"
         "                    [--blur F[,F...]|random] [--blur-gain-max G2] [--synthetic P] [--rotate] [--gamma-max G]\n"
-        "                    [--contrast-min C] [--init MODEL] [--target-scale S] [--threads N]\n\n"
+        "                    [--contrast-min C] [--init MODEL] [--plot F.svg] [--target-scale S] [--threads N]\n\n"
         "Draws (target crop, depth map, focus, noise) scenes reproducibly from --seed; every --validation-every-th\n"
         "file (by name) is held out for validation. Progress goes to stderr, the log (default MODEL.log.csv) gets\n"
         "one row per step with validation PSNR/SSIM of F(P) against T' every --validate-every steps. The model and\n"
@@ -221,6 +230,8 @@ const std::string usage =
     "  --seed N                 seeds the scenes and the initial weights (default 1)\n"
     "output:\n"
     "  --out MODEL              the model file (checkpoint: MODEL.ckpt)\n"
+    "  --plot F.svg             validation SSIM and PSNR against the step, rewritten at every validation from the\n"
+    "                           log (all runs joined by --resume)\n"
     "  --log F.csv              the training log (default MODEL.log.csv; appended to with --resume)\n"
     "  --checkpoint-every N     write model and checkpoint every N steps (default 100)\n"
     "  --validate-every N       score the validation scenes every N steps (default 250)\n"

@@ -55,3 +55,4 @@
 #include "prodeb/prodebnet/compensate.hpp"
 #include "prodeb/prodebnet/model.hpp"
 #include "prodeb/prodebnet/trainer.hpp"
+#include "prodeb/prodebnet/training_plot.hpp"

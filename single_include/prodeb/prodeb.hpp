@@ -13077,7 +13077,11 @@ struct Panel {
     double x0, y0, w, h;  // plot area in SVG units
     int dec_lo, dec_hi;   // log10 range of the time axis
     double v_lo, v_hi;    // value range
-    double px(double ms) const { return x0 + (std::log10(ms) - dec_lo) / (dec_hi - dec_lo) * w; }
+    bool log_x = true;    // false: x linear in [x_lo, x_hi]
+    double x_lo = 0, x_hi = 1;
+    double px(double ms) const {
+        return log_x ? x0 + (std::log10(ms) - dec_lo) / (dec_hi - dec_lo) * w : x0 + (ms - x_lo) / (x_hi - x_lo) * w;
+    }
     double py(double v) const { return y0 + h - (v - v_lo) / (v_hi - v_lo) * h; }
 };
 
@@ -13109,21 +13113,39 @@ inline bool plottable_time(double ms) { return std::isfinite(ms) && ms > 0.0; }
 
 }  // namespace detail
 
+/// The horizontal axis: the run time in ms on a log scale (the default), or any quantity on a
+/// linear one (e.g. training steps: PlotPoint::ms then holds the step).
+struct PlotXAxis {
+    bool log = true;
+    std::string label = "run time per image (ms, log scale)";
+};
+
 /// The SVG document for the series (see the file comment). std::invalid_argument when no point has
 /// a plottable time and value.
-inline std::string render_svg_plot(const std::vector<PlotSeries>& series, const std::string& title = "Quality vs run time") {
+inline std::string render_svg_plot(const std::vector<PlotSeries>& series, const std::string& title = "Quality vs run time", const PlotXAxis& axis = {}) {
     using detail::svg_num;
+    auto plottable_x = [&](double x) { return axis.log ? detail::plottable_time(x) : std::isfinite(x); };
     // The shared time axis.
     double t_min = std::numeric_limits<double>::infinity(), t_max = -t_min;
     for (const PlotSeries& s : series)
         for (const PlotPoint& p : s.points)
-            if (detail::plottable_time(p.ms) && (std::isfinite(p.ssim) || std::isfinite(p.psnr))) {
+            if (plottable_x(p.ms) && (std::isfinite(p.ssim) || std::isfinite(p.psnr))) {
                 t_min = std::min(t_min, p.ms);
                 t_max = std::max(t_max, p.ms);
             }
     if (!(t_min <= t_max)) throw std::invalid_argument("prodeb: render_svg_plot: no point with a positive run time and a finite quality to plot");
-    int dec_lo = static_cast<int>(std::floor(std::log10(t_min))), dec_hi = static_cast<int>(std::ceil(std::log10(t_max)));
-    if (dec_hi <= dec_lo) dec_hi = dec_lo + 1;
+    int dec_lo = 0, dec_hi = 1;
+    double x_lo = 0.0, x_hi = 1.0, x_step = 1.0;
+    if (axis.log) {
+        dec_lo = static_cast<int>(std::floor(std::log10(t_min)));
+        dec_hi = static_cast<int>(std::ceil(std::log10(t_max)));
+        if (dec_hi <= dec_lo) dec_hi = dec_lo + 1;
+    } else {
+        x_step = detail::nice_step(std::max(t_max - t_min, 1e-9), 6);
+        x_lo = std::floor(t_min / x_step) * x_step;
+        x_hi = std::ceil(t_max / x_step) * x_step;
+        if (x_hi <= x_lo) x_hi = x_lo + x_step;
+    }
 
     const double W = 1200, panel_w = 470, panel_h = 380, top = 84, left0 = 90, gap = 140;
     const std::size_t legend_cols = 3;
@@ -13145,7 +13167,7 @@ inline std::string render_svg_plot(const std::vector<PlotSeries>& series, const 
         double v_lo = std::numeric_limits<double>::infinity(), v_hi = -v_lo;
         for (const PlotSeries& s : series)
             for (const PlotPoint& p : s.points)
-                if (detail::plottable_time(p.ms) && std::isfinite(value(p))) {
+                if (plottable_x(p.ms) && std::isfinite(value(p))) {
                     v_lo = std::min(v_lo, value(p));
                     v_hi = std::max(v_hi, value(p));
                 }
@@ -13164,13 +13186,25 @@ inline std::string render_svg_plot(const std::vector<PlotSeries>& series, const 
         v_lo = std::floor(v_lo / step) * step;
         v_hi = std::ceil(v_hi / step) * step;
         const int decimals = std::max(0, static_cast<int>(-std::floor(std::log10(step) + 1e-9)));
-        const detail::Panel P{left0 + panel * (panel_w + gap), top, panel_w, panel_h, dec_lo, dec_hi, v_lo, v_hi};
+        const detail::Panel P{left0 + panel * (panel_w + gap), top, panel_w, panel_h, dec_lo, dec_hi, v_lo, v_hi, axis.log, x_lo, x_hi};
 
         o += "<g class=\"panel\" id=\"" + std::string(is_ssim ? "panel-ssim" : "panel-psnr") + "\">\n";
         o += "<text x=\"" + svg_num(P.x0 + P.w / 2) + "\" y=\"" + svg_num(P.y0 - 24) + "\" text-anchor=\"middle\" font-size=\"15\">" +
              std::string(is_ssim ? "SSIM of F(P) vs T'" : "PSNR of F(P) vs T' (dB)") + "</text>\n";
-        // Grid and ticks of the time axis.
-        for (int k = dec_lo; k <= dec_hi; ++k) {
+        // Grid and ticks of the horizontal axis.
+        const int x_steps = axis.log ? 0 : static_cast<int>(std::lround((x_hi - x_lo) / x_step));
+        for (int k = 0; k <= x_steps; ++k) {
+            const double xv = x_lo + k * x_step, x = P.px(xv);
+            char lab[48];
+            std::snprintf(lab, sizeof lab, "%g", xv);
+            o += "<line class=\"grid\" x1=\"" + svg_num(x) + "\" y1=\"" + svg_num(P.y0) + "\" x2=\"" + svg_num(x) + "\" y2=\"" + svg_num(P.y0 + P.h) +
+                 "\" stroke=\"#dddddd\" stroke-width=\"1\"/>\n";
+            o += "<line class=\"tick\" x1=\"" + svg_num(x) + "\" y1=\"" + svg_num(P.y0 + P.h) + "\" x2=\"" + svg_num(x) + "\" y2=\"" + svg_num(P.y0 + P.h + 7) +
+                 "\" stroke=\"black\" stroke-width=\"1\"/>\n";
+            o += "<text class=\"tick-label\" x=\"" + svg_num(x) + "\" y=\"" + svg_num(P.y0 + P.h + 22) + "\" text-anchor=\"middle\" font-size=\"12\">" + lab +
+                 "</text>\n";
+        }
+        for (int k = dec_lo; axis.log && k <= dec_hi; ++k) {
             const double x = P.px(std::pow(10.0, k));
             o += "<line class=\"grid\" x1=\"" + svg_num(x) + "\" y1=\"" + svg_num(P.y0) + "\" x2=\"" + svg_num(x) + "\" y2=\"" + svg_num(P.y0 + P.h) +
                  "\" stroke=\"#dddddd\" stroke-width=\"1\"/>\n";
@@ -13201,7 +13235,7 @@ inline std::string render_svg_plot(const std::vector<PlotSeries>& series, const 
         o += "<rect x=\"" + svg_num(P.x0) + "\" y=\"" + svg_num(P.y0) + "\" width=\"" + svg_num(P.w) + "\" height=\"" + svg_num(P.h) +
              "\" fill=\"none\" stroke=\"black\" stroke-width=\"1.2\"/>\n";
         o += "<text x=\"" + svg_num(P.x0 + P.w / 2) + "\" y=\"" + svg_num(P.y0 + P.h + 44) +
-             "\" text-anchor=\"middle\" font-size=\"13\">run time per image (ms, log scale)</text>\n";
+             "\" text-anchor=\"middle\" font-size=\"13\">" + xml_escape(axis.label) + "</text>\n";
         o += "<text x=\"" + svg_num(P.x0 - 62) + "\" y=\"" + svg_num(P.y0 + P.h / 2) + "\" text-anchor=\"middle\" font-size=\"13\" transform=\"rotate(-90 " +
              svg_num(P.x0 - 62) + " " + svg_num(P.y0 + P.h / 2) + ")\">" + std::string(is_ssim ? "SSIM" : "PSNR (dB)") + "</text>\n";
         // The series.
@@ -13214,7 +13248,7 @@ inline std::string render_svg_plot(const std::vector<PlotSeries>& series, const 
             std::vector<std::pair<double, double>> pts;
             std::vector<std::string> labels;
             for (const PlotPoint& p : s.points)
-                if (detail::plottable_time(p.ms) && std::isfinite(value(p))) {
+                if (plottable_x(p.ms) && std::isfinite(value(p))) {
                     pts.emplace_back(P.px(p.ms), P.py(value(p)));
                     labels.push_back(p.show_label ? p.label : std::string());
                 }
@@ -14200,4 +14234,80 @@ private:
 }  // namespace prodebnet
 PRODEB_END_NAMESPACE
 // ---- end prodeb/prodebnet/trainer.hpp ----
+// ---- begin prodeb/prodebnet/training_plot.hpp ----
+// prodeb — the validation curve of a training run as an SVG (`prodeb train --plot F.svg`): SSIM and
+// PSNR of F(P) against T' on the validation scenes, and those of the uncompensated projection,
+// against the training step, from the run's log CSV (every run joined by --resume appends to it).
+//
+// The log's header names the columns; rows without validation numbers (the steps in between) are
+// skipped. The plot is eval's (svg_plot.hpp) with a linear step axis.
+
+
+#include <cstddef>
+#include <cstdlib>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+namespace prodebnet {
+
+/// The two curves (compensated, uncompensated) of a training log. std::invalid_argument when the
+/// header lacks a column the plot needs.
+inline std::vector<eval::PlotSeries> training_plot_series(const std::string& log_csv) {
+    std::istringstream in(log_csv);
+    std::string line;
+    if (!std::getline(in, line)) throw std::invalid_argument("prodeb: training log: empty");
+    auto split = [](const std::string& l) {
+        std::vector<std::string> f;
+        std::size_t a = 0;
+        for (std::size_t b; (b = l.find(',', a)) != std::string::npos; a = b + 1) f.push_back(l.substr(a, b - a));
+        f.push_back(l.substr(a));
+        return f;
+    };
+    const std::vector<std::string> head = split(line);
+    auto column = [&](const char* name) {
+        for (std::size_t k = 0; k < head.size(); ++k)
+            if (head[k] == name) return k;
+        throw std::invalid_argument(std::string("prodeb: training log: no column '") + name + "'");
+    };
+    const std::size_t c_step = column("step"), c_p = column("val_psnr"), c_s = column("val_ssim"), c_pu = column("val_psnr_uncompensated"),
+                      c_su = column("val_ssim_uncompensated");
+    eval::PlotSeries net{"ProDebNet (validation)", {}, true}, none{"uncompensated", {}, true};
+    auto number = [](const std::string& t, double& v) {
+        if (t.empty()) return false;
+        char* end = nullptr;
+        v = std::strtod(t.c_str(), &end);
+        return end == t.c_str() + t.size();
+    };
+    while (std::getline(in, line)) {
+        const std::vector<std::string> f = split(line);
+        if (f.size() < head.size()) continue;
+        double step, p, s, pu, su;
+        if (!number(f[c_step], step) || !number(f[c_p], p) || !number(f[c_s], s)) continue;
+        eval::PlotPoint a;
+        a.ms = step;
+        a.psnr = p;
+        a.ssim = s;
+        a.show_label = false;
+        net.points.push_back(a);
+        if (number(f[c_pu], pu) && number(f[c_su], su)) {
+            eval::PlotPoint b = a;
+            b.psnr = pu;
+            b.ssim = su;
+            none.points.push_back(b);
+        }
+    }
+    return {net, none};
+}
+
+/// The SVG of a training log (std::invalid_argument when it has no validation row).
+inline std::string render_training_plot(const std::string& log_csv, const std::string& title) {
+    return eval::render_svg_plot(training_plot_series(log_csv), title, eval::PlotXAxis{false, "training step"});
+}
+
+}  // namespace prodebnet
+PRODEB_END_NAMESPACE
+// ---- end prodeb/prodebnet/training_plot.hpp ----
 // ---- end prodeb/prodeb.hpp ----
