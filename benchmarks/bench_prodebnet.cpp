@@ -51,7 +51,7 @@ void latency(bool quick) {
 struct ConstantSource {
     std::size_t n;
     TrainingSample sample(std::uint64_t i) const {
-        TrainingSample s{Image(n, n), Image(), Image(n, n, 1.5f), Image(n, n, 0.8f)};
+        TrainingSample s{Image(n, n), Image(), Image(n, n, 1.5f), Image(n, n, 0.8f), {}};
         for (std::size_t k = 0; k < s.target.size(); ++k) s.target[k] = float((k * 13 + i) % 97) / 97.0f;
         s.observed = ForwardModel(s.sigma, s.atten).apply(s.target);
         return s;

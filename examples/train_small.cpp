@@ -26,7 +26,7 @@ struct ProceduralSource {
         ForwardModel F = forward_model_from_depth(depth, h);
         Image observed = F.apply(target);
         add_gaussian_noise(observed, 0.01, rng.next());
-        return {std::move(target), std::move(observed), F.sigma(), F.attenuation()};
+        return {std::move(target), std::move(observed), F.sigma(), F.attenuation(), {}};
     }
 };
 }  // namespace
@@ -54,7 +54,7 @@ int main(int argc, char** argv) {
             const SceneSampler& s;
             TrainingSample sample(std::uint64_t i) const {
                 SceneSample x = s.sample(i);
-                return {std::move(x.target), std::move(x.observed), x.sigma(), x.attenuation()};
+                return {std::move(x.target), std::move(x.observed), x.sigma(), x.attenuation(), x.blur};
             }
         } source{sampler};
         while (trainer.step() < steps) step_once(source);

@@ -21,7 +21,7 @@ struct ToySource {
     std::size_t n = 16;
     enum Kind { pattern, black, white, max_blur } kind = pattern;
     TrainingSample sample(std::uint64_t index) const {
-        TrainingSample s{Image(n, n), Image(), Image(n, n), Image(n, n)};
+        TrainingSample s{Image(n, n), Image(), Image(n, n), Image(n, n), {}};
         for (std::size_t y = 0; y < n; ++y)
             for (std::size_t x = 0; x < n; ++x) {
                 const double v = 0.5 + 0.4 * std::sin(0.9 * double(x) + 0.37 * double(index)) * std::cos(0.6 * double(y) - 0.2 * double(index));
@@ -178,6 +178,57 @@ TEST_CASE("fine-tuning starts from a model file's weights; the T-hat head keeps 
     CHECK_THROWS_AS(d.initialise_from(corrupt, "corrupt.pdnm"), std::runtime_error);
     Trainer<8> wrong_width(other);
     CHECK_THROWS_AS(wrong_width.initialise_from(bytes, "a.pdnm"), std::runtime_error);
+}
+
+TEST_CASE("the loss uses the sample's blur family: its F, with an exact gradient") {
+    const std::size_t n = 24;
+    Image t(n, n), sigma(n, n), atten(n, n, 0.85f);
+    for (std::size_t i = 0; i < n; ++i)
+        for (std::size_t j = 0; j < n; ++j) {
+            t(i, j) = static_cast<float>(0.5 + 0.4 * std::sin(0.7 * double(i)) * std::cos(0.5 * double(j)));
+            sigma(i, j) = static_cast<float>(0.5 + 2.0 * double(j) / double(n));
+        }
+    TrainingSample gauss{t, t, sigma, atten, {}};
+    TrainingSample mixed = gauss;
+    mixed.blur = blur_model(BlurFamily::mixture);
+    // with_forward_model picks ForwardModel for the Gaussian, the family's scene otherwise
+    const Image fg = with_forward_model(gauss, [&](const auto& F) { return F.apply(t); });
+    const Image fm = with_forward_model(mixed, [&](const auto& F) { return F.apply(t); });
+    const Image fg_ref = ForwardModel(sigma, atten).apply(t), fm_ref = surface_scene(sigma, atten, mixed.blur).apply_model(t);
+    CHECK(std::equal(fg.data(), fg.data() + fg.size(), fg_ref.data()));
+    CHECK(std::equal(fm.data(), fm.data() + fm.size(), fm_ref.data()));
+    CHECK_FALSE(std::equal(fg.data(), fg.data() + fg.size(), fm.data()));
+    // The loss's gradient through the family's F and Fᵀ against central differences (double).
+    const SurfaceScene F = surface_scene(sigma, atten, mixed.blur);
+    BasicImage<double> p(n, n), empty;
+    for (std::size_t i = 0; i < p.size(); ++i) p[i] = 0.3 + 0.4 * double((i * 37) % 11) / 11.0;
+    BasicImage<double> td(n, n);
+    for (std::size_t i = 0; i < td.size(); ++i) td[i] = t[i];
+    struct DoubleF {  // F in double through the float scene (its adjoint is exact in float)
+        const SurfaceScene& S;
+        void apply(const BasicImage<double>& x, BasicImage<double>& out) const { run(x, out, false); }
+        void adjoint(const BasicImage<double>& x, BasicImage<double>& out) const { run(x, out, true); }
+        void run(const BasicImage<double>& x, BasicImage<double>& out, bool adj) const {
+            Image xf(x.height(), x.width());
+            for (std::size_t i = 0; i < x.size(); ++i) xf[i] = static_cast<float>(x[i]);
+            const Image y = adj ? S.adjoint(xf) : S.apply(xf);
+            out = BasicImage<double>(x.height(), x.width());
+            for (std::size_t i = 0; i < y.size(); ++i) out[i] = y[i];
+        }
+    } Fd{F};
+    LossOptions lo;
+    lo.lambda = 0.0;
+    lo.reconstruction = ReconstructionLoss::ssim;
+    const auto lv = loss_and_gradient(Fd, p, empty, td, lo);
+    for (std::size_t k : {std::size_t(30), std::size_t(250), std::size_t(401)}) {
+        const double h = 1e-3;
+        BasicImage<double> a = p, b = p;
+        a[k] += h;
+        b[k] -= h;
+        const double num = (loss_and_gradient(Fd, a, empty, td, lo).total - loss_and_gradient(Fd, b, empty, td, lo).total) / (2 * h);
+        CAPTURE(k);
+        CHECK(lv.d_p_hat[k] == doctest::Approx(num).epsilon(2e-2).scale(1e-4));  // F runs in float: 1e-3 steps, 2 % tolerance
+    }
 }
 
 TEST_CASE("the loss decreases over a short run (1 thread, deterministic)") {

@@ -32,7 +32,7 @@ struct SamplerSource {
     Split split = Split::training;
     TrainingSample sample(std::uint64_t i) const {
         SceneSample s = sampler.sample(i, split);
-        return {std::move(s.target), std::move(s.observed), s.sigma(), s.attenuation()};
+        return {std::move(s.target), std::move(s.observed), s.sigma(), s.attenuation(), s.blur};
     }
 };
 

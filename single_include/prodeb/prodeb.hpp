@@ -13958,7 +13958,16 @@ namespace prodebnet {
 /// One simulated training scene: target T, observation R = F(T) + n, and F's maps.
 struct TrainingSample {
     Image target, observed, sigma, atten;
+    BlurModel blur{};  ///< the surface's blur family (PSF shape, scattering): F of the loss and of validation
 };
+
+/// Calls f(F) with the forward model of a sample: ForwardModel for the Gaussian blur without
+/// scattering (as before blur families existed, bit for bit), else the family's SurfaceScene.
+template <class Fn>
+decltype(auto) with_forward_model(const TrainingSample& s, Fn&& f) {
+    if (s.blur.is_gaussian()) return f(ForwardModel(s.sigma, s.atten));
+    return f(surface_scene(s.sigma, s.atten, s.blur));
+}
 
 struct TrainOptions {
     std::size_t batch = 8;
@@ -14035,12 +14044,13 @@ public:
         std::vector<ValidationResult> per(n);
         on_lanes(n, lanes, [&](std::size_t i, std::size_t k) {
             const TrainingSample& s = samples[i];
-            ForwardModel F(s.sigma, s.atten);
             Image scaled(s.target.extent());
             for (std::size_t j = 0; j < scaled.size(); ++j) scaled[j] = static_cast<float>(opt_.loss.target_scale * s.target[j]);
             const Image p = compensate(net_, s.target, s.observed, *validation_contexts_[k]);
-            const Image fp = F.apply(p), f0 = F.apply(scaled);
-            per[i] = {psnr(fp, scaled), ssim(fp, scaled), psnr(f0, scaled), ssim(f0, scaled)};
+            with_forward_model(s, [&](const auto& F) {
+                const Image fp = F.apply(p), f0 = F.apply(scaled);
+                per[i] = {psnr(fp, scaled), ssim(fp, scaled), psnr(f0, scaled), ssim(f0, scaled)};
+            });
             return true;
         });
         for (const ValidationResult& r : per) {
@@ -14139,14 +14149,15 @@ private:
         if (e.h % Net::input_multiple != 0 || e.w % Net::input_multiple != 0)
             throw std::invalid_argument("prodeb: training crops must be multiples of " + std::to_string(Net::input_multiple) + ", got " +
                                         to_string(e));
-        ForwardModel F(s.sigma, s.atten);
         const Tensor<2> x = network_input(s.target, s.observed);
         if (!(lane.y.extent() == e)) {
             lane.y.resize(e);
             lane.dy.resize(e);
         }
         net.forward_train(x.cview(), lane.y.view(), lane.cache, lane.ctx);
-        auto lv = loss_and_gradient(F, from_tensor(lane.y.cview(), 0), from_tensor(lane.y.cview(), 1), s.target, opt_.loss);
+        auto lv = with_forward_model(s, [&](const auto& F) {
+            return loss_and_gradient(F, from_tensor(lane.y.cview(), 0), from_tensor(lane.y.cview(), 1), s.target, opt_.loss);
+        });
         if (!std::isfinite(lv.total)) throw std::domain_error("prodeb: training loss is not finite");
         lane.dy.fill(0);
         for (std::size_t r = 0; r < e.h; ++r) {
