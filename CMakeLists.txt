@@ -65,11 +65,18 @@ endif()
 
 # Unity builds of prodeb's multi-file targets. The library is header-only, so every translation
 # unit compiles (and optimises) the inline code it uses again; grouping a target's files into
-# two batches per core compiles most of it once, which halves the build of the suites. Files are
+# one batch per core compiles most of it once, which halves the build of the suites (the test suites
+# use two per core: their files differ a lot in cost — the network tests instantiate whole networks —
+# and smaller batches let the build tool keep every core busy to the end). Files are
 # dealt to the batches in turn (sorted names, so the heavy network suites spread over all of
 # them); files marked SKIP_UNITY_BUILD_INCLUSION (doctest's main, the every-header checks) stay alone.
 cmake_host_system_information(RESULT _prodeb_cores QUERY NUMBER_OF_LOGICAL_CORES)
 function(prodeb_unity_build target)
+  # prodeb_unity_build(TARGET [BATCHES_PER_CORE N]): N batches per core (default 1).
+  cmake_parse_arguments(PARSE_ARGV 1 _u "" "BATCHES_PER_CORE" "")
+  if(NOT _u_BATCHES_PER_CORE)
+    set(_u_BATCHES_PER_CORE 1)
+  endif()
   if(NOT PRODEB_UNITY_BUILD)
     return()
   endif()
@@ -92,9 +99,7 @@ function(prodeb_unity_build target)
   if(_n EQUAL 0)
     return()
   endif()
-  # Two batches per core: the suites' files differ a lot in cost (the network tests instantiate whole
-  # networks), and smaller batches let the build tool keep every core busy to the end.
-  math(EXPR _batches "${_batches} * 2")
+  math(EXPR _batches "${_batches} * ${_u_BATCHES_PER_CORE}")
   math(EXPR _size "(${_n} + ${_batches} - 1) / ${_batches}")
   math(EXPR _batches "(${_n} + ${_size} - 1) / ${_size}")
   # Batch b takes files b, b + batches, ...: reorder so that consecutive runs are those sets.

@@ -56,3 +56,4 @@
 #include "prodeb/prodebnet/model.hpp"
 #include "prodeb/prodebnet/trainer.hpp"
 #include "prodeb/prodebnet/training_plot.hpp"
+#include "prodeb/prodebnet/discriminator.hpp"
