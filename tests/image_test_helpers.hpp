@@ -19,4 +19,20 @@ inline prodeb::Image random_image(std::size_t h, std::size_t w, std::uint32_t se
     return img;
 }
 
+/// A float forward model (ForwardModel, SurfaceScene, ...) used on double images, for gradient
+/// checks in double: inputs rounded to float, outputs widened.
+template <class Model>
+struct InDouble {
+    const Model& model;
+    void apply(const prodeb::BasicImage<double>& x, prodeb::BasicImage<double>& out) const { run(x, out, false); }
+    void adjoint(const prodeb::BasicImage<double>& x, prodeb::BasicImage<double>& out) const { run(x, out, true); }
+    void run(const prodeb::BasicImage<double>& x, prodeb::BasicImage<double>& out, bool adj) const {
+        prodeb::Image xf(x.height(), x.width());
+        for (std::size_t i = 0; i < x.size(); ++i) xf[i] = static_cast<float>(x[i]);
+        const prodeb::Image y = adj ? model.adjoint(xf) : model.apply(xf);
+        out = prodeb::BasicImage<double>(x.height(), x.width());
+        for (std::size_t i = 0; i < y.size(); ++i) out[i] = y[i];
+    }
+};
+
 }  // namespace test_helpers

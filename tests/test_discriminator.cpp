@@ -5,6 +5,7 @@
 #include <doctest/doctest.h>
 #include "prodeb/prodeb.hpp"
 #include "prodeb/prodebnet/discriminator.hpp"
+#include "image_test_helpers.hpp"
 #include "tensor_test_helpers.hpp"
 
 #include <cmath>
@@ -18,21 +19,6 @@ namespace test_discriminator {  // one namespace per file: the suite is built as
 using namespace prodeb;
 using namespace prodeb::prodebnet;
 
-namespace {
-// A small forward model in double: Gaussian blur (float operator) and attenuation, via doubles.
-struct DoubleModel {
-    ForwardModel F;
-    void apply(const BasicImage<double>& x, BasicImage<double>& out) const { run(x, out, false); }
-    void adjoint(const BasicImage<double>& x, BasicImage<double>& out) const { run(x, out, true); }
-    void run(const BasicImage<double>& x, BasicImage<double>& out, bool adj) const {
-        Image xf(x.height(), x.width());
-        for (std::size_t i = 0; i < x.size(); ++i) xf[i] = static_cast<float>(x[i]);
-        const Image y = adj ? F.adjoint(xf) : F.apply(xf);
-        out = BasicImage<double>(x.height(), x.width());
-        for (std::size_t i = 0; i < y.size(); ++i) out[i] = y[i];
-    }
-};
-}  // namespace
 
 TEST_CASE("discriminator: a composed Layer with one logit per 8x8 patch, gradient-checked") {
     using D = Discriminator<4, double>;
@@ -78,7 +64,8 @@ TEST_CASE("discriminator: the generator's GAN step through F and D matches centr
     Image sigma(n, n), atten(n, n, 0.8f);
     for (std::size_t i = 0; i < n; ++i)
         for (std::size_t j = 0; j < n; ++j) sigma(i, j) = static_cast<float>(0.4 + 1.6 * double(i) / double(n));
-    const DoubleModel F{ForwardModel(sigma, atten)};
+    const ForwardModel Ff(sigma, atten);
+    const test_helpers::InDouble<ForwardModel> F{Ff};
     Discriminator<2, double> d;
     nn::he_initialise(d, 11);
     nn::Context<double> ctx;

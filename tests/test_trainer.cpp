@@ -2,6 +2,7 @@
 #include <doctest/doctest.h>
 #include "prodeb/prodeb.hpp"
 #include "prodeb/prodebnet/trainer.hpp"
+#include "image_test_helpers.hpp"
 
 #include <cmath>
 #include <map>
@@ -204,18 +205,7 @@ TEST_CASE("the loss uses the sample's blur family: its F, with an exact gradient
     for (std::size_t i = 0; i < p.size(); ++i) p[i] = 0.3 + 0.4 * double((i * 37) % 11) / 11.0;
     BasicImage<double> td(n, n);
     for (std::size_t i = 0; i < td.size(); ++i) td[i] = t[i];
-    struct DoubleF {  // F in double through the float scene (its adjoint is exact in float)
-        const SurfaceScene& S;
-        void apply(const BasicImage<double>& x, BasicImage<double>& out) const { run(x, out, false); }
-        void adjoint(const BasicImage<double>& x, BasicImage<double>& out) const { run(x, out, true); }
-        void run(const BasicImage<double>& x, BasicImage<double>& out, bool adj) const {
-            Image xf(x.height(), x.width());
-            for (std::size_t i = 0; i < x.size(); ++i) xf[i] = static_cast<float>(x[i]);
-            const Image y = adj ? S.adjoint(xf) : S.apply(xf);
-            out = BasicImage<double>(x.height(), x.width());
-            for (std::size_t i = 0; i < y.size(); ++i) out[i] = y[i];
-        }
-    } Fd{F};
+    const test_helpers::InDouble<SurfaceScene> Fd{F};  // F runs in float inside
     LossOptions lo;
     lo.lambda = 0.0;
     lo.reconstruction = ReconstructionLoss::ssim;
