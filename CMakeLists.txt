@@ -65,9 +65,9 @@ endif()
 
 # Unity builds of prodeb's multi-file targets. The library is header-only, so every translation
 # unit compiles (and optimises) the inline code it uses again; grouping a target's files into
-# one batch per core compiles most of it once, which halves the build of the suites (the test suites
-# use two per core: their files differ a lot in cost — the network tests instantiate whole networks —
-# and smaller batches let the build tool keep every core busy to the end). Files are
+# one batch per core compiles most of it once, which halves the build of the suites. (Two batches
+# per core were tried for the test suites: the clang ASan build got slower — the network tests
+# instantiate the same networks in more translation units — so BATCHES_PER_CORE stays 1 there.) Files are
 # dealt to the batches in turn (sorted names, so the heavy network suites spread over all of
 # them); files marked SKIP_UNITY_BUILD_INCLUSION (doctest's main, the every-header checks) stay alone.
 cmake_host_system_information(RESULT _prodeb_cores QUERY NUMBER_OF_LOGICAL_CORES)

@@ -18,7 +18,7 @@ target_compile_definitions(prodeb_tests PRIVATE PRODEB_TEST_DATA_DIR="${CMAKE_CU
 add_test(NAME unit COMMAND prodeb_tests)
 # doctest's main defines the implementation; the every-header files check headers on their own.
 set_source_files_properties(main.cpp every_header_a.cpp every_header_b.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
-prodeb_unity_build(prodeb_tests BATCHES_PER_CORE 2)
+prodeb_unity_build(prodeb_tests)
 
 # The same tests against the generated single header alone (no include/ on the path).
 # (The examples, built against the single headers, run ProDebNet through them: example_* tests.)
@@ -62,7 +62,7 @@ if(PRODEB_BUILD_EXTRA_TESTS)
     target_link_libraries(${t} PRIVATE prodeb::prodeb prodeb_build_flags doctest::doctest)
     target_compile_definitions(${t} PRIVATE PRODEB_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
       PRODEB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-    prodeb_unity_build(${t} BATCHES_PER_CORE 2)
+    prodeb_unity_build(${t})
   endforeach()
   add_test(NAME unit_core COMMAND prodeb_tests_core)
   add_test(NAME unit_concurrency COMMAND prodeb_tests_concurrency --test-case=*thread*)
