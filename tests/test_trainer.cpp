@@ -8,6 +8,7 @@
 #include <map>
 #include <stdexcept>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -121,6 +122,66 @@ TEST_CASE("training is bit-identical for any thread count (samples run on lanes,
             for (int s = 0; s < 3; ++s) c.train_step(src);
     });
     CHECK(weights(c) == one.first);
+    set_num_threads(0);
+}
+
+TEST_CASE("GAN training (thread in the name: also under TSan): bit-identical on any thread count, resumable, D learns") {
+    ToySource src;
+    auto o = small_options();
+    o.batch = 5;
+    o.gan_weight = 0.05;
+    auto d_weights = [](Trainer<4>& t) {
+        std::vector<float> w;
+        t.discriminator().for_each_parameter([&](nn::ParameterRef<float> p) { w.insert(w.end(), p.values.begin(), p.values.end()); });
+        return w;
+    };
+    auto run = [&](std::size_t threads, int steps) {
+        set_num_threads(threads);
+        Trainer<4> t(o);
+        std::vector<double> losses, adv;
+        for (int s = 0; s < steps; ++s) {
+            const StepResult r = t.train_step(src);
+            losses.push_back(r.loss);
+            adv.push_back(r.discriminator);
+            CHECK(r.adversarial > 0.0);
+            CHECK(std::isfinite(r.discriminator));
+        }
+        return std::tuple{weights(t), d_weights(t), losses, adv};
+    };
+    const auto one = run(1, 3);
+    CHECK(std::get<1>(one).size() > 100);  // a discriminator was trained
+    for (std::size_t threads : {2u, 3u}) {
+        CAPTURE(threads);
+        const auto many = run(threads, 3);
+        CHECK(std::get<0>(many) == std::get<0>(one));
+        CHECK(std::get<1>(many) == std::get<1>(one));
+        CHECK(std::get<2>(many) == std::get<2>(one));
+    }
+    // The GAN term changes the generator's path; the loss includes w * bce(D(F(P-hat)), 1).
+    auto plain = small_options();
+    plain.batch = 5;
+    set_num_threads(1);
+    Trainer<4> p(plain), g(o);
+    const StepResult rp = p.train_step(src), rg = g.train_step(src);
+    CHECK(rg.loss == doctest::Approx(rp.loss + 0.05 * rg.adversarial).epsilon(1e-9));
+    CHECK(rp.adversarial == 0.0);
+    // Checkpoints: version 3 with D, resumable bit-identically; a GAN checkpoint does not resume a plain run.
+    Trainer<4> a(o);
+    a.train_step(src);
+    const auto ck = a.checkpoint_bytes();
+    Trainer<4> b(o);
+    b.load_checkpoint(ck, "memory");
+    b.train_step(src);
+    b.train_step(src);
+    CHECK(weights(b) == std::get<0>(one));
+    CHECK(d_weights(b) == std::get<1>(one));
+    Trainer<4> q(plain);
+    CHECK_THROWS_WITH_AS(q.load_checkpoint(ck, "gan.ckpt"), doctest::Contains("holds a discriminator"), std::runtime_error);
+    Trainer<4> r(o);
+    CHECK_THROWS_WITH_AS(r.load_checkpoint(p.checkpoint_bytes(), "plain.ckpt"), doctest::Contains("has no discriminator"), std::runtime_error);
+    TrainOptions bad = o;
+    bad.gan_weight = -1.0;
+    CHECK_THROWS_AS(Trainer<4>(bad), std::invalid_argument);
     set_num_threads(0);
 }
 

@@ -67,6 +67,9 @@ int train(const prodeb_cli::Args& args) {
         throw prodeb_cli::UsageError("option --loss: " + prodeb_cli::bare(e));
     }
     to.loss.lambda = args.number("lambda", 1.0, 0.0, 1e6);
+    to.gan_weight = args.number("gan", 0.0, 0.0, 1e3);
+    to.discriminator_adam.lr = args.number("gan-lr", to.discriminator_adam.lr, 1e-8, 1.0);
+    if (args.has("gan-lr") && to.gan_weight == 0.0) throw prodeb_cli::UsageError("--gan-lr goes with --gan W (W > 0)");
     to.loss.target_scale = prodeb_cli::parse_target_scale(args);
 
     SamplerOptions so;
@@ -174,7 +177,7 @@ int run(const std::vector<std::string>& argv) {
                           prodeb_cli::with_threads_option(prodeb_cli::with_target_scale_option(
                               {"images", "depths", "width", "steps", "out", "batch", "crop", "lr", "clip", "schedule", "loss", "lambda", "seed",
                                "checkpoint-every", "validate-every", "validation-samples", "validation-every", "log", "noise-max", "procedural",
-                               "blur-gain", "atten-gain", "blur", "blur-gain-max", "synthetic", "gamma-max", "contrast-min", "init", "plot"})),
+                               "blur-gain", "atten-gain", "blur", "blur-gain-max", "synthetic", "gamma-max", "contrast-min", "init", "plot", "gan", "gan-lr"})),
                           {"resume", "rotate"});
     prodeb_cli::apply_threads_option(args);
     const auto width = static_cast<std::size_t>(args.integer("width", 16, 1, 1024));
@@ -195,7 +198,8 @@ const std::string usage =
         "                    [--validate-every 250] [--validation-samples 16] [--validation-every 10] [--log F.csv]\n"
         "                    [--noise-max 0.02] [--procedural 0.5] [--blur-gain 3] [--atten-gain 0.15]\n"
         "                    [--blur F[,F...]|random] [--blur-gain-max G2] [--synthetic P] [--rotate] [--gamma-max G]\n"
-        "                    [--contrast-min C] [--init MODEL] [--plot F.svg] [--target-scale S] [--threads N]\n\n"
+        "                    [--contrast-min C] [--init MODEL] [--plot F.svg] [--gan W] [--gan-lr X] [--target-scale S]\n"
+        "                    [--threads N]\n\n"
         "Draws (target crop, depth map, focus, noise) scenes reproducibly from --seed; every --validation-every-th\n"
         "file (by name) is held out for validation. Progress goes to stderr, the log (default MODEL.log.csv) gets\n"
         "one row per step with validation PSNR/SSIM of F(P) against T' every --validate-every steps. The model and\n"
@@ -227,6 +231,9 @@ const std::string usage =
     "  --schedule S             learning rate: cosine (default; warm-up of min(100, N/20) steps) or constant\n"
     "  --loss L                 the projection term: ssim (1 - SSIM, default), l1, or l1+ssim\n"
     "  --lambda X               weight of the 1 - SSIM(T, T-hat) term, >= 0 (default 1)\n"
+    "  --gan W                  add W * the GAN term: a patch discriminator on F(P-hat) against T', trained with the\n"
+    "                           generator (paper Table 2; default 0: none). Crops must be multiples of 8\n"
+    "  --gan-lr X               the discriminator's Adam learning rate (default 2e-4, beta1 0.5)\n"
     "  --seed N                 seeds the scenes and the initial weights (default 1)\n"
     "output:\n"
     "  --out MODEL              the model file (checkpoint: MODEL.ckpt)\n"

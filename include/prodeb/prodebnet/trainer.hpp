@@ -14,6 +14,15 @@
 // weights are bit-identical for any thread count. Sampling, the forward model and the loss
 // run on the lanes too, which is why this scales where splitting each layer over the threads
 // did not (small maps, and a serial loss).
+//
+// GAN term (TrainOptions::gan_weight = w > 0; the paper's Table 2, issue 10): a patch
+// discriminator D (discriminator.hpp) judges what the camera sees. Per sample, from the same
+// forward pass: the generator's loss gets w·bce(D(F(P̂)), 1) and its gradient through D (held
+// fixed) and Fᵀ; D's gradient is that of bce(D(T'), 1) + bce(D(F(P̂)), 0). Every lane holds a copy
+// of D with the step's weights; D's per-sample gradients are added in sample order like the
+// generator's, so a GAN run is bit-identical on any thread count too. After the generator's Adam
+// step, D takes its own (discriminator_adam). Checkpoints of a GAN run are version 3: D's
+// parameters and Adam state follow the generator's.
 #pragma once
 
 #include "prodeb/config.hpp"
@@ -25,6 +34,7 @@
 #include "prodeb/nn/init.hpp"
 #include "prodeb/nn/serialize.hpp"
 #include "prodeb/prodebnet/compensate.hpp"
+#include "prodeb/prodebnet/discriminator.hpp"
 #include "prodeb/prodebnet/loss.hpp"
 #include "prodeb/prodebnet/model_file.hpp"
 #include "prodeb/prodebnet/network.hpp"
@@ -62,15 +72,29 @@ decltype(auto) with_forward_model(const TrainingSample& s, Fn&& f) {
     return f(surface_scene(s.sigma, s.atten, s.blur));
 }
 
+/// The discriminator's Adam defaults: lr 2e-4, β1 0.5 (the usual GAN settings).
+inline nn::AdamOptions default_discriminator_adam() {
+    nn::AdamOptions o;
+    o.lr = 2e-4;
+    o.beta1 = 0.5;
+    return o;
+}
+
 struct TrainOptions {
     std::size_t batch = 8;
     LossOptions loss{};
     nn::AdamOptions adam{};
-    std::uint64_t seed = 1;  // initialisation seed
+    std::uint64_t seed = 1;  // initialisation seed (D: seed + 1)
+    double gan_weight = 0.0;  // w of the GAN term; 0: no discriminator
+    nn::AdamOptions discriminator_adam = default_discriminator_adam();
 };
+
+/// The discriminator's width (a fixed, small patch critic).
+inline constexpr std::size_t discriminator_width = 8;
 
 struct StepResult {
     double loss = 0, projection_ssim = 0, grad_norm = 0;
+    double adversarial = 0, discriminator = 0;  // GAN runs: mean bce(D(F(P̂)), 1) and D's loss
 };
 
 struct ValidationResult {
@@ -82,10 +106,16 @@ template <std::size_t C>
 class Trainer {
 public:
     using Net = ProDebNetTraining<C>;
-    explicit Trainer(TrainOptions o = {}) : opt_(std::move(o)), adam_(opt_.adam) {
+    using Disc = Discriminator<discriminator_width>;
+    explicit Trainer(TrainOptions o = {}) : opt_(std::move(o)), adam_(opt_.adam), disc_adam_(opt_.discriminator_adam) {
         if (opt_.batch == 0 || opt_.batch > 4096) throw std::invalid_argument("prodeb: batch size must be in [1, 4096]");
+        if (!std::isfinite(opt_.gan_weight) || opt_.gan_weight < 0.0)
+            throw std::invalid_argument("prodeb: the GAN weight must be finite and >= 0");
         nn::he_initialise(net_, opt_.seed);
+        if (gan()) nn::he_initialise(disc_, opt_.seed + 1);
     }
+    bool gan() const noexcept { return opt_.gan_weight > 0.0; }
+    Disc& discriminator() { return disc_; }
     Net& network() { return net_; }
     std::uint64_t step() const { return adam_.steps(); }
     const TrainOptions& options() const { return opt_; }
@@ -97,18 +127,24 @@ public:
     template <class Source>
     StepResult train_step(const Source& source) {
         net_.zero_grad();
+        disc_.zero_grad();
         const std::uint64_t first = adam_.steps() * opt_.batch;
-        std::vector<double> loss(opt_.batch), projection_ssim(opt_.batch);
+        std::vector<double> loss(opt_.batch), projection_ssim(opt_.batch), adversarial(opt_.batch), disc_loss(opt_.batch);
         const std::size_t lanes = std::min(num_threads(), opt_.batch);
+        const auto disc_total = parameter_table(disc_);
         if (lanes <= 1) {
+            sync_discriminator(main_lane_, disc_total);
             for (std::size_t i = 0; i < opt_.batch; ++i) {
                 const auto lv = accumulate(net_, main_lane_, source.sample(first + i));
                 loss[i] = lv.total;
                 projection_ssim[i] = lv.projection_ssim;
+                adversarial[i] = main_lane_.adversarial;
+                disc_loss[i] = main_lane_.discriminator;
+                add_discriminator_gradient(main_lane_, disc_total);
             }
         } else {
             try {
-                step_on_lanes(source, first, lanes, loss, projection_ssim);
+                step_on_lanes(source, first, lanes, loss, projection_ssim, adversarial, disc_loss, disc_total);
             } catch (...) {
                 net_.prepare();  // reading its parameter table marked net_ stale; keep it fast for validation
                 throw;
@@ -118,8 +154,11 @@ public:
         for (std::size_t i = 0; i < opt_.batch; ++i) {
             res.loss += loss[i] / double(opt_.batch);
             res.projection_ssim += projection_ssim[i] / double(opt_.batch);
+            res.adversarial += adversarial[i] / double(opt_.batch);
+            res.discriminator += disc_loss[i] / double(opt_.batch);
         }
         res.grad_norm = adam_.step(net_, 1.0 / double(opt_.batch));  // Adam::step prepares the network
+        if (gan()) disc_adam_.step(disc_, 1.0 / double(opt_.batch));
         return res;
     }
 
@@ -163,13 +202,17 @@ public:
     std::vector<unsigned char> checkpoint_bytes() {
         std::ostringstream os(std::ios::binary);
         os.write("PRODEBCK", 8);
-        const std::uint32_t version = checkpoint_version, width = static_cast<std::uint32_t>(C);
+        const std::uint32_t version = gan() ? checkpoint_version_gan : checkpoint_version, width = static_cast<std::uint32_t>(C);
         const std::uint64_t batch = opt_.batch;
         os.write(reinterpret_cast<const char*>(&version), 4);
         os.write(reinterpret_cast<const char*>(&width), 4);
         os.write(reinterpret_cast<const char*>(&batch), 8);
         nn::save_parameters(net_, os);
         adam_.save(os);
+        if (gan()) {
+            nn::save_parameters(disc_, os);
+            disc_adam_.save(os);
+        }
         const std::string s = os.str();
         std::vector<unsigned char> b(s.begin(), s.end());
         const std::uint64_t sum = fnv1a64(b);
@@ -192,12 +235,20 @@ public:
         if (version == 1)
             fail("was written by an earlier prodeb (checkpoint version 1, parameters in another order) and cannot be resumed; "
                  "start a new run");
-        if (version != checkpoint_version) fail("unsupported version " + std::to_string(version));
+        if (version != checkpoint_version && version != checkpoint_version_gan) fail("unsupported version " + std::to_string(version));
+        if ((version == checkpoint_version_gan) != gan())
+            fail(gan() ? "has no discriminator (a run without the GAN term cannot be resumed with one)"
+                       : "holds a discriminator (a GAN run: resume it with the same GAN weight)");
         if (width != C) fail("has width " + std::to_string(width) + ", expected " + std::to_string(C));
         if (batch != opt_.batch) fail("was written with batch " + std::to_string(batch) + ", this run uses " + std::to_string(opt_.batch));
         std::istringstream is(std::string(reinterpret_cast<const char*>(b.data()) + 24, b.size() - 32), std::ios::binary);
         nn::load_parameters(net_, is);
         adam_.load(is);
+        if (gan()) {
+            nn::load_parameters(disc_, is);
+            disc_adam_.load(is);
+            disc_.prepare();
+        }
         net_.prepare();
     }
     void load_checkpoint_file(const std::string& path) {
@@ -215,6 +266,7 @@ public:
     }
 
     static constexpr std::uint32_t checkpoint_version = 2;
+    static constexpr std::uint32_t checkpoint_version_gan = 3;
 
 private:
     /// What one sample's forward and backward need besides the network.
@@ -222,7 +274,28 @@ private:
         typename Net::Cache cache;
         nn::Context<float> ctx;
         Tensor<2> y, dy;  // [P̂ | T̂] and its gradient
+        // GAN runs: a copy of D with the step's weights, holding one sample's D gradient.
+        Disc disc;
+        std::vector<nn::ParameterRef<float>> disc_parameters;
+        nn::Context<float> disc_ctx;
+        double adversarial = 0, discriminator = 0;  // the last sample's losses
     };
+
+    void sync_discriminator(Lane& lane, const std::vector<nn::ParameterRef<float>>& total) {
+        if (!gan()) return;
+        lane.disc_parameters = parameter_table(lane.disc);
+        for (std::size_t p = 0; p < total.size(); ++p)
+            std::copy(total[p].values.begin(), total[p].values.end(), lane.disc_parameters[p].values.begin());
+        lane.disc.prepare();
+    }
+    void add_discriminator_gradient(Lane& lane, const std::vector<nn::ParameterRef<float>>& total) {
+        if (!gan()) return;
+        for (std::size_t p = 0; p < total.size(); ++p) {
+            float* dst = total[p].grads.data();
+            const float* src = lane.disc_parameters[p].grads.data();
+            for (std::size_t j = 0, n = total[p].grads.size(); j < n; ++j) dst[j] += src[j];
+        }
+    }
     /// A lane of the sample-parallel step: a replica of the network (current weights, its own
     /// gradient) and the replica's parameter table.
     struct Replica {
@@ -249,7 +322,22 @@ private:
         }
         net.forward_train(x.cview(), lane.y.view(), lane.cache, lane.ctx);
         auto lv = with_forward_model(s, [&](const auto& F) {
-            return loss_and_gradient(F, from_tensor(lane.y.cview(), 0), from_tensor(lane.y.cview(), 1), s.target, opt_.loss);
+            const Image p_hat = from_tensor(lane.y.cview(), 0);
+            auto v = loss_and_gradient(F, p_hat, from_tensor(lane.y.cview(), 1), s.target, opt_.loss);
+            if (gan()) {
+                lane.disc.zero_grad();
+                const AdversarialValue<float> a = adversarial_gradient(lane.disc, F, p_hat, lane.disc_ctx);  // D held fixed
+                const float w = static_cast<float>(opt_.gan_weight);
+                for (std::size_t i = 0; i < v.d_p_hat.size(); ++i) v.d_p_hat[i] += w * a.d_input[i];
+                v.total += opt_.gan_weight * a.loss;
+                lane.adversarial = a.loss;
+                Image scaled(s.target.extent()), fp;
+                for (std::size_t i = 0; i < scaled.size(); ++i) scaled[i] = static_cast<float>(opt_.loss.target_scale * s.target[i]);
+                F.apply(p_hat, fp);
+                lane.discriminator = discriminator_pass(lane.disc, scaled, 1.0, false, lane.disc_ctx).loss +
+                                     discriminator_pass(lane.disc, fp, 0.0, false, lane.disc_ctx).loss;
+            }
+            return v;
         });
         if (!std::isfinite(lv.total)) throw std::domain_error("prodeb: training loss is not finite");
         lane.dy.fill(0);
@@ -266,7 +354,8 @@ private:
     /// file comment).
     template <class Source>
     void step_on_lanes(const Source& source, std::uint64_t first, std::size_t lanes, std::vector<double>& loss,
-                       std::vector<double>& projection_ssim) {
+                       std::vector<double>& projection_ssim, std::vector<double>& adversarial, std::vector<double>& disc_loss,
+                       const std::vector<nn::ParameterRef<float>>& disc_total) {
         while (replicas_.size() < lanes) replicas_.push_back(std::make_unique<Replica>());
         const auto total = parameter_table(net_);
         for (std::size_t k = 0; k < lanes; ++k) {
@@ -275,6 +364,7 @@ private:
             for (std::size_t p = 0; p < total.size(); ++p)
                 std::copy(total[p].values.begin(), total[p].values.end(), r.parameters[p].values.begin());
             r.net.prepare();  // the table's spans stay valid; prepare() only repacks
+            sync_discriminator(r.lane, disc_total);
         }
         std::mutex m;
         std::condition_variable turn_cv;
@@ -291,6 +381,8 @@ private:
                 const auto lv = accumulate(r.net, r.lane, source.sample(first + i));
                 loss[i] = lv.total;
                 projection_ssim[i] = lv.projection_ssim;
+                adversarial[i] = r.lane.adversarial;
+                disc_loss[i] = r.lane.discriminator;
                 std::unique_lock<std::mutex> lk(m);
                 turn_cv.wait(lk, [&] { return turn == i || failed; });
                 if (failed) return false;
@@ -300,6 +392,7 @@ private:
                     const float* src = r.parameters[p].grads.data();
                     for (std::size_t j = 0, n = total[p].grads.size(); j < n; ++j) dst[j] += src[j];
                 }
+                add_discriminator_gradient(r.lane, disc_total);
                 lk.lock();
                 ++turn;
                 turn_cv.notify_all();
@@ -330,6 +423,8 @@ private:
     TrainOptions opt_;
     Net net_;
     nn::Adam adam_;
+    Disc disc_;
+    nn::Adam disc_adam_;
     Lane main_lane_;
     std::vector<std::unique_ptr<Replica>> replicas_;
     std::vector<std::unique_ptr<nn::Context<float>>> validation_contexts_;
