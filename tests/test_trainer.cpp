@@ -181,7 +181,7 @@ TEST_CASE("GAN training (thread in the name: also under TSan): bit-identical on 
     CHECK_THROWS_WITH_AS(r.load_checkpoint(p.checkpoint_bytes(), "plain.ckpt"), doctest::Contains("has no discriminator"), std::runtime_error);
     TrainOptions bad = o;
     bad.gan_weight = -1.0;
-    CHECK_THROWS_AS(Trainer<4>(bad), std::invalid_argument);
+    CHECK_THROWS_AS(Trainer<4>{bad}, std::invalid_argument);
     set_num_threads(0);
 }
 

@@ -304,7 +304,8 @@ private:
         std::vector<nn::ParameterRef<float>> parameters;
     };
 
-    static std::vector<nn::ParameterRef<float>> parameter_table(Net& net) {
+    template <class AnyNet>
+    static std::vector<nn::ParameterRef<float>> parameter_table(AnyNet& net) {
         std::vector<nn::ParameterRef<float>> t;
         net.for_each_parameter([&](nn::ParameterRef<float> p) { t.push_back(std::move(p)); });
         return t;
