@@ -48,8 +48,7 @@ int main(int argc, char** argv) {
         const Image& d = set.depths[s.depth].image;
         const ForwardModel f(sigma_map_from_depth(d, s.focus, params), attenuation_from_depth(d, params));
         const Image observed = f.apply(t);
-        Image ts = t;
-        for (std::size_t i = 0; i < ts.size(); ++i) ts[i] *= float(params.target_scale);
+        const Image ts = scaled_target(t, params.target_scale);
         Image p[2];
         const nn::Conv3x3Algorithm algorithms[2] = {nn::Conv3x3Algorithm::direct, nn::Conv3x3Algorithm::automatic};
         double q_ssim[2], q_psnr[2];

@@ -3,7 +3,10 @@
 // Include it after prodeb's header.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
+#include <limits>
 #include <random>
 
 namespace test_helpers {
@@ -17,6 +20,16 @@ inline prodeb::Image random_image(std::size_t h, std::size_t w, std::uint32_t se
     prodeb::Image img(h, w);
     for (std::size_t i = 0; i < img.size(); ++i) img[i] = lo + (hi - lo) * uniform01(g);
     return img;
+}
+
+/// max |a[i] − b[i]| in double over two sequences (images, std::vector<double>); infinity when their
+/// sizes differ, so that a CHECK against a tolerance fails.
+template <class A, class B>
+double max_abs_diff(const A& a, const B& b) {
+    if (a.size() != b.size()) return std::numeric_limits<double>::infinity();
+    double m = 0.0;
+    for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, std::fabs(static_cast<double>(a[i]) - static_cast<double>(b[i])));
+    return m;
 }
 
 /// A float forward model (ForwardModel, SurfaceScene, ...) used on double images, for gradient

@@ -21,6 +21,7 @@ using namespace prodeb;
 
 namespace {
 
+using test_helpers::max_abs_diff;
 using test_helpers::random_image;
 using test_helpers::uniform01;
 
@@ -165,12 +166,6 @@ std::vector<double> reference_optimum(const Dense& f, const std::vector<double>&
         tk = against > 0 ? 1.0 : tn;
     }
     return p;
-}
-
-double max_abs_diff(const Image& a, const std::vector<double>& b) {
-    double m = 0;
-    for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, std::fabs(static_cast<double>(a[i]) - b[i]));
-    return m;
 }
 
 void check_in_unit_range(const Image& p) {

@@ -21,6 +21,7 @@ using namespace prodeb;
 
 namespace {
 
+using test_helpers::max_abs_diff;
 using test_helpers::random_image;
 using test_helpers::uniform01;
 
@@ -70,16 +71,6 @@ std::vector<double> reference(const Image& sigma, const Image& x, bool adjoint) 
     return out;
 }
 
-double max_abs_diff(const Image& a, const std::vector<double>& b) {
-    double m = 0.0;
-    for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, std::fabs(static_cast<double>(a[i]) - b[i]));
-    return m;
-}
-double max_abs_diff(const Image& a, const Image& b) {
-    double m = 0.0;
-    for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, std::fabs(static_cast<double>(a[i]) - static_cast<double>(b[i])));
-    return m;
-}
 double dot(const Image& a, const Image& b) {
     double s = 0.0;
     for (std::size_t i = 0; i < a.size(); ++i) s += static_cast<double>(a[i]) * b[i];

@@ -19,6 +19,7 @@ using namespace prodeb;
 
 namespace {
 
+using test_helpers::max_abs_diff;
 using test_helpers::random_image;
 using test_helpers::uniform01;
 
@@ -101,12 +102,6 @@ std::vector<double> reference(const BlurShape& sh, const Image& sigma, const Ima
                 }
         }
     return out;
-}
-
-double max_abs_diff(const Image& a, const std::vector<double>& b) {
-    double m = 0.0;
-    for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, std::fabs(double(a[i]) - b[i]));
-    return m;
 }
 
 double dot(const Image& a, const Image& b) {

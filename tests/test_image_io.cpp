@@ -4,6 +4,7 @@
 // for PGM/PPM/PFM and 16-bit PNG).
 #include <doctest/doctest.h>
 #include "prodeb/prodeb.hpp"
+#include "image_test_helpers.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -22,6 +23,8 @@
 #include <vector>
 
 namespace test_image_io {  // one namespace per file: the suite is built as a unity build
+
+using test_helpers::max_abs_diff;
 
 using namespace prodeb;
 namespace fs = std::filesystem;
@@ -186,14 +189,6 @@ Bytes pattern8(int w, int h, int comp) {
 }
 
 double luma_ref(double r, double g, double b) { return 0.299 * r + 0.587 * g + 0.114 * b; }
-
-float max_abs_diff(const Image& a, const Image& b) {
-    REQUIRE(a.height() == b.height());
-    REQUIRE(a.width() == b.width());
-    float m = 0;
-    for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, std::fabs(a[i] - b[i]));
-    return m;
-}
 
 Image random_image(std::size_t h, std::size_t w, std::uint32_t seed, float lo = 0.0f, float hi = 1.0f) {
     std::mt19937 rng(seed);

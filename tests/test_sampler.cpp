@@ -3,6 +3,7 @@
 // images written into a temporary folder by the tests.
 #include <doctest/doctest.h>
 #include "prodeb/prodeb.hpp"
+#include "image_test_helpers.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -17,6 +18,8 @@
 #include <vector>
 
 namespace test_sampler {  // one namespace per file: the suite is built as a unity build
+
+using test_helpers::max_abs_diff;
 
 using namespace prodeb;
 
@@ -45,12 +48,6 @@ bool identical(const Image& a, const Image& b) {
     for (std::size_t i = 0; i < a.size(); ++i)
         if (a[i] != b[i]) return false;
     return true;
-}
-
-double max_abs_difference(const Image& a, const Image& b) {
-    double m = 0.0;
-    for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, std::fabs(double(a[i]) - double(b[i])));
-    return m;
 }
 
 bool same_sample(const SceneSample& a, const SceneSample& b) {
@@ -366,7 +363,7 @@ TEST_CASE("sampler: blur families are drawn per sample, with their parameters, a
         CHECK(a.blur.subsurface.fraction == a.subsurface_fraction);
         // R = F(T) (no noise, no shift), F the family's: a ⊙ K(A T) with the shaped A
         SurfaceScene f = surface_scene(a.sigma(), a.attenuation(), a.blur);
-        CHECK(max_abs_difference(a.observed, f.apply_model(a.target)) < 1e-6);
+        CHECK(max_abs_diff(a.observed, f.apply_model(a.target)) < 1e-6);
         if (a.blur_family == BlurFamily::gauss) CHECK(identical(a.observed, g.observed));
         else CHECK_FALSE(identical(a.observed, g.observed));
         // and its adjoint is exact

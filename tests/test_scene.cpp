@@ -22,6 +22,7 @@ using namespace prodeb;
 
 namespace {
 
+using test_helpers::max_abs_diff;
 using test_helpers::random_image;
 using test_helpers::uniform01;
 
@@ -39,13 +40,6 @@ double dot(const Image& a, const Image& b) {
     double s = 0.0;
     for (std::size_t i = 0; i < a.size(); ++i) s += double(a[i]) * double(b[i]);
     return s;
-}
-
-double max_abs_diff(const Image& a, const Image& b) {
-    REQUIRE(a.extent() == b.extent());
-    double m = 0.0;
-    for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, std::fabs(double(a[i]) - double(b[i])));
-    return m;
 }
 
 bool identical(const Image& a, const Image& b) {
@@ -111,12 +105,6 @@ std::vector<double> reference_subsurface(const SubsurfaceParams& p, const Image&
             }
     }
     return out;
-}
-
-double max_abs_diff(const Image& a, const std::vector<double>& b) {
-    double m = 0.0;
-    for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, std::fabs(double(a[i]) - b[i]));
-    return m;
 }
 
 // A stage that counts how often it runs (to see the scene skip it).

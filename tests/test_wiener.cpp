@@ -4,6 +4,7 @@
 #include <doctest/doctest.h>
 
 #include "prodeb/prodeb.hpp"
+#include "image_test_helpers.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -15,6 +16,8 @@
 #include <vector>
 
 namespace test_wiener {  // one namespace per file: the suite is built as a unity build
+
+using test_helpers::max_abs_diff;
 
 namespace {
 
@@ -54,13 +57,6 @@ prodeb::Image texture(std::size_t h, std::size_t w, std::uint64_t seed) {
 }
 
 prodeb::Image constant(std::size_t h, std::size_t w, float v) { return prodeb::Image(h, w, v); }
-
-double max_abs_diff(const prodeb::Image& a, const prodeb::Image& b) {
-    REQUIRE(a.size() == b.size());
-    double m = 0;
-    for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, std::abs(double(a[i]) - double(b[i])));
-    return m;
-}
 
 // Mean squared error over the interior (a border of `crop` pixels left out).
 double mse_interior(const prodeb::Image& a, const prodeb::Image& b, std::size_t crop) {

@@ -94,10 +94,7 @@ inline BlurChoice parse_blur_choice(const Args& args, BlurUse use) {
         if (use == BlurUse::training && *text == "random") {
             c.families.assign(prodeb::blur_families.begin(), prodeb::blur_families.end());
         } else {
-            std::size_t start = 0;
-            while (start <= text->size()) {
-                const std::size_t comma = std::min(text->find(',', start), text->size());
-                const std::string name = text->substr(start, comma - start);
+            for (const std::string& name : split_list(*text, "blur")) {
                 try {
                     const prodeb::BlurFamily f = prodeb::parse_blur_family(name);
                     for (prodeb::BlurFamily g : c.families)
@@ -106,7 +103,6 @@ inline BlurChoice parse_blur_choice(const Args& args, BlurUse use) {
                 } catch (const std::invalid_argument& e) {
                     throw UsageError("option --blur: " + bare(e));
                 }
-                start = comma + 1;
             }
             if (use == BlurUse::one && c.families.size() > 1) throw UsageError("option --blur: this command takes one family, not a list");
         }

@@ -41,8 +41,7 @@ int run(const std::vector<std::string>& argv) {
     if (scene) {
         const prodeb_cli::SceneMaps maps = prodeb_cli::load_scene_maps(*scene, target.extent(), "target '" + target_path + "'");
         const prodeb::ForwardModel F = maps.forward_model();
-        prodeb::Image ts(target.extent());
-        for (std::size_t i = 0; i < ts.size(); ++i) ts[i] = static_cast<float>(static_cast<double>(target[i]) * target_scale);
+        const prodeb::Image ts = prodeb::scaled_target(target, target_scale);
         const auto t2 = std::chrono::steady_clock::now();
         prodeb::ZhangNayarOptions zo;
         zo.iterations = refine;

@@ -112,8 +112,7 @@ int run_demo(const std::vector<std::string>& argv) {
     const SceneParams params;
     const double focus = median(depth);
     const ForwardModel F = forward_model_from_depth(depth, focus, params);
-    Image ts(target.extent());
-    for (std::size_t i = 0; i < target.size(); ++i) ts[i] = static_cast<float>(static_cast<double>(target[i]) * params.target_scale);
+    const Image ts = scaled_target(target, params.target_scale);
     std::fprintf(stderr, "prodeb demo: sample scene %s, focus %.1f (the depth median), sigma up to %.2f px, %zu thread%s\n",
                  to_string(target.extent()).c_str(), focus,
                  static_cast<double>(*std::max_element(F.sigma().data(), F.sigma().data() + F.sigma().size())), num_threads(),

@@ -86,21 +86,9 @@ const std::string usage_text =
     "Progress goes to stderr. Exit codes: 0 success, 1 runtime error (unreadable folder or file, no image\n"
     "in a folder), 2 usage error (unknown method or option, bad value).\n";
 
-std::vector<std::string> split_list(const std::string& text, const std::string& option) {
-    std::vector<std::string> out;
-    std::size_t start = 0;
-    while (start <= text.size()) {
-        const std::size_t comma = std::min(text.find(',', start), text.size());
-        out.push_back(text.substr(start, comma - start));
-        if (out.back().empty()) throw prodeb_cli::UsageError("option --" + option + ": empty entry in '" + text + "'");
-        start = comma + 1;
-    }
-    return out;
-}
-
 std::vector<std::size_t> parse_threads(const std::string& text) {
     std::vector<std::size_t> out;
-    for (const std::string& s : split_list(text, "threads-list")) {
+    for (const std::string& s : prodeb_cli::split_list(text, "threads-list")) {
         char* end = nullptr;
         const long v = std::strtol(s.c_str(), &end, 10);
         if (end != s.c_str() + s.size() || v < 1 || v > 1024)
@@ -189,7 +177,7 @@ int run_eval(const std::vector<std::string>& argv) {
             throw prodeb_cli::UsageError("option --methods: " + prodeb_cli::bare(e));
         }
     }
-    const std::vector<std::string> model_files = args.has("models") ? split_list(*args.get("models"), "models") : std::vector<std::string>{};
+    const std::vector<std::string> model_files = args.has("models") ? prodeb_cli::split_list(*args.get("models"), "models") : std::vector<std::string>{};
 
     // ---- runtime (exit 1) ----
     if (csv_path) check_output_folder(*csv_path, "csv");

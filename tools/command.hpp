@@ -12,6 +12,7 @@
 #include <prodeb/io/image_io.hpp>
 #include <prodeb/thread_pool.hpp>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
@@ -34,6 +35,19 @@ struct UsageError : std::runtime_error {
 inline std::string bare(const std::exception& e) {
     const std::string m = e.what();
     return m.rfind("prodeb: ", 0) == 0 ? m.substr(8) : m;
+}
+
+/// The entries of a comma-separated option value ("a,b,c"); UsageError on an empty entry.
+inline std::vector<std::string> split_list(const std::string& text, const std::string& option) {
+    std::vector<std::string> out;
+    std::size_t start = 0;
+    while (start <= text.size()) {
+        const std::size_t comma = std::min(text.find(',', start), text.size());
+        out.push_back(text.substr(start, comma - start));
+        if (out.back().empty()) throw UsageError("option --" + option + ": empty entry in '" + text + "'");
+        start = comma + 1;
+    }
+    return out;
 }
 
 /// One line of an option list in a usage text: "  " + `left` padded to `column`, then `text`.

@@ -64,6 +64,15 @@ void require_same_size(const BasicImage<A>& a, const BasicImage<B>& b, const std
                                     std::to_string(a.width()) + " vs " + std::to_string(b.height()) + "x" + std::to_string(b.width()) + ")");
 }
 
+/// s·img, each pixel computed in double and rounded once to T: the compensation target T' = S·T
+/// (DESIGN §5), written once so that the loss, validation, evaluation and the CLI agree to the bit.
+template <class T>
+BasicImage<T> scaled_target(const BasicImage<T>& img, double s) {
+    BasicImage<T> out(img.extent());
+    for (std::size_t i = 0; i < img.size(); ++i) out[i] = static_cast<T>(s * static_cast<double>(img[i]));
+    return out;
+}
+
 /// Throws std::domain_error naming the first non-finite pixel.
 template <class T>
 void check_finite(const BasicImage<T>& img, const std::string& what) {

@@ -656,6 +656,15 @@ void require_same_size(const BasicImage<A>& a, const BasicImage<B>& b, const std
                                     std::to_string(a.width()) + " vs " + std::to_string(b.height()) + "x" + std::to_string(b.width()) + ")");
 }
 
+/// s·img, each pixel computed in double and rounded once to T: the compensation target T' = S·T
+/// (DESIGN §5), written once so that the loss, validation, evaluation and the CLI agree to the bit.
+template <class T>
+BasicImage<T> scaled_target(const BasicImage<T>& img, double s) {
+    BasicImage<T> out(img.extent());
+    for (std::size_t i = 0; i < img.size(); ++i) out[i] = static_cast<T>(s * static_cast<double>(img[i]));
+    return out;
+}
+
 /// Throws std::domain_error naming the first non-finite pixel.
 template <class T>
 void check_finite(const BasicImage<T>& img, const std::string& what) {
@@ -5488,6 +5497,7 @@ PRODEB_END_NAMESPACE
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <cstring>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -5604,6 +5614,14 @@ struct BlurWindow {
 inline BlurWindow blur_window(std::size_t i, std::size_t j, int r, std::size_t h, std::size_t w) {
     const std::size_t ru = static_cast<std::size_t>(r);
     return {i > ru ? i - ru : 0, std::min(h - 1, i + ru), j > ru ? j - ru : 0, std::min(w - 1, j + ru)};
+}
+
+// dst = src ⊙ scale (a row of A·diag(scale)), or a plain copy without a scale; src may alias dst.
+inline void copy_scaled(const float* src, const float* scale, float* dst, std::size_t n) {
+    if (scale)
+        for (std::size_t k = 0; k < n; ++k) dst[k] = src[k] * scale[k];
+    else
+        std::memmove(dst, src, n * sizeof(float));
 }
 
 /// Throws std::invalid_argument unless img has extent e.
@@ -5898,16 +5916,9 @@ private:
     std::size_t padded_stride() const { return detail::round_up_lanes(w_ + detail::float_lanes); }
     std::size_t band_count() const { return std::max<std::size_t>(1, std::min(num_threads(), h_)); }
 
-    static void copy_scaled(const float* src, const float* scale, float* dst, std::size_t n) {
-        if (scale)
-            for (std::size_t j = 0; j < n; ++j) dst[j] = src[j] * scale[j];
-        else
-            std::memmove(dst, src, n * sizeof(float));
-    }
-
     void identity_impl(const Image& in, const Image* scale, Image& out) const {
         if (&out != &in) detail::ensure_extent(out, extent());
-        for (std::size_t i = 0; i < h_; ++i) copy_scaled(in.row(i), scale ? scale->row(i) : nullptr, out.row(i), w_);
+        for (std::size_t i = 0; i < h_; ++i) detail::copy_scaled(in.row(i), scale ? scale->row(i) : nullptr, out.row(i), w_);
     }
 
     void apply_impl(const Image& x_in, const Image* scale, Image& out) const {
@@ -5937,7 +5948,7 @@ private:
         auto slot = [&](std::size_t q) { return ring.data() + ((q - b) % NR) * S; };
         auto flush = [&](std::size_t q) {
             float* src = slot(q);
-            copy_scaled(src, scale ? scale->row(q) : nullptr, out.row(q), w_);
+            detail::copy_scaled(src, scale ? scale->row(q) : nullptr, out.row(q), w_);
             std::fill(src, src + S, 0.0f);
         };
         detail::TapCache hc(max_taps(w_)), vc(max_taps(h_));
@@ -6005,7 +6016,7 @@ private:
         std::size_t loaded = rows_lo;  // rows [rows_lo, loaded) have been staged
         for (std::size_t i = b; i < e; ++i) {
             const std::size_t wa = i > R ? i - R : 0, wb = std::min(h_ - 1, i + R);
-            for (; loaded <= wb; ++loaded) copy_scaled(u.row(loaded), scale ? scale->row(loaded) : nullptr, slot(loaded), w_);
+            for (; loaded <= wb; ++loaded) detail::copy_scaled(u.row(loaded), scale ? scale->row(loaded) : nullptr, slot(loaded), w_);
             for (std::size_t q = wa; q <= wb; ++q) src_row[q - wa] = slot(q);
             float* orow = out.row(i);
             for (std::size_t j = 0; j < w_; ++j) {
@@ -6922,12 +6933,7 @@ private:
     std::size_t stride() const { return detail::round_up_lanes(w_ + detail::float_lanes); }
     std::size_t band_count() const { return std::max<std::size_t>(1, std::min(num_threads(), h_)); }
 
-    void copy_scaled_row(const float* src, const float* scale, float* dst) const {
-        if (scale)
-            for (std::size_t j = 0; j < w_; ++j) dst[j] = src[j] * scale[j];
-        else
-            std::memmove(dst, src, w_ * sizeof(float));
-    }
+    void copy_scaled_row(const float* src, const float* scale, float* dst) const { detail::copy_scaled(src, scale, dst, w_); }
 
     void identity_impl(const Image& in, const Image* scale, Image& out) const {
         if (&out != &in) detail::ensure_extent(out, extent());
@@ -12594,8 +12600,7 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
         std::optional<SurfaceScene> surface;                                      // the true F when it is not F
         if (!o.blur.is_gaussian()) surface.emplace(surface_scene(F.sigma(), F.attenuation(), o.blur));
         auto project = [&](const Image& p) { return surface ? surface->apply_model(p) : F.apply(p); };
-        Image Ts(T.extent());
-        for (std::size_t i = 0; i < T.size(); ++i) Ts[i] = static_cast<float>(static_cast<double>(T[i]) * o.params.target_scale);
+        const Image Ts = scaled_target(T, o.params.target_scale);
         Image R_clean, R_noisy;
         if (any_network) {
             R_clean = project(T);
@@ -13445,8 +13450,7 @@ LossValue<T> loss_and_gradient(const Forward& F, const BasicImage<T>& p_hat, con
     require_same_size(p_hat, target, "ProDebNet loss");
     LossValue<T> out;
     const std::size_t n = target.size();
-    BasicImage<T> scaled(target.extent());
-    for (std::size_t i = 0; i < n; ++i) scaled[i] = static_cast<T>(opt.target_scale * double(target[i]));
+    const BasicImage<T> scaled = scaled_target(target, opt.target_scale);
     BasicImage<T> projected;
     F.apply(p_hat, projected);
     BasicImage<T> d_proj(target.extent());
@@ -13936,391 +13940,16 @@ PRODEB_END_NAMESPACE
 // weights are bit-identical for any thread count. Sampling, the forward model and the loss
 // run on the lanes too, which is why this scales where splitting each layer over the threads
 // did not (small maps, and a serial loss).
-
-
-#include <algorithm>
-#include <cmath>
-#include <condition_variable>
-#include <cstdint>
-#include <exception>
-#include <iterator>
-#include <memory>
-#include <mutex>
-#include <cstring>
-#include <sstream>
-#include <stdexcept>
-#include <string>
-#include <vector>
-
-PRODEB_BEGIN_NAMESPACE
-namespace prodebnet {
-
-/// One simulated training scene: target T, observation R = F(T) + n, and F's maps.
-struct TrainingSample {
-    Image target, observed, sigma, atten;
-    BlurModel blur{};  ///< the surface's blur family (PSF shape, scattering): F of the loss and of validation
-};
-
-/// Calls f(F) with the forward model of a sample: ForwardModel for the Gaussian blur without
-/// scattering (as before blur families existed, bit for bit), else the family's SurfaceScene.
-template <class Fn>
-decltype(auto) with_forward_model(const TrainingSample& s, Fn&& f) {
-    if (s.blur.is_gaussian()) return f(ForwardModel(s.sigma, s.atten));
-    return f(surface_scene(s.sigma, s.atten, s.blur));
-}
-
-struct TrainOptions {
-    std::size_t batch = 8;
-    LossOptions loss{};
-    nn::AdamOptions adam{};
-    std::uint64_t seed = 1;  // initialisation seed
-};
-
-struct StepResult {
-    double loss = 0, projection_ssim = 0, grad_norm = 0;
-};
-
-struct ValidationResult {
-    double psnr = 0, ssim = 0;  // means of metric(F(P), T')
-    double psnr_uncompensated = 0, ssim_uncompensated = 0;  // F(T') against T'
-};
-
-template <std::size_t C>
-class Trainer {
-public:
-    using Net = ProDebNetTraining<C>;
-    explicit Trainer(TrainOptions o = {}) : opt_(std::move(o)), adam_(opt_.adam) {
-        if (opt_.batch == 0 || opt_.batch > 4096) throw std::invalid_argument("prodeb: batch size must be in [1, 4096]");
-        nn::he_initialise(net_, opt_.seed);
-    }
-    Net& network() { return net_; }
-    std::uint64_t step() const { return adam_.steps(); }
-    const TrainOptions& options() const { return opt_; }
-
-    /// Loss, its gradient and the accumulated parameter gradient for one sample.
-    LossValue<float> accumulate(const TrainingSample& s) { return accumulate(net_, main_lane_, s); }
-
-    /// One optimisation step on samples [step·batch, (step+1)·batch) of `source`.
-    template <class Source>
-    StepResult train_step(const Source& source) {
-        net_.zero_grad();
-        const std::uint64_t first = adam_.steps() * opt_.batch;
-        std::vector<double> loss(opt_.batch), projection_ssim(opt_.batch);
-        const std::size_t lanes = std::min(num_threads(), opt_.batch);
-        if (lanes <= 1) {
-            for (std::size_t i = 0; i < opt_.batch; ++i) {
-                const auto lv = accumulate(net_, main_lane_, source.sample(first + i));
-                loss[i] = lv.total;
-                projection_ssim[i] = lv.projection_ssim;
-            }
-        } else {
-            try {
-                step_on_lanes(source, first, lanes, loss, projection_ssim);
-            } catch (...) {
-                net_.prepare();  // reading its parameter table marked net_ stale; keep it fast for validation
-                throw;
-            }
-        }
-        StepResult res;
-        for (std::size_t i = 0; i < opt_.batch; ++i) {
-            res.loss += loss[i] / double(opt_.batch);
-            res.projection_ssim += projection_ssim[i] / double(opt_.batch);
-        }
-        res.grad_norm = adam_.step(net_, 1.0 / double(opt_.batch));  // Adam::step prepares the network
-        return res;
-    }
-
-    /// Mean PSNR/SSIM of F(P) against T' over validation samples (deployment path: P from
-    /// T and R only). Samples run in parallel, one Context per lane; the means are summed in
-    /// sample order, so they do not depend on the thread count. `samples` is a random-access
-    /// range of TrainingSample.
-    template <class Samples>
-    ValidationResult validate(const Samples& samples) {
-        ValidationResult v;
-        const std::size_t n = std::size(samples);
-        if (n == 0) return v;
-        const std::size_t lanes = std::max<std::size_t>(1, std::min(num_threads(), n));
-        while (validation_contexts_.size() < lanes) validation_contexts_.push_back(std::make_unique<nn::Context<float>>());
-        std::vector<ValidationResult> per(n);
-        on_lanes(n, lanes, [&](std::size_t i, std::size_t k) {
-            const TrainingSample& s = samples[i];
-            Image scaled(s.target.extent());
-            for (std::size_t j = 0; j < scaled.size(); ++j) scaled[j] = static_cast<float>(opt_.loss.target_scale * s.target[j]);
-            const Image p = compensate(net_, s.target, s.observed, *validation_contexts_[k]);
-            with_forward_model(s, [&](const auto& F) {
-                const Image fp = F.apply(p), f0 = F.apply(scaled);
-                per[i] = {psnr(fp, scaled), ssim(fp, scaled), psnr(f0, scaled), ssim(f0, scaled)};
-            });
-            return true;
-        });
-        for (const ValidationResult& r : per) {
-            v.psnr += r.psnr;
-            v.ssim += r.ssim;
-            v.psnr_uncompensated += r.psnr_uncompensated;
-            v.ssim_uncompensated += r.ssim_uncompensated;
-        }
-        const double d = double(n);
-        v.psnr /= d; v.ssim /= d; v.psnr_uncompensated /= d; v.ssim_uncompensated /= d;
-        return v;
-    }
-
-    // ---- checkpoints: "PRODEBCK", u32 version (2), u32 width, u64 batch, parameters (incl. T̂,
-    // in the network's visiting order),
-    // optimiser state, u64 FNV-1a checksum of everything before it. Written atomically.
-    std::vector<unsigned char> checkpoint_bytes() {
-        std::ostringstream os(std::ios::binary);
-        os.write("PRODEBCK", 8);
-        const std::uint32_t version = checkpoint_version, width = static_cast<std::uint32_t>(C);
-        const std::uint64_t batch = opt_.batch;
-        os.write(reinterpret_cast<const char*>(&version), 4);
-        os.write(reinterpret_cast<const char*>(&width), 4);
-        os.write(reinterpret_cast<const char*>(&batch), 8);
-        nn::save_parameters(net_, os);
-        adam_.save(os);
-        const std::string s = os.str();
-        std::vector<unsigned char> b(s.begin(), s.end());
-        const std::uint64_t sum = fnv1a64(b);
-        const auto* p = reinterpret_cast<const unsigned char*>(&sum);
-        b.insert(b.end(), p, p + 8);
-        return b;
-    }
-    void save_checkpoint(const std::string& path) { io_detail::write_file_atomic(path, checkpoint_bytes()); }
-    void load_checkpoint(std::span<const unsigned char> b, const std::string& source) {
-        auto fail = [&](const std::string& what) { throw std::runtime_error("prodeb: checkpoint " + source + ": " + what); };
-        if (b.size() < 32 || std::memcmp(b.data(), "PRODEBCK", 8) != 0) fail("not a prodeb checkpoint (bad magic or too short)");
-        std::uint64_t sum = 0;
-        std::memcpy(&sum, b.data() + b.size() - 8, 8);
-        if (sum != fnv1a64(b.subspan(0, b.size() - 8))) fail("checksum mismatch (the file is corrupt or truncated)");
-        std::uint32_t version = 0, width = 0;
-        std::uint64_t batch = 0;
-        std::memcpy(&version, b.data() + 8, 4);
-        std::memcpy(&width, b.data() + 12, 4);
-        std::memcpy(&batch, b.data() + 16, 8);
-        if (version == 1)
-            fail("was written by an earlier prodeb (checkpoint version 1, parameters in another order) and cannot be resumed; "
-                 "start a new run");
-        if (version != checkpoint_version) fail("unsupported version " + std::to_string(version));
-        if (width != C) fail("has width " + std::to_string(width) + ", expected " + std::to_string(C));
-        if (batch != opt_.batch) fail("was written with batch " + std::to_string(batch) + ", this run uses " + std::to_string(opt_.batch));
-        std::istringstream is(std::string(reinterpret_cast<const char*>(b.data()) + 24, b.size() - 32), std::ios::binary);
-        nn::load_parameters(net_, is);
-        adam_.load(is);
-        net_.prepare();
-    }
-    void load_checkpoint_file(const std::string& path) {
-        const auto b = io_detail::read_file_bytes(path, std::uint64_t(1) << 33);
-        load_checkpoint(b, path);
-    }
-
-    /// Fine-tuning: starts from a model file's weights (checked, test vector included: load_model);
-    /// the training-only T̂ head keeps its He initialisation. Only before the first step
-    /// (std::logic_error after); std::runtime_error for a bad model or one of another width.
-    void initialise_from(std::span<const unsigned char> model_bytes, const std::string& source) {
-        if (adam_.steps() != 0) throw std::logic_error("prodeb: Trainer::initialise_from: training has already started");
-        load_model(net_, model_bytes, source);
-        net_.prepare();
-    }
-
-    static constexpr std::uint32_t checkpoint_version = 2;
-
-private:
-    /// What one sample's forward and backward need besides the network.
-    struct Lane {
-        typename Net::Cache cache;
-        nn::Context<float> ctx;
-        Tensor<2> y, dy;  // [P̂ | T̂] and its gradient
-    };
-    /// A lane of the sample-parallel step: a replica of the network (current weights, its own
-    /// gradient) and the replica's parameter table.
-    struct Replica {
-        Net net;
-        Lane lane;
-        std::vector<nn::ParameterRef<float>> parameters;
-    };
-
-    static std::vector<nn::ParameterRef<float>> parameter_table(Net& net) {
-        std::vector<nn::ParameterRef<float>> t;
-        net.for_each_parameter([&](nn::ParameterRef<float> p) { t.push_back(std::move(p)); });
-        return t;
-    }
-
-    LossValue<float> accumulate(Net& net, Lane& lane, const TrainingSample& s) {
-        const Extent e = s.target.extent();
-        if (e.h % Net::input_multiple != 0 || e.w % Net::input_multiple != 0)
-            throw std::invalid_argument("prodeb: training crops must be multiples of " + std::to_string(Net::input_multiple) + ", got " +
-                                        to_string(e));
-        const Tensor<2> x = network_input(s.target, s.observed);
-        if (!(lane.y.extent() == e)) {
-            lane.y.resize(e);
-            lane.dy.resize(e);
-        }
-        net.forward_train(x.cview(), lane.y.view(), lane.cache, lane.ctx);
-        auto lv = with_forward_model(s, [&](const auto& F) {
-            return loss_and_gradient(F, from_tensor(lane.y.cview(), 0), from_tensor(lane.y.cview(), 1), s.target, opt_.loss);
-        });
-        if (!std::isfinite(lv.total)) throw std::domain_error("prodeb: training loss is not finite");
-        lane.dy.fill(0);
-        for (std::size_t r = 0; r < e.h; ++r) {
-            std::memcpy(lane.dy.view().row(0, static_cast<std::ptrdiff_t>(r)), lv.d_p_hat.row(r), e.w * sizeof(float));
-            if (!lv.d_t_hat.empty())
-                std::memcpy(lane.dy.view().row(1, static_cast<std::ptrdiff_t>(r)), lv.d_t_hat.row(r), e.w * sizeof(float));
-        }
-        net.backward(x.cview(), lane.y.cview(), lane.dy.view(), TensorView<2, float>{}, lane.cache, lane.ctx, nn::GradMode::overwrite);
-        return lv;
-    }
-
-    /// The batch on `lanes` replicas; gradients summed into net_'s in sample order (see the
-    /// file comment).
-    template <class Source>
-    void step_on_lanes(const Source& source, std::uint64_t first, std::size_t lanes, std::vector<double>& loss,
-                       std::vector<double>& projection_ssim) {
-        while (replicas_.size() < lanes) replicas_.push_back(std::make_unique<Replica>());
-        const auto total = parameter_table(net_);
-        for (std::size_t k = 0; k < lanes; ++k) {
-            Replica& r = *replicas_[k];
-            r.parameters = parameter_table(r.net);
-            for (std::size_t p = 0; p < total.size(); ++p)
-                std::copy(total[p].values.begin(), total[p].values.end(), r.parameters[p].values.begin());
-            r.net.prepare();  // the table's spans stay valid; prepare() only repacks
-        }
-        std::mutex m;
-        std::condition_variable turn_cv;
-        std::size_t turn = 0;  // the sample whose gradient is added next
-        bool failed = false;
-        on_lanes(opt_.batch, lanes, [&](std::size_t i, std::size_t k) {
-            Replica& r = *replicas_[k];
-            try {
-                {
-                    std::lock_guard<std::mutex> g(m);
-                    if (failed) return false;
-                }
-                r.net.zero_grad();
-                const auto lv = accumulate(r.net, r.lane, source.sample(first + i));
-                loss[i] = lv.total;
-                projection_ssim[i] = lv.projection_ssim;
-                std::unique_lock<std::mutex> lk(m);
-                turn_cv.wait(lk, [&] { return turn == i || failed; });
-                if (failed) return false;
-                lk.unlock();  // only the sample whose turn it is adds
-                for (std::size_t p = 0; p < total.size(); ++p) {
-                    float* dst = total[p].grads.data();
-                    const float* src = r.parameters[p].grads.data();
-                    for (std::size_t j = 0, n = total[p].grads.size(); j < n; ++j) dst[j] += src[j];
-                }
-                lk.lock();
-                ++turn;
-                turn_cv.notify_all();
-                return true;
-            } catch (...) {
-                std::lock_guard<std::mutex> g(m);
-                failed = true;
-                turn_cv.notify_all();
-                throw;
-            }
-        });
-    }
-
-    /// Runs f(i, i mod lanes) for i in [0, n) on `lanes` threads. A pool part may be handed
-    /// several lanes (a busy pool runs them all on one thread): it visits their items in
-    /// increasing order, so an item that waits for a lower one never blocks the thread that
-    /// holds it. f returns false to stop its part.
-    template <class F>
-    static void on_lanes(std::size_t n, std::size_t lanes, F&& f) {
-        parallel_for(lanes, [&](std::size_t lane_begin, std::size_t lane_end) {
-            for (std::size_t i = 0; i < n; ++i) {
-                const std::size_t k = i % lanes;
-                if (k >= lane_begin && k < lane_end && !f(i, k)) return;
-            }
-        });
-    }
-
-    TrainOptions opt_;
-    Net net_;
-    nn::Adam adam_;
-    Lane main_lane_;
-    std::vector<std::unique_ptr<Replica>> replicas_;
-    std::vector<std::unique_ptr<nn::Context<float>>> validation_contexts_;
-};
-
-}  // namespace prodebnet
-PRODEB_END_NAMESPACE
-// ---- end prodeb/prodebnet/trainer.hpp ----
-// ---- begin prodeb/prodebnet/training_plot.hpp ----
-// prodeb — the validation curve of a training run as an SVG (`prodeb train --plot F.svg`): SSIM and
-// PSNR of F(P) against T' on the validation scenes, and those of the uncompensated projection,
-// against the training step, from the run's log CSV (every run joined by --resume appends to it).
 //
-// The log's header names the columns; rows without validation numbers (the steps in between) are
-// skipped. The plot is eval's (svg_plot.hpp) with a linear step axis.
+// GAN term (TrainOptions::gan_weight = w > 0; the paper's Table 2, issue 10): a patch
+// discriminator D (discriminator.hpp) judges what the camera sees. Per sample, from the same
+// forward pass: the generator's loss gets w·bce(D(F(P̂)), 1) and its gradient through D (held
+// fixed) and Fᵀ; D's gradient is that of bce(D(T'), 1) + bce(D(F(P̂)), 0). Every lane holds a copy
+// of D with the step's weights; D's per-sample gradients are added in sample order like the
+// generator's, so a GAN run is bit-identical on any thread count too. After the generator's Adam
+// step, D takes its own (discriminator_adam). Checkpoints of a GAN run are version 3: D's
+// parameters and Adam state follow the generator's.
 
-
-#include <cstddef>
-#include <cstdlib>
-#include <sstream>
-#include <stdexcept>
-#include <string>
-#include <vector>
-
-PRODEB_BEGIN_NAMESPACE
-namespace prodebnet {
-
-/// The two curves (compensated, uncompensated) of a training log. std::invalid_argument when the
-/// header lacks a column the plot needs.
-inline std::vector<eval::PlotSeries> training_plot_series(const std::string& log_csv) {
-    std::istringstream in(log_csv);
-    std::string line;
-    if (!std::getline(in, line)) throw std::invalid_argument("prodeb: training log: empty");
-    auto split = [](const std::string& l) {
-        std::vector<std::string> f;
-        std::size_t a = 0;
-        for (std::size_t b; (b = l.find(',', a)) != std::string::npos; a = b + 1) f.push_back(l.substr(a, b - a));
-        f.push_back(l.substr(a));
-        return f;
-    };
-    const std::vector<std::string> head = split(line);
-    auto column = [&](const char* name) {
-        for (std::size_t k = 0; k < head.size(); ++k)
-            if (head[k] == name) return k;
-        throw std::invalid_argument(std::string("prodeb: training log: no column '") + name + "'");
-    };
-    const std::size_t c_step = column("step"), c_p = column("val_psnr"), c_s = column("val_ssim"), c_pu = column("val_psnr_uncompensated"),
-                      c_su = column("val_ssim_uncompensated");
-    eval::PlotSeries net{"ProDebNet (validation)", {}, true}, none{"uncompensated", {}, true};
-    auto number = [](const std::string& t, double& v) {
-        if (t.empty()) return false;
-        char* end = nullptr;
-        v = std::strtod(t.c_str(), &end);
-        return end == t.c_str() + t.size();
-    };
-    while (std::getline(in, line)) {
-        const std::vector<std::string> f = split(line);
-        if (f.size() < head.size()) continue;
-        double step, p, s, pu, su;
-        if (!number(f[c_step], step) || !number(f[c_p], p) || !number(f[c_s], s)) continue;
-        eval::PlotPoint a;
-        a.ms = step;
-        a.psnr = p;
-        a.ssim = s;
-        a.show_label = false;
-        net.points.push_back(a);
-        if (number(f[c_pu], pu) && number(f[c_su], su)) {
-            eval::PlotPoint b = a;
-            b.psnr = pu;
-            b.ssim = su;
-            none.points.push_back(b);
-        }
-    }
-    return {net, none};
-}
-
-/// The SVG of a training log (std::invalid_argument when it has no validation row).
-inline std::string render_training_plot(const std::string& log_csv, const std::string& title) {
-    return eval::render_svg_plot(training_plot_series(log_csv), title, eval::PlotXAxis{false, "training step"});
-}
-
-}  // namespace prodebnet
-PRODEB_END_NAMESPACE
-// ---- end prodeb/prodebnet/training_plot.hpp ----
 // ---- begin prodeb/prodebnet/discriminator.hpp ----
 // prodeb — the GAN term of the paper's Table 2 (issue 10, part 4): a patch discriminator composed
 // from the same layer types as ProDebNet, and the adversarial losses on what the camera sees.
@@ -14431,4 +14060,473 @@ AdversarialValue<T> adversarial_gradient(D& disc, const Forward& F, const BasicI
 }  // namespace prodebnet
 PRODEB_END_NAMESPACE
 // ---- end prodeb/prodebnet/discriminator.hpp ----
+
+#include <algorithm>
+#include <cmath>
+#include <condition_variable>
+#include <cstdint>
+#include <exception>
+#include <iterator>
+#include <memory>
+#include <mutex>
+#include <cstring>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+namespace prodebnet {
+
+/// One simulated training scene: target T, observation R = F(T) + n, and F's maps.
+struct TrainingSample {
+    Image target, observed, sigma, atten;
+    BlurModel blur{};  ///< the surface's blur family (PSF shape, scattering): F of the loss and of validation
+};
+
+/// Calls f(F) with the forward model of a sample: ForwardModel for the Gaussian blur without
+/// scattering (as before blur families existed, bit for bit), else the family's SurfaceScene.
+template <class Fn>
+decltype(auto) with_forward_model(const TrainingSample& s, Fn&& f) {
+    if (s.blur.is_gaussian()) return f(ForwardModel(s.sigma, s.atten));
+    return f(surface_scene(s.sigma, s.atten, s.blur));
+}
+
+/// The discriminator's Adam defaults: lr 2e-4, β1 0.5 (the usual GAN settings).
+inline nn::AdamOptions default_discriminator_adam() {
+    nn::AdamOptions o;
+    o.lr = 2e-4;
+    o.beta1 = 0.5;
+    return o;
+}
+
+struct TrainOptions {
+    std::size_t batch = 8;
+    LossOptions loss{};
+    nn::AdamOptions adam{};
+    std::uint64_t seed = 1;  // initialisation seed (D: seed + 1)
+    double gan_weight = 0.0;  // w of the GAN term; 0: no discriminator
+    nn::AdamOptions discriminator_adam = default_discriminator_adam();
+};
+
+/// The discriminator's width (a fixed, small patch critic).
+inline constexpr std::size_t discriminator_width = 8;
+
+struct StepResult {
+    double loss = 0, projection_ssim = 0, grad_norm = 0;
+    double adversarial = 0, discriminator = 0;  // GAN runs: mean bce(D(F(P̂)), 1) and D's loss
+};
+
+struct ValidationResult {
+    double psnr = 0, ssim = 0;  // means of metric(F(P), T')
+    double psnr_uncompensated = 0, ssim_uncompensated = 0;  // F(T') against T'
+};
+
+template <std::size_t C>
+class Trainer {
+public:
+    using Net = ProDebNetTraining<C>;
+    using Disc = Discriminator<discriminator_width>;
+    explicit Trainer(TrainOptions o = {}) : opt_(std::move(o)), adam_(opt_.adam), disc_adam_(opt_.discriminator_adam) {
+        if (opt_.batch == 0 || opt_.batch > 4096) throw std::invalid_argument("prodeb: batch size must be in [1, 4096]");
+        if (!std::isfinite(opt_.gan_weight) || opt_.gan_weight < 0.0)
+            throw std::invalid_argument("prodeb: the GAN weight must be finite and >= 0");
+        nn::he_initialise(net_, opt_.seed);
+        if (gan()) nn::he_initialise(disc_, opt_.seed + 1);
+    }
+    bool gan() const noexcept { return opt_.gan_weight > 0.0; }
+    Disc& discriminator() { return disc_; }
+    Net& network() { return net_; }
+    std::uint64_t step() const { return adam_.steps(); }
+    const TrainOptions& options() const { return opt_; }
+
+    /// Loss, its gradient and the accumulated parameter gradient for one sample.
+    LossValue<float> accumulate(const TrainingSample& s) { return accumulate(net_, main_lane_, s); }
+
+    /// One optimisation step on samples [step·batch, (step+1)·batch) of `source`.
+    template <class Source>
+    StepResult train_step(const Source& source) {
+        net_.zero_grad();
+        disc_.zero_grad();
+        const std::uint64_t first = adam_.steps() * opt_.batch;
+        std::vector<double> loss(opt_.batch), projection_ssim(opt_.batch), adversarial(opt_.batch), disc_loss(opt_.batch);
+        const std::size_t lanes = std::min(num_threads(), opt_.batch);
+        const auto disc_total = parameter_table(disc_);
+        if (lanes <= 1) {
+            sync_discriminator(main_lane_, disc_total);
+            for (std::size_t i = 0; i < opt_.batch; ++i) {
+                const auto lv = accumulate(net_, main_lane_, source.sample(first + i));
+                loss[i] = lv.total;
+                projection_ssim[i] = lv.projection_ssim;
+                adversarial[i] = main_lane_.adversarial;
+                disc_loss[i] = main_lane_.discriminator;
+                add_discriminator_gradient(main_lane_, disc_total);
+            }
+        } else {
+            try {
+                step_on_lanes(source, first, lanes, loss, projection_ssim, adversarial, disc_loss, disc_total);
+            } catch (...) {
+                net_.prepare();  // reading its parameter table marked net_ stale; keep it fast for validation
+                throw;
+            }
+        }
+        StepResult res;
+        for (std::size_t i = 0; i < opt_.batch; ++i) {
+            res.loss += loss[i] / double(opt_.batch);
+            res.projection_ssim += projection_ssim[i] / double(opt_.batch);
+            res.adversarial += adversarial[i] / double(opt_.batch);
+            res.discriminator += disc_loss[i] / double(opt_.batch);
+        }
+        res.grad_norm = adam_.step(net_, 1.0 / double(opt_.batch));  // Adam::step prepares the network
+        if (gan()) disc_adam_.step(disc_, 1.0 / double(opt_.batch));
+        return res;
+    }
+
+    /// Mean PSNR/SSIM of F(P) against T' over validation samples (deployment path: P from
+    /// T and R only). Samples run in parallel, one Context per lane; the means are summed in
+    /// sample order, so they do not depend on the thread count. `samples` is a random-access
+    /// range of TrainingSample.
+    template <class Samples>
+    ValidationResult validate(const Samples& samples) {
+        ValidationResult v;
+        const std::size_t n = std::size(samples);
+        if (n == 0) return v;
+        const std::size_t lanes = std::max<std::size_t>(1, std::min(num_threads(), n));
+        while (validation_contexts_.size() < lanes) validation_contexts_.push_back(std::make_unique<nn::Context<float>>());
+        std::vector<ValidationResult> per(n);
+        on_lanes(n, lanes, [&](std::size_t i, std::size_t k) {
+            const TrainingSample& s = samples[i];
+            const Image scaled = scaled_target(s.target, opt_.loss.target_scale);
+            const Image p = compensate(net_, s.target, s.observed, *validation_contexts_[k]);
+            with_forward_model(s, [&](const auto& F) {
+                const Image fp = F.apply(p), f0 = F.apply(scaled);
+                per[i] = {psnr(fp, scaled), ssim(fp, scaled), psnr(f0, scaled), ssim(f0, scaled)};
+            });
+            return true;
+        });
+        for (const ValidationResult& r : per) {
+            v.psnr += r.psnr;
+            v.ssim += r.ssim;
+            v.psnr_uncompensated += r.psnr_uncompensated;
+            v.ssim_uncompensated += r.ssim_uncompensated;
+        }
+        const double d = double(n);
+        v.psnr /= d; v.ssim /= d; v.psnr_uncompensated /= d; v.ssim_uncompensated /= d;
+        return v;
+    }
+
+    // ---- checkpoints: "PRODEBCK", u32 version (2), u32 width, u64 batch, parameters (incl. T̂,
+    // in the network's visiting order),
+    // optimiser state, u64 FNV-1a checksum of everything before it. Written atomically.
+    std::vector<unsigned char> checkpoint_bytes() {
+        std::ostringstream os(std::ios::binary);
+        os.write("PRODEBCK", 8);
+        const std::uint32_t version = gan() ? checkpoint_version_gan : checkpoint_version, width = static_cast<std::uint32_t>(C);
+        const std::uint64_t batch = opt_.batch;
+        os.write(reinterpret_cast<const char*>(&version), 4);
+        os.write(reinterpret_cast<const char*>(&width), 4);
+        os.write(reinterpret_cast<const char*>(&batch), 8);
+        nn::save_parameters(net_, os);
+        adam_.save(os);
+        if (gan()) {
+            nn::save_parameters(disc_, os);
+            disc_adam_.save(os);
+        }
+        const std::string s = os.str();
+        std::vector<unsigned char> b(s.begin(), s.end());
+        const std::uint64_t sum = fnv1a64(b);
+        const auto* p = reinterpret_cast<const unsigned char*>(&sum);
+        b.insert(b.end(), p, p + 8);
+        return b;
+    }
+    void save_checkpoint(const std::string& path) { io_detail::write_file_atomic(path, checkpoint_bytes()); }
+    void load_checkpoint(std::span<const unsigned char> b, const std::string& source) {
+        auto fail = [&](const std::string& what) { throw std::runtime_error("prodeb: checkpoint " + source + ": " + what); };
+        if (b.size() < 32 || std::memcmp(b.data(), "PRODEBCK", 8) != 0) fail("not a prodeb checkpoint (bad magic or too short)");
+        std::uint64_t sum = 0;
+        std::memcpy(&sum, b.data() + b.size() - 8, 8);
+        if (sum != fnv1a64(b.subspan(0, b.size() - 8))) fail("checksum mismatch (the file is corrupt or truncated)");
+        std::uint32_t version = 0, width = 0;
+        std::uint64_t batch = 0;
+        std::memcpy(&version, b.data() + 8, 4);
+        std::memcpy(&width, b.data() + 12, 4);
+        std::memcpy(&batch, b.data() + 16, 8);
+        if (version == 1)
+            fail("was written by an earlier prodeb (checkpoint version 1, parameters in another order) and cannot be resumed; "
+                 "start a new run");
+        if (version != checkpoint_version && version != checkpoint_version_gan) fail("unsupported version " + std::to_string(version));
+        if ((version == checkpoint_version_gan) != gan())
+            fail(gan() ? "has no discriminator (a run without the GAN term cannot be resumed with one)"
+                       : "holds a discriminator (a GAN run: resume it with the same GAN weight)");
+        if (width != C) fail("has width " + std::to_string(width) + ", expected " + std::to_string(C));
+        if (batch != opt_.batch) fail("was written with batch " + std::to_string(batch) + ", this run uses " + std::to_string(opt_.batch));
+        std::istringstream is(std::string(reinterpret_cast<const char*>(b.data()) + 24, b.size() - 32), std::ios::binary);
+        nn::load_parameters(net_, is);
+        adam_.load(is);
+        if (gan()) {
+            nn::load_parameters(disc_, is);
+            disc_adam_.load(is);
+            disc_.prepare();
+        }
+        net_.prepare();
+    }
+    void load_checkpoint_file(const std::string& path) {
+        const auto b = io_detail::read_file_bytes(path, std::uint64_t(1) << 33);
+        load_checkpoint(b, path);
+    }
+
+    /// Fine-tuning: starts from a model file's weights (checked, test vector included: load_model);
+    /// the training-only T̂ head keeps its He initialisation. Only before the first step
+    /// (std::logic_error after); std::runtime_error for a bad model or one of another width.
+    void initialise_from(std::span<const unsigned char> model_bytes, const std::string& source) {
+        if (adam_.steps() != 0) throw std::logic_error("prodeb: Trainer::initialise_from: training has already started");
+        load_model(net_, model_bytes, source);
+        net_.prepare();
+    }
+
+    static constexpr std::uint32_t checkpoint_version = 2;
+    static constexpr std::uint32_t checkpoint_version_gan = 3;
+
+private:
+    /// What one sample's forward and backward need besides the network.
+    struct Lane {
+        typename Net::Cache cache;
+        nn::Context<float> ctx;
+        Tensor<2> y, dy;  // [P̂ | T̂] and its gradient
+        // GAN runs: a copy of D with the step's weights, holding one sample's D gradient.
+        Disc disc;
+        std::vector<nn::ParameterRef<float>> disc_parameters;
+        nn::Context<float> disc_ctx;
+        double adversarial = 0, discriminator = 0;  // the last sample's losses
+    };
+
+    void sync_discriminator(Lane& lane, const std::vector<nn::ParameterRef<float>>& total) {
+        if (!gan()) return;
+        lane.disc_parameters = parameter_table(lane.disc);
+        for (std::size_t p = 0; p < total.size(); ++p)
+            std::copy(total[p].values.begin(), total[p].values.end(), lane.disc_parameters[p].values.begin());
+        lane.disc.prepare();
+    }
+    void add_discriminator_gradient(Lane& lane, const std::vector<nn::ParameterRef<float>>& total) {
+        if (!gan()) return;
+        for (std::size_t p = 0; p < total.size(); ++p) {
+            float* dst = total[p].grads.data();
+            const float* src = lane.disc_parameters[p].grads.data();
+            for (std::size_t j = 0, n = total[p].grads.size(); j < n; ++j) dst[j] += src[j];
+        }
+    }
+    /// A lane of the sample-parallel step: a replica of the network (current weights, its own
+    /// gradient) and the replica's parameter table.
+    struct Replica {
+        Net net;
+        Lane lane;
+        std::vector<nn::ParameterRef<float>> parameters;
+    };
+
+    template <class AnyNet>
+    static std::vector<nn::ParameterRef<float>> parameter_table(AnyNet& net) {
+        std::vector<nn::ParameterRef<float>> t;
+        net.for_each_parameter([&](nn::ParameterRef<float> p) { t.push_back(std::move(p)); });
+        return t;
+    }
+
+    LossValue<float> accumulate(Net& net, Lane& lane, const TrainingSample& s) {
+        const Extent e = s.target.extent();
+        if (e.h % Net::input_multiple != 0 || e.w % Net::input_multiple != 0)
+            throw std::invalid_argument("prodeb: training crops must be multiples of " + std::to_string(Net::input_multiple) + ", got " +
+                                        to_string(e));
+        const Tensor<2> x = network_input(s.target, s.observed);
+        if (!(lane.y.extent() == e)) {
+            lane.y.resize(e);
+            lane.dy.resize(e);
+        }
+        net.forward_train(x.cview(), lane.y.view(), lane.cache, lane.ctx);
+        auto lv = with_forward_model(s, [&](const auto& F) {
+            const Image p_hat = from_tensor(lane.y.cview(), 0);
+            auto v = loss_and_gradient(F, p_hat, from_tensor(lane.y.cview(), 1), s.target, opt_.loss);
+            if (gan()) {
+                lane.disc.zero_grad();
+                const AdversarialValue<float> a = adversarial_gradient(lane.disc, F, p_hat, lane.disc_ctx);  // D held fixed
+                const float w = static_cast<float>(opt_.gan_weight);
+                for (std::size_t i = 0; i < v.d_p_hat.size(); ++i) v.d_p_hat[i] += w * a.d_input[i];
+                v.total += opt_.gan_weight * a.loss;
+                lane.adversarial = a.loss;
+                const Image scaled = scaled_target(s.target, opt_.loss.target_scale);
+                Image fp;
+                F.apply(p_hat, fp);
+                lane.discriminator = discriminator_pass(lane.disc, scaled, 1.0, false, lane.disc_ctx).loss +
+                                     discriminator_pass(lane.disc, fp, 0.0, false, lane.disc_ctx).loss;
+            }
+            return v;
+        });
+        if (!std::isfinite(lv.total)) throw std::domain_error("prodeb: training loss is not finite");
+        lane.dy.fill(0);
+        for (std::size_t r = 0; r < e.h; ++r) {
+            std::memcpy(lane.dy.view().row(0, static_cast<std::ptrdiff_t>(r)), lv.d_p_hat.row(r), e.w * sizeof(float));
+            if (!lv.d_t_hat.empty())
+                std::memcpy(lane.dy.view().row(1, static_cast<std::ptrdiff_t>(r)), lv.d_t_hat.row(r), e.w * sizeof(float));
+        }
+        net.backward(x.cview(), lane.y.cview(), lane.dy.view(), TensorView<2, float>{}, lane.cache, lane.ctx, nn::GradMode::overwrite);
+        return lv;
+    }
+
+    /// The batch on `lanes` replicas; gradients summed into net_'s in sample order (see the
+    /// file comment).
+    template <class Source>
+    void step_on_lanes(const Source& source, std::uint64_t first, std::size_t lanes, std::vector<double>& loss,
+                       std::vector<double>& projection_ssim, std::vector<double>& adversarial, std::vector<double>& disc_loss,
+                       const std::vector<nn::ParameterRef<float>>& disc_total) {
+        while (replicas_.size() < lanes) replicas_.push_back(std::make_unique<Replica>());
+        const auto total = parameter_table(net_);
+        for (std::size_t k = 0; k < lanes; ++k) {
+            Replica& r = *replicas_[k];
+            r.parameters = parameter_table(r.net);
+            for (std::size_t p = 0; p < total.size(); ++p)
+                std::copy(total[p].values.begin(), total[p].values.end(), r.parameters[p].values.begin());
+            r.net.prepare();  // the table's spans stay valid; prepare() only repacks
+            sync_discriminator(r.lane, disc_total);
+        }
+        std::mutex m;
+        std::condition_variable turn_cv;
+        std::size_t turn = 0;  // the sample whose gradient is added next
+        bool failed = false;
+        on_lanes(opt_.batch, lanes, [&](std::size_t i, std::size_t k) {
+            Replica& r = *replicas_[k];
+            try {
+                {
+                    std::lock_guard<std::mutex> g(m);
+                    if (failed) return false;
+                }
+                r.net.zero_grad();
+                const auto lv = accumulate(r.net, r.lane, source.sample(first + i));
+                loss[i] = lv.total;
+                projection_ssim[i] = lv.projection_ssim;
+                adversarial[i] = r.lane.adversarial;
+                disc_loss[i] = r.lane.discriminator;
+                std::unique_lock<std::mutex> lk(m);
+                turn_cv.wait(lk, [&] { return turn == i || failed; });
+                if (failed) return false;
+                lk.unlock();  // only the sample whose turn it is adds
+                for (std::size_t p = 0; p < total.size(); ++p) {
+                    float* dst = total[p].grads.data();
+                    const float* src = r.parameters[p].grads.data();
+                    for (std::size_t j = 0, n = total[p].grads.size(); j < n; ++j) dst[j] += src[j];
+                }
+                add_discriminator_gradient(r.lane, disc_total);
+                lk.lock();
+                ++turn;
+                turn_cv.notify_all();
+                return true;
+            } catch (...) {
+                std::lock_guard<std::mutex> g(m);
+                failed = true;
+                turn_cv.notify_all();
+                throw;
+            }
+        });
+    }
+
+    /// Runs f(i, i mod lanes) for i in [0, n) on `lanes` threads. A pool part may be handed
+    /// several lanes (a busy pool runs them all on one thread): it visits their items in
+    /// increasing order, so an item that waits for a lower one never blocks the thread that
+    /// holds it. f returns false to stop its part.
+    template <class F>
+    static void on_lanes(std::size_t n, std::size_t lanes, F&& f) {
+        parallel_for(lanes, [&](std::size_t lane_begin, std::size_t lane_end) {
+            for (std::size_t i = 0; i < n; ++i) {
+                const std::size_t k = i % lanes;
+                if (k >= lane_begin && k < lane_end && !f(i, k)) return;
+            }
+        });
+    }
+
+    TrainOptions opt_;
+    Net net_;
+    nn::Adam adam_;
+    Disc disc_;
+    nn::Adam disc_adam_;
+    Lane main_lane_;
+    std::vector<std::unique_ptr<Replica>> replicas_;
+    std::vector<std::unique_ptr<nn::Context<float>>> validation_contexts_;
+};
+
+}  // namespace prodebnet
+PRODEB_END_NAMESPACE
+// ---- end prodeb/prodebnet/trainer.hpp ----
+// ---- begin prodeb/prodebnet/training_plot.hpp ----
+// prodeb — the validation curve of a training run as an SVG (`prodeb train --plot F.svg`): SSIM and
+// PSNR of F(P) against T' on the validation scenes, and those of the uncompensated projection,
+// against the training step, from the run's log CSV (every run joined by --resume appends to it).
+//
+// The log's header names the columns; rows without validation numbers (the steps in between) are
+// skipped. The plot is eval's (svg_plot.hpp) with a linear step axis.
+
+
+#include <cstddef>
+#include <cstdlib>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+namespace prodebnet {
+
+/// The two curves (compensated, uncompensated) of a training log. std::invalid_argument when the
+/// header lacks a column the plot needs.
+inline std::vector<eval::PlotSeries> training_plot_series(const std::string& log_csv) {
+    std::istringstream in(log_csv);
+    std::string line;
+    if (!std::getline(in, line)) throw std::invalid_argument("prodeb: training log: empty");
+    auto split = [](const std::string& l) {
+        std::vector<std::string> f;
+        std::size_t a = 0;
+        for (std::size_t b; (b = l.find(',', a)) != std::string::npos; a = b + 1) f.push_back(l.substr(a, b - a));
+        f.push_back(l.substr(a));
+        return f;
+    };
+    const std::vector<std::string> head = split(line);
+    auto column = [&](const char* name) {
+        for (std::size_t k = 0; k < head.size(); ++k)
+            if (head[k] == name) return k;
+        throw std::invalid_argument(std::string("prodeb: training log: no column '") + name + "'");
+    };
+    const std::size_t c_step = column("step"), c_p = column("val_psnr"), c_s = column("val_ssim"), c_pu = column("val_psnr_uncompensated"),
+                      c_su = column("val_ssim_uncompensated");
+    eval::PlotSeries net{"ProDebNet (validation)", {}, true}, none{"uncompensated", {}, true};
+    auto number = [](const std::string& t, double& v) {
+        if (t.empty()) return false;
+        char* end = nullptr;
+        v = std::strtod(t.c_str(), &end);
+        return end == t.c_str() + t.size();
+    };
+    while (std::getline(in, line)) {
+        const std::vector<std::string> f = split(line);
+        if (f.size() < head.size()) continue;
+        double step, p, s, pu, su;
+        if (!number(f[c_step], step) || !number(f[c_p], p) || !number(f[c_s], s)) continue;
+        eval::PlotPoint a;
+        a.ms = step;
+        a.psnr = p;
+        a.ssim = s;
+        a.show_label = false;
+        net.points.push_back(a);
+        if (number(f[c_pu], pu) && number(f[c_su], su)) {
+            eval::PlotPoint b = a;
+            b.psnr = pu;
+            b.ssim = su;
+            none.points.push_back(b);
+        }
+    }
+    return {net, none};
+}
+
+/// The SVG of a training log (std::invalid_argument when it has no validation row).
+inline std::string render_training_plot(const std::string& log_csv, const std::string& title) {
+    return eval::render_svg_plot(training_plot_series(log_csv), title, eval::PlotXAxis{false, "training step"});
+}
+
+}  // namespace prodebnet
+PRODEB_END_NAMESPACE
+// ---- end prodeb/prodebnet/training_plot.hpp ----
 // ---- end prodeb/prodeb.hpp ----

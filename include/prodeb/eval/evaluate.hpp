@@ -203,8 +203,7 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
         std::optional<SurfaceScene> surface;                                      // the true F when it is not F
         if (!o.blur.is_gaussian()) surface.emplace(surface_scene(F.sigma(), F.attenuation(), o.blur));
         auto project = [&](const Image& p) { return surface ? surface->apply_model(p) : F.apply(p); };
-        Image Ts(T.extent());
-        for (std::size_t i = 0; i < T.size(); ++i) Ts[i] = static_cast<float>(static_cast<double>(T[i]) * o.params.target_scale);
+        const Image Ts = scaled_target(T, o.params.target_scale);
         Image R_clean, R_noisy;
         if (any_network) {
             R_clean = project(T);

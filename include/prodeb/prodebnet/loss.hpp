@@ -58,8 +58,7 @@ LossValue<T> loss_and_gradient(const Forward& F, const BasicImage<T>& p_hat, con
     require_same_size(p_hat, target, "ProDebNet loss");
     LossValue<T> out;
     const std::size_t n = target.size();
-    BasicImage<T> scaled(target.extent());
-    for (std::size_t i = 0; i < n; ++i) scaled[i] = static_cast<T>(opt.target_scale * double(target[i]));
+    const BasicImage<T> scaled = scaled_target(target, opt.target_scale);
     BasicImage<T> projected;
     F.apply(p_hat, projected);
     BasicImage<T> d_proj(target.extent());

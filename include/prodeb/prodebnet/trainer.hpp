@@ -176,8 +176,7 @@ public:
         std::vector<ValidationResult> per(n);
         on_lanes(n, lanes, [&](std::size_t i, std::size_t k) {
             const TrainingSample& s = samples[i];
-            Image scaled(s.target.extent());
-            for (std::size_t j = 0; j < scaled.size(); ++j) scaled[j] = static_cast<float>(opt_.loss.target_scale * s.target[j]);
+            const Image scaled = scaled_target(s.target, opt_.loss.target_scale);
             const Image p = compensate(net_, s.target, s.observed, *validation_contexts_[k]);
             with_forward_model(s, [&](const auto& F) {
                 const Image fp = F.apply(p), f0 = F.apply(scaled);
@@ -332,8 +331,8 @@ private:
                 for (std::size_t i = 0; i < v.d_p_hat.size(); ++i) v.d_p_hat[i] += w * a.d_input[i];
                 v.total += opt_.gan_weight * a.loss;
                 lane.adversarial = a.loss;
-                Image scaled(s.target.extent()), fp;
-                for (std::size_t i = 0; i < scaled.size(); ++i) scaled[i] = static_cast<float>(opt_.loss.target_scale * s.target[i]);
+                const Image scaled = scaled_target(s.target, opt_.loss.target_scale);
+                Image fp;
                 F.apply(p_hat, fp);
                 lane.discriminator = discriminator_pass(lane.disc, scaled, 1.0, false, lane.disc_ctx).loss +
                                      discriminator_pass(lane.disc, fp, 0.0, false, lane.disc_ctx).loss;

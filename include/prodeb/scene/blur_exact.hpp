@@ -116,16 +116,9 @@ private:
     std::size_t padded_stride() const { return detail::round_up_lanes(w_ + detail::float_lanes); }
     std::size_t band_count() const { return std::max<std::size_t>(1, std::min(num_threads(), h_)); }
 
-    static void copy_scaled(const float* src, const float* scale, float* dst, std::size_t n) {
-        if (scale)
-            for (std::size_t j = 0; j < n; ++j) dst[j] = src[j] * scale[j];
-        else
-            std::memmove(dst, src, n * sizeof(float));
-    }
-
     void identity_impl(const Image& in, const Image* scale, Image& out) const {
         if (&out != &in) detail::ensure_extent(out, extent());
-        for (std::size_t i = 0; i < h_; ++i) copy_scaled(in.row(i), scale ? scale->row(i) : nullptr, out.row(i), w_);
+        for (std::size_t i = 0; i < h_; ++i) detail::copy_scaled(in.row(i), scale ? scale->row(i) : nullptr, out.row(i), w_);
     }
 
     void apply_impl(const Image& x_in, const Image* scale, Image& out) const {
@@ -155,7 +148,7 @@ private:
         auto slot = [&](std::size_t q) { return ring.data() + ((q - b) % NR) * S; };
         auto flush = [&](std::size_t q) {
             float* src = slot(q);
-            copy_scaled(src, scale ? scale->row(q) : nullptr, out.row(q), w_);
+            detail::copy_scaled(src, scale ? scale->row(q) : nullptr, out.row(q), w_);
             std::fill(src, src + S, 0.0f);
         };
         detail::TapCache hc(max_taps(w_)), vc(max_taps(h_));
@@ -223,7 +216,7 @@ private:
         std::size_t loaded = rows_lo;  // rows [rows_lo, loaded) have been staged
         for (std::size_t i = b; i < e; ++i) {
             const std::size_t wa = i > R ? i - R : 0, wb = std::min(h_ - 1, i + R);
-            for (; loaded <= wb; ++loaded) copy_scaled(u.row(loaded), scale ? scale->row(loaded) : nullptr, slot(loaded), w_);
+            for (; loaded <= wb; ++loaded) detail::copy_scaled(u.row(loaded), scale ? scale->row(loaded) : nullptr, slot(loaded), w_);
             for (std::size_t q = wa; q <= wb; ++q) src_row[q - wa] = slot(q);
             float* orow = out.row(i);
             for (std::size_t j = 0; j < w_; ++j) {

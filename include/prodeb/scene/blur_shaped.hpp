@@ -128,12 +128,7 @@ private:
     std::size_t stride() const { return detail::round_up_lanes(w_ + detail::float_lanes); }
     std::size_t band_count() const { return std::max<std::size_t>(1, std::min(num_threads(), h_)); }
 
-    void copy_scaled_row(const float* src, const float* scale, float* dst) const {
-        if (scale)
-            for (std::size_t j = 0; j < w_; ++j) dst[j] = src[j] * scale[j];
-        else
-            std::memmove(dst, src, w_ * sizeof(float));
-    }
+    void copy_scaled_row(const float* src, const float* scale, float* dst) const { detail::copy_scaled(src, scale, dst, w_); }
 
     void identity_impl(const Image& in, const Image* scale, Image& out) const {
         if (&out != &in) detail::ensure_extent(out, extent());

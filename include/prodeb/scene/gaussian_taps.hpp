@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <cstring>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -128,6 +129,14 @@ struct BlurWindow {
 inline BlurWindow blur_window(std::size_t i, std::size_t j, int r, std::size_t h, std::size_t w) {
     const std::size_t ru = static_cast<std::size_t>(r);
     return {i > ru ? i - ru : 0, std::min(h - 1, i + ru), j > ru ? j - ru : 0, std::min(w - 1, j + ru)};
+}
+
+// dst = src ⊙ scale (a row of A·diag(scale)), or a plain copy without a scale; src may alias dst.
+inline void copy_scaled(const float* src, const float* scale, float* dst, std::size_t n) {
+    if (scale)
+        for (std::size_t k = 0; k < n; ++k) dst[k] = src[k] * scale[k];
+    else
+        std::memmove(dst, src, n * sizeof(float));
 }
 
 /// Throws std::invalid_argument unless img has extent e.
