@@ -49,6 +49,9 @@ int train(const prodeb_cli::Args& args) {
     const std::string ckpt = out + ".ckpt";
     const std::string log_path = args.get("log").value_or(out + ".log.csv");
     const auto steps = static_cast<std::uint64_t>(args.integer("steps", 1000, 1, 100000000));
+    // --stop-after ends this run early (model and checkpoint written) without changing the schedule,
+    // which --steps fixes: runs joined by --resume then give the weights of one uninterrupted run.
+    const auto stop_after = static_cast<std::uint64_t>(args.integer("stop-after", static_cast<long long>(steps), 1, static_cast<long long>(steps)));
     const auto ckpt_every = static_cast<std::uint64_t>(args.integer("checkpoint-every", 100, 1, 100000000));
     const auto val_every = static_cast<std::uint64_t>(args.integer("validate-every", 250, 1, 100000000));
     const auto val_count = static_cast<std::size_t>(args.integer("validation-samples", 16, 0, 100000));
@@ -116,7 +119,7 @@ int train(const prodeb_cli::Args& args) {
         trainer.load_checkpoint_file(ckpt);
         std::cerr << "  resumed from " << ckpt << " at step " << trainer.step() << "\n";
     }
-    if (trainer.step() >= steps) std::cerr << "  already at step " << trainer.step() << " of " << steps << "\n";
+    if (trainer.step() >= stop_after) std::cerr << "  already at step " << trainer.step() << " of " << stop_after << "\n";
     std::ofstream log(log_path, resume ? std::ios::app : std::ios::trunc);
     if (!log) throw std::runtime_error("cannot write the training log " + log_path);
     if (!resume) log << "step,loss,projection_ssim,grad_norm,val_psnr,val_ssim,val_psnr_uncompensated,val_ssim_uncompensated,seconds\n";
@@ -140,13 +143,13 @@ int train(const prodeb_cli::Args& args) {
                      static_cast<unsigned long long>(trainer.step()), v.psnr, v.ssim, v.psnr_uncompensated, v.ssim_uncompensated);
     };
     StepResult last{};
-    while (trainer.step() < steps) {
+    while (trainer.step() < stop_after) {
         last = trainer.train_step(source);
         ema_loss = trainer.step() == start + 1 ? last.loss : 0.95 * ema_loss + 0.05 * last.loss;
         const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         const double done = double(trainer.step() - start);
         const double ips = done * double(to.batch) / elapsed;
-        const double eta = elapsed / done * double(steps - trainer.step());
+        const double eta = elapsed / done * double(stop_after - trainer.step());
         std::fprintf(stderr, "\r  [%llu/%llu] loss %.4f (avg %.4f) F(P) SSIM %.4f | %.1f img/s | ETA %s   ",
                      static_cast<unsigned long long>(trainer.step()), static_cast<unsigned long long>(steps), last.loss, ema_loss,
                      last.projection_ssim, ips, hms(eta).c_str());
@@ -155,7 +158,7 @@ int train(const prodeb_cli::Args& args) {
             log << trainer.step() << "," << last.loss << "," << last.projection_ssim << "," << last.grad_norm << ",,,,," << elapsed << "\n";
         }
         const int sig = g_signal.load();
-        if (trainer.step() % ckpt_every == 0 || trainer.step() == steps || sig) {
+        if (trainer.step() % ckpt_every == 0 || trainer.step() == stop_after || sig) {
             trainer.save_checkpoint(ckpt);
             save_model(trainer.network(), out);
         }
@@ -169,6 +172,9 @@ int train(const prodeb_cli::Args& args) {
         save_model(trainer.network(), out);
     }
     std::fprintf(stderr, "\n  wrote %s (and checkpoint %s)\n", out.c_str(), ckpt.c_str());
+    if (trainer.step() < steps)
+        std::fprintf(stderr, "  stopped at step %llu of %llu (--stop-after); continue with --resume\n",
+                     static_cast<unsigned long long>(trainer.step()), static_cast<unsigned long long>(steps));
     return 0;
 }
 
@@ -177,7 +183,8 @@ int run(const std::vector<std::string>& argv) {
                           prodeb_cli::with_threads_option(prodeb_cli::with_target_scale_option(
                               {"images", "depths", "width", "steps", "out", "batch", "crop", "lr", "clip", "schedule", "loss", "lambda", "seed",
                                "checkpoint-every", "validate-every", "validation-samples", "validation-every", "log", "noise-max", "procedural",
-                               "blur-gain", "atten-gain", "blur", "blur-gain-max", "synthetic", "gamma-max", "contrast-min", "init", "plot", "gan", "gan-lr"})),
+                               "blur-gain", "atten-gain", "blur", "blur-gain-max", "synthetic", "gamma-max", "contrast-min", "init", "plot", "gan", "gan-lr",
+                               "stop-after"})),
                           {"resume", "rotate"});
     prodeb_cli::apply_threads_option(args);
     const auto width = static_cast<std::size_t>(args.integer("width", 16, 1, 1024));
@@ -192,7 +199,7 @@ int run(const std::vector<std::string>& argv) {
 
 const std::string usage =
     std::string(
-        "usage: prodeb train --images DIR --depths DIR [--width 8|16|32|64] [--steps N] --out MODEL [--resume]\n"
+        "usage: prodeb train --images DIR --depths DIR [--width 8|16|32|64] [--steps N] --out MODEL [--resume] [--stop-after N]\n"
         "                    [--batch 8] [--crop 128] [--lr 1e-3] [--clip 1] [--schedule cosine|constant]\n"
         "                    [--loss ssim|l1|l1+ssim] [--lambda 1] [--seed 1] [--checkpoint-every 100]\n"
         "                    [--validate-every 250] [--validation-samples 16] [--validation-every 10] [--log F.csv]\n"
@@ -225,6 +232,8 @@ const std::string usage =
     "training:\n"
     "  --width C                network width C: 8, 16, 32 or 64 (default 16)\n"
     "  --steps N                optimiser steps in all, also when resuming (default 1000)\n"
+    "  --stop-after N           end this run after step N <= --steps (model and checkpoint written; the schedule\n"
+    "                           still spans --steps): continue later with --resume\n"
     "  --batch N                scenes per step, 1 to 4096 (default 8)\n"
     "  --lr X                   Adam learning rate in [1e-8, 1] (default 1e-3)\n"
     "  --clip X                 cap on the global gradient L2 norm; 0: none (default 1)\n"
