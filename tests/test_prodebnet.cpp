@@ -335,8 +335,16 @@ TEST_CASE("model files round-trip and report every kind of damage") {
     }
 }
 
-TEST_CASE("the shipped model (format version 1) still loads and passes its test vector; re-saved as version 2 it gives the same P") {
+TEST_CASE("the shipped model is of the current format and passes its test vector") {
     const std::string path = std::string(PRODEB_SOURCE_DIR) + "/models/prodebnet_default.pdnm";
+    const auto bytes = read_model_file(path);
+    CHECK(parse_model(bytes, path).version == model_version);
+    const Model model = Model::load(bytes, path);  // throws on a test-vector mismatch
+    CHECK(model.width() == 16);
+}
+
+TEST_CASE("a format-version-1 model (issue 5's shipped model) still loads and passes its test vector; re-saved as version 2 it gives the same P") {
+    const std::string path = std::string(PRODEB_TEST_DATA_DIR) + "/prodebnet_c16_format_v1.pdnm";
     const auto bytes = read_model_file(path);
     const ModelFileContents contents = parse_model(bytes, path);
     CHECK(contents.version == 1);
