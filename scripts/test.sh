@@ -9,8 +9,9 @@
 #   gcc   -march=x86-64 (SSE2 kernels)    the suites whose code differs per instruction set
 #   gcc   scalar fallback                 the same suites, PRODEB_FORCE_SCALAR
 # Compile time decides the run's length (the library is header-only and template-heavy): the
-# suites are unity builds, the sanitizer builds use -O1 (their own recommendation) and the two
-# instruction-set configurations -O2, so that the whole run stays within CI's time.
+# suites are unity builds, the sanitizer builds use -O1 (their own recommendation) and the gcc
+# configurations -O2, and the ASan suite's test run overlaps the next configurations' compiles, so
+# that the whole run stays within CI's time.
 # `scripts/test.sh quick` runs only the first.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -18,9 +19,9 @@ scripts/install_deps.sh
 jobs=$(nproc 2>/dev/null || echo 2)
 python3 scripts/amalgamate.py --check
 
-run_config() {
-  # run_config DIR TARGETS CTEST_REGEX cmake-args...
-  local dir=$1 targets=$2 regex=$3 start=$SECONDS; shift 3
+build_config() {
+  # build_config DIR TARGETS cmake-args...
+  local dir=$1 targets=$2; shift 2
   echo "=== $dir: $*" >&2
   cmake -S . -B "$dir" -DPRODEB_WERROR=ON "$@" >/dev/null
   if [ "$targets" = all ]; then
@@ -28,8 +29,34 @@ run_config() {
   else
     cmake --build "$dir" -j"$jobs" --target $targets
   fi
+}
+run_config() {
+  # run_config DIR TARGETS CTEST_REGEX cmake-args...: build, then run the tests
+  local dir=$1 targets=$2 regex=$3 start=$SECONDS; shift 3
+  build_config "$dir" "$targets" "$@"
   (cd "$dir" && ctest --output-on-failure -j1 --timeout 900 -R "$regex")
   echo "=== $dir: $((SECONDS - start)) s" >&2
+}
+# run_config_overlapped: the same, but the tests run in the background while the next configuration
+# compiles (a test run leaves a core idle most of the time); finish_overlapped waits and reports.
+overlapped=()
+run_config_overlapped() {
+  local dir=$1 targets=$2 regex=$3 start=$SECONDS; shift 3
+  build_config "$dir" "$targets" "$@"
+  echo "=== $dir: built in $((SECONDS - start)) s; its tests run beside the next configuration" >&2
+  (cd "$dir" && ctest --output-on-failure -j1 --timeout 900 -R "$regex" >ctest-output.log 2>&1; echo $? >ctest-rc) &
+  overlapped+=("$dir:$!")
+}
+finish_overlapped() {
+  local failed=0 entry dir
+  for entry in "${overlapped[@]}"; do
+    dir=${entry%%:*}
+    wait "${entry##*:}" || true
+    echo "=== $dir: tests" >&2
+    cat "$dir/ctest-output.log"
+    [ "$(cat "$dir/ctest-rc" 2>/dev/null)" = 0 ] || { echo "=== $dir: tests FAILED" >&2; failed=1; }
+  done
+  return $failed
 }
 sanitizer_flags=(-DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-O1 -g1" -DPRODEB_BUILD_BENCHMARKS=OFF -DPRODEB_BUILD_EXAMPLES=OFF)
 core_flags=(-DCMAKE_BUILD_TYPE=Release "-DCMAKE_CXX_FLAGS_RELEASE=-O2 -DNDEBUG" -DPRODEB_BUILD_EXTRA_TESTS=ON
@@ -39,13 +66,14 @@ core_flags=(-DCMAKE_BUILD_TYPE=Release "-DCMAKE_CXX_FLAGS_RELEASE=-O2 -DNDEBUG" 
 # compiled only by gcc's front end (-fsyntax-only with -Werror): compiling them took a third of
 # this configuration's time, and their code paths are compiled in the suites and the tool anyway.
 run_config build-test-gcc-native all '^(unit|unit_single_header|compile_fail_channel_mismatch|compile_ok_channel_control|install_and_consume|cli_.*|example_.*)$' \
-  -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=g++ -DPRODEB_MARCH=native -DPRODEB_BENCHMARKS_IN_ALL=OFF -DCMAKE_EXPORT_COMPILE_COMMANDS=ON
+  -DCMAKE_BUILD_TYPE=Release "-DCMAKE_CXX_FLAGS_RELEASE=-O2 -DNDEBUG" -DCMAKE_CXX_COMPILER=g++ -DPRODEB_MARCH=native \
+  -DPRODEB_BENCHMARKS_IN_ALL=OFF -DCMAKE_EXPORT_COMPILE_COMMANDS=ON
 start=$SECONDS
 python3 scripts/syntax_check.py build-test-gcc-native benchmarks/
 echo "=== build-test-gcc-native benchmarks (syntax): $((SECONDS - start)) s" >&2
 if [ "${1:-}" = "quick" ]; then exit 0; fi
 # AddressSanitizer + UBSan (clang: half gcc's compile time with the sanitizers) on the whole unit suite.
-run_config build-test-clang-asan prodeb_tests '^unit$' -DCMAKE_CXX_COMPILER=clang++ -DPRODEB_MARCH=native \
+run_config_overlapped build-test-clang-asan prodeb_tests '^unit$' -DCMAKE_CXX_COMPILER=clang++ -DPRODEB_MARCH=native \
   -DPRODEB_SANITIZE=ON -DPRODEB_BUILD_TOOLS=OFF "${sanitizer_flags[@]}"
 # Clang's warnings on the rest (the front end's: -Wall -Wextra -Wpedantic are front-end warnings).
 start=$SECONDS
@@ -61,4 +89,5 @@ run_config build-test-tsan prodeb_tests_concurrency '^unit_concurrency$' -DCMAKE
 run_config build-test-x86-64 prodeb_tests_core '^unit_core$' -DCMAKE_CXX_COMPILER=g++ -DPRODEB_MARCH=x86-64 "${core_flags[@]}"
 run_config build-test-scalar prodeb_tests_core '^unit_core$' -DCMAKE_CXX_COMPILER=g++ -DPRODEB_MARCH=x86-64 \
   -DPRODEB_FORCE_SCALAR=ON "${core_flags[@]}"
+finish_overlapped
 echo "all test configurations passed (${SECONDS} s)" >&2
