@@ -475,7 +475,7 @@ TEST_CASE("eval: end to end on two 32x32 scenes") {
     REQUIRE(r.methods.size() == 4);
     CHECK(r.scenes == 2);
     CHECK(events > 0);
-    CHECK(calls == 2 * (2 * 2 + 1 + 2));  // per scene: 2 threads × 2 repeats + the noisy run + the 2-point refinement sweep
+    CHECK(calls == 2 * (2 * 2 + 1));  // per scene: 2 threads × 2 repeats + the noisy run (no prodebnet+zn: no refinement sweep)
     for (const MethodSummary& m : r.methods) {
         CAPTURE(m.name);
         CHECK(m.scenes == 2);
@@ -499,17 +499,14 @@ TEST_CASE("eval: end to end on two 32x32 scenes") {
     CHECK(r.calibration_failures == 2);
     REQUIRE(!r.notes.empty());
     CHECK(r.notes[0].find("calibration failed on scene 1") == 0);
-    // Plot: the two sweeps, the network's refinement sweep, the network, the single point of none.
-    REQUIRE(r.series.size() == 5);
+    // Plot: the two sweeps, the network, the single point of none (a refinement curve only with prodebnet+zn).
+    REQUIRE(r.series.size() == 4);
     CHECK(r.series[0].points.size() == 2);
     CHECK(r.series[0].points[1].psnr > r.series[0].points[0].psnr);  // 5 iterations beat 1
     CHECK(r.series[1].points.size() == 2);
-    CHECK(r.series[2].name == "ProDebNet C=8 + Zhang-Nayar (1-5 it)");
-    REQUIRE(r.series[2].points.size() == 2);
-    CHECK(r.series[2].points[1].psnr > r.series[2].points[0].psnr);
-    CHECK(r.series[3].name == "ProDebNet");
-    CHECK(r.series[4].name == none.name);
-    CHECK(!r.series[4].connected);
+    CHECK(r.series[2].name == "ProDebNet");
+    CHECK(r.series[3].name == none.name);
+    CHECK(!r.series[3].connected);
     check_balanced(render_svg_plot(r.series));
 
     // Deterministic by seed (times aside); another seed changes the noisy numbers only.
@@ -625,6 +622,14 @@ TEST_CASE("eval: network + refinement (prodebnet+zn): a row, a curve, and the it
             CHECK((n.find("cold start") != std::string::npos || n.find("warm-started from clip-net") != std::string::npos));
         }
     CHECK(reached == 2);
+    bool curve = false;  // the warm-started curve, one point per sweep count, rising
+    for (const auto& sr : r.series)
+        if (sr.name == "ProDebNet C=8 + Zhang-Nayar (1-400 it)") {
+            curve = true;
+            REQUIRE(sr.points.size() == 3);
+            CHECK(sr.points[1].psnr > sr.points[0].psnr);
+        }
+    CHECK(curve);
     CHECK_THROWS_AS(parse_method_list("prodebnet+zn:x", nets), std::invalid_argument);
     std::vector<std::string> notes;
     CHECK_THROWS_AS(parse_method_list("prodebnet+zn", {}, {}, &notes), std::invalid_argument);  // nothing left to run

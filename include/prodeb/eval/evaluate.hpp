@@ -20,9 +20,9 @@
 //                      partial fits allowed), once per scene on threads[0]: the time of the fit and
 //                      the interpolation (the simulated capture is not counted), median over scenes.
 //   plot               optional sweeps on threads[0], one run per scene: Zhang–Nayar after 1…200
-//                      iterations and Wiener over K; for every network of the list, Zhang–Nayar after
-//                      the same counts warm-started from its P ("network + refinement", its time
-//                      includes the network's); plus one point per network (connected by width)
+//                      iterations and Wiener over K; for every network listed with prodebnet+zn,
+//                      Zhang–Nayar after the same counts warm-started from its P ("network +
+//                      refinement", its time includes the network's); plus one point per network (connected by width)
 //                      and single points for closed form, upper limit and none (from the table).
 //                      With upper-limit in the list, a note says after how many iterations each
 //                      Zhang–Nayar curve comes within 0.5 dB of the upper limit's PSNR.
@@ -157,9 +157,11 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
     const std::size_t n_threads = o.threads.size();
     auto is_network = [](const MethodSpec& m) { return m.kind == MethodKind::network || m.kind == MethodKind::network_refined; };
     const bool any_network = std::any_of(methods.begin(), methods.end(), is_network);
-    std::vector<std::size_t> swept_networks;  // the networks of the list, in order of first use
+    // Refinement curves only for the networks listed with prodebnet+zn (in order of first use): each
+    // costs as much as the Zhang–Nayar sweep, which a plot without refinement should not pay.
+    std::vector<std::size_t> swept_networks;
     for (const MethodSpec& m : methods)
-        if (is_network(m) && std::find(swept_networks.begin(), swept_networks.end(), m.network) == swept_networks.end())
+        if (m.kind == MethodKind::network_refined && std::find(swept_networks.begin(), swept_networks.end(), m.network) == swept_networks.end())
             swept_networks.push_back(m.network);
     if (!o.sweeps) swept_networks.clear();
     const bool any_classical = std::any_of(methods.begin(), methods.end(), [](const MethodSpec& m) { return m.needs_calibration(); });
