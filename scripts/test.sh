@@ -38,24 +38,37 @@ run_config() {
   echo "=== $dir: $((SECONDS - start)) s" >&2
 }
 # run_config_overlapped: the same, but the tests run in the background while the next configuration
-# compiles (a test run leaves a core idle most of the time); finish_overlapped waits and reports.
+# compiles (a test run leaves a core idle most of the time); finish_overlapped waits and reports, and
+# a script that stops early (a later failure, Ctrl-C) kills them and shows what they printed.
 overlapped=()
 run_config_overlapped() {
   local dir=$1 targets=$2 regex=$3 start=$SECONDS; shift 3
   build_config "$dir" "$targets" "$@"
   echo "=== $dir: built in $((SECONDS - start)) s; its tests run beside the next configuration" >&2
-  (cd "$dir" && ctest --output-on-failure -j1 --timeout 900 -R "$regex" >ctest-output.log 2>&1; echo $? >ctest-rc) &
+  (cd "$dir" && exec ctest --output-on-failure -j1 --timeout 900 -R "$regex") >"$dir/ctest-output.log" 2>&1 </dev/null &
   overlapped+=("$dir:$!")
 }
-finish_overlapped() {
-  local failed=0 entry dir
+stop_overlapped() {
+  local entry
   for entry in "${overlapped[@]}"; do
-    dir=${entry%%:*}
-    wait "${entry##*:}" || true
-    echo "=== $dir: tests" >&2
-    cat "$dir/ctest-output.log"
-    [ "$(cat "$dir/ctest-rc" 2>/dev/null)" = 0 ] || { echo "=== $dir: tests FAILED" >&2; failed=1; }
+    kill "${entry##*:}" 2>/dev/null || true
+    wait "${entry##*:}" 2>/dev/null || true
+    echo "=== ${entry%%:*}: tests stopped early; their output so far:" >&2
+    cat "${entry%%:*}/ctest-output.log" >&2 || true
   done
+}
+trap 'stop_overlapped' EXIT
+trap 'exit 130' INT TERM
+finish_overlapped() {
+  local failed=0 entry
+  for entry in "${overlapped[@]}"; do
+    local status=0
+    wait "${entry##*:}" || status=$?
+    echo "=== ${entry%%:*}: tests" >&2
+    cat "${entry%%:*}/ctest-output.log"
+    [ "$status" = 0 ] || { echo "=== ${entry%%:*}: tests FAILED (ctest exit $status)" >&2; failed=1; }
+  done
+  overlapped=()
   return $failed
 }
 sanitizer_flags=(-DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-O1 -g1" -DPRODEB_BUILD_BENCHMARKS=OFF -DPRODEB_BUILD_EXAMPLES=OFF)

@@ -23,12 +23,19 @@ inline prodeb::Image random_image(std::size_t h, std::size_t w, std::uint32_t se
 }
 
 /// max |a[i] − b[i]| in double over two sequences (images, std::vector<double>); infinity when their
-/// sizes differ, so that a CHECK against a tolerance fails.
+/// sizes differ (or, for two images, their extents: a transposed image has the same size), and NaN
+/// when any difference is NaN, so that a CHECK against a tolerance fails.
 template <class A, class B>
 double max_abs_diff(const A& a, const B& b) {
     if (a.size() != b.size()) return std::numeric_limits<double>::infinity();
+    if constexpr (requires { a.extent() == b.extent(); })
+        if (!(a.extent() == b.extent())) return std::numeric_limits<double>::infinity();
     double m = 0.0;
-    for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, std::fabs(static_cast<double>(a[i]) - static_cast<double>(b[i])));
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        const double d = std::fabs(static_cast<double>(a[i]) - static_cast<double>(b[i]));
+        if (std::isnan(d)) return d;
+        m = std::max(m, d);
+    }
     return m;
 }
 

@@ -71,6 +71,9 @@ if(PRODEB_BUILD_TESTS)
   # --stop-after + --resume: the same model, byte for byte, as one uninterrupted run.
   add_test(NAME cli_train_stop_resume COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:prodeb_cli> -DDATA=${_sample}
     -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_train_stop_resume -P ${CMAKE_CURRENT_SOURCE_DIR}/train_stop_resume.cmake)
+  add_test(NAME cli_train_gan_crop COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:prodeb_cli> -DEXPECT_RC=2
+    "-DEXPECT_TEXT=--gan needs --crop to be a multiple of 8"
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake train --images x --depths y --out m.pdnm --gan 0.05 --crop 100)
   add_test(NAME cli_train_blur_list_only COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:prodeb_cli> -DEXPECT_RC=2
     "-DEXPECT_TEXT=unknown option --subsurface-fraction"
     -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake train --images x --depths y --out m.pdnm --blur random --subsurface-fraction 0.2)

@@ -78,6 +78,9 @@ int train(const prodeb_cli::Args& args) {
     SamplerOptions so;
     const auto crop = static_cast<std::size_t>(args.integer("crop", 128, 12, 4096));
     so.crop = {crop, crop};
+    if (to.gan_weight > 0.0 && crop % 8 != 0)  // before any file is read: the discriminator pools three times by 2
+        throw prodeb_cli::UsageError("--gan needs --crop to be a multiple of 8 (the discriminator pools three times by 2), not " +
+                                     std::to_string(crop));
     so.seed = to.seed;
     so.noise_max = args.number("noise-max", 0.02, 0.0, 1.0);
     so.procedural_probability = args.number("procedural", 0.5, 0.0, 1.0);
@@ -119,7 +122,9 @@ int train(const prodeb_cli::Args& args) {
         trainer.load_checkpoint_file(ckpt);
         std::cerr << "  resumed from " << ckpt << " at step " << trainer.step() << "\n";
     }
-    if (trainer.step() >= stop_after) std::cerr << "  already at step " << trainer.step() << " of " << stop_after << "\n";
+    if (trainer.step() >= stop_after)
+        std::cerr << "  already at step " << trainer.step() << " of " << steps
+                  << (stop_after < steps ? " (--stop-after " + std::to_string(stop_after) + ")" : std::string()) << "\n";
     std::ofstream log(log_path, resume ? std::ios::app : std::ios::trunc);
     if (!log) throw std::runtime_error("cannot write the training log " + log_path);
     if (!resume) log << "step,loss,projection_ssim,grad_norm,val_psnr,val_ssim,val_psnr_uncompensated,val_ssim_uncompensated,seconds\n";
