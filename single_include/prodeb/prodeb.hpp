@@ -14047,16 +14047,23 @@ AdversarialValue<T> discriminator_pass(D& disc, const BasicImage<T>& x, double l
 /// The generator's adversarial term through the forward model: L_adv = bce(D(F p), 1) and
 /// ∂L_adv/∂p = Fᵀ(∂L_adv/∂(F p)). D is held fixed: its parameter gradients are cleared afterwards,
 /// so run it before (not between) the discriminator's own passes of a step.
+/// `fp` is F p, computed by the caller (the trainer reuses it for the discriminator's own pass).
 template <class D, class T, class Forward>
-AdversarialValue<T> adversarial_gradient(D& disc, const Forward& F, const BasicImage<T>& p, nn::Context<T>& ctx) {
-    BasicImage<T> fp;
-    F.apply(p, fp);
+AdversarialValue<T> adversarial_gradient_of_projection(D& disc, const Forward& F, const BasicImage<T>& fp, nn::Context<T>& ctx) {
     AdversarialValue<T> a = discriminator_pass(disc, fp, 1.0, true, ctx);
     disc.zero_grad();
     BasicImage<T> dp;
     F.adjoint(a.d_input, dp);
     a.d_input = std::move(dp);
     return a;
+}
+
+/// The same from p: computes F p first.
+template <class D, class T, class Forward>
+AdversarialValue<T> adversarial_gradient(D& disc, const Forward& F, const BasicImage<T>& p, nn::Context<T>& ctx) {
+    BasicImage<T> fp;
+    F.apply(p, fp);
+    return adversarial_gradient_of_projection(disc, F, fp, ctx);
 }
 
 }  // namespace prodebnet
@@ -14348,14 +14355,14 @@ private:
             auto v = loss_and_gradient(F, p_hat, from_tensor(lane.y.cview(), 1), s.target, opt_.loss);
             if (gan()) {
                 lane.disc.zero_grad();
-                const AdversarialValue<float> a = adversarial_gradient(lane.disc, F, p_hat, lane.disc_ctx);  // D held fixed
+                Image fp;  // F(P̂), once for the generator's adversarial term and the discriminator's pass
+                F.apply(p_hat, fp);
+                const AdversarialValue<float> a = adversarial_gradient_of_projection(lane.disc, F, fp, lane.disc_ctx);  // D held fixed
                 const float w = static_cast<float>(opt_.gan_weight);
                 for (std::size_t i = 0; i < v.d_p_hat.size(); ++i) v.d_p_hat[i] += w * a.d_input[i];
                 v.total += opt_.gan_weight * a.loss;
                 lane.adversarial = a.loss;
                 const Image scaled = scaled_target(s.target, opt_.loss.target_scale);
-                Image fp;
-                F.apply(p_hat, fp);
                 lane.discriminator = discriminator_pass(lane.disc, scaled, 1.0, false, lane.disc_ctx).loss +
                                      discriminator_pass(lane.disc, fp, 0.0, false, lane.disc_ctx).loss;
             }

@@ -101,16 +101,23 @@ AdversarialValue<T> discriminator_pass(D& disc, const BasicImage<T>& x, double l
 /// The generator's adversarial term through the forward model: L_adv = bce(D(F p), 1) and
 /// ∂L_adv/∂p = Fᵀ(∂L_adv/∂(F p)). D is held fixed: its parameter gradients are cleared afterwards,
 /// so run it before (not between) the discriminator's own passes of a step.
+/// `fp` is F p, computed by the caller (the trainer reuses it for the discriminator's own pass).
 template <class D, class T, class Forward>
-AdversarialValue<T> adversarial_gradient(D& disc, const Forward& F, const BasicImage<T>& p, nn::Context<T>& ctx) {
-    BasicImage<T> fp;
-    F.apply(p, fp);
+AdversarialValue<T> adversarial_gradient_of_projection(D& disc, const Forward& F, const BasicImage<T>& fp, nn::Context<T>& ctx) {
     AdversarialValue<T> a = discriminator_pass(disc, fp, 1.0, true, ctx);
     disc.zero_grad();
     BasicImage<T> dp;
     F.adjoint(a.d_input, dp);
     a.d_input = std::move(dp);
     return a;
+}
+
+/// The same from p: computes F p first.
+template <class D, class T, class Forward>
+AdversarialValue<T> adversarial_gradient(D& disc, const Forward& F, const BasicImage<T>& p, nn::Context<T>& ctx) {
+    BasicImage<T> fp;
+    F.apply(p, fp);
+    return adversarial_gradient_of_projection(disc, F, fp, ctx);
 }
 
 }  // namespace prodebnet

@@ -326,14 +326,14 @@ private:
             auto v = loss_and_gradient(F, p_hat, from_tensor(lane.y.cview(), 1), s.target, opt_.loss);
             if (gan()) {
                 lane.disc.zero_grad();
-                const AdversarialValue<float> a = adversarial_gradient(lane.disc, F, p_hat, lane.disc_ctx);  // D held fixed
+                Image fp;  // F(P̂), once for the generator's adversarial term and the discriminator's pass
+                F.apply(p_hat, fp);
+                const AdversarialValue<float> a = adversarial_gradient_of_projection(lane.disc, F, fp, lane.disc_ctx);  // D held fixed
                 const float w = static_cast<float>(opt_.gan_weight);
                 for (std::size_t i = 0; i < v.d_p_hat.size(); ++i) v.d_p_hat[i] += w * a.d_input[i];
                 v.total += opt_.gan_weight * a.loss;
                 lane.adversarial = a.loss;
                 const Image scaled = scaled_target(s.target, opt_.loss.target_scale);
-                Image fp;
-                F.apply(p_hat, fp);
                 lane.discriminator = discriminator_pass(lane.disc, scaled, 1.0, false, lane.disc_ctx).loss +
                                      discriminator_pass(lane.disc, fp, 0.0, false, lane.disc_ctx).loss;
             }
