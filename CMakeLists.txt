@@ -126,6 +126,12 @@ configure_package_config_file(cmake/prodebConfig.cmake.in ${CMAKE_CURRENT_BINARY
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/prodebConfigVersion.cmake COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/prodebConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/prodebConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/prodeb)
+# pkg-config (arch-independent, like the headers): `pkg-config --cflags --libs prodeb` (compile with -std=c++20).
+configure_file(cmake/prodeb.pc.in ${CMAKE_CURRENT_BINARY_DIR}/prodeb.pc @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/prodeb.pc DESTINATION ${CMAKE_INSTALL_DATADIR}/pkgconfig)
+# The shipped models, under <prefix>/share/prodeb/ (the installed tool also finds them by name: --model NAME).
+file(GLOB PRODEB_SHIPPED_MODELS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/models/*.pdnm)
+install(FILES ${PRODEB_SHIPPED_MODELS} DESTINATION ${CMAKE_INSTALL_DATADIR}/prodeb)
 
 # ---- own targets ----------------------------------------------------------------------------
 if(PRODEB_BUILD_TESTS)
@@ -143,3 +149,5 @@ endif()
 if(PRODEB_BUILD_EXAMPLES)
   add_subdirectory(examples)
 endif()
+
+include(cmake/packaging.cmake)

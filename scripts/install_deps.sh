@@ -2,7 +2,7 @@
 # Installs what prodeb needs on Debian 12 (only the packages that are missing).
 set -euo pipefail
 need=()
-for pkg in cmake g++ clang libxsimd-dev doctest-dev libstb-dev python3 make; do
+for pkg in cmake g++ clang libxsimd-dev doctest-dev libstb-dev python3 make pkg-config; do
   dpkg -s "$pkg" >/dev/null 2>&1 || need+=("$pkg")
 done
 if [ ${#need[@]} -eq 0 ]; then

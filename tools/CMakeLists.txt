@@ -16,7 +16,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_
 # The sample image and depth map of `prodeb demo` (examples/data/), embedded the same way, so that
 # an installed tool needs no data files.
 set(PRODEB_EMBEDDED_SAMPLE_CPPS)
-foreach(_sample image depth)
+foreach(_sample image depth colour)
   set(_src ${PROJECT_SOURCE_DIR}/examples/data/sample_${_sample}.png)
   set(_out ${CMAKE_CURRENT_BINARY_DIR}/generated/sample_${_sample}.cpp)
   add_custom_command(OUTPUT ${_out}
@@ -32,13 +32,15 @@ set_target_properties(prodeb_cli PROPERTIES OUTPUT_NAME prodeb)
 target_link_libraries(prodeb_cli PRIVATE prodeb::prodeb prodeb_build_flags)
 set_source_files_properties(${PRODEB_EMBEDDED_MODEL_CPP} ${PRODEB_EMBEDDED_SAMPLE_CPPS} PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 prodeb_unity_build(prodeb_cli)
+# The installed tool finds <prefix>/share/prodeb from its own location (tools/installed_data.hpp).
+target_compile_definitions(prodeb_cli PRIVATE PRODEB_DATADIR_RELATIVE="${CMAKE_INSTALL_DATADIR}/prodeb")
 install(TARGETS prodeb_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # Smoke tests of the tool itself (the library is tested by tests/): the main job, the built-in
 # checks, and the error contract (a missing file is named, exit code 1; a usage error is 2).
 if(PRODEB_BUILD_TESTS)
   add_test(NAME cli_version COMMAND prodeb_cli --version)
-  set_tests_properties(cli_version PROPERTIES PASS_REGULAR_EXPRESSION "^${PROJECT_VERSION}")
+  set_tests_properties(cli_version PROPERTIES PASS_REGULAR_EXPRESSION "^prodeb ${PROJECT_VERSION}\ninstruction set: [^\n]+\nmodel format: version [0-9]+")
   add_test(NAME cli_selfcheck COMMAND prodeb_cli selfcheck --size 64)
   add_test(NAME cli_demo COMMAND prodeb_cli demo --out ${CMAKE_CURRENT_BINARY_DIR}/cli_demo)
   add_test(NAME cli_missing_file COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:prodeb_cli> -DEXPECT_RC=1
@@ -71,6 +73,9 @@ if(PRODEB_BUILD_TESTS)
   # --stop-after + --resume: the same model, byte for byte, as one uninterrupted run.
   add_test(NAME cli_train_stop_resume COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:prodeb_cli> -DDATA=${_sample}
     -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_train_stop_resume -P ${CMAKE_CURRENT_SOURCE_DIR}/train_stop_resume.cmake)
+  # Colour (issue 11): colour in, colour out, in every image command; the colour options' errors.
+  add_test(NAME cli_colour COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:prodeb_cli> -DDATA=${_sample}
+    -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_colour -P ${CMAKE_CURRENT_SOURCE_DIR}/colour_cli.cmake)
   add_test(NAME cli_train_gan_crop COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:prodeb_cli> -DEXPECT_RC=2
     "-DEXPECT_TEXT=--gan needs --crop to be a multiple of 8"
     -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake train --images x --depths y --out m.pdnm --gan 0.05 --crop 100)

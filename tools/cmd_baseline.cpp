@@ -1,4 +1,5 @@
 // prodeb baseline — the classical methods (docs/design.md §4, §7): P from the target T and a known scene.
+#include "colour_args.hpp"
 #include "command.hpp"
 #include "scene_args.hpp"
 
@@ -17,7 +18,7 @@ const std::string usage =
     std::string("usage: prodeb baseline none|closed-form|zhang-nayar|upper-limit|wiener --target T\n"
                 "                       (--depth D [--focus H] [--blur-gain G] [--atten-gain L] | --sigma-map S --atten-map A)\n"
                 "                       [--target-scale S] [--iters N] [--tol X] [--tile 64] [--wiener-k 0.01]\n"
-                "                       [--threads N] --out P\n\n"
+                "                       [--threads N] [--colour MODE] [--colour-mixing M] [--channel-blur R,G,B] --out P\n\n"
                 "Computes the projector image P in [0,1] whose projection F(P) comes closest to T' = S*T (T scaled\n"
                 "into the achievable range, default S = 1/1.15^2) with the scene's forward model F known:\n"
                 "  none          P = T' (no compensation: the reference)\n"
@@ -25,17 +26,20 @@ const std::string usage =
                 "  zhang-nayar   projected steepest descent on |F P - T'|^2 from P = T' (Zhang & Nayar), N iterations\n"
                 "  upper-limit   the same problem solved to convergence (FISTA with restart): the least-squares ceiling\n"
                 "  wiener        tiled Wiener deconvolution of T'/a with the OTF of each tile's centre sigma\n\n"
-                "  --target T        the unscaled target (any readable image; colour becomes luma)\n") +
+                "In colour (docs/design.md §8) the method runs on each channel of M^-1 T with sigma_k = s_k*sigma\n"
+                "(per-channel), or once on Y with the target's chroma kept (luma); grey compensates the luma.\n\n"
+                "  --target T        the unscaled target (any readable image)\n") +
     prodeb_cli::target_scale_help(20) +
-    "  --out P           .png (8-bit), .pgm (16-bit) or .pfm (float32), written atomically\n"
+    "  --out P           .png (8-bit), .pgm (16-bit grey), .ppm (16-bit colour) or .pfm (float32), atomically\n"
     "  --iters N         zhang-nayar: iterations (default 10); upper-limit: iteration cap (default 2000)\n"
     "  --tol X           zhang-nayar: stop early when the relative change or gradient norm is below X\n"
     "                    (default 0: run all N); upper-limit: relative change to stop at (default 1e-7)\n"
     "  --tile T          wiener: tile side, even, in [4, 4096] (default 64; tiles overlap by half)\n"
     "  --wiener-k K      wiener: noise-to-signal constant K >= 0 (default 0.01)\n" +
-    prodeb_cli::threads_option_help(20) +
+    prodeb_cli::threads_option_help(20) + prodeb_cli::colour_options_help(20) +
     "\n"
-    "Prints one line to stdout: the method, iterations, ||F P - T'||^2 and the PSNR of F(P) against T'.\n"
+    "Prints one line to stdout: the method, iterations, ||F P - T'||^2 and the PSNR of F(P) against T'\n"
+    "(in colour: summed, and pooled, over the channels compensated, in the projector's colours).\n"
     "When T' asks for more light than the projector has at some pixel (T' > a), the target is\n"
     "unattainable there: P is still written, and a warning on stderr says how much of it is affected.\n";
 
@@ -47,15 +51,15 @@ std::string percent(double fraction) {
 
 int run_baseline_command(const std::vector<std::string>& argv) {
     const prodeb_cli::Args args(argv,
-                                prodeb_cli::with_threads_option(
-                                    prodeb_cli::with_target_scale_option(prodeb_cli::with_scene_options({"target", "out", "iters", "tol", "tile", "wiener-k"}))),
+                                prodeb_cli::with_colour_options(prodeb_cli::with_threads_option(prodeb_cli::with_target_scale_option(
+                                    prodeb_cli::with_scene_options({"target", "out", "iters", "tol", "tile", "wiener-k"})))),
                                 {}, 1);
     if (args.positional().empty()) throw prodeb_cli::UsageError("missing the method: one of " + baseline_names(", "));
     const std::optional<Baseline> method = find_baseline(args.positional()[0]);
     if (!method) throw prodeb_cli::UsageError("unknown method '" + args.positional()[0] + "' (expected one of " + baseline_names(", ") + ")");
     const std::string name = baseline_name(*method);
     const std::string target_path = args.required("target"), out_path = args.required("out");
-    (void)prodeb_cli::require_image_extension(out_path, "out");
+    prodeb_cli::require_picture_extension(out_path, "out");
     const bool iterative = *method == Baseline::zhang_nayar || *method == Baseline::upper_limit;
     for (const char* opt : {"iters", "tol"})
         if (args.has(opt) && !iterative)
@@ -77,34 +81,58 @@ int run_baseline_command(const std::vector<std::string>& argv) {
     const double scale = prodeb_cli::parse_target_scale(args);
     const std::size_t threads = prodeb_cli::parse_threads_option(args);
     const prodeb_cli::SceneOptions scene_opts = prodeb_cli::parse_scene_options(args);
+    const prodeb_cli::ColourChoice colour_choice = prodeb_cli::parse_colour_choice(args);
 
     // Usage is valid; from here on errors are runtime errors (exit 1).
     set_num_threads(threads);
-    const Image target = read_image(target_path);
-    const prodeb_cli::SceneMaps maps = prodeb_cli::load_scene_maps(scene_opts, target.extent(), "target '" + target_path + "'");
-    const ForwardModel model = maps.forward_model();
-    Image scaled(target.extent());
-    for (std::size_t i = 0; i < target.size(); ++i) scaled[i] = static_cast<float>(static_cast<double>(target[i]) * scale);
+    const ImagePlanes target = read_image_planes(target_path);
+    const ColourMode mode = colour_choice.resolve(target.colour);
+    const bool colour = mode != ColourMode::grey;
+    prodeb_cli::check_picture_extension(out_path, colour, "out");
+    const prodeb_cli::SceneMaps maps = prodeb_cli::load_scene_maps(scene_opts, target.rgb[0].extent(), "target '" + target_path + "'");
 
-    const auto t0 = std::chrono::steady_clock::now();
-    const BaselineResult r = run_baseline(*method, scaled, model, opt);
-    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    write_image(out_path, r.projector);
+    // One run per plane compensated (three per-channel, one in luma or grey mode), summed up.
+    double ms = 0.0, objective = 0.0;
+    std::size_t pixels = 0;
+    std::string iterations, stops;
+    BoundReport bounds;
+    auto method_of_plane = [&](const Image& t, const Image*, double blur_scale) {
+        const ForwardModel model = maps.forward_model(blur_scale);
+        const Image scaled = scaled_target(t, scale);
+        const auto t0 = std::chrono::steady_clock::now();
+        BaselineResult r = run_baseline(*method, scaled, model, opt);
+        ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        objective += r.objective;
+        pixels += r.projector.size();
+        iterations += (iterations.empty() ? "" : "/") + std::to_string(r.iterations);
+        stops += (stops.empty() ? "" : "/") + std::string(to_string(r.stop));
+        const BoundReport& b = r.bounds;
+        if (!b.attainable && (bounds.attainable || b.unattainable_fraction > bounds.unattainable_fraction)) bounds = b;  // the worst plane
+        return std::move(r.projector);
+    };
+    const ColourResult result = compensate_colour(mode, target.rgb, nullptr, colour_choice.setup, scale, method_of_plane);
+    prodeb_cli::write_picture(out_path, result.projector, colour);
 
-    const double mse = r.objective / static_cast<double>(r.projector.size());
-    char line[512];
-    std::snprintf(line, sizeof line, "prodeb baseline %s: wrote '%s' (%s); %d iteration%s (%s); |F P - T'|^2 = %.6g, PSNR(F P, T') = %.2f dB; %.1f ms on %zu thread%s; %s\n",
-                  name.c_str(), out_path.c_str(), to_string(r.projector.extent()).c_str(), r.iterations, r.iterations == 1 ? "" : "s", to_string(r.stop),
-                  r.objective, mse > 0.0 ? 10.0 * std::log10(1.0 / mse) : INFINITY, ms, num_threads(), num_threads() == 1 ? "" : "s", maps.description.c_str());
+    const double mse = objective / static_cast<double>(pixels);
+    const bool one = iterations.find('/') == std::string::npos;
+    char line[640];
+    std::snprintf(line, sizeof line,
+                  "prodeb baseline %s: wrote '%s' (%s, %s); %s iteration%s (%s); |F P - T'|^2 = %.6g, PSNR(F P, T') = %.2f dB; %.1f ms on %zu thread%s; %s\n",
+                  name.c_str(), out_path.c_str(), to_string(target.rgb[0].extent()).c_str(), std::string(to_string(mode)).c_str(), iterations.c_str(),
+                  one && iterations == "1" ? "" : "s", stops.c_str(), objective, mse > 0.0 ? 10.0 * std::log10(1.0 / mse) : INFINITY, ms,
+                  num_threads(), num_threads() == 1 ? "" : "s", maps.description.c_str());
     std::fputs(line, stdout);
-    const BoundReport& b = r.bounds;
+    if (result.clamped > 0)
+        std::fprintf(stderr, "prodeb baseline %s: note: %zu values of P clamped into [0,1] (luma mode: the target's chroma)\n", name.c_str(),
+                     result.clamped);
+    const BoundReport& b = bounds;
     if (!b.attainable) {
         std::fprintf(stderr,
-                     "prodeb baseline %s: warning: the scaled target is unattainable on %s of the pixels: there T' = %g*T is brighter than "
+                     "prodeb baseline %s: warning: the scaled target is unattainable on %s of the pixels%s: there T' = %g*T is brighter than "
                      "full projector power gives (T' > a; max T'/a = %.4g). P is at full power on %s of the pixels and clipped on %s; "
                      "lower --target-scale to fit the scene.\n",
-                     name.c_str(), percent(b.unattainable_fraction).c_str(), scale, b.max_target_ratio, percent(b.at_one_fraction).c_str(),
-                     percent(b.clipped_fraction).c_str());
+                     name.c_str(), percent(b.unattainable_fraction).c_str(), colour ? " (of the worst channel)" : "", scale, b.max_target_ratio,
+                     percent(b.at_one_fraction).c_str(), percent(b.clipped_fraction).c_str());
     }
     return 0;
 }

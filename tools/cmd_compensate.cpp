@@ -1,4 +1,5 @@
 // prodeb compensate — ProDebNet: P from the target T and the observed projection R = F(T) + n.
+#include "colour_args.hpp"
 #include "command.hpp"
 #include "prodebnet_models.hpp"
 #include "scene_args.hpp"
@@ -11,11 +12,14 @@
 namespace cmd_compensate {  // named, not anonymous: the tool is built as a unity build
 
 int run(const std::vector<std::string>& argv) {
-    prodeb_cli::Args args(
-        argv, prodeb_cli::with_target_scale_option(prodeb_cli::with_scene_options(prodeb_cli::with_threads_option({"target", "observed", "model", "out", "refine"}))),
-        {});
+    prodeb_cli::Args args(argv,
+                          prodeb_cli::with_colour_options(prodeb_cli::with_target_scale_option(
+                              prodeb_cli::with_scene_options(prodeb_cli::with_threads_option({"target", "observed", "model", "out", "refine"})))),
+                          {});
     const std::string target_path = args.required("target"), observed_path = args.required("observed"), out = args.required("out");
+    prodeb_cli::require_picture_extension(out, "out");
     prodeb_cli::apply_threads_option(args);
+    const prodeb_cli::ColourChoice colour_choice = prodeb_cli::parse_colour_choice(args);
     // Network + refinement: the scene (σ-map) is needed exactly when --refine is given.
     const int refine = static_cast<int>(args.integer("refine", 0, 1, 100000000));
     std::optional<prodeb_cli::SceneOptions> scene;
@@ -28,50 +32,79 @@ int run(const std::vector<std::string>& argv) {
             if (args.has(n)) throw prodeb_cli::UsageError("option --" + n + " goes with --refine N (the network alone needs no scene)");
     }
     const prodeb::prodebnet::Model model = prodeb_cli::load_model(prodeb_cli::model_bytes_from(args.get("model")));
-    const prodeb::Image target = prodeb::read_image(target_path);
-    const prodeb::Image observed = prodeb::read_image(observed_path);
-    if (target.extent() != observed.extent())
-        throw std::runtime_error("target " + target_path + " is " + prodeb::to_string(target.extent()) + " but observed " + observed_path +
-                                 " is " + prodeb::to_string(observed.extent()));
-    const auto t0 = std::chrono::steady_clock::now();
-    prodeb::Image p = model.compensate(target, observed);
-    const auto t1 = std::chrono::steady_clock::now();
-    const double ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
+    const prodeb::ImagePlanes target = prodeb::read_image_planes(target_path);
+    const prodeb::ImagePlanes observed = prodeb::read_image_planes(observed_path);
+    const prodeb::Extent extent = target.rgb[0].extent();
+    if (extent != observed.rgb[0].extent())
+        throw std::runtime_error("target " + target_path + " is " + prodeb::to_string(extent) + " but observed " + observed_path + " is " +
+                                 prodeb::to_string(observed.rgb[0].extent()));
+    const prodeb::ColourMode mode = colour_choice.resolve(target.colour || observed.colour);
+    if (mode != prodeb::ColourMode::grey && target.colour != observed.colour)
+        throw std::runtime_error(std::string(target.colour ? "the target is colour but the observation is grey" : "the observation is colour but the target is grey") +
+                                 ": colour compensation needs both in colour (or pass --colour grey)");
+    const bool colour = mode != prodeb::ColourMode::grey;
+    prodeb_cli::check_picture_extension(out, colour, "out");
+    std::optional<prodeb_cli::SceneMaps> maps;
+    if (scene) maps = prodeb_cli::load_scene_maps(*scene, extent, "target '" + target_path + "'");
+
+    // One grey pass per plane (three per-channel, one in luma or grey mode); the network's feature
+    // maps are allocated once and reused by every pass.
+    prodeb::prodebnet::Model::Context ctx;
+    double ms = 0.0, zms = 0.0, objective_before = 0.0, objective_after = 0.0;
+    int iterations = 0;
+    auto method = [&](const prodeb::Image& t, const prodeb::Image* r, double blur_scale) {
+        const auto t0 = std::chrono::steady_clock::now();
+        prodeb::Image p = model.compensate(t, *r, ctx);
+        ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        if (maps) {
+            const prodeb::ForwardModel F = maps->forward_model(blur_scale);
+            const prodeb::Image ts = prodeb::scaled_target(t, target_scale);
+            const auto t2 = std::chrono::steady_clock::now();
+            prodeb::ZhangNayarOptions zo;
+            zo.iterations = refine;
+            zo.start = &p;
+            const prodeb::BaselineResult z = prodeb::zhang_nayar(ts, F, zo);
+            zms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t2).count();
+            objective_before += z.objective_history.front();
+            objective_after += z.objective;
+            iterations = z.iterations;
+            p = z.projector;
+        }
+        return p;
+    };
+    const prodeb::ColourResult result = prodeb::compensate_colour(mode, target.rgb, &observed.rgb, colour_choice.setup, target_scale, method);
     std::string refined;
-    if (scene) {
-        const prodeb_cli::SceneMaps maps = prodeb_cli::load_scene_maps(*scene, target.extent(), "target '" + target_path + "'");
-        const prodeb::ForwardModel F = maps.forward_model();
-        const prodeb::Image ts = prodeb::scaled_target(target, target_scale);
-        const auto t2 = std::chrono::steady_clock::now();
-        prodeb::ZhangNayarOptions zo;
-        zo.iterations = refine;
-        zo.start = &p;
-        const prodeb::BaselineResult r = prodeb::zhang_nayar(ts, F, zo);
-        const double zms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t2).count();
+    if (maps) {
         char buf[200];
-        std::snprintf(buf, sizeof buf, " + %d Zhang-Nayar iterations in %.3g ms (||F P - T'||^2 %.4g -> %.4g)", r.iterations, zms,
-                      r.objective_history.front(), r.objective);
+        std::snprintf(buf, sizeof buf, " + %d Zhang-Nayar iterations in %.3g ms (||F P - T'||^2 %.4g -> %.4g)", iterations, zms, objective_before,
+                      objective_after);
         refined = buf;
-        p = r.projector;
     }
-    prodeb::write_image(out, p);
-    std::cerr << "prodeb compensate: " << prodeb::to_string(p.extent()) << " in " << ms << " ms" << refined << " -> " << out << "\n";
+    prodeb_cli::write_picture(out, result.projector, colour);
+    std::cerr << "prodeb compensate: " << prodeb::to_string(extent) << " " << prodeb::to_string(mode) << " in " << ms << " ms" << refined;
+    if (result.clamped > 0) std::cerr << "; " << result.clamped << " values of P clamped into [0,1] (luma mode: the target's chroma)";
+    std::cerr << " -> " << out << "\n";
     return 0;
 }
 
 const prodeb_cli::Registrar reg({"compensate", "ProDebNet: compute P from the target and its observed projection",
                                  std::string("usage: prodeb compensate --target T --observed R [--model FILE] [--threads N] --out P\n"
+                                             "                         [--colour MODE] [--colour-mixing M] [--channel-blur R,G,B]\n"
                                              "                         [--refine N (--depth D [--focus H] ... | --sigma-map S --atten-map A)]\n\n"
                                              "T is the target, R = F(T) + n the captured projection of the unscaled target (any size >= 4x4,\n"
                                              "same size as T). Writes the compensation image P. What a viewer then sees is\n"
-                                             "`prodeb project --image P ...`.\n\n"
-                                             "  --target T     the unscaled target (any readable image; colour becomes luma)\n"
+                                             "`prodeb project --image P ...`. Colour (docs/design.md §8): per-channel runs the network on each\n"
+                                             "channel of M^-1 T and M^-1 R (M: --colour-mixing); luma runs it once on Y and keeps the target's\n"
+                                             "chroma (scaled by S); grey compensates the luma (a grey P).\n\n"
+                                             "  --target T     the unscaled target (any readable image)\n"
                                              "  --observed R   the camera's capture of T projected on the scene, same size as T\n"
                                              "  --model FILE   a ProDebNet model file (default: the built-in model, when this build has one)\n"
-                                             "  --out P        by extension: .png (8-bit), .pgm (16-bit) or .pfm (float32)\n"
+                                             "  --out P        by extension: .png (8-bit), .pgm (16-bit grey), .ppm (16-bit colour) or .pfm\n"
                                              "  --refine N     network + refinement: N >= 1 Zhang-Nayar iterations warm-started from the\n"
                                              "                 network's P, against T' = S*T with the scene's F (needs the scene options\n"
                                              "                 below; without --refine they are refused)\n") +
-                                     prodeb_cli::threads_option_help(17) + prodeb_cli::target_scale_help(17) + "\n" + prodeb_cli::scene_options_help(),
+                                     prodeb_cli::threads_option_help(17) + prodeb_cli::colour_options_help(17) +
+                                     "                 (--channel-blur matters with --refine: it scales each channel's sigma)\n" +
+                                     prodeb_cli::target_scale_help(17) + "\n" + prodeb_cli::scene_options_help(),
                                  run});
 }  // namespace cmd_compensate

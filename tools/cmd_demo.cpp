@@ -1,6 +1,7 @@
 // prodeb demo — the whole pipeline on the built-in sample scene (examples/data/, embedded into the
 // binary, so an installed tool needs no files): what the methods project, side by side, with their
 // PSNR, SSIM and time.
+#include "colour_args.hpp"
 #include "command.hpp"
 #include "prodebnet_models.hpp"
 
@@ -12,6 +13,8 @@
 #include <cstddef>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
+#include <map>
 #include <optional>
 #include <span>
 #include <string>
@@ -21,18 +24,22 @@ extern const unsigned char prodeb_sample_image[];
 extern const std::size_t prodeb_sample_image_size;
 extern const unsigned char prodeb_sample_depth[];
 extern const std::size_t prodeb_sample_depth_size;
+extern const unsigned char prodeb_sample_colour[];
+extern const std::size_t prodeb_sample_colour_size;
 
 namespace cmd_demo {  // named, not anonymous: the tool is built as a unity build
 using namespace prodeb;
 namespace ev = prodeb::eval;
 
 const std::string usage_text =
-    std::string("usage: prodeb demo [--out DIR] [--model FILE] [--threads N]\n\n"
-                "Runs the compensation methods on the built-in 256x256 sample scene (a Kodak photograph and an\n"
-                "ICL-NUIM depth map) with the default forward model, fixed: focus at the depth map's median,\n"
+    std::string("usage: prodeb demo [--out DIR] [--model FILE] [--threads N] [--colour MODE] [--colour-mixing M]\n"
+                "                   [--channel-blur R,G,B]\n\n"
+                "Runs the compensation methods on the built-in 256x256 sample scene (a Kodak photograph, in colour\n"
+                "unless --colour grey, and an ICL-NUIM depth map) with the default forward model, fixed: focus at\n"
+                "the depth map's median,\n"
                 "blur gain 3, attenuation gain 0.15, target scale 1/1.15^2 (the demo takes no --focus,\n"
                 "--blur-gain, --atten-gain or --target-scale; `prodeb baseline` and `prodeb eval` do), and\n"
-                "writes to DIR, all 8-bit PNG:\n"
+                "writes to DIR, all 8-bit PNG (RGB in colour):\n"
                 "  target.png                    T' = T/1.15^2, the scaled target every projection is compared with\n"
                 "  projected_uncompensated.png   F(T'): what projecting the target itself looks like\n"
                 "  prodebnet_P.png, prodebnet_projected.png          ProDebNet's P (from T and R = F(T)) and F(P)\n"
@@ -41,12 +48,15 @@ const std::string usage_text =
                 "  wiener_P.png, wiener_projected.png                Wiener pre-conditioning (tile 64, K 0.01)\n"
                 "  *_projected.pfm, projected_uncompensated.pfm      the projections' exact float values\n"
                 "  montage.png                   target, uncompensated projection and each method's projection side\n"
-                "                                by side, 1-px white separators\n"
+                "                                by side, 1-px white separators, each captioned in the picture with\n"
+                "                                its method, PSNR, SSIM and ms\n"
                 "and prints a table of PSNR and SSIM of F(P) against T' and the milliseconds to compute P (the\n"
-                "second of two runs: the first pays one-time costs such as buffer allocation).\n\n"
+                "second of two runs: the first pays one-time costs such as buffer allocation). In colour the\n"
+                "methods run per channel (or on the luma with --colour luma; docs/design.md §8), PSNR is over all\n"
+                "channels, SSIM the mean over them, and the table adds the mean CIEDE2000 colour difference.\n\n"
                 "  --out DIR     the output folder (default prodeb-demo; created if needed)\n"
                 "  --model FILE  the ProDebNet model (default: the built-in one; without either ProDebNet is skipped)\n") +
-    prodeb_cli::threads_option_help(16) +
+    prodeb_cli::threads_option_help(16) + prodeb_cli::colour_options_help(16) +
     "\n"
     "A projection F(P) can exceed 1 although P is in [0, 1]: at a depth edge the in-focus side also\n"
     "receives the light that its defocused neighbours scatter onto it. Such pixels are white in the\n"
@@ -65,40 +75,52 @@ std::span<const unsigned char> embedded(const unsigned char* data, std::size_t s
 // neighbours scatter onto it (A1 reaches ~1.5 on real depth maps). Those pixels are shown white in
 // the PNG, and the note on stderr says how many there are and how bright the brightest one is; the
 // PFM and every metric keep the exact values. A negative or non-finite value is an error.
-std::string write_projection(const std::string& dir, const std::string& stem, const Image& img, const std::string& what) {
-    std::size_t above = 0;
+std::string write_projection(const std::string& dir, const std::string& stem, const RgbImage& img, bool colour, const std::string& what) {
+    std::size_t above = 0, values = 0;
     float peak = 0.0f;
-    for (std::size_t i = 0; i < img.size(); ++i) {
-        if (!(img[i] >= 0.0f) || !std::isfinite(img[i]))
-            throw std::runtime_error("prodeb: " + what + " has the value " + std::to_string(img[i]) + " at row " + std::to_string(i / img.width()) +
-                                     ", column " + std::to_string(i % img.width()) + ": not a valid light intensity");
-        above += img[i] > 1.0f;
-        peak = std::max(peak, img[i]);
-    }
+    for (std::size_t k = 0; k < (colour ? 3u : 1u); ++k)
+        for (std::size_t i = 0; i < img[k].size(); ++i) {
+            const float v = img[k][i];
+            if (!(v >= 0.0f) || !std::isfinite(v))
+                throw std::runtime_error("prodeb: " + what + " has the value " + std::to_string(v) + " at row " + std::to_string(i / img[k].width()) +
+                                         ", column " + std::to_string(i % img[k].width()) + ": not a valid light intensity");
+            above += v > 1.0f;
+            peak = std::max(peak, v);
+            ++values;
+        }
     const std::string base = (std::filesystem::path(dir) / stem).string();
-    write_image(base + ".pfm", img);
+    prodeb_cli::write_picture(base + ".pfm", img, colour);
     WriteOptions wo;
     wo.clamp = above > 0;
-    write_image(base + ".png", img, wo);
+    prodeb_cli::write_picture(base + ".png", img, colour, wo);
     if (above == 0) return "";
     char buf[320];
-    std::snprintf(buf, sizeof buf, "%s: %zu pixel%s (%.2f%%) above 1 (max %.4f) %s white in %s.png; %s.pfm has the exact values", what.c_str(), above,
-                  above == 1 ? "" : "s", 100.0 * static_cast<double>(above) / static_cast<double>(img.size()), static_cast<double>(peak), above == 1 ? "is" : "are",
-                  stem.c_str(), stem.c_str());
+    std::snprintf(buf, sizeof buf, "%s: %zu value%s (%.2f%%) above 1 (max %.4f) %s white in %s.png; %s.pfm has the exact values", what.c_str(), above,
+                  above == 1 ? "" : "s", 100.0 * static_cast<double>(above) / static_cast<double>(values), static_cast<double>(peak),
+                  above == 1 ? "is" : "are", stem.c_str(), stem.c_str());
     return buf;
 }
 
 int run_demo(const std::vector<std::string>& argv) {
-    const prodeb_cli::Args args(argv, prodeb_cli::with_threads_option({"out", "model"}), {});
+    const prodeb_cli::Args args(argv, prodeb_cli::with_colour_options(prodeb_cli::with_threads_option({"out", "model"})), {});
     const std::string out = args.get("out").value_or("prodeb-demo");
     const std::size_t threads = prodeb_cli::parse_threads_option(args);
     if (out.empty()) throw prodeb_cli::UsageError("option --out: empty folder name");
+    const prodeb_cli::ColourChoice colour_choice = prodeb_cli::parse_colour_choice(args);
+    const ColourMode mode = colour_choice.resolve(true);  // the sample is colour
+    const bool colour = mode != ColourMode::grey;
+    const ColourSetup& setup = colour_choice.setup;
 
     set_num_threads(threads);
-    const Image target = read_image_from_memory(embedded(prodeb_sample_image, prodeb_sample_image_size, "image"), "(built-in sample image)");
+    // Grey: the grey sample (the luma of the colour one, as shipped); colour: the colour sample.
+    const RgbImage target = colour ? read_image_rgb_from_memory(embedded(prodeb_sample_colour, prodeb_sample_colour_size, "colour image"),
+                                                                "(built-in colour sample image)")
+                                   : grey_to_rgb(read_image_from_memory(embedded(prodeb_sample_image, prodeb_sample_image_size, "image"),
+                                                                        "(built-in sample image)"));
     const Image depth = read_depth_from_memory(embedded(prodeb_sample_depth, prodeb_sample_depth_size, "depth map"), "(built-in sample depth map)");
-    if (target.extent() != depth.extent())
-        throw std::runtime_error("prodeb: the built-in sample image is " + to_string(target.extent()) + " but its depth map is " + to_string(depth.extent()));
+    if (target[0].extent() != depth.extent())
+        throw std::runtime_error("prodeb: the built-in sample image is " + to_string(target[0].extent()) + " but its depth map is " +
+                                 to_string(depth.extent()));
 
     // The model: --model FILE, else the built-in one, else ProDebNet is skipped.
     std::optional<prodeb_cli::ModelBytes> model;
@@ -112,71 +134,124 @@ int run_demo(const std::vector<std::string>& argv) {
     const SceneParams params;
     const double focus = median(depth);
     const ForwardModel F = forward_model_from_depth(depth, focus, params);
-    const Image ts = scaled_target(target, params.target_scale);
-    std::fprintf(stderr, "prodeb demo: sample scene %s, focus %.1f (the depth median), sigma up to %.2f px, %zu thread%s\n",
-                 to_string(target.extent()).c_str(), focus,
+    std::map<double, ForwardModel> scaled_models;  // per-channel blur (--channel-blur)
+    auto model_for = [&](double s) -> const ForwardModel& {
+        if (s == 1.0) return F;
+        auto it = scaled_models.find(s);
+        if (it == scaled_models.end()) it = scaled_models.emplace(s, ForwardModel(scaled_target(F.sigma(), s), F.attenuation())).first;
+        return it->second;
+    };
+    auto project = [&](const RgbImage& x) {
+        return colour ? project_colour(x, setup, [&](const Image& plane, double s) { return model_for(s).apply(plane); }) : grey_to_rgb(F.apply(x[0]));
+    };
+    const RgbImage ts{scaled_target(target[0], params.target_scale), scaled_target(target[1], params.target_scale),
+                      scaled_target(target[2], params.target_scale)};
+    std::fprintf(stderr, "prodeb demo: sample scene %s, %s, focus %.1f (the depth median), sigma up to %.2f px, %zu thread%s\n",
+                 to_string(target[0].extent()).c_str(), std::string(to_string(mode)).c_str(), focus,
                  static_cast<double>(*std::max_element(F.sigma().data(), F.sigma().data() + F.sigma().size())), num_threads(),
                  num_threads() == 1 ? "" : "s");
 
     std::vector<std::string> written;
-    write_image(file("target.png"), ts);
+    prodeb_cli::write_picture(file("target.png"), ts, colour);
     written.push_back("target.png");
     std::vector<std::string> notes;
-    auto projection = [&](const std::string& stem, const Image& img, const std::string& what) {
-        const std::string note = write_projection(out, stem, img, what);
+    auto projection = [&](const std::string& stem, const RgbImage& img, const std::string& what) {
+        const std::string note = write_projection(out, stem, img, colour, what);
         if (!note.empty()) notes.push_back(note);
         written.push_back(stem + ".png");
         written.push_back(stem + ".pfm");
     };
-    const Image uncompensated = F.apply(ts);
+    const RgbImage uncompensated = project(ts);
     projection("projected_uncompensated", uncompensated, "the uncompensated projection F(T')");
 
     struct Row {
         std::string name, stem;
-        Image projection;
+        RgbImage projection;
         double ms;
     };
     std::vector<Row> rows;
     rows.push_back({"none (uncompensated)", "", uncompensated, 0.0});
 
-    auto run = [&](const std::string& name, const std::string& stem, auto&& make_p) {
+    // A method on one plane: P from the unscaled target plane, its observation and its blur scale.
+    using PlaneMethod = std::function<Image(const Image&, const Image*, double)>;
+    const RgbImage observed = project(target);  // R = F(T), the projection of the unscaled target
+    auto run = [&](const std::string& name, const std::string& stem, const PlaneMethod& method) {
+        auto make_p = [&] { return compensate_colour(mode, target, &observed, setup, params.target_scale, method); };
         (void)make_p();  // warm-up: the first call pays one-time costs (buffers, page faults, thread start)
         const auto t0 = std::chrono::steady_clock::now();
-        const Image p = make_p();
+        const ColourResult p = make_p();
         const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-        write_image(file(stem + "_P.png"), p);  // P is in [0, 1] by every method's contract (write_image refuses otherwise)
+        prodeb_cli::write_picture(file(stem + "_P.png"), p.projector, colour);  // P is in [0, 1] by every method's contract
         written.push_back(stem + "_P.png");
-        const Image proj = F.apply(p);
+        const RgbImage proj = project(p.projector);
         projection(stem + "_projected", proj, "the projection F(P) of " + name);
         rows.push_back({name, stem, proj, ms});
     };
+    std::optional<prodeb::prodebnet::Model> net;
+    prodeb::prodebnet::Model::Context ctx;
     if (model) {
-        const Image observed = F.apply(target);  // R = F(T), the projection of the unscaled target
         // Loaded before the clock starts: only P = ProDebNet(T, R) is timed.
-        const prodeb::prodebnet::Model net = prodeb_cli::load_model(*model);
-        const std::size_t width = net.width();
-        prodeb::prodebnet::Model::Context ctx;
-        run("prodebnet-C" + std::to_string(width), "prodebnet", [&] { return net.compensate(target, observed, ctx); });
+        net.emplace(prodeb_cli::load_model(*model));
+        run("prodebnet-C" + std::to_string(net->width()), "prodebnet",
+            [&](const Image& t, const Image* r, double) { return net->compensate(t, *r, ctx); });
     } else {
         std::fprintf(stderr, "prodeb demo: note: no ProDebNet model is available (this build has no built-in model; pass --model FILE): skipping it\n");
     }
-    run("zhang-nayar (10 it)", "zhang_nayar10", [&] { return zhang_nayar(ts, F).projector; });
-    run("wiener (K=0.01)", "wiener", [&] { return wiener_precondition(ts, F.sigma(), F.attenuation()); });
+    run("zhang-nayar (10 it)", "zhang_nayar10",
+        [&](const Image& t, const Image*, double s) { return zhang_nayar(scaled_target(t, params.target_scale), model_for(s)).projector; });
+    run("wiener (K=0.01)", "wiener", [&](const Image& t, const Image*, double s) {
+        const ForwardModel& m = model_for(s);
+        return wiener_precondition(scaled_target(t, params.target_scale), m.sigma(), m.attenuation());
+    });
 
-    std::vector<const Image*> panels{&ts};
-    for (const Row& r : rows) panels.push_back(&r.projection);
+    struct Score {
+        double psnr, ssim, delta_e;
+    };
+    auto score = [&](const RgbImage& x) {
+        if (!colour) return Score{psnr(x[0], ts[0]), ssim(x[0], ts[0]), 0.0};
+        return Score{psnr_rgb(x, ts), ssim_rgb(x, ts), delta_e_mean(x, ts)};
+    };
+    std::vector<Score> scores;
+    for (const Row& r : rows) scores.push_back(score(r.projection));
+
+    std::vector<const RgbImage*> panels{&ts};
+    std::vector<std::vector<std::string>> captions{{"TARGET T'", std::string(to_string(mode)), ""}};
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+        panels.push_back(&rows[i].projection);
+        captions.push_back({rows[i].stem.empty() ? "NONE" : rows[i].name, "PSNR " + ev::fixed(scores[i].psnr, 2) + " SSIM " + ev::fixed(scores[i].ssim, 4),
+                            rows[i].stem.empty() ? std::string("uncompensated") : ev::milliseconds(rows[i].ms) + " ms"});
+    }
     {
         WriteOptions wo;
         wo.clamp = !notes.empty();  // the projections' pixels above 1, as in their PNGs (see the notes)
-        write_image(file("montage.png"), ev::montage(panels, 1.0f), wo);
+        if (colour) {
+            prodeb_cli::write_picture(file("montage.png"), ev::labelled_montage_rgb(panels, captions, 1.0f), true, wo);
+        } else {
+            std::vector<const Image*> grey;
+            for (const RgbImage* p : panels) grey.push_back(&(*p)[0]);
+            write_image(file("montage.png"), ev::labelled_montage(grey, captions, 1.0f), wo);
+        }
     }
     written.push_back("montage.png");
 
     std::vector<std::vector<std::string>> table;
-    for (const Row& r : rows)
-        table.push_back({r.name, ev::fixed(psnr(r.projection, ts), 2), ev::fixed(ssim(r.projection, ts), 4), r.stem.empty() ? "-" : ev::milliseconds(r.ms)});
-    std::printf("PSNR and SSIM of F(P) against T' on the sample scene; ms to compute P (%zu thread%s):\n\n", num_threads(), num_threads() == 1 ? "" : "s");
-    std::fputs(ev::markdown_table({"method", "PSNR (dB)", "SSIM", "ms"}, table, {false, true, true, true}).c_str(), stdout);
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+        const Row& r = rows[i];
+        std::vector<std::string> cells{r.name, ev::fixed(scores[i].psnr, 2), ev::fixed(scores[i].ssim, 4)};
+        if (colour) cells.push_back(ev::fixed(scores[i].delta_e, 2));
+        cells.push_back(r.stem.empty() ? "-" : ev::milliseconds(r.ms));
+        table.push_back(cells);
+    }
+    std::printf("PSNR and SSIM of F(P) against T' on the sample scene (%s); ms to compute P (%zu thread%s):\n\n",
+                colour ? (std::string(to_string(mode)) + " colour: PSNR over all channels, SSIM the mean over them, dE00 the mean CIEDE2000").c_str()
+                       : "grey",
+                num_threads(), num_threads() == 1 ? "" : "s");
+    std::vector<std::string> header{"method", "PSNR (dB)", "SSIM"};
+    if (colour) header.push_back("dE00");
+    header.push_back("ms");
+    std::vector<bool> right(header.size(), true);
+    right[0] = false;
+    std::fputs(ev::markdown_table(header, table, right).c_str(), stdout);
     std::printf("\nmontage.png, left to right: target T'");
     for (const Row& r : rows) std::printf(" | %s", r.name.c_str());
     std::printf("\nwrote %zu files to %s/\n", written.size(), out.c_str());

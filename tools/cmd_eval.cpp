@@ -1,6 +1,7 @@
 // prodeb eval — the comparison harness (docs/design.md §4, §5, §7; issue 4): every method on every scene,
 // a markdown table on stdout, optionally a CSV and an SVG plot of quality against run time.
 #include "blur_args.hpp"
+#include "colour_args.hpp"
 #include "command.hpp"
 #include "prodebnet_models.hpp"
 #include "scene_args.hpp"
@@ -24,12 +25,14 @@ const std::string usage_text =
     "                   [--focus-values auto|median|LIST] [--procedural N] [--noise S] [--seed N]\n"
     "                   [--threads-list 1,2] [--repeats 3] [--models FILE[,FILE...]] [--no-calibration]\n"
     "                   [--target-scale S] [--blur-gain G] [--atten-gain L] [--blur F[,F...]]\n"
-    "                   [--split all|training|validation] [--validation-every 10]\n\n"
+    "                   [--split all|training|validation] [--validation-every 10]\n"
+    "                   [--colour MODES [--colour-mixing M] [--channel-blur R,G,B]]\n\n"
     "Compares the compensation methods on scenes = images x depth maps x focus values and prints a\n"
     "markdown table: for every method the mean PSNR and SSIM of F(P) against T' = S*T, without and\n"
     "with camera noise, and the median milliseconds per image of computing P on each thread count.\n\n"
     "scenes:\n"
-    "  --images DIR         image files of DIR (sorted by name; colour becomes luma), each cut to its\n"
+    "  --images DIR         image files of DIR (sorted by name; colour becomes luma unless --colour),\n"
+    "                       each cut to its\n"
     "                       centre CROPxCROP window (scaled up first if smaller)\n"
     "  --crop N             scene size (default 256, >= 16)\n"
     "  --random-crop        a window drawn from --seed per image instead of the centre\n"
@@ -83,7 +86,15 @@ const std::string usage_text =
     "                       points for closed form, upper limit and none (the sweeps run only with --plot);\n"
     "                       with upper-limit listed, a note gives the iterations each Zhang-Nayar curve needs\n"
     "                       to come within 0.5 dB of the upper limit's PSNR\n\n"
-    "Progress goes to stderr. Exit codes: 0 success, 1 runtime error (unreadable folder or file, no image\n"
+    "colour (docs/design.md §8):\n"
+    "  --colour MODES       grey (default: the tables above, on the images' luma), or a list of colour\n"
+    "                       modes such as luma,per-channel: then every method runs in every mode on the\n"
+    "                       colour images, scored in colour (PSNR over all channels, mean SSIM over the\n"
+    "                       channels, mean CIEDE2000), with each mode's difference from the first and\n"
+    "                       the time ratio. Gaussian blur, no noise, one thread count; not with --plot,\n"
+    "                       --noise, --blur, --no-calibration or several --threads-list entries\n" +
+    prodeb_cli::colour_setup_help(23) +
+    "\nProgress goes to stderr. Exit codes: 0 success, 1 runtime error (unreadable folder or file, no image\n"
     "in a folder), 2 usage error (unknown method or option, bad value).\n";
 
 std::vector<std::size_t> parse_threads(const std::string& text) {
@@ -124,7 +135,7 @@ int run_eval(const std::vector<std::string>& argv) {
     const prodeb_cli::Args args(argv,
                                 {"images", "depths", "methods", "csv", "plot", "crop", "max-images", "max-depths", "focus-values", "procedural", "noise",
                                  "seed", "threads-list", "repeats", "models", "target-scale", "blur-gain", "atten-gain", "split", "validation-every",
-                                 "blur", "blur-aspect", "blur-angle", "pillbox-share", "subsurface-fraction"},
+                                 "blur", "blur-aspect", "blur-angle", "pillbox-share", "subsurface-fraction", "colour", "colour-mixing", "channel-blur"},
                                 {"random-crop", "no-calibration"});
     // ---- usage checks (exit 2), before anything is read ----
     const std::string image_dir = args.required("images");
@@ -178,6 +189,28 @@ int run_eval(const std::vector<std::string>& argv) {
         }
     }
     const std::vector<std::string> model_files = args.has("models") ? prodeb_cli::split_list(*args.get("models"), "models") : std::vector<std::string>{};
+    // --colour: grey (the tables), or colour modes (the colour comparison).
+    std::vector<ColourMode> colour_modes;
+    for (const std::string& m : prodeb_cli::split_list(args.get("colour").value_or("grey"), "colour")) {
+        try {
+            colour_modes.push_back(parse_colour_mode(m));
+        } catch (const std::invalid_argument&) {
+            throw prodeb_cli::UsageError("option --colour: unknown mode '" + m + "' (grey, luma, per-channel)");
+        }
+    }
+    const bool colour_eval = colour_modes.size() > 1 || colour_modes.front() != ColourMode::grey;
+    const ColourSetup colour_setup = prodeb_cli::parse_colour_setup(args);
+    if (!colour_eval) {
+        for (const char* o : {"colour-mixing", "channel-blur"})
+            if (args.has(o)) throw prodeb_cli::UsageError(std::string("option --") + o + " goes with --colour luma or per-channel");
+    } else {
+        for (const char* o : {"plot", "noise", "blur", "blur-aspect", "blur-angle", "pillbox-share", "subsurface-fraction"})
+            if (args.has(o)) throw prodeb_cli::UsageError(std::string("option --") + o + " goes with the grey evaluation, not --colour " + *args.get("colour"));
+        if (args.flag("no-calibration")) throw prodeb_cli::UsageError("option --no-calibration goes with the grey evaluation (the colour one does not calibrate)");
+        if (eo.threads.size() > 1 && args.has("threads-list"))
+            throw prodeb_cli::UsageError("option --threads-list: the colour evaluation times one thread count");
+        so.colour = true;
+    }
 
     // ---- runtime (exit 1) ----
     if (csv_path) check_output_folder(*csv_path, "csv");
@@ -210,6 +243,23 @@ int run_eval(const std::vector<std::string>& argv) {
         else std::fprintf(stderr, " %s;", e.step.c_str());
         std::fflush(stderr);
     };
+    if (colour_eval) {
+        ev::ColourEvalOptions co;
+        co.modes = colour_modes;
+        co.setup = colour_setup;
+        co.params = eo.params;
+        co.repeats = eo.repeats;
+        co.progress = [](std::size_t i, std::size_t n, const std::string& name) {
+            std::fprintf(stderr, "prodeb eval: scene %zu/%zu %s\n", i + 1, n, name.c_str());
+        };
+        set_num_threads(eo.threads.front());
+        const ev::ColourEvalResult result = ev::evaluate_colour(set, methods, networks, co);
+        std::fputs(ev::format_colour_table(result).c_str(), stdout);
+        if (csv_path) ev::write_text_file(*csv_path, ev::format_colour_csv(result));
+        const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        std::fprintf(stderr, "prodeb eval: done in %.1f s%s%s\n", seconds, csv_path ? "; wrote " : "", csv_path ? csv_path->c_str() : "");
+        return 0;
+    }
     std::string csv;
     for (std::size_t fi = 0; fi < blur.families.size(); ++fi) {
         const BlurFamily family = blur.families[fi];

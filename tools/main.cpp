@@ -1,7 +1,10 @@
 // prodeb — command-line entry point: dispatches to the registered subcommands.
 #include "command.hpp"
+#include "installed_data.hpp"
+#include "prodebnet_models.hpp"
 
 #include <prodeb/prodeb.hpp>
+#include <prodeb/prodebnet/model_file.hpp>
 
 #include <exception>
 #include <iostream>
@@ -19,6 +22,23 @@ void print_help(std::ostream& os) {
     }
     os << "\nExit codes: 0 success, 1 runtime error, 2 usage error.\n";
 }
+
+// --version: the first line is "prodeb X.Y.Z" (scripts may read it); then what this binary is.
+void print_version(std::ostream& os) {
+    namespace pn = prodeb::prodebnet;
+    os << "prodeb " << prodeb::version_major << "." << prodeb::version_minor << "." << prodeb::version_patch << "\n"
+       << "instruction set: " << prodeb::isa_name << "\n"
+       << "model format: version " << pn::model_version << " (reads versions " << pn::oldest_model_version << " to " << pn::model_version
+       << ")\n";
+    if (prodeb_default_model_size > 0) {
+        const std::span<const unsigned char> bytes(prodeb_default_model, prodeb_default_model_size);
+        os << "built-in model: ProDebNet C=" << pn::model_width(bytes, "(built-in default model)") << " (" << prodeb_default_model_size
+           << " bytes)\n";
+    } else {
+        os << "built-in model: none (pass --model FILE)\n";
+    }
+    if (const auto dir = prodeb_cli::installed_data_dir()) os << "installed models: " << dir->string() << "\n";
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -32,7 +52,12 @@ int main(int argc, char** argv) {
         return 0;
     }
     if (args[0] == "--version") {
-        std::cout << prodeb::version_major << "." << prodeb::version_minor << "." << prodeb::version_patch << "\n";
+        try {
+            print_version(std::cout);
+        } catch (const std::exception& e) {
+            std::cerr << "prodeb: error: " << e.what() << "\n";
+            return 1;
+        }
         return 0;
     }
     auto it = prodeb_cli::registry().find(args[0]);

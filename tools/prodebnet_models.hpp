@@ -4,6 +4,8 @@
 #include <prodeb/prodeb.hpp>
 #include <prodeb/prodebnet/model.hpp>
 
+#include "installed_data.hpp"
+
 #include <cstddef>
 #include <optional>
 #include <span>
@@ -22,13 +24,14 @@ struct ModelBytes {
     std::string source;
 };
 
-/// The model file at `path`, or the embedded default when path is empty.
+/// The model file at `path` (a bare name is also looked up among the installed models, see
+/// resolve_model_path), or the embedded default when path is empty.
 inline ModelBytes model_bytes_from(const std::optional<std::string>& path) {
     ModelBytes m;
     if (path) {
-        m.owned = prodeb::prodebnet::read_model_file(*path);
+        m.source = resolve_model_path(*path);
+        m.owned = prodeb::prodebnet::read_model_file(m.source);
         m.bytes = m.owned;
-        m.source = *path;
     } else {
         if (prodeb_default_model_size == 0)
             throw std::runtime_error("this build has no default model (models/prodebnet_default.pdnm was missing); pass --model FILE");

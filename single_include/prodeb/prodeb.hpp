@@ -4324,6 +4324,446 @@ private:
 }  // namespace nn
 PRODEB_END_NAMESPACE
 // ---- end prodeb/nn/adam.hpp ----
+// ---- begin prodeb/colour/rgb_image.hpp ----
+// prodeb — colour pictures as three planes (R, G, B), each a prodeb::Image.
+//
+// Planar, because every method works on one channel at a time; io/image_io.hpp reads and writes
+// them (interleaved files), interop/opencv.hpp views cv::Mat data.
+
+
+#include <array>
+#include <string>
+
+PRODEB_BEGIN_NAMESPACE
+
+/// R, G, B planes (index 0, 1, 2) of one size.
+using RgbImage = std::array<Image, 3>;
+
+inline void require_rgb_planes(const RgbImage& rgb, const std::string& what) {
+    require_same_size(rgb[0], rgb[1], what + " (R vs G plane)");
+    require_same_size(rgb[0], rgb[2], what + " (R vs B plane)");
+}
+
+/// True when the three planes are equal pixel for pixel (a grey picture stored as RGB).
+inline bool is_grey(const RgbImage& rgb) {
+    require_rgb_planes(rgb, "is_grey");
+    for (std::size_t i = 0; i < rgb[0].size(); ++i)
+        if (rgb[0][i] != rgb[1][i] || rgb[0][i] != rgb[2][i]) return false;
+    return true;
+}
+
+/// Three copies of a grey image.
+inline RgbImage grey_to_rgb(const Image& g) { return {g, g, g}; }
+
+PRODEB_END_NAMESPACE
+// ---- end prodeb/colour/rgb_image.hpp ----
+// ---- begin prodeb/colour/ycbcr.hpp ----
+// prodeb — Rec. 601 luma and zero-centred chroma of RGB planes, and back.
+//
+// Y = 0.299 R + 0.587 G + 0.114 B (the luma every grey read uses), Cb = (B − Y) / 1.772,
+// Cr = (R − Y) / 1.402 (full range, no offset: chroma is 0 for grey and scales with the image,
+// so S·RGB has Y, Cb, Cr all scaled by S). Computed in double, stored as float.
+
+
+#include <array>
+
+PRODEB_BEGIN_NAMESPACE
+
+/// Y, Cb, Cr planes (index 0, 1, 2).
+using YCbCrImage = std::array<Image, 3>;
+
+inline constexpr double luma_r = 0.299, luma_g = 0.587, luma_b = 0.114;
+
+/// Rec. 601 luma, as grey reads compute it.
+inline Image luma_of(const RgbImage& rgb) {
+    require_rgb_planes(rgb, "luma");
+    Image y(rgb[0].extent());
+    for (std::size_t i = 0; i < y.size(); ++i)
+        y[i] = static_cast<float>(luma_r * rgb[0][i] + luma_g * rgb[1][i] + luma_b * rgb[2][i]);
+    return y;
+}
+
+inline YCbCrImage to_ycbcr(const RgbImage& rgb) {
+    require_rgb_planes(rgb, "to_ycbcr");
+    const Extent e = rgb[0].extent();
+    YCbCrImage out{Image(e), Image(e), Image(e)};
+    for (std::size_t i = 0; i < out[0].size(); ++i) {
+        const double r = rgb[0][i], g = rgb[1][i], b = rgb[2][i];
+        const double y = luma_r * r + luma_g * g + luma_b * b;
+        out[0][i] = static_cast<float>(y);
+        out[1][i] = static_cast<float>((b - y) / (2.0 * (1.0 - luma_b)));
+        out[2][i] = static_cast<float>((r - y) / (2.0 * (1.0 - luma_r)));
+    }
+    return out;
+}
+
+inline RgbImage from_ycbcr(const YCbCrImage& ycc) {
+    require_rgb_planes(ycc, "from_ycbcr");
+    const Extent e = ycc[0].extent();
+    RgbImage out{Image(e), Image(e), Image(e)};
+    for (std::size_t i = 0; i < out[0].size(); ++i) {
+        const double y = ycc[0][i], cb = ycc[1][i], cr = ycc[2][i];
+        const double r = y + 2.0 * (1.0 - luma_r) * cr;
+        const double b = y + 2.0 * (1.0 - luma_b) * cb;
+        const double g = (y - luma_r * r - luma_b * b) / luma_g;
+        out[0][i] = static_cast<float>(r);
+        out[1][i] = static_cast<float>(g);
+        out[2][i] = static_cast<float>(b);
+    }
+    return out;
+}
+
+PRODEB_END_NAMESPACE
+// ---- end prodeb/colour/ycbcr.hpp ----
+// ---- begin prodeb/colour/colour_mode.hpp ----
+// prodeb — colour modes (docs/design.md §8): how a colour picture is compensated.
+//
+//   grey         the luma (Rec. 601) of the input, one grey P (the paper's setting)
+//   luma         compensate Y, keep the target's chroma (Cb, Cr): one pass, a colour P
+//   per-channel  R, G and B compensated one by one (after undoing the colour mixing): three passes
+
+
+#include <array>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+
+PRODEB_BEGIN_NAMESPACE
+
+enum class ColourMode { grey, luma, per_channel };
+
+inline constexpr std::array<ColourMode, 3> all_colour_modes{ColourMode::grey, ColourMode::luma, ColourMode::per_channel};
+
+inline constexpr std::string_view to_string(ColourMode m) noexcept {
+    switch (m) {
+        case ColourMode::grey: return "grey";
+        case ColourMode::luma: return "luma";
+        case ColourMode::per_channel: return "per-channel";
+    }
+    return "?";
+}
+
+/// "grey", "luma" or "per-channel"; std::invalid_argument naming the accepted names otherwise.
+inline ColourMode parse_colour_mode(std::string_view name) {
+    for (ColourMode m : all_colour_modes)
+        if (name == to_string(m)) return m;
+    throw std::invalid_argument("prodeb: unknown colour mode '" + std::string(name) + "' (grey, luma, per-channel)");
+}
+
+PRODEB_END_NAMESPACE
+// ---- end prodeb/colour/colour_mode.hpp ----
+// ---- begin prodeb/colour/colour_mixing.hpp ----
+// prodeb — projector→camera colour mixing (radiometric compensation, after Grossberg and Nayar):
+// camera channel c sees Σ_k M[c][k]·(the light of projector channel k). The identity by default;
+// per-channel compensation undoes M (compensates M⁻¹·T in the projector's colours).
+
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+#include <string>
+
+PRODEB_BEGIN_NAMESPACE
+
+class ColourMixing {
+public:
+    /// Matrices whose condition number (∞-norm) is above this are refused: undoing them would
+    /// amplify the camera's noise and rounding by more than a million.
+    static constexpr double max_condition = 1e6;
+
+    ColourMixing() = default;  // identity
+
+    /// M in row-major order (m[3c + k]: camera channel c, projector channel k). std::invalid_argument
+    /// for a non-finite entry, a singular matrix or one above max_condition.
+    explicit ColourMixing(const std::array<double, 9>& m) : m_(m) {
+        for (std::size_t i = 0; i < 9; ++i)
+            if (!std::isfinite(m[i])) throw std::invalid_argument("prodeb: colour mixing matrix entry " + std::to_string(i + 1) + " is not finite");
+        const double det = m[0] * (m[4] * m[8] - m[5] * m[7]) - m[1] * (m[3] * m[8] - m[5] * m[6]) + m[2] * (m[3] * m[7] - m[4] * m[6]);
+        const double norm = inf_norm(m);
+        // Relative to the matrix's scale: det of s·M is s³·det M.
+        if (norm == 0.0 || std::abs(det) <= 1e-15 * norm * norm * norm)
+            throw std::invalid_argument("prodeb: the colour mixing matrix is singular (determinant " + format(det) +
+                                        "): its colours cannot be undone");
+        const std::array<double, 9> inv{(m[4] * m[8] - m[5] * m[7]) / det, (m[2] * m[7] - m[1] * m[8]) / det, (m[1] * m[5] - m[2] * m[4]) / det,
+                                        (m[5] * m[6] - m[3] * m[8]) / det, (m[0] * m[8] - m[2] * m[6]) / det, (m[2] * m[3] - m[0] * m[5]) / det,
+                                        (m[3] * m[7] - m[4] * m[6]) / det, (m[1] * m[6] - m[0] * m[7]) / det, (m[0] * m[4] - m[1] * m[3]) / det};
+        inv_ = inv;
+        condition_ = norm * inf_norm(inv);
+        if (!(condition_ <= max_condition))
+            throw std::invalid_argument("prodeb: the colour mixing matrix is ill-conditioned (condition number " + format(condition_) +
+                                        ", above " + format(max_condition) + "): undoing it would amplify noise too much");
+    }
+
+    const std::array<double, 9>& matrix() const noexcept { return m_; }
+    const std::array<double, 9>& inverse() const noexcept { return inv_; }
+    double condition() const noexcept { return condition_; }
+    bool is_identity() const noexcept { return m_ == identity(); }
+
+    /// M·x at every pixel (what the camera sees of projector light x).
+    RgbImage apply(const RgbImage& x) const { return transform(m_, x, "colour mixing"); }
+    /// M⁻¹·y at every pixel.
+    RgbImage undo(const RgbImage& y) const { return transform(inv_, y, "colour unmixing"); }
+
+    static constexpr std::array<double, 9> identity() noexcept { return {1, 0, 0, 0, 1, 0, 0, 0, 1}; }
+
+private:
+    static double inf_norm(const std::array<double, 9>& m) noexcept {
+        double n = 0.0;
+        for (std::size_t r = 0; r < 3; ++r) n = std::max(n, std::abs(m[3 * r]) + std::abs(m[3 * r + 1]) + std::abs(m[3 * r + 2]));
+        return n;
+    }
+    static std::string format(double v) {
+        char buf[32];
+        std::snprintf(buf, sizeof buf, "%.3g", v);
+        return buf;
+    }
+    static RgbImage transform(const std::array<double, 9>& m, const RgbImage& x, const std::string& what) {
+        require_rgb_planes(x, what);
+        if (m == identity()) return x;
+        const Extent e = x[0].extent();
+        RgbImage out{Image(e), Image(e), Image(e)};
+        for (std::size_t i = 0; i < out[0].size(); ++i) {
+            const double a = x[0][i], b = x[1][i], c = x[2][i];
+            for (std::size_t r = 0; r < 3; ++r) out[r][i] = static_cast<float>(m[3 * r] * a + m[3 * r + 1] * b + m[3 * r + 2] * c);
+        }
+        return out;
+    }
+
+    std::array<double, 9> m_ = identity();
+    std::array<double, 9> inv_ = identity();
+    double condition_ = 1.0;
+};
+
+PRODEB_END_NAMESPACE
+// ---- end prodeb/colour/colour_mixing.hpp ----
+// ---- begin prodeb/colour/colour_compensation.hpp ----
+// prodeb — colour compensation around any grey method (docs/design.md §8).
+//
+// The projector's channel k reaches the camera blurred by its own F_k (σ_k = s_k·σ: chromatic
+// defocus, s = (1, 1, 1) by default) and mixed by M (colour_mixing.hpp):
+//     R_camera = M · [F_0 P_0, F_1 P_1, F_2 P_2].
+// Per channel: the camera-space target T and observation R are taken to the projector's colours
+// (U = M⁻¹T, O = M⁻¹R) and channel k is compensated on its own, P_k = method(U_k, O_k, s_k): exact
+// for the classical methods (F_k known); for the network O_k = F_k U_k holds when the channels'
+// blurs are equal, and approximately otherwise.
+// Luma: P_Y = method(Y(U), Y(O), s_Y) with s_Y the luma-weighted mean of s, and the target's
+// chroma scaled by the target scale S (the camera should see S·T): P = RGB(P_Y, S·Cb(U), S·Cr(U)),
+// one pass instead of three. Its chroma is not deblurred, and P leaves [0,1] where the target's
+// chroma does not fit around P_Y: those values are clamped to [0,1] (what a projector shows) and
+// counted in the result.
+// Grey: the luma of T and R, one grey P (today's behaviour); no mixing or per-channel blur.
+
+
+#include <array>
+#include <cmath>
+#include <concepts>
+#include <stdexcept>
+#include <string>
+
+PRODEB_BEGIN_NAMESPACE
+
+/// How the projector's colours reach the camera.
+struct ColourSetup {
+    ColourMixing mixing;                       ///< M, identity by default
+    std::array<double, 3> blur_scale{1, 1, 1}; ///< s_k: σ_k = s_k·σ (chromatic defocus)
+
+    /// The blur scale luma mode uses: Σ w_k s_k with the Rec. 601 weights.
+    double luma_blur_scale() const noexcept { return luma_r * blur_scale[0] + luma_g * blur_scale[1] + luma_b * blur_scale[2]; }
+    bool is_trivial() const noexcept { return mixing.is_identity() && blur_scale == std::array<double, 3>{1, 1, 1}; }
+
+    /// std::invalid_argument unless every s_k is finite and in [0, max_blur_scale].
+    void validate() const {
+        for (std::size_t k = 0; k < 3; ++k)
+            if (!(blur_scale[k] >= 0.0 && blur_scale[k] <= max_blur_scale))
+                throw std::invalid_argument("prodeb: channel blur scale " + std::to_string(blur_scale[k]) + " (channel " + "RGB"[k] +
+                                            ") is outside [0, " + std::to_string(max_blur_scale) + "]");
+    }
+    static constexpr double max_blur_scale = 16.0;
+};
+
+/// A grey method: P for the unscaled target plane `target`, the observation plane `observed`
+/// (nullptr when the caller has none) and the channel's blur scale.
+template <class M>
+concept GreyMethod = requires(M m, const Image& t, const Image* o, double s) {
+    { m(t, o, s) } -> std::convertible_to<Image>;
+};
+
+struct ColourResult {
+    RgbImage projector;       ///< P (grey mode: three equal planes)
+    std::size_t clamped = 0;  ///< luma mode: values of P clamped into [0,1]
+};
+
+/// P for target T (and observation R, or nullptr) in `mode`; `target_scale` is S (used by luma mode
+/// for the chroma). std::invalid_argument for planes of different sizes, and for mixing or per-channel
+/// blur in grey mode (a grey P cannot undo them).
+template <GreyMethod Method>
+ColourResult compensate_colour(ColourMode mode, const RgbImage& target, const RgbImage* observed, const ColourSetup& setup, double target_scale,
+                               Method&& method) {
+    require_rgb_planes(target, "colour target");
+    if (observed) {
+        require_rgb_planes(*observed, "colour observation");
+        require_same_size(target[0], (*observed)[0], "colour compensation (target vs observed)");
+    }
+    setup.validate();
+    ColourResult out;
+    if (mode == ColourMode::grey) {
+        if (!setup.is_trivial())
+            throw std::invalid_argument("prodeb: colour mixing and per-channel blur need colour mode luma or per-channel, not grey");
+        const Image y = luma_of(target);
+        const Image yo = observed ? luma_of(*observed) : Image();
+        const Image p = method(y, observed ? &yo : nullptr, 1.0);
+        out.projector = grey_to_rgb(p);
+        return out;
+    }
+    const RgbImage u = setup.mixing.undo(target);
+    const RgbImage o = observed ? setup.mixing.undo(*observed) : RgbImage{};
+    if (mode == ColourMode::per_channel) {
+        for (std::size_t k = 0; k < 3; ++k) out.projector[k] = method(u[k], observed ? &o[k] : nullptr, setup.blur_scale[k]);
+        return out;
+    }
+    YCbCrImage ycc = to_ycbcr(u);
+    const Image yo = observed ? luma_of(o) : Image();
+    ycc[0] = method(ycc[0], observed ? &yo : nullptr, setup.luma_blur_scale());
+    for (std::size_t c = 1; c < 3; ++c)
+        for (std::size_t i = 0; i < ycc[c].size(); ++i) ycc[c][i] = static_cast<float>(target_scale * ycc[c][i]);
+    out.projector = from_ycbcr(ycc);
+    for (Image& plane : out.projector)
+        for (std::size_t i = 0; i < plane.size(); ++i)
+            if (plane[i] < 0.0f || plane[i] > 1.0f) {
+                plane[i] = plane[i] < 0.0f ? 0.0f : 1.0f;
+                ++out.clamped;
+            }
+    return out;
+}
+
+/// What the camera sees when the projector shows x: M·[project(x_k, s_k)]; `project` applies the
+/// grey forward model with the blur scaled by s_k.
+template <class Project>
+    requires requires(Project p, const Image& x, double s) {
+        { p(x, s) } -> std::convertible_to<Image>;
+    }
+RgbImage project_colour(const RgbImage& x, const ColourSetup& setup, Project&& project) {
+    require_rgb_planes(x, "colour projection");
+    setup.validate();
+    RgbImage y;
+    for (std::size_t k = 0; k < 3; ++k) y[k] = project(x[k], setup.blur_scale[k]);
+    return setup.mixing.apply(y);
+}
+
+PRODEB_END_NAMESPACE
+// ---- end prodeb/colour/colour_compensation.hpp ----
+// ---- begin prodeb/colour/colour_metrics.hpp ----
+// prodeb — error measures for colour pictures (docs/design.md §5, §8).
+//
+//   psnr_rgb      10·log10(1/MSE) with the MSE over all three channels' pixels together
+//   ssim_rgb      the mean of the three channels' SSIM (each as metrics/ssim.hpp)
+//   delta_e_mean  the mean CIEDE2000 colour difference, the planes read as sRGB display values
+//                 (D65 white; values outside [0,1] follow the sRGB curve's odd extension)
+
+
+#include <array>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+PRODEB_BEGIN_NAMESPACE
+
+inline double psnr_rgb(const RgbImage& x, const RgbImage& y) {
+    double e = 0.0;
+    for (std::size_t k = 0; k < 3; ++k) e += mse(x[k], y[k]);  // equal pixel counts: the mean of the means
+    e /= 3.0;
+    if (e == 0.0) return std::numeric_limits<double>::infinity();
+    return 10.0 * std::log10(1.0 / e);
+}
+
+inline double ssim_rgb(const RgbImage& x, const RgbImage& y) { return (ssim(x[0], y[0]) + ssim(x[1], y[1]) + ssim(x[2], y[2])) / 3.0; }
+
+struct Lab {
+    double l, a, b;
+};
+
+/// CIELAB (D65) of an sRGB display value (components nominally in [0,1]).
+inline Lab srgb_to_lab(double r, double g, double b) {
+    auto linear = [](double v) {
+        const double m = std::abs(v);
+        const double l = m <= 0.04045 ? m / 12.92 : std::pow((m + 0.055) / 1.055, 2.4);
+        return v < 0 ? -l : l;
+    };
+    const double rl = linear(r), gl = linear(g), bl = linear(b);
+    // sRGB → XYZ (IEC 61966-2-1), divided by the D65 white (0.95047, 1, 1.08883).
+    const double x = (0.4124564 * rl + 0.3575761 * gl + 0.1804375 * bl) / 0.95047;
+    const double y = 0.2126729 * rl + 0.7151522 * gl + 0.0721750 * bl;
+    const double z = (0.0193339 * rl + 0.1191920 * gl + 0.9503041 * bl) / 1.08883;
+    auto f = [](double t) {
+        constexpr double d = 6.0 / 29.0;
+        return t > d * d * d ? std::cbrt(t) : t / (3 * d * d) + 4.0 / 29.0;
+    };
+    const double fx = f(x), fy = f(y), fz = f(z);
+    return {116.0 * fy - 16.0, 500.0 * (fx - fy), 200.0 * (fy - fz)};
+}
+
+/// CIEDE2000 ΔE between two CIELAB colours (Sharma, Wu and Dalal 2005; kL = kC = kH = 1).
+inline double ciede2000(const Lab& c1, const Lab& c2) {
+    constexpr double pi = std::numbers::pi;
+    auto deg = [](double rad) { return rad * 180.0 / pi; };
+    auto rad = [](double d) { return d * pi / 180.0; };
+    const double cab = 0.5 * (std::hypot(c1.a, c1.b) + std::hypot(c2.a, c2.b));
+    const double cab7 = std::pow(cab, 7.0);
+    const double g = 0.5 * (1.0 - std::sqrt(cab7 / (cab7 + std::pow(25.0, 7.0))));
+    const double a1 = (1.0 + g) * c1.a, a2 = (1.0 + g) * c2.a;
+    const double cp1 = std::hypot(a1, c1.b), cp2 = std::hypot(a2, c2.b);
+    auto hue = [&](double a, double b) {
+        if (a == 0.0 && b == 0.0) return 0.0;
+        double h = deg(std::atan2(b, a));
+        return h < 0.0 ? h + 360.0 : h;
+    };
+    const double h1 = hue(a1, c1.b), h2 = hue(a2, c2.b);
+    const double dl = c2.l - c1.l, dc = cp2 - cp1;
+    double dh = 0.0;
+    if (cp1 * cp2 != 0.0) {
+        dh = h2 - h1;
+        if (dh > 180.0) dh -= 360.0;
+        else if (dh < -180.0) dh += 360.0;
+    }
+    const double dH = 2.0 * std::sqrt(cp1 * cp2) * std::sin(rad(dh / 2.0));
+    const double lbar = 0.5 * (c1.l + c2.l), cbar = 0.5 * (cp1 + cp2);
+    double hbar = h1 + h2;
+    if (cp1 * cp2 != 0.0) {
+        if (std::abs(h1 - h2) <= 180.0) hbar /= 2.0;
+        else hbar = (h1 + h2 < 360.0) ? (h1 + h2 + 360.0) / 2.0 : (h1 + h2 - 360.0) / 2.0;
+    }
+    const double t = 1.0 - 0.17 * std::cos(rad(hbar - 30.0)) + 0.24 * std::cos(rad(2.0 * hbar)) + 0.32 * std::cos(rad(3.0 * hbar + 6.0)) -
+                     0.20 * std::cos(rad(4.0 * hbar - 63.0));
+    const double dtheta = 30.0 * std::exp(-((hbar - 275.0) / 25.0) * ((hbar - 275.0) / 25.0));
+    const double cbar7 = std::pow(cbar, 7.0);
+    const double rc = 2.0 * std::sqrt(cbar7 / (cbar7 + std::pow(25.0, 7.0)));
+    const double sl = 1.0 + 0.015 * (lbar - 50.0) * (lbar - 50.0) / std::sqrt(20.0 + (lbar - 50.0) * (lbar - 50.0));
+    const double sc = 1.0 + 0.045 * cbar, sh = 1.0 + 0.015 * cbar * t;
+    const double rt = -std::sin(rad(2.0 * dtheta)) * rc;
+    const double xl = dl / sl, xc = dc / sc, xh = dH / sh;
+    return std::sqrt(xl * xl + xc * xc + xh * xh + rt * xc * xh);
+}
+
+/// Mean CIEDE2000 over the pixels (the planes as sRGB display values). std::invalid_argument for
+/// different sizes, std::domain_error for NaN/Inf.
+inline double delta_e_mean(const RgbImage& x, const RgbImage& y) {
+    require_rgb_planes(x, "delta_e_mean (first image)");
+    require_rgb_planes(y, "delta_e_mean (second image)");
+    require_same_size(x[0], y[0], "delta_e_mean");
+    for (std::size_t k = 0; k < 3; ++k) {
+        check_finite(x[k], "delta_e_mean: first image");
+        check_finite(y[k], "delta_e_mean: second image");
+    }
+    double sum = 0.0;
+    for (std::size_t i = 0; i < x[0].size(); ++i)
+        sum += ciede2000(srgb_to_lab(x[0][i], x[1][i], x[2][i]), srgb_to_lab(y[0][i], y[1][i], y[2][i]));
+    return sum / static_cast<double>(x[0].size());
+}
+
+PRODEB_END_NAMESPACE
+// ---- end prodeb/colour/colour_metrics.hpp ----
 // ---- begin prodeb/io/image_io.hpp ----
 // prodeb — reading and writing images (docs/design.md §7 "Images in/out").
 //
@@ -5315,9 +5755,6 @@ struct WriteOptions {
     bool clamp = false;
 };
 
-/// R, G, B planes (index 0, 1, 2).
-using RgbImage = std::array<Image, 3>;
-
 /// png: 8-bit; pnm16: P5 (grey) / P6 (RGB) with maxval 65535; pfm: float32.
 enum class OutputFormat { png, pnm16, pfm };
 
@@ -5443,6 +5880,25 @@ inline RgbImage read_image_rgb(const std::string& path, const ReadOptions& o = {
     io_detail::check_read_options(o);
     const std::vector<unsigned char> bytes = io_detail::read_file_bytes(path, io_detail::max_file_bytes(o.max_pixels));
     return read_image_rgb_from_memory(bytes, path, o);
+}
+
+/// A picture as read: its R, G, B planes, and whether the file had colour channels (a grey file
+/// gives three equal planes and colour = false; an alpha channel is ignored).
+struct ImagePlanes {
+    RgbImage rgb;
+    bool colour = false;
+};
+
+inline ImagePlanes read_image_planes_from_memory(std::span<const unsigned char> bytes, const std::string& name = "<memory>", const ReadOptions& o = {}) {
+    const io_detail::Raster r = io_detail::decode_any(bytes, name, o);
+    return {io_detail::raster_to_rgb(r, io_detail::unit_scale(r), name), r.channels >= 3};
+}
+
+/// read_image_rgb, telling colour files from grey ones (the CLI's colour modes decide by it).
+inline ImagePlanes read_image_planes(const std::string& path, const ReadOptions& o = {}) {
+    io_detail::check_read_options(o);
+    const std::vector<unsigned char> bytes = io_detail::read_file_bytes(path, io_detail::max_file_bytes(o.max_pixels));
+    return read_image_planes_from_memory(bytes, path, o);
 }
 
 inline Image read_depth_from_memory(std::span<const unsigned char> bytes, const std::string& name = "<memory>", const ReadOptions& o = {}) {
@@ -11924,8 +12380,9 @@ PRODEB_END_NAMESPACE
 // ---- begin prodeb/eval/scene_list.hpp ----
 // prodeb — the scenes of an evaluation (`prodeb eval`, issue 4): targets × depth maps × focus values.
 //
-// Targets: image files of a folder (sorted by file name, at most max_images), read as luma, and
-// cut to crop×crop: the centre window, or with random_crop a window drawn from (seed, image index).
+// Targets: image files of a folder (sorted by file name, at most max_images), read as luma (and,
+// with colour, as R, G, B planes cut the same way), and cut to crop×crop: the centre window, or
+// with random_crop a window drawn from (seed, image index).
 // An image smaller than the crop is first scaled up (bilinear) until its shorter side is the crop.
 // Depth maps: files of a folder (sorted; at most max_depths), scaled (bilinear) so that their
 // shorter side is the crop, then centre-cropped: the whole scene's depth structure at the target's
@@ -12014,6 +12471,7 @@ struct SceneListOptions {
     /// so that a model can be evaluated on exactly the files its training held out.
     enum class Split { all, training, validation } split = Split::all;
     std::size_t validation_every = 10;      ///< k of the split (≥ 1 unless split is all)
+    bool colour = false;                    ///< also keep each target's R, G, B planes (colour evaluation)
 };
 
 namespace detail {
@@ -12042,6 +12500,7 @@ struct SceneRef {
 struct SceneSet {
     std::vector<NamedImage> targets;  ///< T, crop×crop, in [0, 1]
     std::vector<NamedImage> depths;   ///< D, crop×crop, in [0, 255]
+    std::vector<RgbImage> colour_targets;  ///< with SceneListOptions::colour: T's planes, the same window
     std::vector<SceneRef> scenes;
 
     /// "kodim23.png × procedural:cylinder#0, focus 127.5".
@@ -12135,8 +12594,15 @@ inline SceneSet load_scene_set(const std::string& image_dir, const std::string& 
     std::vector<std::filesystem::path> files = detail::select_split(list_image_files(image_dir, "image folder"), o, "image folder");
     if (o.max_images > 0 && files.size() > o.max_images) files.resize(o.max_images);
     std::vector<NamedImage> targets;
-    for (std::size_t i = 0; i < files.size(); ++i)
+    std::vector<RgbImage> colour_targets;
+    for (std::size_t i = 0; i < files.size(); ++i) {
         targets.push_back({files[i].filename().string(), target_crop(read_image(files[i].string()), o.crop, o.random_crop, o.seed, i)});
+        if (o.colour) {
+            const RgbImage rgb = read_image_rgb(files[i].string());
+            colour_targets.push_back({target_crop(rgb[0], o.crop, o.random_crop, o.seed, i), target_crop(rgb[1], o.crop, o.random_crop, o.seed, i),
+                                      target_crop(rgb[2], o.crop, o.random_crop, o.seed, i)});
+        }
+    }
     std::vector<NamedImage> depths;
     if (!depth_dir.empty()) {
         std::vector<std::filesystem::path> dfiles = detail::select_split(list_image_files(depth_dir, "depth folder"), o, "depth folder");
@@ -12144,7 +12610,9 @@ inline SceneSet load_scene_set(const std::string& image_dir, const std::string& 
         for (const auto& p : dfiles) depths.push_back({p.filename().string(), depth_fit(load_depth_map(p.string()), o.crop)});
     }
     for (NamedImage& d : procedural_depths(o.procedural_per_shape, o.crop, o.seed)) depths.push_back(std::move(d));
-    return make_scene_set(std::move(targets), std::move(depths), o.focus);
+    SceneSet set = make_scene_set(std::move(targets), std::move(depths), o.focus);
+    set.colour_targets = std::move(colour_targets);
+    return set;
 }
 
 }  // namespace eval
@@ -13300,9 +13768,132 @@ PRODEB_END_NAMESPACE
 // ---- begin prodeb/eval/montage.hpp ----
 // prodeb — images side by side (`prodeb demo`'s montage.png): equal-sized panels in one row,
 // separated by 1-px vertical lines of a given value (white by default), so the eye compares the
-// same region of every panel.
+// same region of every panel; optionally with a caption band under each panel (bitmap_font.hpp),
+// grey or colour.
+
+// ---- begin prodeb/eval/bitmap_font.hpp ----
+// prodeb — a 5×7 bitmap font for labels drawn into images (the demo's montage: method, PSNR, SSIM,
+// ms under each panel), so that a picture carries its own captions without any font library.
+//
+// Upper-case letters, digits and the punctuation labels use; lower case is drawn as upper case and
+// any other character as a filled box, so a label never silently loses a character. Each glyph is
+// 7 rows of 5 pixels ('#' lit), one character cell is 6×8 pixels (one column and one row of space).
 
 
+#include <array>
+#include <cstddef>
+#include <string_view>
+
+PRODEB_BEGIN_NAMESPACE
+namespace eval {
+
+inline constexpr std::size_t glyph_width = 5, glyph_height = 7, cell_width = 6, cell_height = 8;
+
+namespace font_detail {
+struct Glyph {
+    char c;
+    const char* rows;  // 7 rows of 5, separated by '|'
+};
+// clang-format off
+inline constexpr std::array<Glyph, 56> glyphs{{
+    {' ', ".....|.....|.....|.....|.....|.....|....."},
+    {'0', ".###.|#...#|#..##|#.#.#|##..#|#...#|.###."},
+    {'1', "..#..|.##..|..#..|..#..|..#..|..#..|.###."},
+    {'2', ".###.|#...#|....#|...#.|..#..|.#...|#####"},
+    {'3', "#####|...#.|..#..|...#.|....#|#...#|.###."},
+    {'4', "...#.|..##.|.#.#.|#..#.|#####|...#.|...#."},
+    {'5', "#####|#....|####.|....#|....#|#...#|.###."},
+    {'6', "..##.|.#...|#....|####.|#...#|#...#|.###."},
+    {'7', "#####|....#|...#.|..#..|.#...|.#...|.#..."},
+    {'8', ".###.|#...#|#...#|.###.|#...#|#...#|.###."},
+    {'9', ".###.|#...#|#...#|.####|....#|...#.|.##.."},
+    {'A', ".###.|#...#|#...#|#####|#...#|#...#|#...#"},
+    {'B', "####.|#...#|#...#|####.|#...#|#...#|####."},
+    {'C', ".###.|#...#|#....|#....|#....|#...#|.###."},
+    {'D', "###..|#..#.|#...#|#...#|#...#|#..#.|###.."},
+    {'E', "#####|#....|#....|####.|#....|#....|#####"},
+    {'F', "#####|#....|#....|####.|#....|#....|#...."},
+    {'G', ".###.|#...#|#....|#.###|#...#|#...#|.####"},
+    {'H', "#...#|#...#|#...#|#####|#...#|#...#|#...#"},
+    {'I', ".###.|..#..|..#..|..#..|..#..|..#..|.###."},
+    {'J', "..###|...#.|...#.|...#.|...#.|#..#.|.##.."},
+    {'K', "#...#|#..#.|#.#..|##...|#.#..|#..#.|#...#"},
+    {'L', "#....|#....|#....|#....|#....|#....|#####"},
+    {'M', "#...#|##.##|#.#.#|#.#.#|#...#|#...#|#...#"},
+    {'N', "#...#|#...#|##..#|#.#.#|#..##|#...#|#...#"},
+    {'O', ".###.|#...#|#...#|#...#|#...#|#...#|.###."},
+    {'P', "####.|#...#|#...#|####.|#....|#....|#...."},
+    {'Q', ".###.|#...#|#...#|#...#|#.#.#|#..#.|.##.#"},
+    {'R', "####.|#...#|#...#|####.|#.#..|#..#.|#...#"},
+    {'S', ".####|#....|#....|.###.|....#|....#|####."},
+    {'T', "#####|..#..|..#..|..#..|..#..|..#..|..#.."},
+    {'U', "#...#|#...#|#...#|#...#|#...#|#...#|.###."},
+    {'V', "#...#|#...#|#...#|#...#|#...#|.#.#.|..#.."},
+    {'W', "#...#|#...#|#...#|#.#.#|#.#.#|#.#.#|.#.#."},
+    {'X', "#...#|#...#|.#.#.|..#..|.#.#.|#...#|#...#"},
+    {'Y', "#...#|#...#|.#.#.|..#..|..#..|..#..|..#.."},
+    {'Z', "#####|....#|...#.|..#..|.#...|#....|#####"},
+    {'.', ".....|.....|.....|.....|.....|.##..|.##.."},
+    {',', ".....|.....|.....|.....|.##..|..#..|.#..."},
+    {':', ".....|.##..|.##..|.....|.##..|.##..|....."},
+    {'-', ".....|.....|.....|#####|.....|.....|....."},
+    {'+', ".....|..#..|..#..|#####|..#..|..#..|....."},
+    {'=', ".....|.....|#####|.....|#####|.....|....."},
+    {'(', "...#.|..#..|.#...|.#...|.#...|..#..|...#."},
+    {')', ".#...|..#..|...#.|...#.|...#.|..#..|.#..."},
+    {'[', ".###.|.#...|.#...|.#...|.#...|.#...|.###."},
+    {']', ".###.|...#.|...#.|...#.|...#.|...#.|.###."},
+    {'/', ".....|....#|...#.|..#..|.#...|#....|....."},
+    {'%', "##...|##..#|...#.|..#..|.#...|#..##|...##"},
+    {'\'', "..#..|..#..|.#...|.....|.....|.....|....."},
+    {'_', ".....|.....|.....|.....|.....|.....|#####"},
+    {'#', ".#.#.|.#.#.|#####|.#.#.|#####|.#.#.|.#.#."},
+    {'*', ".....|..#..|#.#.#|.###.|#.#.#|..#..|....."},
+    {'<', "...#.|..#..|.#...|#....|.#...|..#..|...#."},
+    {'>', ".#...|..#..|...#.|....#|...#.|..#..|.#..."},
+    {'x', ".....|.....|#...#|.#.#.|..#..|.#.#.|#...#"},  // 'x' itself: "3x3", "2.0x"
+}};
+// clang-format on
+inline constexpr const char* box = "#####|#####|#####|#####|#####|#####|#####";
+
+constexpr char upper(char c) noexcept { return c >= 'a' && c <= 'z' && c != 'x' ? static_cast<char>(c - 'a' + 'A') : c; }
+
+constexpr const char* rows_of(char c) noexcept {
+    c = upper(c);
+    for (const Glyph& g : glyphs)
+        if (g.c == c) return g.rows;
+    return box;
+}
+}  // namespace font_detail
+
+/// Whether the font has a glyph of its own for c (lower case counts, as upper case).
+constexpr bool font_has(char c) noexcept { return font_detail::rows_of(c) != font_detail::box || c == '#'; }
+
+/// Width in pixels of `text` at `scale` (cell_width·scale per character).
+constexpr std::size_t text_width(std::string_view text, std::size_t scale = 1) noexcept { return text.size() * cell_width * scale; }
+
+/// Draws `text` with its top-left cell corner at (y, x), lit pixels set to `value`, each font pixel a
+/// scale×scale square; whatever falls outside the image is cut off.
+inline void draw_text(Image& img, std::size_t y, std::size_t x, std::string_view text, float value, std::size_t scale = 1) {
+    for (std::size_t i = 0; i < text.size(); ++i) {
+        const char* rows = font_detail::rows_of(text[i]);
+        for (std::size_t r = 0; r < glyph_height; ++r)
+            for (std::size_t c = 0; c < glyph_width; ++c) {
+                if (rows[r * (glyph_width + 1) + c] != '#') continue;
+                for (std::size_t dy = 0; dy < scale; ++dy)
+                    for (std::size_t dx = 0; dx < scale; ++dx) {
+                        const std::size_t py = y + r * scale + dy, px = x + (i * cell_width + c) * scale + dx;
+                        if (py < img.height() && px < img.width()) img(py, px) = value;
+                    }
+            }
+    }
+}
+
+}  // namespace eval
+PRODEB_END_NAMESPACE
+// ---- end prodeb/eval/bitmap_font.hpp ----
+
+#include <algorithm>
 #include <cstddef>
 #include <cstring>
 #include <stdexcept>
@@ -13329,9 +13920,216 @@ inline Image montage(const std::vector<const Image*>& panels, float separator = 
     return out;
 }
 
+/// The montage with a black caption band below it: labels[k] (one string per line, white, 5×7 font)
+/// under panel k, 2 px from its left edge and cut off at its right edge. The band is
+/// 4 + lines·cell_height pixels high for the most lines of any panel. std::invalid_argument when the
+/// label count differs from the panel count.
+inline Image labelled_montage(const std::vector<const Image*>& panels, const std::vector<std::vector<std::string>>& labels, float separator = 1.0f) {
+    if (labels.size() != panels.size())
+        throw std::invalid_argument("prodeb: montage: " + std::to_string(labels.size()) + " labels for " + std::to_string(panels.size()) + " panels");
+    const Image top = montage(panels, separator);
+    std::size_t lines = 0;
+    for (const auto& l : labels) lines = std::max(lines, l.size());
+    const std::size_t band = 4 + lines * cell_height, w = panels.front()->width();
+    Image out(top.height() + band, top.width(), 0.0f);
+    for (std::size_t y = 0; y < top.height(); ++y) std::memcpy(out.row(y), top.row(y), top.width() * sizeof(float));
+    for (std::size_t k = 0; k < panels.size(); ++k) {
+        Image caption(band, w, 0.0f);
+        for (std::size_t l = 0; l < labels[k].size(); ++l) draw_text(caption, 2 + l * cell_height, 2, labels[k][l], 1.0f);
+        for (std::size_t y = 0; y < band; ++y) std::memcpy(out.row(top.height() + y) + k * (w + 1), caption.row(y), w * sizeof(float));
+        if (k + 1 < panels.size())
+            for (std::size_t y = 0; y < band; ++y) out(top.height() + y, k * (w + 1) + w) = separator;
+    }
+    return out;
+}
+
+/// labelled_montage of colour panels, plane by plane (the captions are white in every plane).
+inline RgbImage labelled_montage_rgb(const std::vector<const RgbImage*>& panels, const std::vector<std::vector<std::string>>& labels,
+                                 float separator = 1.0f) {
+    RgbImage out;
+    for (std::size_t c = 0; c < 3; ++c) {
+        std::vector<const Image*> plane;
+        for (const RgbImage* p : panels) plane.push_back(p ? &(*p)[c] : nullptr);
+        out[c] = labelled_montage(plane, labels, separator);
+    }
+    return out;
+}
+
 }  // namespace eval
 PRODEB_END_NAMESPACE
 // ---- end prodeb/eval/montage.hpp ----
+// ---- begin prodeb/eval/colour_evaluate.hpp ----
+// prodeb — the colour comparison behind `prodeb eval --colour MODES` (docs/design.md §8; issue 11):
+// every method in every colour mode on every scene, scored in colour.
+//
+// Per scene (colour target T, depth map D, focus h): σ and a from D and h (Gaussian blur; channel k
+// blurs with σ_k = s_k·σ), the camera's observation R = M·[F_k T_k] (no noise), T' = S·T.
+//   P          compensate_colour(mode, T, R, setup, S, method) (colour_compensation.hpp): per-channel
+//              runs the method three times (on M⁻¹T), luma once (on Y), grey once (on the luma)
+//   quality    what the camera sees, M·[F_k P_k], against T': colour PSNR (all channels' pixels),
+//              SSIM (mean over channels) and mean CIEDE2000 ΔE (the planes read as sRGB), mean over
+//              scenes; grey mode shows a grey P, so its error includes the colour it cannot show
+//   time       wall time of producing P (unmixing, colour conversions and every pass), `repeats`
+//              runs per scene on the calling thread count, median over all runs of all scenes
+//   clamped    luma mode's values of P clamped into [0, 1] (the target's chroma around P_Y), in
+//              percent of P's values, mean over scenes
+// Everything except the times is deterministic.
+
+
+#include <chrono>
+#include <cstdio>
+#include <functional>
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+namespace eval {
+
+struct ColourEvalOptions {
+    std::vector<ColourMode> modes{ColourMode::luma, ColourMode::per_channel};
+    ColourSetup setup;    ///< mixing M and per-channel blur scales
+    SceneParams params;   ///< blur gain, attenuation, target scale S
+    int repeats = 1;      ///< timed runs per scene (≥ 1)
+    std::function<void(std::size_t scene, std::size_t scenes, const std::string& name)> progress;
+};
+
+struct ColourRow {
+    std::string method;
+    ColourMode mode = ColourMode::per_channel;
+    double psnr = 0.0, ssim = 0.0, delta_e = 0.0;  ///< means over scenes
+    double ms = 0.0;                               ///< median
+    double clamped_percent = 0.0;                  ///< mean over scenes
+};
+
+struct ColourEvalResult {
+    std::vector<ColourRow> rows;  ///< method-major: every mode of the first method, then the next
+    std::size_t scenes = 0;
+    std::size_t threads = 1;
+    ColourSetup setup;
+    double target_scale = 0.0;
+};
+
+/// Runs the comparison. std::invalid_argument for a scene set without colour targets, no modes or
+/// repeats < 1; std::runtime_error from a method that returns a bad P.
+inline ColourEvalResult evaluate_colour(const SceneSet& set, const std::vector<MethodSpec>& methods, const std::vector<NetworkModel>& networks,
+                                        const ColourEvalOptions& o) {
+    if (set.colour_targets.size() != set.targets.size())
+        throw std::invalid_argument("prodeb: colour evaluation: the scene set has no colour targets (load it with colour = true)");
+    if (o.modes.empty()) throw std::invalid_argument("prodeb: colour evaluation: no colour mode");
+    if (o.repeats < 1) throw std::invalid_argument("prodeb: colour evaluation: repeats must be >= 1");
+    o.setup.validate();
+    const double S = o.params.target_scale;
+    struct Acc {
+        double psnr = 0, ssim = 0, delta_e = 0, clamped = 0;
+        std::vector<double> ms;
+    };
+    std::vector<Acc> acc(methods.size() * o.modes.size());
+    for (std::size_t si = 0; si < set.scenes.size(); ++si) {
+        const SceneRef& sc = set.scenes[si];
+        if (o.progress) o.progress(si, set.scenes.size(), set.describe(sc));
+        const RgbImage& T = set.colour_targets.at(sc.target);
+        const Image& D = set.depths.at(sc.depth).image;
+        const Image sigma = sigma_map_from_depth(D, sc.focus, o.params), atten = attenuation_from_depth(D, o.params);
+        std::map<double, ForwardModel> models;  // one per blur scale in use
+        auto model = [&](double s) -> const ForwardModel& {
+            auto it = models.find(s);
+            if (it == models.end()) it = models.emplace(s, ForwardModel(s == 1.0 ? sigma : scaled_target(sigma, s), atten)).first;
+            return it->second;
+        };
+        auto project = [&](const Image& x, double s) { return model(s).apply(x); };
+        const RgbImage R = project_colour(T, o.setup, project);
+        const RgbImage Ts{scaled_target(T[0], S), scaled_target(T[1], S), scaled_target(T[2], S)};
+        for (std::size_t mi = 0; mi < methods.size(); ++mi)
+            for (std::size_t k = 0; k < o.modes.size(); ++k) {
+                auto plane_method = [&](const Image& t, const Image* r, double s) {
+                    const Image ts = scaled_target(t, S);
+                    return run_method(methods[mi], MethodInputs{t, ts, model(s), *r}, networks);
+                };
+                Acc& a = acc[mi * o.modes.size() + k];
+                ColourResult res;
+                for (int rep = 0; rep < o.repeats; ++rep) {
+                    const auto t0 = std::chrono::steady_clock::now();
+                    res = compensate_colour(o.modes[k], T, &R, o.setup, S, plane_method);
+                    a.ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+                }
+                const RgbImage seen = project_colour(res.projector, o.setup, project);
+                a.psnr += psnr_rgb(seen, Ts);
+                a.ssim += ssim_rgb(seen, Ts);
+                a.delta_e += delta_e_mean(seen, Ts);
+                a.clamped += 100.0 * static_cast<double>(res.clamped) / static_cast<double>(3 * T[0].size());
+            }
+    }
+    ColourEvalResult out;
+    out.scenes = set.scenes.size();
+    out.threads = num_threads();
+    out.setup = o.setup;
+    out.target_scale = S;
+    const double n = static_cast<double>(set.scenes.size());
+    for (std::size_t mi = 0; mi < methods.size(); ++mi)
+        for (std::size_t k = 0; k < o.modes.size(); ++k) {
+            Acc& a = acc[mi * o.modes.size() + k];
+            out.rows.push_back({methods[mi].name, o.modes[k], a.psnr / n, a.ssim / n, a.delta_e / n,
+                                median_in_place(std::span<double>(a.ms), "colour evaluation time"), a.clamped / n});
+        }
+    return out;
+}
+
+/// The result as markdown: a few lines that define the columns, the table, and for every method with
+/// more than one mode each mode's difference from the first (error and time).
+inline std::string format_colour_table(const ColourEvalResult& r) {
+    std::string s = "Colour evaluation on " + std::to_string(r.scenes) + " scene" + (r.scenes == 1 ? "" : "s") +
+                    ": what the camera sees, M [F_k P_k], against T' = " + fixed(r.target_scale, 4) +
+                    " T. PSNR over all channels' pixels, SSIM the mean over the channels, dE00 the mean CIEDE2000 "
+                    "(planes read as sRGB); ms: median time to compute P on " + std::to_string(r.threads) + " thread" +
+                    (r.threads == 1 ? "" : "s") + "; clamped: luma mode's values of P clamped into [0,1].";
+    if (!r.setup.mixing.is_identity()) {
+        s += " Colour mixing M =";
+        for (std::size_t i = 0; i < 9; ++i) s += (i % 3 == 0 ? (i ? "; " : " ") : ", ") + fixed(r.setup.mixing.matrix()[i], 3);
+        s += " (condition " + fixed(r.setup.mixing.condition(), 2) + ").";
+    }
+    if (r.setup.blur_scale != std::array<double, 3>{1, 1, 1})
+        s += " Per-channel blur scale " + fixed(r.setup.blur_scale[0], 2) + ", " + fixed(r.setup.blur_scale[1], 2) + ", " +
+             fixed(r.setup.blur_scale[2], 2) + ".";
+    s += "\n\n";
+    std::vector<std::vector<std::string>> rows;
+    for (const ColourRow& row : r.rows)
+        rows.push_back({row.method, std::string(to_string(row.mode)), fixed(row.psnr, 2), fixed(row.ssim, 4), fixed(row.delta_e, 2),
+                        milliseconds(row.ms), row.mode == ColourMode::luma ? fixed(row.clamped_percent, 2) + "%" : "-"});
+    s += markdown_table({"method", "colour", "PSNR dB", "SSIM", "dE00", "ms", "clamped"}, rows, {false, false, true, true, true, true, true});
+    // Modes against each other, per method: the later modes minus the first.
+    std::vector<std::vector<std::string>> diffs;
+    for (std::size_t i = 0; i < r.rows.size(); ++i) {
+        const ColourRow& first = r.rows[i];
+        std::size_t j = i + 1;
+        for (; j < r.rows.size() && r.rows[j].method == first.method; ++j) {
+            const ColourRow& row = r.rows[j];
+            diffs.push_back({row.method, std::string(to_string(row.mode)) + " - " + std::string(to_string(first.mode)),
+                             fixed(row.psnr - first.psnr, 2), fixed(row.ssim - first.ssim, 4), fixed(row.delta_e - first.delta_e, 2),
+                             fixed(first.ms > 0 ? row.ms / first.ms : 0.0, 2) + "x"});
+        }
+        i = j - 1;
+    }
+    if (!diffs.empty()) {
+        s += "\nModes against each other (difference, and time ratio):\n\n";
+        s += markdown_table({"method", "modes", "PSNR dB", "SSIM", "dE00", "time"}, diffs, {false, false, true, true, true, true});
+    }
+    return s;
+}
+
+/// The rows as CSV (header: method,colour,psnr,ssim,delta_e00,ms,clamped_percent).
+inline std::string format_colour_csv(const ColourEvalResult& r) {
+    std::string s = "method,colour,psnr,ssim,delta_e00,ms,clamped_percent\n";
+    for (const ColourRow& row : r.rows)
+        s += csv_field(row.method) + "," + std::string(to_string(row.mode)) + "," + csv_number(row.psnr) + "," + csv_number(row.ssim) + "," +
+             csv_number(row.delta_e) + "," + csv_number(row.ms) + "," + csv_number(row.clamped_percent) + "\n";
+    return s;
+}
+
+}  // namespace eval
+PRODEB_END_NAMESPACE
+// ---- end prodeb/eval/colour_evaluate.hpp ----
 // ---- begin prodeb/prodebnet/network.hpp ----
 // prodeb — ProDebNet (docs/design.md §2): the dual-generator U-Net, as a type.
 //

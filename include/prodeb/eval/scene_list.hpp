@@ -1,7 +1,8 @@
 // prodeb — the scenes of an evaluation (`prodeb eval`, issue 4): targets × depth maps × focus values.
 //
-// Targets: image files of a folder (sorted by file name, at most max_images), read as luma, and
-// cut to crop×crop: the centre window, or with random_crop a window drawn from (seed, image index).
+// Targets: image files of a folder (sorted by file name, at most max_images), read as luma (and,
+// with colour, as R, G, B planes cut the same way), and cut to crop×crop: the centre window, or
+// with random_crop a window drawn from (seed, image index).
 // An image smaller than the crop is first scaled up (bilinear) until its shorter side is the crop.
 // Depth maps: files of a folder (sorted; at most max_depths), scaled (bilinear) so that their
 // shorter side is the crop, then centre-cropped: the whole scene's depth structure at the target's
@@ -99,6 +100,7 @@ struct SceneListOptions {
     /// so that a model can be evaluated on exactly the files its training held out.
     enum class Split { all, training, validation } split = Split::all;
     std::size_t validation_every = 10;      ///< k of the split (≥ 1 unless split is all)
+    bool colour = false;                    ///< also keep each target's R, G, B planes (colour evaluation)
 };
 
 namespace detail {
@@ -127,6 +129,7 @@ struct SceneRef {
 struct SceneSet {
     std::vector<NamedImage> targets;  ///< T, crop×crop, in [0, 1]
     std::vector<NamedImage> depths;   ///< D, crop×crop, in [0, 255]
+    std::vector<RgbImage> colour_targets;  ///< with SceneListOptions::colour: T's planes, the same window
     std::vector<SceneRef> scenes;
 
     /// "kodim23.png × procedural:cylinder#0, focus 127.5".
@@ -220,8 +223,15 @@ inline SceneSet load_scene_set(const std::string& image_dir, const std::string& 
     std::vector<std::filesystem::path> files = detail::select_split(list_image_files(image_dir, "image folder"), o, "image folder");
     if (o.max_images > 0 && files.size() > o.max_images) files.resize(o.max_images);
     std::vector<NamedImage> targets;
-    for (std::size_t i = 0; i < files.size(); ++i)
+    std::vector<RgbImage> colour_targets;
+    for (std::size_t i = 0; i < files.size(); ++i) {
         targets.push_back({files[i].filename().string(), target_crop(read_image(files[i].string()), o.crop, o.random_crop, o.seed, i)});
+        if (o.colour) {
+            const RgbImage rgb = read_image_rgb(files[i].string());
+            colour_targets.push_back({target_crop(rgb[0], o.crop, o.random_crop, o.seed, i), target_crop(rgb[1], o.crop, o.random_crop, o.seed, i),
+                                      target_crop(rgb[2], o.crop, o.random_crop, o.seed, i)});
+        }
+    }
     std::vector<NamedImage> depths;
     if (!depth_dir.empty()) {
         std::vector<std::filesystem::path> dfiles = detail::select_split(list_image_files(depth_dir, "depth folder"), o, "depth folder");
@@ -229,7 +239,9 @@ inline SceneSet load_scene_set(const std::string& image_dir, const std::string& 
         for (const auto& p : dfiles) depths.push_back({p.filename().string(), depth_fit(load_depth_map(p.string()), o.crop)});
     }
     for (NamedImage& d : procedural_depths(o.procedural_per_shape, o.crop, o.seed)) depths.push_back(std::move(d));
-    return make_scene_set(std::move(targets), std::move(depths), o.focus);
+    SceneSet set = make_scene_set(std::move(targets), std::move(depths), o.focus);
+    set.colour_targets = std::move(colour_targets);
+    return set;
 }
 
 }  // namespace eval

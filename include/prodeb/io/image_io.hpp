@@ -18,6 +18,7 @@
 // WriteOptions::clamp asks for it (NaN is an error even then).
 #pragma once
 
+#include "prodeb/colour/rgb_image.hpp"
 #include "prodeb/config.hpp"
 #include "prodeb/image.hpp"
 #include "prodeb/io/file_io.hpp"
@@ -50,9 +51,6 @@ struct WriteOptions {
     /// throwing std::domain_error. NaN is always an error.
     bool clamp = false;
 };
-
-/// R, G, B planes (index 0, 1, 2).
-using RgbImage = std::array<Image, 3>;
 
 /// png: 8-bit; pnm16: P5 (grey) / P6 (RGB) with maxval 65535; pfm: float32.
 enum class OutputFormat { png, pnm16, pfm };
@@ -179,6 +177,25 @@ inline RgbImage read_image_rgb(const std::string& path, const ReadOptions& o = {
     io_detail::check_read_options(o);
     const std::vector<unsigned char> bytes = io_detail::read_file_bytes(path, io_detail::max_file_bytes(o.max_pixels));
     return read_image_rgb_from_memory(bytes, path, o);
+}
+
+/// A picture as read: its R, G, B planes, and whether the file had colour channels (a grey file
+/// gives three equal planes and colour = false; an alpha channel is ignored).
+struct ImagePlanes {
+    RgbImage rgb;
+    bool colour = false;
+};
+
+inline ImagePlanes read_image_planes_from_memory(std::span<const unsigned char> bytes, const std::string& name = "<memory>", const ReadOptions& o = {}) {
+    const io_detail::Raster r = io_detail::decode_any(bytes, name, o);
+    return {io_detail::raster_to_rgb(r, io_detail::unit_scale(r), name), r.channels >= 3};
+}
+
+/// read_image_rgb, telling colour files from grey ones (the CLI's colour modes decide by it).
+inline ImagePlanes read_image_planes(const std::string& path, const ReadOptions& o = {}) {
+    io_detail::check_read_options(o);
+    const std::vector<unsigned char> bytes = io_detail::read_file_bytes(path, io_detail::max_file_bytes(o.max_pixels));
+    return read_image_planes_from_memory(bytes, path, o);
 }
 
 inline Image read_depth_from_memory(std::span<const unsigned char> bytes, const std::string& name = "<memory>", const ReadOptions& o = {}) {

@@ -1,0 +1,181 @@
+// prodeb — the colour comparison behind `prodeb eval --colour MODES` (docs/design.md §8; issue 11):
+// every method in every colour mode on every scene, scored in colour.
+//
+// Per scene (colour target T, depth map D, focus h): σ and a from D and h (Gaussian blur; channel k
+// blurs with σ_k = s_k·σ), the camera's observation R = M·[F_k T_k] (no noise), T' = S·T.
+//   P          compensate_colour(mode, T, R, setup, S, method) (colour_compensation.hpp): per-channel
+//              runs the method three times (on M⁻¹T), luma once (on Y), grey once (on the luma)
+//   quality    what the camera sees, M·[F_k P_k], against T': colour PSNR (all channels' pixels),
+//              SSIM (mean over channels) and mean CIEDE2000 ΔE (the planes read as sRGB), mean over
+//              scenes; grey mode shows a grey P, so its error includes the colour it cannot show
+//   time       wall time of producing P (unmixing, colour conversions and every pass), `repeats`
+//              runs per scene on the calling thread count, median over all runs of all scenes
+//   clamped    luma mode's values of P clamped into [0, 1] (the target's chroma around P_Y), in
+//              percent of P's values, mean over scenes
+// Everything except the times is deterministic.
+#pragma once
+
+#include "prodeb/colour/colour_compensation.hpp"
+#include "prodeb/colour/colour_metrics.hpp"
+#include "prodeb/config.hpp"
+#include "prodeb/eval/csv.hpp"
+#include "prodeb/eval/markdown_table.hpp"
+#include "prodeb/eval/methods.hpp"
+#include "prodeb/eval/scene_list.hpp"
+#include "prodeb/median.hpp"
+#include "prodeb/scene/forward_model.hpp"
+#include "prodeb/scene/maps.hpp"
+
+#include <chrono>
+#include <cstdio>
+#include <functional>
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+namespace eval {
+
+struct ColourEvalOptions {
+    std::vector<ColourMode> modes{ColourMode::luma, ColourMode::per_channel};
+    ColourSetup setup;    ///< mixing M and per-channel blur scales
+    SceneParams params;   ///< blur gain, attenuation, target scale S
+    int repeats = 1;      ///< timed runs per scene (≥ 1)
+    std::function<void(std::size_t scene, std::size_t scenes, const std::string& name)> progress;
+};
+
+struct ColourRow {
+    std::string method;
+    ColourMode mode = ColourMode::per_channel;
+    double psnr = 0.0, ssim = 0.0, delta_e = 0.0;  ///< means over scenes
+    double ms = 0.0;                               ///< median
+    double clamped_percent = 0.0;                  ///< mean over scenes
+};
+
+struct ColourEvalResult {
+    std::vector<ColourRow> rows;  ///< method-major: every mode of the first method, then the next
+    std::size_t scenes = 0;
+    std::size_t threads = 1;
+    ColourSetup setup;
+    double target_scale = 0.0;
+};
+
+/// Runs the comparison. std::invalid_argument for a scene set without colour targets, no modes or
+/// repeats < 1; std::runtime_error from a method that returns a bad P.
+inline ColourEvalResult evaluate_colour(const SceneSet& set, const std::vector<MethodSpec>& methods, const std::vector<NetworkModel>& networks,
+                                        const ColourEvalOptions& o) {
+    if (set.colour_targets.size() != set.targets.size())
+        throw std::invalid_argument("prodeb: colour evaluation: the scene set has no colour targets (load it with colour = true)");
+    if (o.modes.empty()) throw std::invalid_argument("prodeb: colour evaluation: no colour mode");
+    if (o.repeats < 1) throw std::invalid_argument("prodeb: colour evaluation: repeats must be >= 1");
+    o.setup.validate();
+    const double S = o.params.target_scale;
+    struct Acc {
+        double psnr = 0, ssim = 0, delta_e = 0, clamped = 0;
+        std::vector<double> ms;
+    };
+    std::vector<Acc> acc(methods.size() * o.modes.size());
+    for (std::size_t si = 0; si < set.scenes.size(); ++si) {
+        const SceneRef& sc = set.scenes[si];
+        if (o.progress) o.progress(si, set.scenes.size(), set.describe(sc));
+        const RgbImage& T = set.colour_targets.at(sc.target);
+        const Image& D = set.depths.at(sc.depth).image;
+        const Image sigma = sigma_map_from_depth(D, sc.focus, o.params), atten = attenuation_from_depth(D, o.params);
+        std::map<double, ForwardModel> models;  // one per blur scale in use
+        auto model = [&](double s) -> const ForwardModel& {
+            auto it = models.find(s);
+            if (it == models.end()) it = models.emplace(s, ForwardModel(s == 1.0 ? sigma : scaled_target(sigma, s), atten)).first;
+            return it->second;
+        };
+        auto project = [&](const Image& x, double s) { return model(s).apply(x); };
+        const RgbImage R = project_colour(T, o.setup, project);
+        const RgbImage Ts{scaled_target(T[0], S), scaled_target(T[1], S), scaled_target(T[2], S)};
+        for (std::size_t mi = 0; mi < methods.size(); ++mi)
+            for (std::size_t k = 0; k < o.modes.size(); ++k) {
+                auto plane_method = [&](const Image& t, const Image* r, double s) {
+                    const Image ts = scaled_target(t, S);
+                    return run_method(methods[mi], MethodInputs{t, ts, model(s), *r}, networks);
+                };
+                Acc& a = acc[mi * o.modes.size() + k];
+                ColourResult res;
+                for (int rep = 0; rep < o.repeats; ++rep) {
+                    const auto t0 = std::chrono::steady_clock::now();
+                    res = compensate_colour(o.modes[k], T, &R, o.setup, S, plane_method);
+                    a.ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+                }
+                const RgbImage seen = project_colour(res.projector, o.setup, project);
+                a.psnr += psnr_rgb(seen, Ts);
+                a.ssim += ssim_rgb(seen, Ts);
+                a.delta_e += delta_e_mean(seen, Ts);
+                a.clamped += 100.0 * static_cast<double>(res.clamped) / static_cast<double>(3 * T[0].size());
+            }
+    }
+    ColourEvalResult out;
+    out.scenes = set.scenes.size();
+    out.threads = num_threads();
+    out.setup = o.setup;
+    out.target_scale = S;
+    const double n = static_cast<double>(set.scenes.size());
+    for (std::size_t mi = 0; mi < methods.size(); ++mi)
+        for (std::size_t k = 0; k < o.modes.size(); ++k) {
+            Acc& a = acc[mi * o.modes.size() + k];
+            out.rows.push_back({methods[mi].name, o.modes[k], a.psnr / n, a.ssim / n, a.delta_e / n,
+                                median_in_place(std::span<double>(a.ms), "colour evaluation time"), a.clamped / n});
+        }
+    return out;
+}
+
+/// The result as markdown: a few lines that define the columns, the table, and for every method with
+/// more than one mode each mode's difference from the first (error and time).
+inline std::string format_colour_table(const ColourEvalResult& r) {
+    std::string s = "Colour evaluation on " + std::to_string(r.scenes) + " scene" + (r.scenes == 1 ? "" : "s") +
+                    ": what the camera sees, M [F_k P_k], against T' = " + fixed(r.target_scale, 4) +
+                    " T. PSNR over all channels' pixels, SSIM the mean over the channels, dE00 the mean CIEDE2000 "
+                    "(planes read as sRGB); ms: median time to compute P on " + std::to_string(r.threads) + " thread" +
+                    (r.threads == 1 ? "" : "s") + "; clamped: luma mode's values of P clamped into [0,1].";
+    if (!r.setup.mixing.is_identity()) {
+        s += " Colour mixing M =";
+        for (std::size_t i = 0; i < 9; ++i) s += (i % 3 == 0 ? (i ? "; " : " ") : ", ") + fixed(r.setup.mixing.matrix()[i], 3);
+        s += " (condition " + fixed(r.setup.mixing.condition(), 2) + ").";
+    }
+    if (r.setup.blur_scale != std::array<double, 3>{1, 1, 1})
+        s += " Per-channel blur scale " + fixed(r.setup.blur_scale[0], 2) + ", " + fixed(r.setup.blur_scale[1], 2) + ", " +
+             fixed(r.setup.blur_scale[2], 2) + ".";
+    s += "\n\n";
+    std::vector<std::vector<std::string>> rows;
+    for (const ColourRow& row : r.rows)
+        rows.push_back({row.method, std::string(to_string(row.mode)), fixed(row.psnr, 2), fixed(row.ssim, 4), fixed(row.delta_e, 2),
+                        milliseconds(row.ms), row.mode == ColourMode::luma ? fixed(row.clamped_percent, 2) + "%" : "-"});
+    s += markdown_table({"method", "colour", "PSNR dB", "SSIM", "dE00", "ms", "clamped"}, rows, {false, false, true, true, true, true, true});
+    // Modes against each other, per method: the later modes minus the first.
+    std::vector<std::vector<std::string>> diffs;
+    for (std::size_t i = 0; i < r.rows.size(); ++i) {
+        const ColourRow& first = r.rows[i];
+        std::size_t j = i + 1;
+        for (; j < r.rows.size() && r.rows[j].method == first.method; ++j) {
+            const ColourRow& row = r.rows[j];
+            diffs.push_back({row.method, std::string(to_string(row.mode)) + " - " + std::string(to_string(first.mode)),
+                             fixed(row.psnr - first.psnr, 2), fixed(row.ssim - first.ssim, 4), fixed(row.delta_e - first.delta_e, 2),
+                             fixed(first.ms > 0 ? row.ms / first.ms : 0.0, 2) + "x"});
+        }
+        i = j - 1;
+    }
+    if (!diffs.empty()) {
+        s += "\nModes against each other (difference, and time ratio):\n\n";
+        s += markdown_table({"method", "modes", "PSNR dB", "SSIM", "dE00", "time"}, diffs, {false, false, true, true, true, true});
+    }
+    return s;
+}
+
+/// The rows as CSV (header: method,colour,psnr,ssim,delta_e00,ms,clamped_percent).
+inline std::string format_colour_csv(const ColourEvalResult& r) {
+    std::string s = "method,colour,psnr,ssim,delta_e00,ms,clamped_percent\n";
+    for (const ColourRow& row : r.rows)
+        s += csv_field(row.method) + "," + std::string(to_string(row.mode)) + "," + csv_number(row.psnr) + "," + csv_number(row.ssim) + "," +
+             csv_number(row.delta_e) + "," + csv_number(row.ms) + "," + csv_number(row.clamped_percent) + "\n";
+    return s;
+}
+
+}  // namespace eval
+PRODEB_END_NAMESPACE
