@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Regenerates the measurements of docs/evaluation.md (CSV and SVG under docs/eval/, the markdown
 # tables on stdout): every method side by side on procedural and on real depth maps, the shipped
-# model under every blur family, and network + refinement against a cold Zhang-Nayar start.
+# model under every blur family, network + refinement against a cold Zhang-Nayar start, and the
+# colour modes against each other (without and with colour mixing and chromatic defocus).
 #   scripts/evaluation.sh [C8_MODEL]   (C8_MODEL: the c8_ssim.pdnm of scripts/table2.sh, default
 #                                       table2-runs/c8_ssim.pdnm; about 25 minutes on 2 cores, run it
 #                                       on a quiet machine: the tables quote run times)
@@ -29,3 +30,12 @@ echo "## network + refinement"
 run --images "$data/images" --depths "$data/depth" --split validation --focus-values median \
   --methods none,zhang-nayar,upper-limit,prodebnet,prodebnet+zn --threads-list 2 --repeats 1 --no-calibration \
   --csv docs/eval/refinement_256.csv --plot docs/eval/refinement_256.svg
+echo "## colour modes"
+run --images "$data/images" --depths "$data/depth" --split validation --focus-values median \
+  --methods none,zhang-nayar,wiener,prodebnet --colour luma,per-channel,grey --threads-list 2 --repeats 1 \
+  --csv docs/eval/colour_256.csv
+echo "## colour modes, with colour mixing and chromatic defocus"
+run --images "$data/images" --depths "$data/depth" --split validation --focus-values median \
+  --methods none,zhang-nayar,wiener,prodebnet --colour luma,per-channel --threads-list 2 --repeats 1 \
+  --colour-mixing 0.9,0.08,0.02,0.05,0.85,0.1,0.01,0.12,0.87 --channel-blur 0.8,1,1.3 \
+  --csv docs/eval/colour_mixing_256.csv

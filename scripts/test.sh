@@ -2,7 +2,9 @@
 # The whole test suite: installs what is missing, checks the single header is fresh, then
 # builds and runs the tests in these configurations (warnings are errors in all of them):
 #   gcc   Release -march=native           everything (tools, examples; the benchmarks, which no test
-#                                         runs, get gcc's front-end check only), every test
+#                                         runs, get gcc's front-end check only), every test; the CLI
+#                                         checks its usage texts (PRODEB_CLI_CHECK_USAGE); then the
+#                                         .deb of that build is installed, run and removed
 #   clang ASan+UBSan -march=native        the whole unit suite
 #   clang -fsyntax-only                   clang's warnings on the CLI, benchmarks and examples
 #   clang ThreadSanitizer -march=native   the concurrency tests (one model, many threads)
@@ -80,11 +82,15 @@ core_flags=(-DCMAKE_BUILD_TYPE=Release "-DCMAKE_CXX_FLAGS_RELEASE=-O2 -DNDEBUG" 
 # this configuration's time, and their code paths are compiled in the suites and the tool anyway.
 run_config build-test-gcc-native all '^(unit|unit_single_header|compile_fail_channel_mismatch|compile_ok_channel_control|install_and_consume|cli_.*|example_.*)$' \
   -DCMAKE_BUILD_TYPE=Release "-DCMAKE_CXX_FLAGS_RELEASE=-O2 -DNDEBUG" -DCMAKE_CXX_COMPILER=g++ -DPRODEB_MARCH=native \
-  -DPRODEB_BENCHMARKS_IN_ALL=OFF -DCMAKE_EXPORT_COMPILE_COMMANDS=ON
+  -DPRODEB_BENCHMARKS_IN_ALL=OFF -DCMAKE_EXPORT_COMPILE_COMMANDS=ON "-DCMAKE_CXX_FLAGS=-DPRODEB_CLI_CHECK_USAGE"
 start=$SECONDS
 python3 scripts/syntax_check.py build-test-gcc-native benchmarks/
 echo "=== build-test-gcc-native benchmarks (syntax): $((SECONDS - start)) s" >&2
 if [ "${1:-}" = "quick" ]; then exit 0; fi
+# The Debian package of that build: cpack, dpkg -i, the installed tool run from elsewhere, dpkg -r.
+start=$SECONDS
+scripts/test_deb.sh build-test-gcc-native
+echo "=== build-test-gcc-native .deb: $((SECONDS - start)) s" >&2
 # AddressSanitizer + UBSan (clang: half gcc's compile time with the sanitizers) on the whole unit suite.
 run_config_overlapped build-test-clang-asan prodeb_tests '^unit$' -DCMAKE_CXX_COMPILER=clang++ -DPRODEB_MARCH=native \
   -DPRODEB_SANITIZE=ON -DPRODEB_BUILD_TOOLS=OFF "${sanitizer_flags[@]}"

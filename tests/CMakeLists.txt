@@ -52,12 +52,12 @@ add_test(NAME install_and_consume COMMAND ${CMAKE_COMMAND}
 # Extra configurations of scripts/test.sh build only these (PRODEB_BUILD_EXTRA_TESTS=ON):
 #   unit_core         the suites whose code differs per instruction set (tensors, kernels, layers,
 #                     accumulation, Winograd, metrics), e.g. for SSE2 and the scalar fallback;
-#   unit_concurrency  the tests that share one model between threads and the sample-parallel
-#                     training step, e.g. under ThreadSanitizer.
+#   unit_concurrency  the tests that share one model between threads, the sample-parallel
+#                     training step and the frame pipeline's threads, e.g. under ThreadSanitizer.
 if(PRODEB_BUILD_EXTRA_TESTS)
   add_executable(prodeb_tests_core main.cpp test_tensor.cpp test_nn_kernels.cpp test_nn_layers.cpp test_metrics.cpp
     test_nn_accumulate.cpp test_winograd.cpp)
-  add_executable(prodeb_tests_concurrency main.cpp test_prodebnet.cpp test_trainer.cpp)
+  add_executable(prodeb_tests_concurrency main.cpp test_prodebnet.cpp test_trainer.cpp test_frame_pipeline.cpp)
   foreach(t prodeb_tests_core prodeb_tests_concurrency)
     target_link_libraries(${t} PRIVATE prodeb::prodeb prodeb_build_flags doctest::doctest)
     target_compile_definitions(${t} PRIVATE PRODEB_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
@@ -65,5 +65,5 @@ if(PRODEB_BUILD_EXTRA_TESTS)
     prodeb_unity_build(${t})
   endforeach()
   add_test(NAME unit_core COMMAND prodeb_tests_core)
-  add_test(NAME unit_concurrency COMMAND prodeb_tests_concurrency --test-case=*thread*)
+  add_test(NAME unit_concurrency COMMAND prodeb_tests_concurrency --test-case=*thread*,frame?pipeline*)
 endif()

@@ -76,6 +76,9 @@ if(PRODEB_BUILD_TESTS)
   # Colour (issue 11): colour in, colour out, in every image command; the colour options' errors.
   add_test(NAME cli_colour COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:prodeb_cli> -DDATA=${_sample}
     -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_colour -P ${CMAKE_CURRENT_SOURCE_DIR}/colour_cli.cmake)
+  # The frame stream (issue 11): folder and raw modes, a short stdin, SIGKILL mid-stream.
+  add_test(NAME cli_stream COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/stream_cli.sh $<TARGET_FILE:prodeb_cli> ${PROJECT_SOURCE_DIR}
+    ${CMAKE_CURRENT_BINARY_DIR}/cli_stream)
   add_test(NAME cli_train_gan_crop COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:prodeb_cli> -DEXPECT_RC=2
     "-DEXPECT_TEXT=--gan needs --crop to be a multiple of 8"
     -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake train --images x --depths y --out m.pdnm --gan 0.05 --crop 100)

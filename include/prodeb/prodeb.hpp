@@ -64,3 +64,4 @@
 #include "prodeb/prodebnet/trainer.hpp"
 #include "prodeb/prodebnet/training_plot.hpp"
 #include "prodeb/prodebnet/discriminator.hpp"
+#include "prodeb/stream/frame_pipeline.hpp"
