@@ -6,7 +6,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install_deps.sh
 jobs=$(nproc 2>/dev/null || echo 2)
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release
+# -O2: as fast as -O3 for prodeb's kernels (docs/benchmarks.md, issue 9) and a fifth quicker to compile.
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release "-DCMAKE_CXX_FLAGS_RELEASE=-O2 -DNDEBUG"
 cmake --build build -j"$jobs" --target prodeb_cli
 echo
 if build/tools/prodeb --help | grep -q '^  demo '; then

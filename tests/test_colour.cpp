@@ -96,11 +96,20 @@ TEST_CASE("compensate_colour: per-channel and luma arithmetic, grey mode") {
     const prodeb::ColourMixing mix({0.9, 0.08, 0.02, 0.05, 0.85, 0.1, 0.01, 0.12, 0.87});
     prodeb::ColourSetup setup;
     setup.mixing = mix;
-    // Per channel with an echoing method: P = M⁻¹T, so M·P = T.
-    const prodeb::ColourResult pc = prodeb::compensate_colour(prodeb::ColourMode::per_channel, t, nullptr, setup, 0.75, Echo{});
+    // Per channel with an echoing method: P = M⁻¹T, so M·P = T (for a target inside the gamut: M·x, x ≥ 0).
+    const prodeb::RgbImage t_in = mix.apply(t);
+    const prodeb::ColourResult pc = prodeb::compensate_colour(prodeb::ColourMode::per_channel, t_in, nullptr, setup, 0.75, Echo{});
     const prodeb::RgbImage seen = mix.apply(pc.projector);
-    for (std::size_t k = 0; k < 3; ++k) CHECK(max_abs_diff(seen[k], t[k]) < 1e-5);
+    for (std::size_t k = 0; k < 3; ++k) CHECK(max_abs_diff(seen[k], t_in[k]) < 1e-5);
     CHECK(pc.clamped == 0);
+    CHECK(pc.out_of_gamut == 0);
+    // A saturated red is outside this M's gamut (M⁻¹ (1,0,0) has negative G and B): clipped at 0, counted.
+    prodeb::RgbImage red{prodeb::Image(12, 14, 1.0f), prodeb::Image(12, 14, 0.0f), prodeb::Image(12, 14, 0.0f)};
+    const prodeb::ColourResult rr = prodeb::compensate_colour(prodeb::ColourMode::per_channel, red, nullptr, setup, 0.75, Echo{});
+    CHECK(rr.out_of_gamut == 2 * 12 * 14);
+    for (std::size_t k = 1; k < 3; ++k)
+        for (std::size_t i = 0; i < rr.projector[k].size(); ++i) CHECK(rr.projector[k][i] == 0.0f);
+    CHECK(rr.projector[0][0] == doctest::Approx(mix.inverse()[0]).epsilon(1e-6));
     // The method receives each channel's blur scale, and the observation's unmixed plane.
     setup.blur_scale = {1.0, 1.5, 2.0};
     const prodeb::RgbImage r = random_rgb(12, 14, 31);
@@ -224,7 +233,7 @@ TEST_CASE("Colour files: read as colour, written and read back, grey files told 
     std::filesystem::create_directories(dir);
     const prodeb::RgbImage x = random_rgb(7, 9, 77);
     for (const std::string ext : {".png", ".ppm", ".pfm"}) {
-        const std::string path = (dir / ("c" + ext)).string();
+        const std::string path = (dir / (std::string("c") + ext)).string();  // not "c" + ext: GCC 12 -Wrestrict misfires on it
         prodeb::write_image_rgb(path, x);
         const prodeb::ImagePlanes back = prodeb::read_image_planes(path);
         CHECK(back.colour);
@@ -308,7 +317,7 @@ TEST_CASE("evaluate_colour: modes against each other on a small scene set") {
     CHECK(table.find("per-channel - luma") != std::string::npos);
     CHECK(table.find("grey - luma") != std::string::npos);
     const std::string csv = ev::format_colour_csv(r);
-    CHECK(csv.rfind("method,colour,psnr,ssim,delta_e00,ms,clamped_percent\n", 0) == 0);
+    CHECK(csv.rfind("method,colour,psnr,ssim,delta_e00,ms,clamped_percent,out_of_gamut_percent\n", 0) == 0);
     CHECK(std::count(csv.begin(), csv.end(), '\n') == 7);
 }
 

@@ -659,7 +659,7 @@ TEST_CASE("image_io: every truncation of every format is an error naming the fil
     TempDir dir;
     const Sample s = samples()[0];
     for (std::size_t cut : {std::size_t(0), std::size_t(1), std::size_t(8), std::size_t(33), s.bytes.size() / 2, s.bytes.size() - 1}) {
-        const std::string path = dir.file("cut" + std::to_string(cut) + ".png");
+        const std::string path = dir.file(std::string("cut") + std::to_string(cut) + ".png");
         save(path, Bytes(s.bytes.begin(), s.bytes.begin() + static_cast<std::ptrdiff_t>(cut)));
         const std::string msg = runtime_error_of([&] { read_image(path); });
         CAPTURE(cut);

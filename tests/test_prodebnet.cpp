@@ -118,8 +118,8 @@ TEST_CASE("parameter names follow the type: m1..m12, s1..s12, p_head, t_head") {
     net.for_each_parameter([&](nn::ParameterRef<float> p) { names.push_back(p.name); });
     REQUIRE(names.size() == 2 * 26);
     for (std::size_t k = 1; k <= 12; ++k) {
-        CHECK(names[4 * (k - 1) + 0] == "m" + std::to_string(k) + ".weight");
-        CHECK(names[4 * (k - 1) + 2] == "s" + std::to_string(k) + ".weight");
+        CHECK(names[4 * (k - 1) + 0] == std::string("m") + std::to_string(k) + ".weight");  // not "m" + ...: GCC 12 -Wrestrict misfires
+        CHECK(names[4 * (k - 1) + 2] == std::string("s") + std::to_string(k) + ".weight");
     }
     CHECK(names[48] == "p_head.weight");
     CHECK(names[50] == "t_head.weight");

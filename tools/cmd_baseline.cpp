@@ -125,6 +125,9 @@ int run_baseline_command(const std::vector<std::string>& argv) {
     if (result.clamped > 0)
         std::fprintf(stderr, "prodeb baseline %s: note: %zu values of P clamped into [0,1] (luma mode: the target's chroma)\n", name.c_str(),
                      result.clamped);
+    if (result.out_of_gamut > 0)
+        std::fprintf(stderr, "prodeb baseline %s: note: %zu values of M^-1 T below 0 (colours outside the projector's gamut) clipped to 0\n",
+                     name.c_str(), result.out_of_gamut);
     const BoundReport& b = bounds;
     if (!b.attainable) {
         std::fprintf(stderr,

@@ -83,6 +83,7 @@ int run(const std::vector<std::string>& argv) {
     prodeb_cli::write_picture(out, result.projector, colour);
     std::cerr << "prodeb compensate: " << prodeb::to_string(extent) << " " << prodeb::to_string(mode) << " in " << ms << " ms" << refined;
     if (result.clamped > 0) std::cerr << "; " << result.clamped << " values of P clamped into [0,1] (luma mode: the target's chroma)";
+    if (result.out_of_gamut > 0) std::cerr << "; " << result.out_of_gamut << " values of M^-1 T below 0 (outside the projector's gamut) clipped to 0";
     std::cerr << " -> " << out << "\n";
     return 0;
 }

@@ -166,6 +166,7 @@ int run(const std::vector<std::string>& argv) {
     };
     prodebnet::Model::Context ctx;
     std::vector<double> compensate_ms;
+    std::size_t clamped = 0, out_of_gamut = 0;
     const std::function<Result(Frame&&, std::size_t)> compute = [&](Frame&& f, std::size_t) {
         const ColourMode mode = colour_choice.resolve(f.colour);
         const bool colour = mode != ColourMode::grey;
@@ -174,6 +175,8 @@ int run(const std::vector<std::string>& argv) {
         ColourResult r = compensate_colour(mode, f.target, &*f.observed, colour_choice.setup, target_scale,
                                            [&](const Image& t, const Image* o, double) { return model.compensate(t, *o, ctx); });
         compensate_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+        clamped += r.clamped;
+        out_of_gamut += r.out_of_gamut;
         return Result{std::move(r.projector), colour, std::move(f.name)};
     };
     std::vector<unsigned char> out_raw(frame_bytes);
@@ -208,10 +211,13 @@ int run(const std::vector<std::string>& argv) {
     }
     const double mean = eval::mean(compensate_ms), p95 = eval::percentile(compensate_ms, 95.0);
     std::fprintf(stderr,
-                 "prodeb stream: %zu frames of %s in %.2f s: %.2f frames/s; compensating a frame: mean %.1f ms, 95th percentile %.1f ms "
+                 "prodeb stream: %zu frames of %s (WxH) in %.2f s: %.2f frames/s; compensating a frame: mean %.1f ms, 95th percentile %.1f ms "
                  "(ProDebNet C=%zu, %zu thread%s%s)\n",
-                 stats.frames, to_string(extent).c_str(), stats.seconds, static_cast<double>(stats.frames) / stats.seconds, mean, p95, model.width(),
+                 stats.frames, (std::to_string(extent.w) + "x" + std::to_string(extent.h)).c_str(), stats.seconds, static_cast<double>(stats.frames) / stats.seconds, mean, p95, model.width(),
                  num_threads(), num_threads() == 1 ? "" : "s", scene ? "; observations simulated from the scene" : "");
+    if (clamped > 0) std::fprintf(stderr, "prodeb stream: note: %zu values of P clamped into [0,1] (luma mode: the targets' chroma)\n", clamped);
+    if (out_of_gamut > 0)
+        std::fprintf(stderr, "prodeb stream: note: %zu values of M^-1 T below 0 (outside the projector's gamut) clipped to 0\n", out_of_gamut);
     return 0;
 }
 

@@ -48,6 +48,11 @@ expect_png_type(${WORK}/zn.png 2)
 if(NOT LAST_OUTPUT MATCHES "3/3/3 iterations")
   message(FATAL_ERROR "baseline does not report three channels: ${LAST_OUTPUT}")
 endif()
+run_ok("baseline with colour mixing" baseline zhang-nayar --target ${_image} --depth ${_depth} --iters 2
+  --colour-mixing 0.9,0.08,0.02,0.05,0.85,0.1,0.01,0.12,0.87 --out ${WORK}/zn_mixing.png)
+if(NOT LAST_OUTPUT MATCHES "outside the projector's gamut")
+  message(FATAL_ERROR "baseline does not report the colours outside the gamut: ${LAST_OUTPUT}")
+endif()
 run_ok("baseline, luma" baseline wiener --target ${_image} --depth ${_depth} --colour luma --out ${WORK}/wiener_luma.pfm)
 run_ok("project of P, colour" project --image ${WORK}/zn.png --depth ${_depth} --channel-blur 0.8,1,1.3 --out ${WORK}/seen.pfm)
 

@@ -14,7 +14,7 @@ python3 "$src/scripts/make_frames.py" 256 256 4 "$work/in"
 
 "$exe" stream --frames "$work/in" --out "$work/out" --depth "$depth" --threads 2 2> "$work/log1"
 cat "$work/log1"
-grep -q 'prodeb stream: 4 frames of 256x256' "$work/log1"
+grep -q 'prodeb stream: 4 frames of 256x256 (WxH)' "$work/log1"
 [ "$(ls "$work/out" | wc -l)" = 4 ]
 for f in "$work"/out/*.png; do
   [ "$(od -An -tx1 -j25 -N1 "$f" | tr -d ' ')" = 02 ] || { echo "$f is not an RGB PNG"; exit 1; }

@@ -4,7 +4,8 @@
 // defocus, s = (1, 1, 1) by default) and mixed by M (colour_mixing.hpp):
 //     R_camera = M · [F_0 P_0, F_1 P_1, F_2 P_2].
 // Per channel: the camera-space target T and observation R are taken to the projector's colours
-// (U = M⁻¹T, O = M⁻¹R) and channel k is compensated on its own, P_k = method(U_k, O_k, s_k): exact
+// (U = max(M⁻¹T, 0): negative values are colours outside the projector's gamut, clipped and
+// counted; O = M⁻¹R) and channel k is compensated on its own, P_k = method(U_k, O_k, s_k): exact
 // for the classical methods (F_k known); for the network O_k = F_k U_k holds when the channels'
 // blurs are equal, and approximately otherwise.
 // Luma: P_Y = method(Y(U), Y(O), s_Y) with s_Y the luma-weighted mean of s, and the target's
@@ -56,8 +57,9 @@ concept GreyMethod = requires(M m, const Image& t, const Image* o, double s) {
 };
 
 struct ColourResult {
-    RgbImage projector;       ///< P (grey mode: three equal planes)
-    std::size_t clamped = 0;  ///< luma mode: values of P clamped into [0,1]
+    RgbImage projector;            ///< P (grey mode: three equal planes)
+    std::size_t clamped = 0;       ///< luma mode: values of P clamped into [0,1]
+    std::size_t out_of_gamut = 0;  ///< values of M⁻¹T below 0 (colours no projector light mixes to), set to 0
 };
 
 /// P for target T (and observation R, or nullptr) in `mode`; `target_scale` is S (used by luma mode
@@ -82,7 +84,17 @@ ColourResult compensate_colour(ColourMode mode, const RgbImage& target, const Rg
         out.projector = grey_to_rgb(p);
         return out;
     }
-    const RgbImage u = setup.mixing.undo(target);
+    // The target in the projector's colours; where M⁻¹T is negative the colour lies outside what
+    // the projector's primaries can mix to: it is clipped to 0 there (the nearest colour it can
+    // show, channel by channel) and counted.
+    RgbImage u = setup.mixing.undo(target);
+    if (!setup.mixing.is_identity())
+        for (Image& plane : u)
+            for (std::size_t i = 0; i < plane.size(); ++i)
+                if (plane[i] < 0.0f) {
+                    plane[i] = 0.0f;
+                    ++out.out_of_gamut;
+                }
     const RgbImage o = observed ? setup.mixing.undo(*observed) : RgbImage{};
     if (mode == ColourMode::per_channel) {
         for (std::size_t k = 0; k < 3; ++k) out.projector[k] = method(u[k], observed ? &o[k] : nullptr, setup.blur_scale[k]);

@@ -12,6 +12,7 @@
 //              runs per scene on the calling thread count, median over all runs of all scenes
 //   clamped    luma mode's values of P clamped into [0, 1] (the target's chroma around P_Y), in
 //              percent of P's values, mean over scenes
+//   gamut      with colour mixing: values of M⁻¹T below 0 (outside the projector's gamut), clipped
 // Everything except the times is deterministic.
 #pragma once
 
@@ -51,6 +52,7 @@ struct ColourRow {
     double psnr = 0.0, ssim = 0.0, delta_e = 0.0;  ///< means over scenes
     double ms = 0.0;                               ///< median
     double clamped_percent = 0.0;                  ///< mean over scenes
+    double out_of_gamut_percent = 0.0;             ///< values of M⁻¹T clipped at 0, mean over scenes
 };
 
 struct ColourEvalResult {
@@ -72,7 +74,7 @@ inline ColourEvalResult evaluate_colour(const SceneSet& set, const std::vector<M
     o.setup.validate();
     const double S = o.params.target_scale;
     struct Acc {
-        double psnr = 0, ssim = 0, delta_e = 0, clamped = 0;
+        double psnr = 0, ssim = 0, delta_e = 0, clamped = 0, gamut = 0;
         std::vector<double> ms;
     };
     std::vector<Acc> acc(methods.size() * o.modes.size());
@@ -109,6 +111,7 @@ inline ColourEvalResult evaluate_colour(const SceneSet& set, const std::vector<M
                 a.ssim += ssim_rgb(seen, Ts);
                 a.delta_e += delta_e_mean(seen, Ts);
                 a.clamped += 100.0 * static_cast<double>(res.clamped) / static_cast<double>(3 * T[0].size());
+                a.gamut += 100.0 * static_cast<double>(res.out_of_gamut) / static_cast<double>(3 * T[0].size());
             }
     }
     ColourEvalResult out;
@@ -121,7 +124,7 @@ inline ColourEvalResult evaluate_colour(const SceneSet& set, const std::vector<M
         for (std::size_t k = 0; k < o.modes.size(); ++k) {
             Acc& a = acc[mi * o.modes.size() + k];
             out.rows.push_back({methods[mi].name, o.modes[k], a.psnr / n, a.ssim / n, a.delta_e / n,
-                                median_in_place(std::span<double>(a.ms), "colour evaluation time"), a.clamped / n});
+                                median_in_place(std::span<double>(a.ms), "colour evaluation time"), a.clamped / n, a.gamut / n});
         }
     return out;
 }
@@ -129,25 +132,36 @@ inline ColourEvalResult evaluate_colour(const SceneSet& set, const std::vector<M
 /// The result as markdown: a few lines that define the columns, the table, and for every method with
 /// more than one mode each mode's difference from the first (error and time).
 inline std::string format_colour_table(const ColourEvalResult& r) {
-    std::string s = "Colour evaluation on " + std::to_string(r.scenes) + " scene" + (r.scenes == 1 ? "" : "s") +
-                    ": what the camera sees, M [F_k P_k], against T' = " + fixed(r.target_scale, 4) +
-                    " T. PSNR over all channels' pixels, SSIM the mean over the channels, dE00 the mean CIEDE2000 "
-                    "(planes read as sRGB); ms: median time to compute P on " + std::to_string(r.threads) + " thread" +
-                    (r.threads == 1 ? "" : "s") + "; clamped: luma mode's values of P clamped into [0,1].";
+    std::string s = "Colour evaluation on " + std::to_string(r.scenes);
+    s += r.scenes == 1 ? " scene" : " scenes";
+    s += ": what the camera sees, M [F_k P_k], against T' = " + fixed(r.target_scale, 4) +
+         " T. PSNR over all channels' pixels, SSIM the mean over the channels, dE00 the mean CIEDE2000 "
+         "(planes read as sRGB); ms: median time to compute P on " + std::to_string(r.threads);
+    s += r.threads == 1 ? " thread" : " threads";
+    s += "; clamped: luma mode's values of P clamped into [0,1].";
     if (!r.setup.mixing.is_identity()) {
         s += " Colour mixing M =";
-        for (std::size_t i = 0; i < 9; ++i) s += (i % 3 == 0 ? (i ? "; " : " ") : ", ") + fixed(r.setup.mixing.matrix()[i], 3);
+        for (std::size_t i = 0; i < 9; ++i) {
+            s += i == 0 ? " " : i % 3 == 0 ? "; " : ", ";  // appended on their own: GCC 12's -Wrestrict misfires on "literal" + string
+            s += fixed(r.setup.mixing.matrix()[i], 3);
+        }
         s += " (condition " + fixed(r.setup.mixing.condition(), 2) + ").";
     }
     if (r.setup.blur_scale != std::array<double, 3>{1, 1, 1})
         s += " Per-channel blur scale " + fixed(r.setup.blur_scale[0], 2) + ", " + fixed(r.setup.blur_scale[1], 2) + ", " +
              fixed(r.setup.blur_scale[2], 2) + ".";
+    const bool mixing = !r.setup.mixing.is_identity();
+    if (mixing) s += " Out of gamut: values of M^-1 T below 0 (colours the projector cannot mix), clipped to 0.";
     s += "\n\n";
     std::vector<std::vector<std::string>> rows;
-    for (const ColourRow& row : r.rows)
+    for (const ColourRow& row : r.rows) {
         rows.push_back({row.method, std::string(to_string(row.mode)), fixed(row.psnr, 2), fixed(row.ssim, 4), fixed(row.delta_e, 2),
                         milliseconds(row.ms), row.mode == ColourMode::luma ? fixed(row.clamped_percent, 2) + "%" : "-"});
-    s += markdown_table({"method", "colour", "PSNR dB", "SSIM", "dE00", "ms", "clamped"}, rows, {false, false, true, true, true, true, true});
+        if (mixing) rows.back().push_back(row.mode == ColourMode::grey ? "-" : fixed(row.out_of_gamut_percent, 2) + "%");
+    }
+    std::vector<std::string> header{"method", "colour", "PSNR dB", "SSIM", "dE00", "ms", "clamped"};
+    if (mixing) header.push_back("out of gamut");
+    s += markdown_table(header, rows, {false, false, true, true, true, true, true, true});
     // Modes against each other, per method: the later modes minus the first.
     std::vector<std::vector<std::string>> diffs;
     for (std::size_t i = 0; i < r.rows.size(); ++i) {
@@ -168,12 +182,12 @@ inline std::string format_colour_table(const ColourEvalResult& r) {
     return s;
 }
 
-/// The rows as CSV (header: method,colour,psnr,ssim,delta_e00,ms,clamped_percent).
+/// The rows as CSV (header: method,colour,psnr,ssim,delta_e00,ms,clamped_percent,out_of_gamut_percent).
 inline std::string format_colour_csv(const ColourEvalResult& r) {
-    std::string s = "method,colour,psnr,ssim,delta_e00,ms,clamped_percent\n";
+    std::string s = "method,colour,psnr,ssim,delta_e00,ms,clamped_percent,out_of_gamut_percent\n";
     for (const ColourRow& row : r.rows)
         s += csv_field(row.method) + "," + std::string(to_string(row.mode)) + "," + csv_number(row.psnr) + "," + csv_number(row.ssim) + "," +
-             csv_number(row.delta_e) + "," + csv_number(row.ms) + "," + csv_number(row.clamped_percent) + "\n";
+             csv_number(row.delta_e) + "," + csv_number(row.ms) + "," + csv_number(row.clamped_percent) + "," + csv_number(row.out_of_gamut_percent) + "\n";
     return s;
 }
 
