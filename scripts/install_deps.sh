@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Installs what prodeb needs on Debian 12 (only the packages that are missing).
+# Installs what prodeb needs on Debian 12 (only the packages that are missing); pkg-config and
+# dpkg-dev (dpkg-shlibdeps) for the install and .deb tests.
 set -euo pipefail
 need=()
-for pkg in cmake g++ clang libxsimd-dev doctest-dev libstb-dev python3 make pkg-config; do
+for pkg in cmake g++ clang libxsimd-dev doctest-dev libstb-dev python3 make pkg-config dpkg-dev; do
   dpkg -s "$pkg" >/dev/null 2>&1 || need+=("$pkg")
 done
 if [ ${#need[@]} -eq 0 ]; then

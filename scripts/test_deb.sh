@@ -17,18 +17,18 @@ if dpkg -s prodeb >/dev/null 2>&1; then
   echo "a prodeb package is already installed; not replacing it" >&2
   exit 1
 fi
-$SUDO dpkg -i "$deb" >/dev/null
 work=$(mktemp -d)
-cleanup() { $SUDO dpkg -r prodeb >/dev/null || true; rm -rf "$work"; }
-trap cleanup EXIT
+cleanup() { $SUDO dpkg -r prodeb >/dev/null 2>&1 || true; rm -rf "$work"; }
+trap cleanup EXIT  # before the install: a failed or partial install is removed too
+$SUDO dpkg -i "$deb" >/dev/null
 cd "$work"
 /usr/bin/prodeb --version | tee version.txt
 grep -q '^installed models: /usr/share/prodeb$' version.txt
 test -f /usr/share/prodeb/prodebnet_default.pdnm
 test -f /usr/share/pkgconfig/prodeb.pc
 test -f /usr/include/prodeb/prodeb.hpp
-prodeb project --image "$src/examples/data/sample_image.png" --depth "$src/examples/data/sample_depth.png" --out observed.png
-prodeb compensate --target "$src/examples/data/sample_image.png" --observed observed.png --out p_builtin.png
-prodeb compensate --model prodebnet_default --target "$src/examples/data/sample_image.png" --observed observed.png --out p_installed.png
+/usr/bin/prodeb project --image "$src/examples/data/sample_image.png" --depth "$src/examples/data/sample_depth.png" --out observed.pfm
+/usr/bin/prodeb compensate --target "$src/examples/data/sample_image.png" --observed observed.pfm --out p_builtin.png
+/usr/bin/prodeb compensate --model prodebnet_default --target "$src/examples/data/sample_image.png" --observed observed.pfm --out p_installed.png
 cmp p_builtin.png p_installed.png
 echo "=== the .deb installs, runs and removes cleanly" >&2

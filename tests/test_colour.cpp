@@ -11,6 +11,7 @@
 #include <array>
 #include <cmath>
 #include <filesystem>
+#include <random>
 #include <stdexcept>
 #include <string>
 
@@ -103,19 +104,23 @@ TEST_CASE("compensate_colour: per-channel and luma arithmetic, grey mode") {
     for (std::size_t k = 0; k < 3; ++k) CHECK(max_abs_diff(seen[k], t_in[k]) < 1e-5);
     CHECK(pc.clamped == 0);
     CHECK(pc.out_of_gamut == 0);
-    // A saturated red is outside this M's gamut (M⁻¹ (1,0,0) has negative G and B): clipped at 0, counted.
+    // A saturated red is outside this M's gamut: M⁻¹ (1,0,0) = (1.11, -0.07, 0.01)-ish, R above 1 and
+    // G below 0: clipped into [0,1], counted.
     prodeb::RgbImage red{prodeb::Image(12, 14, 1.0f), prodeb::Image(12, 14, 0.0f), prodeb::Image(12, 14, 0.0f)};
     const prodeb::ColourResult rr = prodeb::compensate_colour(prodeb::ColourMode::per_channel, red, nullptr, setup, 0.75, Echo{});
-    CHECK(rr.out_of_gamut == 2 * 12 * 14);
-    for (std::size_t k = 1; k < 3; ++k)
-        for (std::size_t i = 0; i < rr.projector[k].size(); ++i) CHECK(rr.projector[k][i] == 0.0f);
-    CHECK(rr.projector[0][0] == doctest::Approx(mix.inverse()[0]).epsilon(1e-6));
+    std::size_t outside = 0;
+    for (std::size_t k = 0; k < 3; ++k) outside += (mix.inverse()[3 * k] < 0.0 || mix.inverse()[3 * k] > 1.0) ? 12 * 14 : 0;
+    CHECK(outside >= 2 * 12 * 14);
+    CHECK(rr.out_of_gamut == outside);
+    for (std::size_t k = 0; k < 3; ++k)
+        for (std::size_t i = 0; i < rr.projector[k].size(); ++i)
+            CHECK(rr.projector[k][i] == doctest::Approx(std::clamp(mix.inverse()[3 * k], 0.0, 1.0)).epsilon(1e-6));
     // The method receives each channel's blur scale, and the observation's unmixed plane.
     setup.blur_scale = {1.0, 1.5, 2.0};
     const prodeb::RgbImage r = random_rgb(12, 14, 31);
     std::array<double, 3> scales{};
     std::size_t calls = 0;
-    const prodeb::RgbImage o = mix.undo(r);
+    const prodeb::RgbImage o = mix.undo(mix.undo(r));  // R is the capture of T: O = M⁻¹(M⁻¹R) (see the header)
     (void)prodeb::compensate_colour(prodeb::ColourMode::per_channel, t, &r, setup, 0.75,
                                     [&](const prodeb::Image& plane, const prodeb::Image* obs, double s) {
                                         REQUIRE(obs != nullptr);
@@ -156,6 +161,28 @@ TEST_CASE("compensate_colour: per-channel and luma arithmetic, grey mode") {
                          std::invalid_argument);
     bad.blur_scale = {1.0, 1.0, std::nan("")};
     CHECK_THROWS_AS(prodeb::compensate_colour(prodeb::ColourMode::per_channel, t, nullptr, bad, 0.75, Echo{}), std::invalid_argument);
+}
+
+TEST_CASE("compensate_colour: with equal channel blurs the network's observation is F U_k exactly") {
+    const std::size_t h = 20, w = 24;
+    const prodeb::ColourMixing mix({0.9, 0.08, 0.02, 0.05, 0.85, 0.1, 0.01, 0.12, 0.87});
+    prodeb::ColourSetup setup;
+    setup.mixing = mix;
+    const prodeb::ForwardModel F = ramp_model(h, w, 2.5, 1.0);
+    auto project = [&](const prodeb::Image& x, double) { return F.apply(x); };
+    const prodeb::RgbImage t = mix.apply(random_rgb(h, w, 61));  // inside the gamut: U = M⁻¹T is not clipped
+    const prodeb::RgbImage r = prodeb::project_colour(t, setup, project);  // the capture of T projected
+    const prodeb::RgbImage u = mix.undo(t);
+    for (prodeb::ColourMode mode : {prodeb::ColourMode::per_channel, prodeb::ColourMode::luma}) {
+        std::size_t k = 0;
+        (void)prodeb::compensate_colour(mode, t, &r, setup, 0.75, [&](const prodeb::Image& plane, const prodeb::Image* obs, double) {
+            // What the method is given must be the observation of what it is asked to compensate.
+            CHECK(max_abs_diff(*obs, F.apply(plane)) < 1e-5);
+            if (mode == prodeb::ColourMode::per_channel) CHECK(max_abs_diff(plane, u[k]) < 1e-6);
+            ++k;
+            return plane;
+        });
+    }
 }
 
 TEST_CASE("compensate_colour with Zhang-Nayar: per channel equals three grey runs; stiff colours") {
@@ -211,11 +238,18 @@ TEST_CASE("Colour metrics: pooled PSNR, mean SSIM, CIEDE2000 against published p
     const Pair pairs[] = {{{50.0, 2.6772, -79.7751}, {50.0, 0.0, -82.7485}, 2.0425},
                           {{50.0, 0.0, 0.0}, {50.0, -1.0, 2.0}, 2.3669},
                           {{50.0, 2.5, 0.0}, {73.0, 25.0, -18.0}, 27.1492},
-                          {{60.2574, -34.0099, 36.2677}, {60.4626, -34.1751, 39.4387}, 1.2644}};
+                          {{60.2574, -34.0099, 36.2677}, {60.4626, -34.1751, 39.4387}, 1.2644},
+                          // pairs 9 and 16: the hue branches (|h1 − h2| > 180°, a zero-chroma hue)
+                          {{50.0, 2.4900, -0.0010}, {50.0, -2.4900, 0.0009}, 7.1792},
+                          {{50.0, 2.5000, 0.0}, {50.0, 0.0, -2.5000}, 4.3065}};
     for (const Pair& p : pairs) {
         CHECK(prodeb::ciede2000(p.a, p.b) == doctest::Approx(p.de).epsilon(1e-4));
         CHECK(prodeb::ciede2000(p.b, p.a) == doctest::Approx(p.de).epsilon(1e-4));  // symmetric
     }
+    const prodeb::Lab red = prodeb::srgb_to_lab(1, 0, 0);  // the usual sRGB red: (53.24, 80.09, 67.20)
+    CHECK(red.l == doctest::Approx(53.24).epsilon(1e-3));
+    CHECK(red.a == doctest::Approx(80.09).epsilon(1e-3));
+    CHECK(red.b == doctest::Approx(67.20).epsilon(1e-3));
     const prodeb::Lab white = prodeb::srgb_to_lab(1, 1, 1);
     CHECK(white.l == doctest::Approx(100.0).epsilon(1e-4));
     CHECK(std::abs(white.a) < 0.01);
@@ -229,7 +263,8 @@ TEST_CASE("Colour metrics: pooled PSNR, mean SSIM, CIEDE2000 against published p
 }
 
 TEST_CASE("Colour files: read as colour, written and read back, grey files told apart") {
-    const std::filesystem::path dir = std::filesystem::temp_directory_path() / "prodeb_test_colour";
+    const std::filesystem::path dir =
+        std::filesystem::temp_directory_path() / (std::string("prodeb_test_colour_") + std::to_string(std::random_device{}()));
     std::filesystem::create_directories(dir);
     const prodeb::RgbImage x = random_rgb(7, 9, 77);
     for (const std::string ext : {".png", ".ppm", ".pfm"}) {
@@ -312,7 +347,7 @@ TEST_CASE("evaluate_colour: modes against each other on a small scene set") {
     CHECK(zn_pc.psnr > none_pc.psnr);
     CHECK(zn_pc.psnr > zn_grey.psnr + 3.0);  // a grey P cannot show colour
     CHECK(zn_grey.delta_e > zn_pc.delta_e);
-    CHECK(zn_luma.clamped_percent >= 0.0);
+    CHECK(zn_luma.out_of_gamut_percent == 0.0);  // no mixing: nothing clipped for the gamut
     const std::string table = ev::format_colour_table(r);
     CHECK(table.find("per-channel - luma") != std::string::npos);
     CHECK(table.find("grey - luma") != std::string::npos);

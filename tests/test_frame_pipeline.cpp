@@ -4,6 +4,7 @@
 
 #include "prodeb/stream/frame_pipeline.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <optional>
@@ -93,11 +94,41 @@ TEST_CASE("frame pipeline: the first error stops every stage and is rethrown") {
         CHECK_THROWS_WITH_AS(run(), doctest::Contains("failed"), std::runtime_error);
         CHECK(reads.load() < 1000);  // the reader stopped early
         CHECK(written.size() <= 5);  // nothing after the failing frame
+        if (stage == 0) CHECK(written.size() == 5);  // a read error keeps every frame read before it
         for (std::size_t i = 0; i < written.size(); ++i) CHECK(written[i] == i);
     }
     CHECK_THROWS_AS((prodeb::run_frame_pipeline<int, int>([]() -> std::optional<int> { return std::nullopt; }, [](int&& f, std::size_t) { return f; },
                                                         [](int&&, std::size_t) {}, prodeb::FramePipelineOptions{0, {}})),
                     std::invalid_argument);
+}
+
+TEST_CASE("frame pipeline: frames in flight are bounded by the queue depth") {
+    std::atomic<std::size_t> reads{0}, writes{0};
+    std::size_t most_in_flight = 0;
+    prodeb::FramePipelineOptions o;
+    o.depth = 2;
+    std::size_t progress_calls = 0;
+    o.progress = [&](std::size_t done, double seconds) {
+        ++progress_calls;
+        CHECK(done == progress_calls);
+        CHECK(seconds >= 0.0);
+    };
+    (void)prodeb::run_frame_pipeline<int, int>(
+        [&]() -> std::optional<int> {
+            if (reads.load() == 40) return std::nullopt;
+            most_in_flight = std::max(most_in_flight, reads.load() - writes.load());
+            reads.fetch_add(1);
+            return 0;
+        },
+        [](int&& f, std::size_t) { return f; },
+        [&](int&&, std::size_t) {
+            std::this_thread::sleep_for(std::chrono::milliseconds(1));  // a slow writer: the reader must wait
+            writes.fetch_add(1);
+        },
+        o);
+    // At most depth frames in each queue, one in compute, one in write, one being read.
+    CHECK(most_in_flight <= 2 * o.depth + 2);
+    CHECK(progress_calls == 40);
 }
 
 }  // namespace test_frame_pipeline

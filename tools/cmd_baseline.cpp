@@ -90,6 +90,7 @@ int run_baseline_command(const std::vector<std::string>& argv) {
     const bool colour = mode != ColourMode::grey;
     prodeb_cli::check_picture_extension(out_path, colour, "out");
     const prodeb_cli::SceneMaps maps = prodeb_cli::load_scene_maps(scene_opts, target.rgb[0].extent(), "target '" + target_path + "'");
+    ChannelForwardModels models(maps.sigma, maps.attenuation);
 
     // One run per plane compensated (three per-channel, one in luma or grey mode), summed up.
     double ms = 0.0, objective = 0.0;
@@ -97,7 +98,7 @@ int run_baseline_command(const std::vector<std::string>& argv) {
     std::string iterations, stops;
     BoundReport bounds;
     auto method_of_plane = [&](const Image& t, const Image*, double blur_scale) {
-        const ForwardModel model = maps.forward_model(blur_scale);
+        const ForwardModel& model = models.at(blur_scale);
         const Image scaled = scaled_target(t, scale);
         const auto t0 = std::chrono::steady_clock::now();
         BaselineResult r = run_baseline(*method, scaled, model, opt);
@@ -122,12 +123,8 @@ int run_baseline_command(const std::vector<std::string>& argv) {
                   one && iterations == "1" ? "" : "s", stops.c_str(), objective, mse > 0.0 ? 10.0 * std::log10(1.0 / mse) : INFINITY, ms,
                   num_threads(), num_threads() == 1 ? "" : "s", maps.description.c_str());
     std::fputs(line, stdout);
-    if (result.clamped > 0)
-        std::fprintf(stderr, "prodeb baseline %s: note: %zu values of P clamped into [0,1] (luma mode: the target's chroma)\n", name.c_str(),
-                     result.clamped);
-    if (result.out_of_gamut > 0)
-        std::fprintf(stderr, "prodeb baseline %s: note: %zu values of M^-1 T below 0 (colours outside the projector's gamut) clipped to 0\n",
-                     name.c_str(), result.out_of_gamut);
+    for (const std::string& n : prodeb_cli::colour_result_notes(result.clamped, result.out_of_gamut))
+        std::fprintf(stderr, "prodeb baseline %s: note: %s\n", name.c_str(), n.c_str());
     const BoundReport& b = bounds;
     if (!b.attainable) {
         std::fprintf(stderr,

@@ -20,6 +20,8 @@ int run(const std::vector<std::string>& argv) {
     prodeb_cli::require_picture_extension(out, "out");
     prodeb_cli::apply_threads_option(args);
     const prodeb_cli::ColourChoice colour_choice = prodeb_cli::parse_colour_choice(args);
+    if (args.has("channel-blur") && !args.has("refine"))
+        throw prodeb_cli::UsageError("option --channel-blur goes with --refine N (the network alone does not use the blur)");
     // Network + refinement: the scene (σ-map) is needed exactly when --refine is given.
     const int refine = static_cast<int>(args.integer("refine", 0, 1, 100000000));
     std::optional<prodeb_cli::SceneOptions> scene;
@@ -44,8 +46,11 @@ int run(const std::vector<std::string>& argv) {
                                  ": colour compensation needs both in colour (or pass --colour grey)");
     const bool colour = mode != prodeb::ColourMode::grey;
     prodeb_cli::check_picture_extension(out, colour, "out");
-    std::optional<prodeb_cli::SceneMaps> maps;
-    if (scene) maps = prodeb_cli::load_scene_maps(*scene, extent, "target '" + target_path + "'");
+    std::optional<prodeb::ChannelForwardModels> models;  // the scene's F per channel blur scale (with --refine)
+    if (scene) {
+        prodeb_cli::SceneMaps maps = prodeb_cli::load_scene_maps(*scene, extent, "target '" + target_path + "'");
+        models.emplace(std::move(maps.sigma), std::move(maps.attenuation));
+    }
 
     // One grey pass per plane (three per-channel, one in luma or grey mode); the network's feature
     // maps are allocated once and reused by every pass.
@@ -56,8 +61,8 @@ int run(const std::vector<std::string>& argv) {
         const auto t0 = std::chrono::steady_clock::now();
         prodeb::Image p = model.compensate(t, *r, ctx);
         ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-        if (maps) {
-            const prodeb::ForwardModel F = maps->forward_model(blur_scale);
+        if (models) {
+            const prodeb::ForwardModel& F = models->at(blur_scale);
             const prodeb::Image ts = prodeb::scaled_target(t, target_scale);
             const auto t2 = std::chrono::steady_clock::now();
             prodeb::ZhangNayarOptions zo;
@@ -74,7 +79,7 @@ int run(const std::vector<std::string>& argv) {
     };
     const prodeb::ColourResult result = prodeb::compensate_colour(mode, target.rgb, &observed.rgb, colour_choice.setup, target_scale, method);
     std::string refined;
-    if (maps) {
+    if (models) {
         char buf[200];
         std::snprintf(buf, sizeof buf, " + %d Zhang-Nayar iterations in %.3g ms (||F P - T'||^2 %.4g -> %.4g)", iterations, zms, objective_before,
                       objective_after);
@@ -82,9 +87,8 @@ int run(const std::vector<std::string>& argv) {
     }
     prodeb_cli::write_picture(out, result.projector, colour);
     std::cerr << "prodeb compensate: " << prodeb::to_string(extent) << " " << prodeb::to_string(mode) << " in " << ms << " ms" << refined;
-    if (result.clamped > 0) std::cerr << "; " << result.clamped << " values of P clamped into [0,1] (luma mode: the target's chroma)";
-    if (result.out_of_gamut > 0) std::cerr << "; " << result.out_of_gamut << " values of M^-1 T below 0 (outside the projector's gamut) clipped to 0";
     std::cerr << " -> " << out << "\n";
+    for (const std::string& n : prodeb_cli::colour_result_notes(result.clamped, result.out_of_gamut)) std::cerr << "prodeb compensate: note: " << n << "\n";
     return 0;
 }
 

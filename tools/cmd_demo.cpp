@@ -14,7 +14,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <functional>
-#include <map>
 #include <optional>
 #include <span>
 #include <string>
@@ -134,18 +133,12 @@ int run_demo(const std::vector<std::string>& argv) {
     const SceneParams params;
     const double focus = median(depth);
     const ForwardModel F = forward_model_from_depth(depth, focus, params);
-    std::map<double, ForwardModel> scaled_models;  // per-channel blur (--channel-blur)
-    auto model_for = [&](double s) -> const ForwardModel& {
-        if (s == 1.0) return F;
-        auto it = scaled_models.find(s);
-        if (it == scaled_models.end()) it = scaled_models.emplace(s, ForwardModel(scaled_target(F.sigma(), s), F.attenuation())).first;
-        return it->second;
-    };
+    ChannelForwardModels models(F.sigma(), F.attenuation());  // per-channel blur (--channel-blur)
+    auto model_for = [&](double s) -> const ForwardModel& { return models.at(s); };
     auto project = [&](const RgbImage& x) {
-        return colour ? project_colour(x, setup, [&](const Image& plane, double s) { return model_for(s).apply(plane); }) : grey_to_rgb(F.apply(x[0]));
+        return colour ? project_colour(x, setup, [&](const Image& plane, double s) { return models.project(plane, s); }) : grey_to_rgb(F.apply(x[0]));
     };
-    const RgbImage ts{scaled_target(target[0], params.target_scale), scaled_target(target[1], params.target_scale),
-                      scaled_target(target[2], params.target_scale)};
+    const RgbImage ts = scaled_target(target, params.target_scale);
     std::fprintf(stderr, "prodeb demo: sample scene %s, %s, focus %.1f (the depth median), sigma up to %.2f px, %zu thread%s\n",
                  to_string(target[0].extent()).c_str(), std::string(to_string(mode)).c_str(), focus,
                  static_cast<double>(*std::max_element(F.sigma().data(), F.sigma().data() + F.sigma().size())), num_threads(),
@@ -181,6 +174,7 @@ int run_demo(const std::vector<std::string>& argv) {
         const auto t0 = std::chrono::steady_clock::now();
         const ColourResult p = make_p();
         const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        for (const std::string& n : prodeb_cli::colour_result_notes(p.clamped, p.out_of_gamut)) notes.push_back(name + ": " + n);
         prodeb_cli::write_picture(file(stem + "_P.png"), p.projector, colour);  // P is in [0, 1] by every method's contract
         written.push_back(stem + "_P.png");
         const RgbImage proj = project(p.projector);

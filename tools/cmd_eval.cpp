@@ -8,6 +8,7 @@
 
 #include <prodeb/prodeb.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -191,19 +192,16 @@ int run_eval(const std::vector<std::string>& argv) {
     const std::vector<std::string> model_files = args.has("models") ? prodeb_cli::split_list(*args.get("models"), "models") : std::vector<std::string>{};
     // --colour: grey (the tables), or colour modes (the colour comparison).
     std::vector<ColourMode> colour_modes;
-    for (const std::string& m : prodeb_cli::split_list(args.get("colour").value_or("grey"), "colour")) {
-        try {
-            colour_modes.push_back(parse_colour_mode(m));
-        } catch (const std::invalid_argument&) {
-            throw prodeb_cli::UsageError("option --colour: unknown mode '" + m + "' (grey, luma, per-channel)");
-        }
-    }
+    for (const std::string& m : prodeb_cli::split_list(args.get("colour").value_or("grey"), "colour"))
+        colour_modes.push_back(prodeb_cli::parse_colour_mode_option(m));
     const bool colour_eval = colour_modes.size() > 1 || colour_modes.front() != ColourMode::grey;
     const ColourSetup colour_setup = prodeb_cli::parse_colour_setup(args);
     if (!colour_eval) {
         for (const char* o : {"colour-mixing", "channel-blur"})
             if (args.has(o)) throw prodeb_cli::UsageError(std::string("option --") + o + " goes with --colour luma or per-channel");
     } else {
+        if (!colour_setup.is_trivial() && std::find(colour_modes.begin(), colour_modes.end(), ColourMode::grey) != colour_modes.end())
+            throw prodeb_cli::UsageError("--colour-mixing and --channel-blur need colour modes: grey cannot undo them (leave grey out of --colour)");
         for (const char* o : {"plot", "noise", "blur", "blur-aspect", "blur-angle", "pillbox-share", "subsurface-fraction"})
             if (args.has(o)) throw prodeb_cli::UsageError(std::string("option --") + o + " goes with the grey evaluation, not --colour " + *args.get("colour"));
         if (args.flag("no-calibration")) throw prodeb_cli::UsageError("option --no-calibration goes with the grey evaluation (the colour one does not calibrate)");

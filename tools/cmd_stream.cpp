@@ -10,11 +10,14 @@
 #include <prodeb/stream/frame_pipeline.hpp>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
-#include <map>
 #include <optional>
+#include <set>
 #include <string>
 #include <unistd.h>
 #include <vector>
@@ -95,13 +98,20 @@ int run(const std::vector<std::string>& argv) {
     }
     bool has_scene = false;
     for (const std::string& n : prodeb_cli::scene_option_names()) has_scene = has_scene || args.has(n);
-    if (has_scene == args.has("observed-frames"))
+    if (has_scene && args.has("observed-frames"))
+        throw prodeb_cli::UsageError("give --observed-frames DIR or a scene, not both (the scene only simulates observations)");
+    if (!has_scene && !args.has("observed-frames"))
         throw prodeb_cli::UsageError(folder ? "give the observations: --observed-frames DIR, or a scene (--depth D ... or --sigma-map/--atten-map)"
                                             : "raw mode needs a scene (--depth D ... or --sigma-map S --atten-map A) to simulate the observations");
+    if (args.has("channel-blur") && !has_scene)
+        throw prodeb_cli::UsageError("option --channel-blur goes with a scene (it scales the simulated observations' blur)");
     const std::optional<prodeb_cli::SceneOptions> scene = has_scene ? std::optional(prodeb_cli::parse_scene_options(args)) : std::nullopt;
     prodeb_cli::apply_threads_option(args);
     const prodeb_cli::ColourChoice colour_choice = prodeb_cli::parse_colour_choice(args);
+    if (!folder && !rgb24 && colour_choice.resolve(false) != ColourMode::grey)
+        throw prodeb_cli::UsageError("--pix-fmt gray frames are grey: colour modes, --colour-mixing and --channel-blur need --pix-fmt rgb24");
     const double target_scale = SceneParams{}.target_scale;
+    auto wxh = [](Extent e) { return std::to_string(e.w) + "x" + std::to_string(e.h); };  // as --size says it
 
     // ---- runtime: the model and the static scene, once ----
     const prodebnet::Model model = prodeb_cli::load_model(prodeb_cli::model_bytes_from(args.get("model")));
@@ -113,18 +123,23 @@ int run(const std::vector<std::string>& argv) {
         out_dir = *args.get("out");
         observed_dir = args.get("observed-frames").value_or("");
         std::error_code ec;
+        if (std::filesystem::exists(out_dir, ec) && std::filesystem::equivalent(out_dir, *args.get("frames"), ec))
+            throw std::runtime_error("--out '" + out_dir + "' is the --frames folder: P would overwrite the frames");
+        std::set<std::string> stems;  // NAME.png per frame: two frames a.png and a.jpg would write one file
+        for (const std::filesystem::path& f : files)
+            if (!stems.insert(f.stem().string()).second)
+                throw std::runtime_error("frames '" + f.filename().string() + "' and another file of '" + *args.get("frames") +
+                                         "' share the name '" + f.stem().string() + "': both would be written to " + f.stem().string() + ".png");
         std::filesystem::create_directories(out_dir, ec);
         if (!std::filesystem::is_directory(out_dir)) throw std::runtime_error("cannot create the folder '" + out_dir + "'");
         extent = read_image(files.front().string()).extent();  // the scene is sized by the first frame
     }
-    std::optional<prodeb_cli::SceneMaps> maps;
-    std::map<double, ForwardModel> models;  // one per blur scale, built at the first frame that needs it
-    if (scene) maps = prodeb_cli::load_scene_maps(*scene, extent, folder ? "the first frame" : "--size");
-    auto project = [&](const Image& x, double s) -> Image {
-        auto it = models.find(s);
-        if (it == models.end()) it = models.emplace(s, maps->forward_model(s)).first;
-        return it->second.apply(x);
-    };
+    std::optional<ChannelForwardModels> models;  // F per channel blur scale, each built once for the stream
+    if (scene) {
+        prodeb_cli::SceneMaps maps = prodeb_cli::load_scene_maps(*scene, extent, folder ? "the first frame" : "--size " + wxh(extent));
+        models.emplace(std::move(maps.sigma), std::move(maps.attenuation));
+    }
+    auto project = [&](const Image& x, double s) { return models->project(x, s); };
 
     // ---- the three stages ----
     std::size_t next = 0;
@@ -137,14 +152,15 @@ int run(const std::vector<std::string>& argv) {
             const std::filesystem::path& path = files[next++];
             ImagePlanes t = read_image_planes(path.string());
             if (t.rgb[0].extent() != extent)
-                throw std::runtime_error("frame '" + path.string() + "' is " + to_string(t.rgb[0].extent()) + ", the first frame " + to_string(extent));
+                throw std::runtime_error("frame '" + path.string() + "' is " + wxh(t.rgb[0].extent()) + " (WxH), the first frame " + wxh(extent));
             f.target = std::move(t.rgb);
             f.colour = t.colour;
             f.name = path.stem().string();
             if (!observed_dir.empty()) {
                 const std::filesystem::path op = std::filesystem::path(observed_dir) / path.filename();
                 ImagePlanes o = read_image_planes(op.string());
-                if (o.rgb[0].extent() != extent) throw std::runtime_error("observed frame '" + op.string() + "' is " + to_string(o.rgb[0].extent()));
+                if (o.rgb[0].extent() != extent)
+                    throw std::runtime_error("observed frame '" + op.string() + "' is " + wxh(o.rgb[0].extent()) + " (WxH), its frame " + wxh(extent));
                 if (o.colour != t.colour && colour_choice.resolve(t.colour || o.colour) != ColourMode::grey)
                     throw std::runtime_error("frame '" + path.filename().string() + "': the target and its observation differ in colour");
                 f.observed = std::move(o.rgb);
@@ -153,6 +169,7 @@ int run(const std::vector<std::string>& argv) {
             return f;
         }
         const std::size_t got = std::fread(raw.data(), 1, frame_bytes, stdin);
+        if (std::ferror(stdin)) throw std::runtime_error("cannot read frame " + std::to_string(next + 1) + " from stdin: " + std::strerror(errno));
         if (got == 0 && std::feof(stdin)) return std::nullopt;
         if (got != frame_bytes)
             throw std::runtime_error("stdin ended inside frame " + std::to_string(next + 1) + " (" + std::to_string(got) + " of " +
@@ -180,7 +197,7 @@ int run(const std::vector<std::string>& argv) {
         return Result{std::move(r.projector), colour, std::move(f.name)};
     };
     std::vector<unsigned char> out_raw(frame_bytes);
-    const std::function<void(Result&&, std::size_t)> write = [&](Result&& r, std::size_t) {
+    const std::function<void(Result&&, std::size_t)> write = [&](Result&& r, std::size_t index) {
         if (folder) {
             prodeb_cli::write_picture((std::filesystem::path(out_dir) / (r.name + ".png")).string(), r.p, r.colour);
             return;
@@ -188,11 +205,15 @@ int run(const std::vector<std::string>& argv) {
         for (std::size_t i = 0; i < width * height; ++i)
             for (std::size_t k = 0; k < (rgb24 ? 3u : 1u); ++k) {
                 const float v = r.p[r.colour ? k : 0][i];
-                out_raw[rgb24 ? 3 * i + k : i] = static_cast<unsigned char>(std::floor(std::clamp(v, 0.0f, 1.0f) * 255.0f + 0.5f));
+                // P is in [0,1] by every method's contract: anything else is a bug, not a value to clamp.
+                if (!(v >= 0.0f && v <= 1.0f)) throw std::runtime_error("P of frame " + std::to_string(index + 1) + " has the value " + std::to_string(v));
+                out_raw[rgb24 ? 3 * i + k : i] = static_cast<unsigned char>(std::floor(v * 255.0f + 0.5f));
             }
         if (std::fwrite(out_raw.data(), 1, frame_bytes, stdout) != frame_bytes || std::fflush(stdout) != 0)
             throw std::runtime_error("cannot write frame to stdout");
     };
+    // A closed stdout (the consumer quit) is then a write error (exit 1) instead of death by SIGPIPE.
+    if (!folder) std::signal(SIGPIPE, SIG_IGN);
     const bool tty = ::isatty(2) != 0;
     double last_report = 0.0;
     FramePipelineOptions po;
@@ -213,11 +234,9 @@ int run(const std::vector<std::string>& argv) {
     std::fprintf(stderr,
                  "prodeb stream: %zu frames of %s (WxH) in %.2f s: %.2f frames/s; compensating a frame: mean %.1f ms, 95th percentile %.1f ms "
                  "(ProDebNet C=%zu, %zu thread%s%s)\n",
-                 stats.frames, (std::to_string(extent.w) + "x" + std::to_string(extent.h)).c_str(), stats.seconds, static_cast<double>(stats.frames) / stats.seconds, mean, p95, model.width(),
+                 stats.frames, wxh(extent).c_str(), stats.seconds, static_cast<double>(stats.frames) / stats.seconds, mean, p95, model.width(),
                  num_threads(), num_threads() == 1 ? "" : "s", scene ? "; observations simulated from the scene" : "");
-    if (clamped > 0) std::fprintf(stderr, "prodeb stream: note: %zu values of P clamped into [0,1] (luma mode: the targets' chroma)\n", clamped);
-    if (out_of_gamut > 0)
-        std::fprintf(stderr, "prodeb stream: note: %zu values of M^-1 T below 0 (outside the projector's gamut) clipped to 0\n", out_of_gamut);
+    for (const std::string& n : prodeb_cli::colour_result_notes(clamped, out_of_gamut)) std::fprintf(stderr, "prodeb stream: note: %s\n", n.c_str());
     return 0;
 }
 

@@ -96,17 +96,29 @@ inline prodeb::ColourSetup parse_colour_setup(const Args& args) {
     return setup;
 }
 
+/// One colour mode's name as a --colour value; UsageError naming the accepted ones (`extra`: e.g. "auto, ").
+inline prodeb::ColourMode parse_colour_mode_option(const std::string& name, const std::string& extra = "") {
+    try {
+        return prodeb::parse_colour_mode(name);
+    } catch (const std::invalid_argument&) {
+        throw UsageError("option --colour: unknown mode '" + name + "' (" + extra + "grey, luma, per-channel)");
+    }
+}
+
+/// What a colour compensation had to clip, as notes for stderr (none when nothing was).
+inline std::vector<std::string> colour_result_notes(std::size_t clamped, std::size_t out_of_gamut) {
+    std::vector<std::string> notes;
+    if (clamped > 0) notes.push_back(std::to_string(clamped) + " values of P clamped into [0,1] (luma mode: the target's chroma)");
+    if (out_of_gamut > 0)
+        notes.push_back(std::to_string(out_of_gamut) + " values of M^-1 T outside [0,1] (colours outside the projector's gamut) clipped");
+    return notes;
+}
+
 /// Parses --colour (one mode, or auto) and the setup; UsageError also for mixing / per-channel blur
 /// with --colour grey.
 inline ColourChoice parse_colour_choice(const Args& args) {
     ColourChoice c;
-    if (const auto m = args.get("colour"); m && *m != "auto") {
-        try {
-            c.mode = prodeb::parse_colour_mode(*m);
-        } catch (const std::invalid_argument&) {
-            throw UsageError("option --colour: unknown mode '" + *m + "' (auto, grey, luma, per-channel)");
-        }
-    }
+    if (const auto m = args.get("colour"); m && *m != "auto") c.mode = parse_colour_mode_option(*m, "auto, ");
     c.setup = parse_colour_setup(args);
     if (c.mode == prodeb::ColourMode::grey && !c.setup.is_trivial())
         throw UsageError("--colour-mixing and --channel-blur need --colour luma or per-channel (a grey P cannot undo them)");

@@ -48,6 +48,12 @@ expect_png_type(${WORK}/zn.png 2)
 if(NOT LAST_OUTPUT MATCHES "3/3/3 iterations")
   message(FATAL_ERROR "baseline does not report three channels: ${LAST_OUTPUT}")
 endif()
+# Quality, not only the file type: three Zhang-Nayar iterations per channel are well above the
+# uncompensated projection (about 24 dB on this scene).
+string(REGEX MATCH "PSNR\\(F P, T'\\) = ([0-9.]+) dB" _m "${LAST_OUTPUT}")
+if(NOT CMAKE_MATCH_1 OR CMAKE_MATCH_1 LESS 30)
+  message(FATAL_ERROR "baseline's colour PSNR '${CMAKE_MATCH_1}' is below 30 dB: ${LAST_OUTPUT}")
+endif()
 run_ok("baseline with colour mixing" baseline zhang-nayar --target ${_image} --depth ${_depth} --iters 2
   --colour-mixing 0.9,0.08,0.02,0.05,0.85,0.1,0.01,0.12,0.87 --out ${WORK}/zn_mixing.png)
 if(NOT LAST_OUTPUT MATCHES "outside the projector's gamut")

@@ -24,8 +24,8 @@ inline std::optional<std::filesystem::path> installed_data_dir() {
     return dir;
 }
 
-/// A --model value as a path: as given when that file exists or the value names a directory;
-/// otherwise, for a bare name ("prodebnet_default" or "prodebnet_default.pdnm"), the installed
+/// A --model value as a path: as given when that file exists or the value has a '/' (a path, not a
+/// name); otherwise, for a bare name ("prodebnet_default" or "prodebnet_default.pdnm"), the installed
 /// model of that name when there is one. Anything else is returned unchanged (the loader then
 /// reports the missing file under the name the user gave).
 inline std::string resolve_model_path(const std::string& value) {

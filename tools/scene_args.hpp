@@ -165,8 +165,6 @@ struct SceneMaps {
 
     /// The exact forward model (checks σ and a; std::domain_error naming the problem).
     prodeb::ForwardModel forward_model() const { return prodeb::ForwardModel(sigma, attenuation); }
-    /// The same with σ scaled by s (a colour channel's blur, --channel-blur).
-    prodeb::ForwardModel forward_model(double blur_scale) const { return prodeb::ForwardModel(sigma_scaled(blur_scale), attenuation); }
     /// s·σ (the map itself when s = 1).
     prodeb::Image sigma_scaled(double s) const { return s == 1.0 ? sigma : prodeb::scaled_target(sigma, s); }
 };

@@ -4352,6 +4352,9 @@ inline bool is_grey(const RgbImage& rgb) {
     return true;
 }
 
+/// S·x, plane by plane (scaled_target of each: the colour target T' = S·T).
+inline RgbImage scaled_target(const RgbImage& x, double s) { return {scaled_target(x[0], s), scaled_target(x[1], s), scaled_target(x[2], s)}; }
+
 /// Three copies of a grey image.
 inline RgbImage grey_to_rgb(const Image& g) { return {g, g, g}; }
 
@@ -4544,11 +4547,13 @@ PRODEB_END_NAMESPACE
 // The projector's channel k reaches the camera blurred by its own F_k (σ_k = s_k·σ: chromatic
 // defocus, s = (1, 1, 1) by default) and mixed by M (colour_mixing.hpp):
 //     R_camera = M · [F_0 P_0, F_1 P_1, F_2 P_2].
-// Per channel: the camera-space target T and observation R are taken to the projector's colours
-// (U = max(M⁻¹T, 0): negative values are colours outside the projector's gamut, clipped and
-// counted; O = M⁻¹R) and channel k is compensated on its own, P_k = method(U_k, O_k, s_k): exact
-// for the classical methods (F_k known); for the network O_k = F_k U_k holds when the channels'
-// blurs are equal, and approximately otherwise.
+// Per channel: the camera-space target T is taken to the projector's colours, U = clip(M⁻¹T, 0, 1)
+// (values outside [0,1] are colours the projector's primaries cannot mix at full power or less:
+// clipped and counted), and channel k is compensated on its own, P_k = method(U_k, O_k, s_k): exact
+// for the classical methods (F_k known). The network also needs O_k = F_k U_k, the observation of U
+// projected. The observation R the caller has is the capture of T itself (R = M [F_j T_j]), so
+// O = M⁻¹(M⁻¹R): with equal channel blurs F_k U_k = Σ_j (M⁻¹)_kj F T_j = (M⁻¹ [F T_j])_k exactly
+// (where U was not clipped); with per-channel blur it is an approximation.
 // Luma: P_Y = method(Y(U), Y(O), s_Y) with s_Y the luma-weighted mean of s, and the target's
 // chroma scaled by the target scale S (the camera should see S·T): P = RGB(P_Y, S·Cb(U), S·Cr(U)),
 // one pass instead of three. Its chroma is not deblurred, and P leaves [0,1] where the target's
@@ -4556,10 +4561,1723 @@ PRODEB_END_NAMESPACE
 // counted in the result.
 // Grey: the luma of T and R, one grey P (today's behaviour); no mixing or per-channel blur.
 
+// ---- begin prodeb/scene/forward_model.hpp ----
+// prodeb — the forward model F of a scene (docs/design.md §3): F p = a ⊙ (A p), Fᵀ u = Aᵀ (a ⊙ u).
+//
+// A is the spatially varying blur of the σ-map (exact: ShapedSpatialBlur, Gaussian by default — the
+// separable SpatialBlur — or another PSF shape; or the K-level FastSpatialBlur of the Gaussian, for
+// training), a = 1/Ri² the per-pixel attenuation. Noise is added
+// separately (scene/noise.hpp), so F stays linear and Fᵀ is its exact adjoint.
+
+// ---- begin prodeb/scene/blur_exact.hpp ----
+// prodeb — the exact spatially varying Gaussian blur A of the forward model and its adjoint (docs/design.md §3).
+//
+// Scatter form: source pixel y with s = σ(y) sends x(y)·g(di)·g(dj)/Z(y) to y + (di, dj),
+// g(d) = exp(−d²/2s²), |di|, |dj| ≤ r = ceil(3s); destinations outside the image are dropped and
+// Z(y) is the sum of g(di)g(dj) over the in-image part of the window, so every source keeps all its
+// energy (Aᵀ1 = 1). s = 0 is the identity. Aᵀ is the gather form of the same weights.
+//
+// Because the in-image window is a rectangle, Z(y) = Zrow(y)·Zcol(y) (each summed in double) and
+// each source's weights are the outer product of one row of taps and one column of taps. Both
+// operators vectorise along the window row (dj), with the taps computed per source by one vector exp
+// (and reused while neighbouring sources share σ and border clipping).
+//
+// Threads: A is computed as bands of destination rows; each band visits, in raster order, every
+// source whose window reaches it and adds only that source's contributions to the band's rows (held
+// in a ring of 2R+1 rows, R the largest radius). Every destination pixel therefore receives the same
+// additions in the same order whatever the band boundaries, so results are bit-identical for any
+// thread count. Aᵀ computes each output pixel from its own window, independently. Bands are
+// balanced by the window cost of their rows. Scratch memory is O(R·width) per thread.
+//
+// Cost: about Σ_y (2r+1)·ceil((2r+1)/lanes) vector FMAs (windows clipped to the image), so it grows
+// like σ² for large σ; see benchmarks/bench_blur.cpp for times. σ is accepted up to max_sigma.
+
+// ---- begin prodeb/scene/gaussian_taps.hpp ----
+// prodeb — Gaussian tap weights and σ-map checks shared by the exact and the fast blur (docs/design.md §3).
+//
+// Both operators, and the normalisers Z they divide by, take every tap from gaussian_taps(), so a
+// tap g(d) has the same float value wherever it is used: that is what makes Aᵀ1 = 1 hold to
+// rounding and the fast blur reproduce the exact one when every σ lies on a level.
+
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+
+/// Largest blur σ (pixels) the blur operators accept. Far beyond any real defocus (the default
+/// scene has σ ≤ 3); a larger value is taken to be a unit error rather than a scene.
+inline constexpr double max_blur_sigma = 1000.0;
+
+namespace detail {
+
+inline constexpr std::size_t float_lanes = simd::width<float>;
+
+inline constexpr std::size_t round_up_lanes(std::size_t n) { return (n + float_lanes - 1) / float_lanes * float_lanes; }
+
+/// Window radius r = ceil(3σ), 0 for σ = 0 (σ already validated).
+inline int blur_radius(float s) { return s > 0.0f ? static_cast<int>(std::ceil(3.0 * static_cast<double>(s))) : 0; }
+
+/// 1/σ as float, capped so that 0·(1/σ) stays 0 (σ = 0 or subnormal): the centre tap is then
+/// exp(0) = 1 and every other tap exp(−∞) = 0, i.e. the identity.
+inline float inverse_sigma(float s) { return s > 0.0f ? static_cast<float>(std::min(1.0 / static_cast<double>(s), 1e30)) : 1e30f; }
+
+/// w[t] = exp(−½((d0+t)/σ)²) for t < n, then zeros up to round_up_lanes(n). `w` must hold
+/// round_up_lanes(n) floats. Lane-wise, so a tap's value does not depend on d0 or n.
+inline void gaussian_taps(float inv_s, std::ptrdiff_t d0, std::size_t n, float* w) {
+    alignas(64) static constexpr float iota[64] = {0,  1,  2,  3,  4,  5,  6,  7,  8,  9,  10, 11, 12, 13, 14, 15,
+                                                   16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31,
+                                                   32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47,
+                                                   48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63};
+    static_assert(float_lanes <= 64);
+    const simd::vec<float> lane = simd::load_aligned(iota);
+    const simd::vec<float> is = simd::broadcast(inv_s);
+    const simd::vec<float> minus_half = simd::broadcast(-0.5f);
+    for (std::size_t t = 0; t < n; t += float_lanes) {
+        const simd::vec<float> u = (simd::broadcast(static_cast<float>(d0 + static_cast<std::ptrdiff_t>(t))) + lane) * is;
+        simd::store(w + t, simd::exp(minus_half * u * u));
+    }
+    for (std::size_t t = n; t < round_up_lanes(n); ++t) w[t] = 0.0f;
+}
+
+/// The taps of the last window asked for, recomputed only when (1/σ, d0, n) changes: neighbouring
+/// pixels of a smooth or 8-bit-derived σ-map mostly share their window, so most lookups are free.
+class TapCache {
+public:
+    explicit TapCache(std::size_t max_n) : w_(round_up_lanes(std::max<std::size_t>(max_n, 1))) {}
+    const float* get(float inv_s, std::ptrdiff_t d0, std::size_t n) {
+        if (!valid_ || inv_s != inv_s_ || d0 != d0_ || n != n_) {
+            gaussian_taps(inv_s, d0, n, w_.data());
+            inv_s_ = inv_s;
+            d0_ = d0;
+            n_ = n;
+            valid_ = true;
+            sum_ = -1.0;
+        }
+        return w_.data();
+    }
+    /// Sum of the current taps in double (the last get()'s window).
+    double sum() {
+        if (sum_ < 0.0) {
+            sum_ = 0.0;
+            for (std::size_t t = 0; t < n_; ++t) sum_ += static_cast<double>(w_[t]);
+        }
+        return sum_;
+    }
+
+private:
+    std::vector<float> w_;
+    float inv_s_ = 0.0f;
+    std::ptrdiff_t d0_ = 0;
+    std::size_t n_ = 0;
+    bool valid_ = false;
+    double sum_ = -1.0;
+};
+
+/// Sum of the taps in double (the normalisers Z), in a fixed order.
+inline double sum_taps(const float* w, std::size_t n) {
+    double z = 0.0;
+    for (std::size_t t = 0; t < n; ++t) z += static_cast<double>(w[t]);
+    return z;
+}
+
+inline std::string pixel_position(std::size_t i, std::size_t width) {
+    return "row " + std::to_string(i / width) + ", column " + std::to_string(i % width);
+}
+
+/// Throws unless every σ is finite, ≥ 0 and ≤ max_blur_sigma (std::domain_error), and the map is
+/// non-empty (std::invalid_argument).
+inline void validate_sigma_map(const Image& sigma, const std::string& what) {
+    if (sigma.empty()) throw std::invalid_argument("prodeb: " + what + ": the sigma map is empty");
+    check_finite(sigma, what + ": sigma map");
+    for (std::size_t i = 0; i < sigma.size(); ++i) {
+        const float s = sigma[i];
+        if (s < 0.0f)
+            throw std::domain_error("prodeb: " + what + ": sigma map has a negative value (" + std::to_string(s) + ") at " +
+                                    pixel_position(i, sigma.width()));
+        if (static_cast<double>(s) > max_blur_sigma)
+            throw std::domain_error("prodeb: " + what + ": sigma map value " + std::to_string(s) + " at " + pixel_position(i, sigma.width()) +
+                                    " exceeds the maximum blur sigma " + std::to_string(max_blur_sigma) + " px");
+    }
+}
+
+/// The in-image part of the square window of radius r around source (i, j) of an h×w image: rows
+/// [r0, r1], columns [c0, c1] (shared by every exact blur).
+struct BlurWindow {
+    std::size_t r0, r1, c0, c1;
+    std::size_t nrows() const { return r1 - r0 + 1; }
+    std::size_t ncols() const { return c1 - c0 + 1; }
+    std::ptrdiff_t row_d0(std::size_t i) const { return static_cast<std::ptrdiff_t>(r0) - static_cast<std::ptrdiff_t>(i); }
+    std::ptrdiff_t col_d0(std::size_t j) const { return static_cast<std::ptrdiff_t>(c0) - static_cast<std::ptrdiff_t>(j); }
+    // Row and column taps coincide (e.g. away from the borders): one tap vector serves both.
+    bool square(std::size_t i, std::size_t j) const { return row_d0(i) == col_d0(j) && nrows() == ncols(); }
+};
+inline BlurWindow blur_window(std::size_t i, std::size_t j, int r, std::size_t h, std::size_t w) {
+    const std::size_t ru = static_cast<std::size_t>(r);
+    return {i > ru ? i - ru : 0, std::min(h - 1, i + ru), j > ru ? j - ru : 0, std::min(w - 1, j + ru)};
+}
+
+// dst = src ⊙ scale (a row of A·diag(scale)), or a plain copy without a scale; src may alias dst.
+inline void copy_scaled(const float* src, const float* scale, float* dst, std::size_t n) {
+    if (scale)
+        for (std::size_t k = 0; k < n; ++k) dst[k] = src[k] * scale[k];
+    else
+        std::memmove(dst, src, n * sizeof(float));
+}
+
+/// Throws std::invalid_argument unless img has extent e.
+inline void require_extent(const Image& img, Extent e, const std::string& what) {
+    if (img.height() != e.h || img.width() != e.w)
+        throw std::invalid_argument("prodeb: " + what + ": image is " + std::to_string(img.height()) + "x" + std::to_string(img.width()) +
+                                    ", the operator is " + to_string(e));
+}
+
+/// Makes out an h×w image (keeps its buffer when it already has that size).
+inline void ensure_extent(Image& out, Extent e) {
+    if (out.height() != e.h || out.width() != e.w) out.resize(e.h, e.w);
+}
+
+/// Splits rows [0, h) into `parts` contiguous bands of about equal cost (prefix[i] = cost of rows
+/// < i, prefix.size() = h+1). Band boundaries depend on the costs and the part count only.
+inline std::size_t band_boundary(const std::vector<double>& prefix, std::size_t part, std::size_t parts) {
+    const std::size_t h = prefix.size() - 1;
+    if (part == 0) return 0;
+    if (part >= parts) return h;
+    const double target = prefix[h] * static_cast<double>(part) / static_cast<double>(parts);
+    return static_cast<std::size_t>(std::lower_bound(prefix.begin(), prefix.end(), target) - prefix.begin());
+}
+
+}  // namespace detail
+PRODEB_END_NAMESPACE
+// ---- end prodeb/scene/gaussian_taps.hpp ----
+
+#include <algorithm>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+
+class SpatialBlur {
+public:
+    /// Largest accepted σ in pixels (a larger one throws std::domain_error).
+    static constexpr double max_sigma = max_blur_sigma;
+
+    /// Precomputes r and 1/Z for every source pixel. Throws std::domain_error for a NaN, infinite,
+    /// negative or too large σ, std::invalid_argument for an empty map.
+    explicit SpatialBlur(const Image& sigma) {
+        detail::validate_sigma_map(sigma, "SpatialBlur");
+        h_ = sigma.height();
+        w_ = sigma.width();
+        const std::size_t n = h_ * w_;
+        inv_s_.resize(n);
+        inv_z_.assign(n, 1.0f);
+        r_.resize(n);
+        for (std::size_t i = 0; i < n; ++i) {
+            r_[i] = detail::blur_radius(sigma[i]);
+            inv_s_[i] = detail::inverse_sigma(sigma[i]);
+            rmax_ = std::max(rmax_, r_[i]);
+        }
+        identity_ = rmax_ == 0;
+        row_cost_.assign(h_ + 1, 0.0);
+        if (identity_) {
+            for (std::size_t i = 0; i < h_; ++i) row_cost_[i + 1] = row_cost_[i] + static_cast<double>(w_);
+            return;
+        }
+        std::vector<double> cost(h_, 0.0);
+        parallel_for(h_, [&](std::size_t b, std::size_t e) {
+            detail::TapCache hc(max_taps(w_)), vc(max_taps(h_));
+            for (std::size_t i = b; i < e; ++i) {
+                double c = 0.0;
+                for (std::size_t j = 0; j < w_; ++j) {
+                    const std::size_t idx = i * w_ + j;
+                    const int r = r_[idx];
+                    if (r == 0) { c += 1.0; continue; }
+                    const Window win = window(i, j, r);
+                    hc.get(inv_s_[idx], win.col_d0(j), win.ncols());
+                    const double zc = hc.sum();
+                    const double zr = win.square(i, j) ? zc : (vc.get(inv_s_[idx], win.row_d0(i), win.nrows()), vc.sum());
+                    inv_z_[idx] = static_cast<float>(1.0 / (zr * zc));
+                    c += 1.0 + static_cast<double>(win.nrows() * (detail::round_up_lanes(win.ncols()) / detail::float_lanes));
+                }
+                cost[i] = c;
+            }
+        });
+        for (std::size_t i = 0; i < h_; ++i) row_cost_[i + 1] = row_cost_[i] + cost[i];
+    }
+
+    Extent extent() const noexcept { return {h_, w_}; }
+    /// True when σ = 0 everywhere (A = Aᵀ = identity).
+    bool is_identity() const noexcept { return identity_; }
+    /// Largest window radius ceil(3σ) over the map.
+    int max_radius() const noexcept { return rmax_; }
+
+    /// out = A x (scatter form). out is resized if needed; out may be x itself.
+    void apply(const Image& x, Image& out) const { apply_impl(x, nullptr, out); }
+    /// out = Aᵀ u (gather form). out is resized if needed; out may be u itself.
+    void adjoint(const Image& u, Image& out) const { adjoint_impl(u, nullptr, out); }
+    Image apply(const Image& x) const { Image out; apply(x, out); return out; }
+    Image adjoint(const Image& u) const { Image out; adjoint(u, out); return out; }
+    /// out = scale ⊙ (A x) in one pass (the forward model's attenuation).
+    void apply_and_scale(const Image& x, const Image& scale, Image& out) const {
+        detail::require_extent(scale, extent(), "SpatialBlur::apply_and_scale scale");
+        apply_impl(x, &scale, out);
+    }
+    /// out = Aᵀ (scale ⊙ u) in one pass.
+    void scale_and_adjoint(const Image& u, const Image& scale, Image& out) const {
+        detail::require_extent(scale, extent(), "SpatialBlur::scale_and_adjoint scale");
+        adjoint_impl(u, &scale, out);
+    }
+
+private:
+    using Window = detail::BlurWindow;
+    Window window(std::size_t i, std::size_t j, int r) const { return detail::blur_window(i, j, r, h_, w_); }
+    std::size_t max_taps(std::size_t extent_len) const {
+        return std::min(extent_len, 2 * static_cast<std::size_t>(rmax_) + 1);
+    }
+    // Row stride of the padded work buffers: room for a full vector past the last column.
+    std::size_t padded_stride() const { return detail::round_up_lanes(w_ + detail::float_lanes); }
+    std::size_t band_count() const { return std::max<std::size_t>(1, std::min(num_threads(), h_)); }
+
+    void identity_impl(const Image& in, const Image* scale, Image& out) const {
+        if (&out != &in) detail::ensure_extent(out, extent());
+        for (std::size_t i = 0; i < h_; ++i) detail::copy_scaled(in.row(i), scale ? scale->row(i) : nullptr, out.row(i), w_);
+    }
+
+    void apply_impl(const Image& x_in, const Image* scale, Image& out) const {
+        detail::require_extent(x_in, extent(), "SpatialBlur::apply input");
+        check_finite(x_in, "SpatialBlur::apply input");
+        if (identity_) { identity_impl(x_in, scale, out); return; }
+        // Bands read x rows of their neighbours, so an aliased x is copied first.
+        Image copy;
+        const Image& x = &x_in == &out ? (copy = x_in) : x_in;
+        detail::ensure_extent(out, extent());
+        const std::size_t parts = band_count();
+        parallel_for(parts, [&](std::size_t p0, std::size_t p1) {
+            for (std::size_t p = p0; p < p1; ++p)
+                scatter_band(x, scale, out, detail::band_boundary(row_cost_, p, parts), detail::band_boundary(row_cost_, p + 1, parts));
+        });
+    }
+
+    // out rows [b, e) = (scale ⊙) the contributions of every source to them. Destination rows are
+    // accumulated in a ring of 2R+1 padded rows (room for a vector past the last column) and written
+    // out once no later source row can reach them.
+    void scatter_band(const Image& x, const Image* scale, Image& out, std::size_t b, std::size_t e) const {
+        if (b >= e) return;
+        constexpr std::size_t L = detail::float_lanes;
+        const std::size_t R = static_cast<std::size_t>(rmax_), S = padded_stride();
+        const std::size_t NR = std::min(2 * R + 1, e - b);
+        std::vector<float> ring(NR * S, 0.0f);
+        auto slot = [&](std::size_t q) { return ring.data() + ((q - b) % NR) * S; };
+        auto flush = [&](std::size_t q) {
+            float* src = slot(q);
+            detail::copy_scaled(src, scale ? scale->row(q) : nullptr, out.row(q), w_);
+            std::fill(src, src + S, 0.0f);
+        };
+        detail::TapCache hc(max_taps(w_)), vc(max_taps(h_));
+        std::vector<float*> dst_row(2 * R + 1);
+        const std::size_t i_lo = b > R ? b - R : 0, i_hi = std::min(h_, e + R);
+        std::size_t next_flush = b;
+        for (std::size_t i = i_lo; i < i_hi; ++i) {
+            // Band rows this source row can reach: [qa, qb].
+            const std::size_t qa = std::max(b, i > R ? i - R : 0), qb = std::min(e - 1, i + R);
+            for (std::size_t q = qa; q <= qb; ++q) dst_row[q - qa] = slot(q);
+            const float* xr = x.row(i);
+            for (std::size_t j = 0; j < w_; ++j) {
+                const float v = xr[j];
+                if (v == 0.0f) continue;  // adds nothing
+                const std::size_t idx = i * w_ + j;
+                const int r = r_[idx];
+                if (r == 0) {
+                    if (i >= b && i < e) dst_row[i - qa][j] += v;
+                    continue;
+                }
+                const Window win = window(i, j, r);
+                const std::size_t q0 = std::max(win.r0, qa), q1 = std::min(win.r1, qb);
+                if (q0 > q1) continue;
+                const float* hw = hc.get(inv_s_[idx], win.col_d0(j), win.ncols());
+                const float* vw = win.square(i, j) ? hw : vc.get(inv_s_[idx], win.row_d0(i), win.nrows());
+                const float amp = v * inv_z_[idx];
+                const std::size_t nv = detail::round_up_lanes(win.ncols());
+                for (std::size_t q = q0; q <= q1; ++q) {
+                    const simd::vec<float> a = simd::broadcast(amp * vw[q - win.r0]);
+                    float* dst = dst_row[q - qa] + win.c0;
+                    for (std::size_t t = 0; t < nv; t += L) simd::store(dst + t, simd::fma(a, simd::load(hw + t), simd::load(dst + t)));
+                }
+            }
+            while (next_flush < e && next_flush + R <= i) flush(next_flush++);
+        }
+        while (next_flush < e) flush(next_flush++);
+    }
+
+    void adjoint_impl(const Image& u_in, const Image* scale, Image& out) const {
+        detail::require_extent(u_in, extent(), "SpatialBlur::adjoint input");
+        check_finite(u_in, "SpatialBlur::adjoint input");
+        if (identity_) { identity_impl(u_in, scale, out); return; }
+        Image copy;
+        const Image& u = &u_in == &out ? (copy = u_in) : u_in;
+        detail::ensure_extent(out, extent());
+        const std::size_t parts = band_count();
+        parallel_for(parts, [&](std::size_t p0, std::size_t p1) {
+            for (std::size_t p = p0; p < p1; ++p)
+                gather_band(u, scale, out, detail::band_boundary(row_cost_, p, parts), detail::band_boundary(row_cost_, p + 1, parts));
+        });
+    }
+
+    // out(i, j) for source rows [b, e): each window's weights applied to (scale ⊙) u, whose rows are
+    // staged in a ring of 2R+1 padded rows (zeros past the last column).
+    void gather_band(const Image& u, const Image* scale, Image& out, std::size_t b, std::size_t e) const {
+        if (b >= e) return;
+        constexpr std::size_t L = detail::float_lanes;
+        const std::size_t R = static_cast<std::size_t>(rmax_), S = padded_stride();
+        const std::size_t rows_lo = b > R ? b - R : 0, rows_hi = std::min(h_, e + R);
+        const std::size_t NR = std::min(2 * R + 1, rows_hi - rows_lo);
+        std::vector<float> ring(NR * S, 0.0f);
+        auto slot = [&](std::size_t q) { return ring.data() + ((q - rows_lo) % NR) * S; };
+        detail::TapCache hc(max_taps(w_)), vc(max_taps(h_));
+        std::vector<const float*> src_row(2 * R + 1);
+        std::size_t loaded = rows_lo;  // rows [rows_lo, loaded) have been staged
+        for (std::size_t i = b; i < e; ++i) {
+            const std::size_t wa = i > R ? i - R : 0, wb = std::min(h_ - 1, i + R);
+            for (; loaded <= wb; ++loaded) detail::copy_scaled(u.row(loaded), scale ? scale->row(loaded) : nullptr, slot(loaded), w_);
+            for (std::size_t q = wa; q <= wb; ++q) src_row[q - wa] = slot(q);
+            float* orow = out.row(i);
+            for (std::size_t j = 0; j < w_; ++j) {
+                const std::size_t idx = i * w_ + j;
+                const int r = r_[idx];
+                if (r == 0) { orow[j] = src_row[i - wa][j]; continue; }
+                const Window win = window(i, j, r);
+                const float* hw = hc.get(inv_s_[idx], win.col_d0(j), win.ncols());
+                const float* vw = win.square(i, j) ? hw : vc.get(inv_s_[idx], win.row_d0(i), win.nrows());
+                const std::size_t nv = detail::round_up_lanes(win.ncols());
+                simd::vec<float> total = simd::broadcast(0.0f);
+                for (std::size_t q = win.r0; q <= win.r1; ++q) {
+                    const float* src = src_row[q - wa] + win.c0;
+                    simd::vec<float> rowsum = simd::broadcast(0.0f);
+                    for (std::size_t t = 0; t < nv; t += L) rowsum = simd::fma(simd::load(src + t), simd::load(hw + t), rowsum);
+                    total = simd::fma(simd::broadcast(vw[q - win.r0]), rowsum, total);
+                }
+                orow[j] = simd::hsum(total) * inv_z_[idx];
+            }
+        }
+    }
+
+    std::size_t h_ = 0, w_ = 0;
+    std::vector<float> inv_s_, inv_z_;
+    std::vector<int> r_;
+    std::vector<double> row_cost_;  // prefix sums of per-row window cost (band balancing)
+    int rmax_ = 0;
+    bool identity_ = true;
+};
+
+PRODEB_END_NAMESPACE
+// ---- end prodeb/scene/blur_exact.hpp ----
+// ---- begin prodeb/scene/blur_fast.hpp ----
+// prodeb — fast approximation of the spatially varying blur: σ quantised to K levels (docs/design.md §3).
+//
+//     A x  = Σk Gk(wk ⊙ x / Zk),      Aᵀ u = Σk (wk / Zk) ⊙ Gk(u)
+//
+// Gk is the separable truncated Gaussian of level σk (radius ceil(3σk), destinations outside the
+// image dropped), Zk(y) its in-image sum at source y (so each level term is exactly the exact
+// operator for a constant σ = σk), and wk(y) ≥ 0, Σk wk(y) = 1 the interpolation weights of source y
+// between the two levels around σ(y). Aᵀ1 = 1 holds as for the exact operator.
+//
+// Levels and weights (better than linear-in-σ on uniform levels, which is what docs/design.md §3 measured):
+//  * If the map has at most K distinct σ values, they are the levels: the result is then the exact
+//    operator up to float rounding (e.g. depth maps with few depths).
+//  * Otherwise the K levels are uniform in the warp φ(σ) = ∫₀^σ (1 − exp(−(t/0.4)⁴)) dt/t,
+//    between the map's min and max σ: logarithmic spacing above σ ≈ 0.5 (where the kernel error
+//    between two levels depends on their ratio) and sparse below (where the discrete kernel is
+//    close to a delta and barely changes). The warp was fitted to the minimax-optimal placement.
+//  * The weights match the variance of the discrete kernel, v(σ) = Σ d²g(d)/Σ g(d): the mixture has
+//    the exact mass and second moment (linear in v, tabulated per interval).
+//
+// Error: for x in [0, 1] and a locally constant σ, |A_fast x − A x| ≤ error_bound() (half the L1
+// norm of the worst kernel difference, sampled over each interval; for Aᵀ it bounds every pixel).
+// For a σ-map spanning [0, 3] (the default scene), measured by benchmarks/bench_blur.cpp on a smooth
+// synthetic depth, max |fast − exact| for x = uniform noise in [0, 1] / a 16-px checkerboard:
+//
+//     K   error_bound()   256×256 A (noise / checker)   1024×768 A (noise)   uniform_linear: bound, 256² noise
+//     4     1.38e-01        9.4e-02 / 5.6e-02            1.1e-01              2.39e-01, 1.6e-01
+//     8     3.42e-02        2.3e-02 / 1.3e-02            2.7e-02              1.57e-01, 1.1e-01
+//     13    1.36e-02        8.3e-03 / 5.5e-03            9.5e-03              8.92e-02, 7.2e-02
+//     25    5.30e-03        2.2e-03 / 2.3e-03            2.2e-03              2.99e-02, 2.3e-02
+//
+// (Aᵀ errors are the same to two digits.) A natural image (Kodak kodim05 luma, 512×341, same kind
+// of map) gives 4.8e-2, 1.1e-2, 3.6e-3, 1.9e-3 for K = 4, 8, 13, 25 (uniform_linear: 1.0e-1,
+// 4.6e-2, 3.6e-2, 8.4e-3). Where σ jumps (depth edges) the A error can exceed error_bound(), whose
+// premise is a locally constant σ (a Middlebury depth map: uniform_linear K=4 reached 0.25 against a
+// bound of 0.20; the default scheme stayed within); the Aᵀ error is bounded per pixel regardless.
+// The floor at large K comes from the exact operator itself: its window radius ceil(3σ) jumps at
+// σ = n/3, a small discontinuity in σ that interpolation between levels cannot follow.
+// Cost: ≈ 2·(2rk+1) FMAs per pixel of each level's support (A: dilated by rk), so about two
+// separable blurs of the local radius plus a dilation overhead that grows with K; at 256×256 on one
+// thread A takes about 0.6 ms (K=4) to 2.2 ms (K=25) and Aᵀ 0.4 to 1.0 ms (exact: 2.2 and 2.6 ms).
+
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+
+namespace detail {
+/// Ein(z) = ∫₀^z (1 − e^−t)/t dt (entire; series for z ≤ 1, ln z + γ + E1(z) by continued fraction above).
+inline double ein(double z) {
+    if (z <= 1.0) {
+        double term = z, sum = z;
+        for (int n = 2; n < 40; ++n) {
+            term *= -z / n;
+            sum += term / n;
+        }
+        return sum;
+    }
+    double b = z + 1.0, c = 1e300, d = 1.0 / b, h = d;
+    for (int i = 1; i < 500; ++i) {
+        const double an = -static_cast<double>(i) * i;
+        b += 2.0;
+        d = 1.0 / (an * d + b);
+        c = b + an / c;
+        const double del = c * d;
+        h *= del;
+        if (std::fabs(del - 1.0) < 1e-16) break;
+    }
+    return std::log(z) + 0.57721566490153286061 + h * std::exp(-z);
+}
+
+/// The level-placement warp φ(σ) = Ein((σ/0.4)⁴)/4 (monotone increasing).
+inline double level_warp(double s) { const double t = s / 0.4; return 0.25 * ein(t * t * t * t); }
+
+/// Variance Σ d²g(d)/Σ g(d) of the (untruncated by borders) discrete kernel of σ.
+inline double discrete_kernel_variance(float s) {
+    const int r = blur_radius(s);
+    if (r == 0) return 0.0;
+    std::vector<float> g(round_up_lanes(2 * static_cast<std::size_t>(r) + 1));
+    gaussian_taps(inverse_sigma(s), -r, 2 * static_cast<std::size_t>(r) + 1, g.data());
+    double m0 = 0.0, m2 = 0.0;
+    for (int d = -r; d <= r; ++d) {
+        m0 += g[static_cast<std::size_t>(d + r)];
+        m2 += static_cast<double>(d) * d * g[static_cast<std::size_t>(d + r)];
+    }
+    return m2 / m0;
+}
+}  // namespace detail
+
+/// How FastSpatialBlur places its levels and weighs them.
+enum class FastBlurScheme {
+    warped_variance,  ///< levels uniform in the warp φ, weights matching the kernel variance (default)
+    uniform_linear,   ///< levels uniform in σ, weights linear in σ (the plain scheme, for comparison)
+};  // Both use the map's distinct σ values as the levels when there are at most K of them.
+
+class FastSpatialBlur {
+public:
+    static constexpr int max_levels = 256;
+
+    /// Quantises σ to at most levels_K levels (1 ≤ K ≤ 256; K = 1 only for a constant map, else
+    /// std::invalid_argument). σ is validated as for SpatialBlur.
+    FastSpatialBlur(const Image& sigma, int levels_K, FastBlurScheme scheme = FastBlurScheme::warped_variance) : scheme_(scheme) {
+        detail::validate_sigma_map(sigma, "FastSpatialBlur");
+        if (levels_K < 1 || levels_K > max_levels)
+            throw std::invalid_argument("prodeb: FastSpatialBlur: level count " + std::to_string(levels_K) + " must be in [1, " +
+                                        std::to_string(max_levels) + "]");
+        h_ = sigma.height();
+        w_ = sigma.width();
+        if (w_ >= static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()))
+            throw std::invalid_argument("prodeb: FastSpatialBlur: image width " + std::to_string(w_) + " is too large");
+        choose_levels(sigma, static_cast<std::size_t>(levels_K));
+        build_levels();
+        assign_weights(sigma);
+    }
+
+    Extent extent() const noexcept { return {h_, w_}; }
+    /// The σ of each level, ascending (at most K of them).
+    std::vector<float> levels() const {
+        std::vector<float> s;
+        for (const Level& l : levels_) s.push_back(l.sigma);
+        return s;
+    }
+    bool is_identity() const noexcept { return levels_.size() == 1 && levels_[0].r == 0; }
+
+    void apply(const Image& x, Image& out) const { apply_impl(x, nullptr, out); }
+    void adjoint(const Image& u, Image& out) const { adjoint_impl(u, nullptr, out); }
+    Image apply(const Image& x) const { Image out; apply(x, out); return out; }
+    Image adjoint(const Image& u) const { Image out; adjoint(u, out); return out; }
+    void apply_and_scale(const Image& x, const Image& scale, Image& out) const {
+        detail::require_extent(scale, extent(), "FastSpatialBlur::apply_and_scale scale");
+        apply_impl(x, &scale, out);
+    }
+    void scale_and_adjoint(const Image& u, const Image& scale, Image& out) const {
+        detail::require_extent(scale, extent(), "FastSpatialBlur::scale_and_adjoint scale");
+        adjoint_impl(u, &scale, out);
+    }
+
+    /// Worst |A_fast x − A x| over x in [0, 1] where σ is locally constant (and worst |Aᵀ_fast u −
+    /// Aᵀu| over u in [0, 1] at any pixel): max over the σ between each pair of levels (32 samples
+    /// per interval) of half the L1 norm of the 2-D kernel error (interior kernels).
+    /// Costs O(K·32·(3σmax)²); computed on each call.
+    double error_bound() const {
+        double worst = 0.0;
+        constexpr int samples = 32;
+        for (std::size_t k = 0; k + 1 < levels_.size(); ++k) {
+            const float a = levels_[k].sigma, b = levels_[k + 1].sigma;
+            const std::vector<double> na = normalised_kernel(a), nb = normalised_kernel(b);
+            for (int m = 1; m < samples; ++m) {
+                const float s = static_cast<float>(a + (static_cast<double>(b) - a) * m / samples);
+                if (!(s > a && s < b)) continue;
+                const double wh = weight_high(s, k);
+                const std::vector<double> ns = normalised_kernel(s);
+                const int R = static_cast<int>(nb.size()) - 1;  // the widest (b's) half-length
+                auto at = [](const std::vector<double>& v, int d) { return d < static_cast<int>(v.size()) ? v[static_cast<std::size_t>(d)] : 0.0; };
+                double l1 = 0.0;
+                for (int di = 0; di <= R; ++di)
+                    for (int dj = 0; dj <= R; ++dj) {
+                        const double mult = (di == 0 ? 1.0 : 2.0) * (dj == 0 ? 1.0 : 2.0);
+                        const double mix = (1.0 - wh) * at(na, di) * at(na, dj) + wh * at(nb, di) * at(nb, dj);
+                        l1 += mult * std::fabs(mix - at(ns, di) * at(ns, dj));
+                    }
+                worst = std::max(worst, 0.5 * l1);
+            }
+        }
+        return worst;
+    }
+
+private:
+    static constexpr std::size_t table_steps = 32;  // variance samples per interval
+
+    struct Level {
+        float sigma = 0.0f;
+        int r = 0;
+        std::vector<float> taps;              // g(d) for d = −r..r
+        std::vector<float> inv_zrow, inv_zcol;  // 1/Zrow(i), 1/Zcol(j): Zk = Zrow·Zcol
+        std::vector<double> var_table;        // v(σ) at table_steps+1 points up to the next level
+        std::ptrdiff_t row_lo = 0, row_hi = -1;  // rows with support (sources with wk > 0)
+        std::vector<std::int32_t> col_lo, col_hi;  // per row; col_lo > col_hi when the row has none
+    };
+
+    // ---- construction ----------------------------------------------------------------------
+    void choose_levels(const Image& sigma, std::size_t K) {
+        float smin = sigma[0], smax = sigma[0];
+        for (std::size_t i = 1; i < sigma.size(); ++i) {
+            smin = std::min(smin, sigma[i]);
+            smax = std::max(smax, sigma[i]);
+        }
+        std::vector<float> lv;
+        if (smin == smax) {
+            lv.push_back(smin);
+        } else {
+            // At most K distinct values: use them (exact).
+            std::vector<float> distinct;
+            float last = std::numeric_limits<float>::quiet_NaN();
+            bool few = true;
+            for (std::size_t i = 0; i < sigma.size() && few; ++i) {
+                const float s = sigma[i];
+                if (s == last) continue;
+                last = s;
+                auto it = std::lower_bound(distinct.begin(), distinct.end(), s);
+                if (it != distinct.end() && *it == s) continue;
+                distinct.insert(it, s);
+                few = distinct.size() <= K;
+            }
+            if (few) {
+                lv = distinct;
+            } else {
+                if (K == 1)
+                    throw std::invalid_argument("prodeb: FastSpatialBlur: one level needs a constant sigma map (sigma ranges over [" +
+                                                std::to_string(smin) + ", " + std::to_string(smax) + "])");
+                const bool warped = scheme_ == FastBlurScheme::warped_variance;
+                auto warp = [&](double s) { return warped ? detail::level_warp(s) : s; };
+                const double p0 = warp(smin), p1 = warp(smax);
+                lv.push_back(smin);
+                for (std::size_t k = 1; k + 1 < K; ++k) {
+                    const double target = p0 + (p1 - p0) * static_cast<double>(k) / static_cast<double>(K - 1);
+                    double lo = smin, hi = smax;
+                    for (int it = 0; it < 200 && hi - lo > 1e-12 * hi; ++it) {
+                        const double mid = 0.5 * (lo + hi);
+                        (warp(mid) < target ? lo : hi) = mid;
+                    }
+                    const float s = static_cast<float>(0.5 * (lo + hi));
+                    if (s > lv.back() && s < smax) lv.push_back(s);
+                }
+                lv.push_back(smax);
+            }
+        }
+        levels_.resize(lv.size());
+        for (std::size_t k = 0; k < lv.size(); ++k) levels_[k].sigma = lv[k];
+    }
+
+    void build_levels() {
+        for (std::size_t k = 0; k < levels_.size(); ++k) {
+            Level& L = levels_[k];
+            L.r = detail::blur_radius(L.sigma);
+            rmax_ = std::max(rmax_, L.r);
+            const std::size_t n = 2 * static_cast<std::size_t>(L.r) + 1;
+            const float is = detail::inverse_sigma(L.sigma);
+            L.taps.assign(detail::round_up_lanes(n), 0.0f);
+            detail::gaussian_taps(is, -L.r, n, L.taps.data());
+            // The same taps and summation order as SpatialBlur's normalisers.
+            auto inv_z = [&](std::size_t len, std::vector<float>& out) {
+                out.resize(len);
+                std::vector<float> buf(detail::round_up_lanes(std::min(n, len)));
+                const std::size_t ru = static_cast<std::size_t>(L.r);
+                for (std::size_t i = 0; i < len; ++i) {
+                    const std::size_t a = i > ru ? i - ru : 0, b = std::min(len - 1, i + ru);
+                    detail::gaussian_taps(is, static_cast<std::ptrdiff_t>(a) - static_cast<std::ptrdiff_t>(i), b - a + 1, buf.data());
+                    out[i] = static_cast<float>(1.0 / detail::sum_taps(buf.data(), b - a + 1));
+                }
+            };
+            inv_z(h_, L.inv_zrow);
+            inv_z(w_, L.inv_zcol);
+            if (k + 1 < levels_.size()) {
+                const double a = L.sigma, b = levels_[k + 1].sigma;
+                L.var_table.resize(table_steps + 1);
+                for (std::size_t m = 0; m <= table_steps; ++m) {
+                    const float s = m == 0 ? L.sigma : m == table_steps ? levels_[k + 1].sigma
+                                                                        : static_cast<float>(a + (b - a) * static_cast<double>(m) / table_steps);
+                    L.var_table[m] = detail::discrete_kernel_variance(s);
+                }
+            }
+            L.col_lo.assign(h_, std::numeric_limits<std::int32_t>::max());
+            L.col_hi.assign(h_, -1);
+        }
+    }
+
+    // Weight of level k+1 for levels[k] < s < levels[k+1]: variance matching, linear in the table.
+    double weight_high(float s, std::size_t k) const {
+        const Level& L = levels_[k];
+        const double a = L.sigma, b = levels_[k + 1].sigma;
+        const double pos = (static_cast<double>(s) - a) / (b - a);
+        if (scheme_ == FastBlurScheme::uniform_linear) return std::clamp(pos, 0.0, 1.0);
+        const double t = pos * table_steps;
+        const std::size_t m = std::min<std::size_t>(table_steps - 1, static_cast<std::size_t>(std::max(0.0, t)));
+        const double f = t - static_cast<double>(m);
+        const double v = L.var_table[m] * (1.0 - f) + L.var_table[m + 1] * f;
+        const double va = L.var_table.front(), vb = L.var_table.back();
+        const double wgt = vb > va ? (v - va) / (vb - va) : pos;
+        return std::clamp(wgt, 0.0, 1.0);
+    }
+
+    void assign_weights(const Image& sigma) {
+        const std::size_t n = h_ * w_;
+        lo_.resize(n);
+        w_hi_.resize(n);
+        std::vector<float> lv = levels();
+        parallel_for(h_, [&](std::size_t b, std::size_t e) {
+            std::size_t k = 0;
+            for (std::size_t i = b; i < e; ++i)
+                for (std::size_t j = 0; j < w_; ++j) {
+                    const std::size_t idx = i * w_ + j;
+                    const float s = sigma[idx];
+                    if (!(lv[k] <= s && (k + 1 == lv.size() || s < lv[k + 1]))) {
+                        k = static_cast<std::size_t>(std::upper_bound(lv.begin(), lv.end(), s) - lv.begin());
+                        k = k == 0 ? 0 : k - 1;
+                    }
+                    const float wh = (s == lv[k] || k + 1 == lv.size()) ? 0.0f : static_cast<float>(weight_high(s, k));
+                    lo_[idx] = static_cast<std::uint16_t>(k);
+                    w_hi_[idx] = wh;
+                    const std::int32_t jj = static_cast<std::int32_t>(j);
+                    if (wh < 1.0f) {
+                        Level& L = levels_[k];
+                        L.col_lo[i] = std::min(L.col_lo[i], jj);
+                        L.col_hi[i] = std::max(L.col_hi[i], jj);
+                    }
+                    if (wh > 0.0f) {
+                        Level& L = levels_[k + 1];
+                        L.col_lo[i] = std::min(L.col_lo[i], jj);
+                        L.col_hi[i] = std::max(L.col_hi[i], jj);
+                    }
+                }
+        });
+        for (Level& L : levels_) {
+            L.row_lo = static_cast<std::ptrdiff_t>(h_);
+            L.row_hi = -1;
+            for (std::size_t i = 0; i < h_; ++i)
+                if (L.col_lo[i] <= L.col_hi[i]) {
+                    L.row_lo = std::min(L.row_lo, static_cast<std::ptrdiff_t>(i));
+                    L.row_hi = static_cast<std::ptrdiff_t>(i);
+                }
+        }
+    }
+
+    float level_weight(std::size_t idx, std::size_t k) const {
+        const std::size_t l = lo_[idx];
+        if (l == k) return 1.0f - w_hi_[idx];
+        if (l + 1 == k) return w_hi_[idx];
+        return 0.0f;
+    }
+
+    // Kernel of σ normalised to sum 1 (interior), half: values for d = 0..r.
+    static std::vector<double> normalised_kernel(float s) {
+        const int r = detail::blur_radius(s);
+        const std::size_t n = 2 * static_cast<std::size_t>(r) + 1;
+        std::vector<float> g(detail::round_up_lanes(n));
+        detail::gaussian_taps(detail::inverse_sigma(s), -r, n, g.data());
+        const double z = detail::sum_taps(g.data(), n);
+        std::vector<double> half(static_cast<std::size_t>(r) + 1);
+        for (int d = 0; d <= r; ++d) half[static_cast<std::size_t>(d)] = g[static_cast<std::size_t>(d + r)] / z;
+        return half;
+    }
+
+    // ---- application -----------------------------------------------------------------------
+    // Each thread owns a band of output rows and streams every level through a ring of 2r+1
+    // horizontally filtered rows; output rows are accumulated level by level in ascending k, so
+    // each output pixel sees the same operations for any band split (bit-identical results).
+    std::size_t stride() const { return detail::round_up_lanes(w_ + detail::float_lanes); }
+
+    static void scale_rows(const Image* scale, Image& out, std::size_t b, std::size_t e) {
+        if (!scale) return;
+        for (std::size_t i = b; i < e; ++i) {
+            const float* sc = scale->row(i);
+            float* o = out.row(i);
+            for (std::size_t j = 0; j < out.width(); ++j) o[j] *= sc[j];
+        }
+    }
+
+    // row[c .. c+L) += v for the lanes inside [c, end), a full vector when it fits the image row.
+    static void add_lanes(float* row, std::ptrdiff_t c, std::ptrdiff_t end, std::ptrdiff_t W, const simd::vec<float>& v) {
+        constexpr std::ptrdiff_t L = static_cast<std::ptrdiff_t>(detail::float_lanes);
+        if (c + L <= W && c + L <= end) {
+            simd::store(row + c, simd::load(row + c) + v);
+            return;
+        }
+        alignas(64) float lanes[detail::float_lanes];
+        simd::store_aligned(lanes, v);
+        for (std::ptrdiff_t t = c; t < std::min(end, c + L); ++t) row[t] += lanes[t - c];
+    }
+
+    void apply_impl(const Image& x_in, const Image* scale, Image& out) const {
+        detail::require_extent(x_in, extent(), "FastSpatialBlur::apply input");
+        check_finite(x_in, "FastSpatialBlur::apply input");
+        // Bands read x rows of their neighbours, so an aliased x is copied first.
+        Image copy;
+        const Image& x = &x_in == &out ? (copy = x_in) : x_in;
+        detail::ensure_extent(out, extent());
+        parallel_for(h_, [&](std::size_t b, std::size_t e) {
+            scatter_rows(x, out, b, e);
+            scale_rows(scale, out, b, e);
+        });
+    }
+
+    // out rows [b, e) = Σk Gk(wk ⊙ x / Zk) on those rows.
+    void scatter_rows(const Image& x, Image& out, std::size_t b, std::size_t e) const {
+        constexpr std::size_t L = detail::float_lanes;
+        using V = simd::vec<float>;
+        const std::ptrdiff_t R = rmax_, W = static_cast<std::ptrdiff_t>(w_);
+        const std::ptrdiff_t B = static_cast<std::ptrdiff_t>(b), E = static_cast<std::ptrdiff_t>(e);
+        const std::size_t S = stride();
+        std::vector<float> ring((2 * static_cast<std::size_t>(R) + 1) * S, 0.0f);
+        std::vector<std::ptrdiff_t> c0(2 * static_cast<std::size_t>(R) + 1), c1(c0.size());
+        const std::ptrdiff_t P = static_cast<std::ptrdiff_t>(detail::round_up_lanes(static_cast<std::size_t>(R)));
+        std::vector<float> inbuf(static_cast<std::size_t>(P + W + R) + 2 * L, 0.0f);
+        float* in = inbuf.data() + P;  // in[c] valid for c in [−P, W + R + 2L)
+        for (std::size_t i = b; i < e; ++i) std::fill(out.row(i), out.row(i) + w_, 0.0f);
+        for (std::size_t k = 0; k < levels_.size(); ++k) {
+            const Level& lv = levels_[k];
+            const std::ptrdiff_t r = lv.r, NR = 2 * r + 1;
+            if (lv.row_lo > lv.row_hi) continue;
+            const std::ptrdiff_t qlo = std::max(B, lv.row_lo - r), qhi = std::min(E - 1, lv.row_hi + r);
+            if (qlo > qhi) continue;
+            const std::ptrdiff_t slo = std::max(lv.row_lo, qlo - r), shi = std::min(lv.row_hi, qhi + r);
+            const float* taps = lv.taps.data();
+            std::ptrdiff_t done = slo - 1;  // source rows [slo, done] are filtered (ring slot s mod NR)
+            for (std::ptrdiff_t q = qlo; q <= qhi; ++q) {
+                // Horizontal pass of the level's sources up to row q + r.
+                for (; done < std::min(shi, q + r);) {
+                    const std::ptrdiff_t s = ++done;
+                    const std::size_t slot = static_cast<std::size_t>(s % NR);
+                    const std::ptrdiff_t j0 = lv.col_lo[static_cast<std::size_t>(s)], j1 = lv.col_hi[static_cast<std::size_t>(s)];
+                    if (j0 > j1) { c0[slot] = 1; c1[slot] = 0; continue; }
+                    const std::ptrdiff_t cs = std::max<std::ptrdiff_t>(0, j0 - r), ce = std::min(W - 1, j1 + r);
+                    std::fill(in + (cs - r), in + (ce + r + static_cast<std::ptrdiff_t>(L)), 0.0f);
+                    const float izr = lv.inv_zrow[static_cast<std::size_t>(s)];
+                    const float* xr = x.row(static_cast<std::size_t>(s));
+                    for (std::ptrdiff_t j = j0; j <= j1; ++j) {
+                        const std::size_t idx = static_cast<std::size_t>(s) * w_ + static_cast<std::size_t>(j);
+                        in[j] = level_weight(idx, k) * xr[j] * izr * lv.inv_zcol[static_cast<std::size_t>(j)];
+                    }
+                    float* trow = ring.data() + slot * S;
+                    for (std::ptrdiff_t c = cs; c <= ce; c += static_cast<std::ptrdiff_t>(L)) {
+                        V sum = simd::broadcast(0.0f);
+                        for (std::ptrdiff_t d = -r; d <= r; ++d) sum = simd::fma(simd::broadcast(taps[d + r]), simd::load(in + c + d), sum);
+                        simd::store(trow + c, sum);
+                    }
+                    c0[slot] = cs;
+                    c1[slot] = ce;
+                }
+                // Vertical pass into output row q over the union of the rows' column ranges; outside
+                // its own range a row is zero (masked: its ring slot holds stale values there).
+                const std::ptrdiff_t s0 = std::max(slo, q - r), s1 = std::min(shi, q + r);
+                std::ptrdiff_t v0 = W, v1 = -1;
+                for (std::ptrdiff_t s = s0; s <= s1; ++s) {
+                    const std::size_t slot = static_cast<std::size_t>(s % NR);
+                    if (c0[slot] > c1[slot]) continue;
+                    v0 = std::min(v0, c0[slot]);
+                    v1 = std::max(v1, c1[slot]);
+                }
+                if (v0 > v1) continue;
+                float* orow = out.row(static_cast<std::size_t>(q));
+                for (std::ptrdiff_t c = v0; c <= v1; c += static_cast<std::ptrdiff_t>(L)) {
+                    V sum = simd::broadcast(0.0f);
+                    for (std::ptrdiff_t s = s0; s <= s1; ++s) {
+                        const std::size_t slot = static_cast<std::size_t>(s % NR);
+                        // Rows whose filtered range misses this vector contribute exact zeros: skip.
+                        if (c0[slot] > c1[slot] || c + static_cast<std::ptrdiff_t>(L) <= c0[slot] || c > c1[slot]) continue;
+                        sum = simd::fma(simd::broadcast(taps[s - q + r]), masked_load(ring.data() + slot * S, c, c0[slot], c1[slot]), sum);
+                    }
+                    add_lanes(orow, c, v1 + 1, W, sum);
+                }
+            }
+        }
+    }
+
+    // The filtered row's vector at c, with lanes outside [lo, hi] set to zero (their slots hold
+    // values of other rows or levels).
+    static simd::vec<float> masked_load(const float* row, std::ptrdiff_t c, std::ptrdiff_t lo, std::ptrdiff_t hi) {
+        constexpr std::ptrdiff_t L = static_cast<std::ptrdiff_t>(detail::float_lanes);
+        if (c >= lo && c + L - 1 <= hi) return simd::load(row + c);
+        alignas(64) float lanes[detail::float_lanes];
+        for (std::ptrdiff_t t = 0; t < L; ++t) lanes[t] = (c + t >= lo && c + t <= hi) ? row[c + t] : 0.0f;
+        return simd::load_aligned(lanes);
+    }
+
+    void adjoint_impl(const Image& u_in, const Image* scale, Image& out) const {
+        detail::require_extent(u_in, extent(), "FastSpatialBlur::adjoint input");
+        check_finite(u_in, "FastSpatialBlur::adjoint input");
+        Image copy;
+        const Image& u = &u_in == &out ? (copy = u_in) : u_in;
+        detail::ensure_extent(out, extent());
+        parallel_for(h_, [&](std::size_t b, std::size_t e) { gather_rows(u, scale, out, b, e); });
+    }
+
+    // out rows [b, e) = Σk (wk/Zk) ⊙ Gk(scale ⊙ u) on those rows.
+    void gather_rows(const Image& u, const Image* scale, Image& out, std::size_t b, std::size_t e) const {
+        constexpr std::size_t L = detail::float_lanes;
+        using V = simd::vec<float>;
+        const std::ptrdiff_t R = rmax_, H = static_cast<std::ptrdiff_t>(h_), W = static_cast<std::ptrdiff_t>(w_);
+        const std::ptrdiff_t B = static_cast<std::ptrdiff_t>(b), E = static_cast<std::ptrdiff_t>(e);
+        const std::size_t S = stride();
+        std::vector<float> ring((2 * static_cast<std::size_t>(R) + 1) * S, 0.0f);
+        const std::ptrdiff_t P = static_cast<std::ptrdiff_t>(detail::round_up_lanes(static_cast<std::size_t>(R)));
+        std::vector<float> inbuf(static_cast<std::size_t>(P + W + R) + 2 * L, 0.0f);
+        float* in = inbuf.data() + P;  // in[c] valid for c in [−P, W + R + 2L)
+        for (std::size_t i = b; i < e; ++i) std::fill(out.row(i), out.row(i) + w_, 0.0f);
+        alignas(64) float lanes[L];
+        for (std::size_t k = 0; k < levels_.size(); ++k) {
+            const Level& lv = levels_[k];
+            const std::ptrdiff_t r = lv.r, NR = 2 * r + 1;
+            const std::ptrdiff_t qlo = std::max(B, lv.row_lo), qhi = std::min(E - 1, lv.row_hi);
+            if (qlo > qhi) continue;
+            const float* taps = lv.taps.data();
+            const std::ptrdiff_t slo = std::max<std::ptrdiff_t>(0, qlo - r), shi = std::min(H - 1, qhi + r);
+            std::ptrdiff_t done = slo - 1;  // rows [slo, done] filtered (ring slot s mod NR)
+            for (std::ptrdiff_t q = qlo; q <= qhi; ++q) {
+                const std::ptrdiff_t j0 = lv.col_lo[static_cast<std::size_t>(q)], j1 = lv.col_hi[static_cast<std::size_t>(q)];
+                if (j0 > j1) continue;
+                // Horizontal pass of (scale ⊙) u up to row q + r, over the columns the output rows
+                // within reach need.
+                for (; done < std::min(shi, q + r);) {
+                    const std::ptrdiff_t s = ++done;
+                    std::ptrdiff_t h0 = std::numeric_limits<std::ptrdiff_t>::max(), h1 = -1;
+                    for (std::ptrdiff_t t = std::max(qlo, s - r); t <= std::min(qhi, s + r); ++t) {
+                        h0 = std::min<std::ptrdiff_t>(h0, lv.col_lo[static_cast<std::size_t>(t)]);
+                        h1 = std::max<std::ptrdiff_t>(h1, lv.col_hi[static_cast<std::size_t>(t)]);
+                    }
+                    if (h0 > h1) continue;
+                    // Stage u(s, [h0 − r, h1 + r + L)) with zeros outside the image.
+                    const std::ptrdiff_t a0 = h0 - r, a1 = h1 + r + static_cast<std::ptrdiff_t>(L);
+                    const float* urow = u.row(static_cast<std::size_t>(s));
+                    const float* srow = scale ? scale->row(static_cast<std::size_t>(s)) : nullptr;
+                    const std::ptrdiff_t m0 = std::max<std::ptrdiff_t>(a0, 0), m1 = std::min(a1, W);
+                    std::fill(in + a0, in + m0, 0.0f);
+                    if (srow)
+                        for (std::ptrdiff_t c = m0; c < m1; ++c) in[c] = urow[c] * srow[c];
+                    else
+                        std::memcpy(in + m0, urow + m0, static_cast<std::size_t>(m1 - m0) * sizeof(float));
+                    std::fill(in + m1, in + a1, 0.0f);
+                    float* trow = ring.data() + static_cast<std::size_t>(s % NR) * S;
+                    for (std::ptrdiff_t c = h0; c <= h1; c += static_cast<std::ptrdiff_t>(L)) {
+                        V sum = simd::broadcast(0.0f);
+                        for (std::ptrdiff_t d = -r; d <= r; ++d) sum = simd::fma(simd::broadcast(taps[d + r]), simd::load(in + c + d), sum);
+                        simd::store(trow + c, sum);
+                    }
+                }
+                // Vertical pass at the level's support of row q, weighted into out.
+                const std::ptrdiff_t s0 = std::max<std::ptrdiff_t>(0, q - r), s1 = std::min(H - 1, q + r);
+                const float izr = lv.inv_zrow[static_cast<std::size_t>(q)];
+                float* orow = out.row(static_cast<std::size_t>(q));
+                for (std::ptrdiff_t c = j0; c <= j1; c += static_cast<std::ptrdiff_t>(L)) {
+                    V sum = simd::broadcast(0.0f);
+                    for (std::ptrdiff_t s = s0; s <= s1; ++s)
+                        sum = simd::fma(simd::broadcast(taps[s - q + r]), simd::load(ring.data() + static_cast<std::size_t>(s % NR) * S + static_cast<std::size_t>(c)), sum);
+                    simd::store_aligned(lanes, sum);
+                    const std::ptrdiff_t cend = std::min(j1 + 1, c + static_cast<std::ptrdiff_t>(L));
+                    for (std::ptrdiff_t cc = c; cc < cend; ++cc) {
+                        const std::size_t idx = static_cast<std::size_t>(q) * w_ + static_cast<std::size_t>(cc);
+                        const float wk = level_weight(idx, k);
+                        if (wk != 0.0f) orow[cc] += wk * izr * lv.inv_zcol[static_cast<std::size_t>(cc)] * lanes[cc - c];
+                    }
+                }
+            }
+        }
+    }
+
+    FastBlurScheme scheme_;
+    std::size_t h_ = 0, w_ = 0;
+    int rmax_ = 0;
+    std::vector<Level> levels_;
+    std::vector<std::uint16_t> lo_;  // per pixel: index of the level at or below σ
+    std::vector<float> w_hi_;        // per pixel: weight of level lo+1 (0 when σ is on level lo)
+};
+
+PRODEB_END_NAMESPACE
+// ---- end prodeb/scene/blur_fast.hpp ----
+// ---- begin prodeb/scene/blur_shaped.hpp ----
+// prodeb — the exact spatially varying blur A for any PSF shape (blur_shape.hpp), and its adjoint.
+//
+// The scatter form of docs/design.md §3 with a non-separable kernel: source pixel y with s = σ(y)
+// sends x(y)·k_s(di, dj)/Z(y) to y + (di, dj) within the shape's window, destinations outside the
+// image dropped, Z(y) the sum of the in-image taps (every source keeps its energy: Aᵀ1 = 1). A
+// pixel whose window radius is 0 is the identity. Aᵀ is the gather form of the same taps.
+//
+// ShapedSpatialBlur has SpatialBlur's interface. For the Gaussian shape it *is* SpatialBlur (the
+// separable reference, bit for bit); the other shapes run the 2-D code below:
+//   A   bands of destination rows; each band visits, in raster order, every source whose window
+//       reaches it and adds that source's taps to the band's rows of a padded accumulator, so every
+//       destination receives the same additions in the same order whatever the bands: results are
+//       bit-identical for any thread count;
+//   Aᵀ  each output pixel from its own window, over a zero-padded copy of (scale ⊙) u.
+// Cost: Σ_y (2r+1)·ceil((2r+1)/lanes) vector FMAs, as the Gaussian's, plus building a kernel for
+// each σ not in the per-thread cache (docs/benchmarks.md). σ up to max_shaped_blur_sigma.
+
+// ---- begin prodeb/scene/blur_shape.hpp ----
+// prodeb — the shape of the defocus blur's point-spread function (issue 10: blur families beyond
+// the Gaussian of docs/design.md §3).
+//
+// Every shape is sized by the same σ-map, σ in pixels, and is built so that σ keeps its meaning:
+// the PSF's second moment per axis is σ² (for the ellipse: along its major axis). A Gaussian σ
+// calibrated from a dot pattern by moments (calibration/dot_fit.hpp) is therefore the σ of the map
+// whatever the true shape — what a user of the classical methods would have.
+//
+//   gaussian    exp(−d²/2σ²), |di|, |dj| ≤ ceil(3σ)                            (the reference A)
+//   pillbox     geometric defocus: a uniform disc of radius ρ = 2σ (per-axis variance ρ²/4 = σ²),
+//               anti-aliased: k(d) = clamp(ρ + ½ − |d|, 0, 1), |di|, |dj| ≤ ceil(ρ + ½) − 1
+//   elliptical  an anisotropic Gaussian, σ along the major axis, aspect·σ across it, the major axis
+//               at `angle_degrees` from the image's +x (column) axis towards +y (down)
+//   mixture     (1 − m)·gaussian + m·pillbox, each normalised to unit mass over its full window
+//
+// A kernel's taps are the same float values wherever they are used (scatter, gather and the
+// normalisers Z), so the adjoint is exact and Aᵀ1 = 1 holds to rounding (blur_shaped.hpp).
+
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+
+enum class BlurKind { gaussian, pillbox, elliptical, mixture };
+
+inline constexpr std::string_view to_string(BlurKind k) noexcept {
+    switch (k) {
+        case BlurKind::gaussian: return "gaussian";
+        case BlurKind::pillbox: return "pillbox";
+        case BlurKind::elliptical: return "elliptical";
+        case BlurKind::mixture: return "mixture";
+    }
+    return "?";
+}
+
+struct BlurShape {
+    BlurKind kind = BlurKind::gaussian;
+    double aspect = 0.5;          ///< elliptical: σ across / σ along the major axis, in (0, 1]
+    double angle_degrees = 30.0;  ///< elliptical: direction of the major axis (any finite value)
+    double pillbox_share = 0.5;   ///< mixture: the pillbox's share m, in [0, 1]
+
+    bool operator==(const BlurShape&) const = default;
+};
+
+/// Largest σ (px) a non-Gaussian shape accepts: its taps are not separable, so a kernel of
+/// (6σ+1)² floats is built per distinct σ (64 px: 385² taps, 0.6 MB). The Gaussian accepts up to
+/// max_blur_sigma.
+inline constexpr double max_shaped_blur_sigma = 64.0;
+
+/// Throws std::invalid_argument naming the bad field.
+inline void validate(const BlurShape& s) {
+    if (s.kind == BlurKind::elliptical) {
+        if (!std::isfinite(s.aspect) || !(s.aspect > 0.0) || s.aspect > 1.0)
+            throw std::invalid_argument("prodeb: BlurShape: elliptical aspect " + std::to_string(s.aspect) + " must be in (0, 1]");
+        if (!std::isfinite(s.angle_degrees)) throw std::invalid_argument("prodeb: BlurShape: elliptical angle must be finite");
+    }
+    if (s.kind == BlurKind::mixture && !(std::isfinite(s.pillbox_share) && s.pillbox_share >= 0.0 && s.pillbox_share <= 1.0))
+        throw std::invalid_argument("prodeb: BlurShape: mixture pillbox share " + std::to_string(s.pillbox_share) + " must be in [0, 1]");
+}
+
+namespace detail {
+
+inline int pillbox_radius(double s) {
+    const double rho = 2.0 * s;
+    return rho > 0.5 ? static_cast<int>(std::ceil(rho + 0.5)) - 1 : 0;
+}
+
+/// Window radius of a shape at σ = s (s validated): 0 means the identity at that pixel.
+inline int shape_radius(const BlurShape& shape, float s) {
+    if (shape.kind == BlurKind::pillbox) return pillbox_radius(static_cast<double>(s));
+    return blur_radius(s);  // gaussian, elliptical, mixture (ceil(3σ) ≥ the pillbox's radius)
+}
+
+/// The (2r+1)² taps of one σ, row-major with `stride` floats per row (zeros past 2r+1, room for
+/// a full vector read from any offset of the window), and their sum in double.
+struct ShapeKernel {
+    float sigma = -1.0f;
+    int r = 0;
+    std::size_t stride = 0;
+    std::vector<float> taps;
+    double total = 0.0;
+
+    const float* row(int di) const { return taps.data() + static_cast<std::size_t>(di + r) * stride; }
+};
+
+namespace shape_detail {
+// One row of a kernel, lane-wise in float: taps t < n of row di (dj = t − r), zeros after.
+enum class Profile { gaussian, pillbox, elliptical };
+inline void kernel_row(Profile pr, const BlurShape& shape, float s, int r, int di, float* row, std::size_t n, std::size_t stride) {
+    alignas(64) static constexpr float iota[64] = {0,  1,  2,  3,  4,  5,  6,  7,  8,  9,  10, 11, 12, 13, 14, 15,
+                                                   16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31,
+                                                   32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47,
+                                                   48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63};
+    static_assert(float_lanes <= 64);
+    using V = simd::vec<float>;
+    const V lane = simd::load_aligned(iota), half = simd::broadcast(-0.5f), zero = simd::broadcast(0.0f), one = simd::broadcast(1.0f);
+    const float fdi = static_cast<float>(di);
+    const double pi = 3.14159265358979323846, th = shape.angle_degrees * pi / 180.0;
+    const double minor = shape.aspect * static_cast<double>(s);
+    const V inv_s = simd::broadcast(static_cast<float>(1.0 / static_cast<double>(s)));
+    const V inv_b = simd::broadcast(minor > 1e-30 ? static_cast<float>(1.0 / minor) : 1e30f);
+    const V c = simd::broadcast(static_cast<float>(std::cos(th))), sn = simd::broadcast(static_cast<float>(std::sin(th)));
+    const V rim = simd::broadcast(static_cast<float>(2.0 * static_cast<double>(s) + 0.5)), vdi = simd::broadcast(fdi);
+    for (std::size_t t = 0; t < n; t += float_lanes) {
+        const V dj = simd::broadcast(static_cast<float>(static_cast<long>(t) - r)) + lane;
+        V v;
+        switch (pr) {
+            case Profile::gaussian: {
+                const V a = vdi * inv_s, b = dj * inv_s;
+                v = simd::exp(half * (a * a + b * b));
+                break;
+            }
+            case Profile::pillbox: v = simd::min(one, simd::max(zero, rim - simd::sqrt(vdi * vdi + dj * dj))); break;
+            case Profile::elliptical: {
+                const V u = (dj * c + vdi * sn) * inv_s, w = (vdi * c - dj * sn) * inv_b;
+                v = simd::exp(half * (u * u + w * w));
+                break;
+            }
+        }
+        simd::store(row + t, v);
+    }
+    std::fill(row + n, row + stride, 0.0f);
+}
+}  // namespace shape_detail
+
+inline void build_shape_kernel(const BlurShape& shape, float s, ShapeKernel& k) {
+    using shape_detail::Profile;
+    const int r = shape_radius(shape, s);
+    const std::size_t n = 2 * static_cast<std::size_t>(r) + 1;
+    k.sigma = s;
+    k.r = r;
+    k.stride = round_up_lanes(n) + float_lanes;
+    k.taps.assign(n * k.stride, 0.0f);
+    if (r == 0) {
+        k.taps[0] = 1.0f;
+        k.total = 1.0;
+        return;
+    }
+    auto fill = [&](Profile pr, std::vector<float>& taps) {
+        for (int di = -r; di <= r; ++di) shape_detail::kernel_row(pr, shape, s, r, di, taps.data() + static_cast<std::size_t>(di + r) * k.stride, n, k.stride);
+    };
+    auto sum = [&](const std::vector<float>& taps) {
+        double z = 0.0;
+        for (std::size_t i = 0; i < n; ++i)
+            for (std::size_t j = 0; j < n; ++j) z += static_cast<double>(taps[i * k.stride + j]);
+        return z;
+    };
+    switch (shape.kind) {
+        case BlurKind::gaussian: fill(Profile::gaussian, k.taps); break;
+        case BlurKind::pillbox: fill(Profile::pillbox, k.taps); break;
+        case BlurKind::elliptical: fill(Profile::elliptical, k.taps); break;
+        case BlurKind::mixture: {
+            std::vector<float> p(k.taps.size());
+            fill(Profile::gaussian, k.taps);
+            fill(Profile::pillbox, p);
+            const float wg = static_cast<float>((1.0 - shape.pillbox_share) / sum(k.taps)), wp = static_cast<float>(shape.pillbox_share / sum(p));
+            for (std::size_t i = 0; i < k.taps.size(); ++i) k.taps[i] = wg * k.taps[i] + wp * p[i];
+            break;
+        }
+    }
+    k.total = sum(k.taps);
+}
+
+/// A small direct-mapped cache of kernels by σ (σ-maps from 8-bit depth have few distinct values;
+/// continuous ones miss and rebuild). One per thread.
+class ShapeKernelCache {
+public:
+    explicit ShapeKernelCache(const BlurShape& shape) : shape_(shape) {}
+    const ShapeKernel& get(float s) {
+        ShapeKernel& k = slots_[hash(s)];
+        if (k.sigma != s) build_shape_kernel(shape_, s, k);
+        return k;
+    }
+
+private:
+    static constexpr std::size_t slots = 32;
+    static std::size_t hash(float s) {
+        std::uint32_t b = 0;
+        std::memcpy(&b, &s, sizeof b);
+        return (b * 2654435761u) >> 27;  // top 5 bits: 32 slots
+    }
+    BlurShape shape_;
+    ShapeKernel slots_[slots];
+};
+
+}  // namespace detail
+PRODEB_END_NAMESPACE
+// ---- end prodeb/scene/blur_shape.hpp ----
+
+#include <algorithm>
+#include <cstddef>
+#include <cstring>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+
+class ShapedSpatialBlur {
+public:
+    /// Builds the blur of a σ-map (px) with a shape. Throws std::invalid_argument for a bad shape
+    /// or an empty map, std::domain_error for a NaN, infinite, negative or too large σ (the
+    /// Gaussian: max_blur_sigma; other shapes: max_shaped_blur_sigma).
+    explicit ShapedSpatialBlur(const Image& sigma, const BlurShape& shape = {}) : shape_(shape) {
+        validate(shape);
+        if (shape.kind == BlurKind::gaussian) {
+            gauss_.emplace(sigma);
+            return;
+        }
+        detail::validate_sigma_map(sigma, "ShapedSpatialBlur");
+        for (std::size_t i = 0; i < sigma.size(); ++i)
+            if (static_cast<double>(sigma[i]) > max_shaped_blur_sigma)
+                throw std::domain_error("prodeb: ShapedSpatialBlur: sigma map value " + std::to_string(sigma[i]) + " at " +
+                                        detail::pixel_position(i, sigma.width()) + " exceeds the largest sigma of a " +
+                                        std::string(to_string(shape.kind)) + " blur, " + std::to_string(max_shaped_blur_sigma) + " px");
+        h_ = sigma.height();
+        w_ = sigma.width();
+        sigma_ = sigma;
+        const std::size_t n = h_ * w_;
+        r_.resize(n);
+        inv_z_.assign(n, 1.0f);
+        std::vector<double> cost(h_, 0.0);
+        parallel_for(h_, [&](std::size_t b, std::size_t e) {
+            detail::ShapeKernelCache cache(shape_);
+            for (std::size_t i = b; i < e; ++i) {
+                double c = 0.0;
+                for (std::size_t j = 0; j < w_; ++j) {
+                    const std::size_t idx = i * w_ + j;
+                    const detail::ShapeKernel& k = cache.get(sigma_[idx]);
+                    r_[idx] = k.r;
+                    c += 1.0;
+                    if (k.r == 0) continue;
+                    const Window win = window(i, j, k.r);
+                    double z = 0.0;
+                    if (win.nrows() == 2 * static_cast<std::size_t>(k.r) + 1 && win.ncols() == 2 * static_cast<std::size_t>(k.r) + 1) {
+                        z = k.total;
+                    } else {
+                        for (std::size_t q = win.r0; q <= win.r1; ++q) {
+                            const float* t = k.row(static_cast<int>(q) - static_cast<int>(i)) + (win.c0 + k.r - j);
+                            for (std::size_t m = 0; m < win.ncols(); ++m) z += static_cast<double>(t[m]);
+                        }
+                    }
+                    inv_z_[idx] = static_cast<float>(1.0 / z);
+                    c += static_cast<double>(win.nrows() * (detail::round_up_lanes(win.ncols()) / detail::float_lanes));
+                }
+                cost[i] = c;
+            }
+        });
+        for (int r : r_) rmax_ = std::max(rmax_, r);
+        row_cost_.assign(h_ + 1, 0.0);
+        for (std::size_t i = 0; i < h_; ++i) row_cost_[i + 1] = row_cost_[i] + cost[i];
+    }
+
+    const BlurShape& shape() const noexcept { return shape_; }
+    Extent extent() const noexcept { return gauss_ ? gauss_->extent() : Extent{h_, w_}; }
+    /// True when every pixel's window has radius 0 (A = Aᵀ = identity).
+    bool is_identity() const noexcept { return gauss_ ? gauss_->is_identity() : rmax_ == 0; }
+    /// Largest window radius over the map.
+    int max_radius() const noexcept { return gauss_ ? gauss_->max_radius() : rmax_; }
+
+    /// out = A x (scatter form). out is resized if needed; out may be x itself.
+    void apply(const Image& x, Image& out) const {
+        if (gauss_) gauss_->apply(x, out);
+        else apply_impl(x, nullptr, out);
+    }
+    /// out = Aᵀ u (gather form). out is resized if needed; out may be u itself.
+    void adjoint(const Image& u, Image& out) const {
+        if (gauss_) gauss_->adjoint(u, out);
+        else adjoint_impl(u, nullptr, out);
+    }
+    Image apply(const Image& x) const { Image out; apply(x, out); return out; }
+    Image adjoint(const Image& u) const { Image out; adjoint(u, out); return out; }
+    /// out = scale ⊙ (A x) in one pass.
+    void apply_and_scale(const Image& x, const Image& scale, Image& out) const {
+        if (gauss_) return gauss_->apply_and_scale(x, scale, out);
+        detail::require_extent(scale, extent(), "ShapedSpatialBlur::apply_and_scale scale");
+        apply_impl(x, &scale, out);
+    }
+    /// out = Aᵀ (scale ⊙ u) in one pass.
+    void scale_and_adjoint(const Image& u, const Image& scale, Image& out) const {
+        if (gauss_) return gauss_->scale_and_adjoint(u, scale, out);
+        detail::require_extent(scale, extent(), "ShapedSpatialBlur::scale_and_adjoint scale");
+        adjoint_impl(u, &scale, out);
+    }
+
+private:
+    using Window = detail::BlurWindow;
+    Window window(std::size_t i, std::size_t j, int r) const { return detail::blur_window(i, j, r, h_, w_); }
+    // Padded rows: room for a full vector past the last column.
+    std::size_t stride() const { return detail::round_up_lanes(w_ + detail::float_lanes); }
+    std::size_t band_count() const { return std::max<std::size_t>(1, std::min(num_threads(), h_)); }
+
+    void copy_scaled_row(const float* src, const float* scale, float* dst) const { detail::copy_scaled(src, scale, dst, w_); }
+
+    void identity_impl(const Image& in, const Image* scale, Image& out) const {
+        if (&out != &in) detail::ensure_extent(out, extent());
+        for (std::size_t i = 0; i < h_; ++i) copy_scaled_row(in.row(i), scale ? scale->row(i) : nullptr, out.row(i));
+    }
+
+    void apply_impl(const Image& x_in, const Image* scale, Image& out) const {
+        detail::require_extent(x_in, extent(), "ShapedSpatialBlur::apply input");
+        check_finite(x_in, "ShapedSpatialBlur::apply input");
+        if (rmax_ == 0) { identity_impl(x_in, scale, out); return; }
+        Image copy;
+        const Image& x = &x_in == &out ? (copy = x_in) : x_in;
+        detail::ensure_extent(out, extent());
+        const std::size_t S = stride(), parts = band_count();
+        std::vector<float> acc(h_ * S, 0.0f);
+        parallel_for(parts, [&](std::size_t p0, std::size_t p1) {
+            detail::ShapeKernelCache cache(shape_);
+            for (std::size_t p = p0; p < p1; ++p) {
+                const std::size_t b = detail::band_boundary(row_cost_, p, parts), e = detail::band_boundary(row_cost_, p + 1, parts);
+                if (b < e) scatter_band(x, cache, acc.data(), b, e);
+                for (std::size_t q = b; q < e; ++q) copy_scaled_row(acc.data() + q * S, scale ? scale->row(q) : nullptr, out.row(q));
+            }
+        });
+    }
+
+    // acc rows [b, e) += the contributions of every source that reaches them, sources in raster order.
+    void scatter_band(const Image& x, detail::ShapeKernelCache& cache, float* acc, std::size_t b, std::size_t e) const {
+        constexpr std::size_t L = detail::float_lanes;
+        const std::size_t R = static_cast<std::size_t>(rmax_), S = stride();
+        const std::size_t i_lo = b > R ? b - R : 0, i_hi = std::min(h_, e + R);
+        for (std::size_t i = i_lo; i < i_hi; ++i) {
+            const float* xr = x.row(i);
+            for (std::size_t j = 0; j < w_; ++j) {
+                const float v = xr[j];
+                if (v == 0.0f) continue;
+                const std::size_t idx = i * w_ + j;
+                const int r = r_[idx];
+                if (r == 0) {
+                    if (i >= b && i < e) acc[i * S + j] += v;
+                    continue;
+                }
+                const Window win = window(i, j, r);
+                const std::size_t q0 = std::max(win.r0, b), q1 = std::min(win.r1, e - 1);
+                if (q0 > q1) continue;
+                const detail::ShapeKernel& k = cache.get(sigma_[idx]);
+                const simd::vec<float> amp = simd::broadcast(v * inv_z_[idx]);
+                const std::size_t nv = detail::round_up_lanes(win.ncols()), off = win.c0 + static_cast<std::size_t>(r) - j;
+                for (std::size_t q = q0; q <= q1; ++q) {
+                    const float* t = k.row(static_cast<int>(q) - static_cast<int>(i)) + off;
+                    float* dst = acc + q * S + win.c0;
+                    for (std::size_t m = 0; m < nv; m += L) simd::store(dst + m, simd::fma(amp, simd::load(t + m), simd::load(dst + m)));
+                }
+            }
+        }
+    }
+
+    void adjoint_impl(const Image& u_in, const Image* scale, Image& out) const {
+        detail::require_extent(u_in, extent(), "ShapedSpatialBlur::adjoint input");
+        check_finite(u_in, "ShapedSpatialBlur::adjoint input");
+        if (rmax_ == 0) { identity_impl(u_in, scale, out); return; }
+        detail::ensure_extent(out, extent());
+        const std::size_t S = stride();
+        std::vector<float> su(h_ * S, 0.0f);  // (scale ⊙) u, zero past the last column
+        for (std::size_t q = 0; q < h_; ++q) copy_scaled_row(u_in.row(q), scale ? scale->row(q) : nullptr, su.data() + q * S);
+        constexpr std::size_t L = detail::float_lanes;
+        parallel_for(h_, [&](std::size_t b, std::size_t e) {
+            detail::ShapeKernelCache cache(shape_);
+            for (std::size_t i = b; i < e; ++i) {
+                float* orow = out.row(i);
+                for (std::size_t j = 0; j < w_; ++j) {
+                    const std::size_t idx = i * w_ + j;
+                    const int r = r_[idx];
+                    if (r == 0) { orow[j] = su[i * S + j]; continue; }
+                    const Window win = window(i, j, r);
+                    const detail::ShapeKernel& k = cache.get(sigma_[idx]);
+                    const std::size_t nv = detail::round_up_lanes(win.ncols()), off = win.c0 + static_cast<std::size_t>(r) - j;
+                    simd::vec<float> total = simd::broadcast(0.0f);
+                    for (std::size_t q = win.r0; q <= win.r1; ++q) {
+                        const float* t = k.row(static_cast<int>(q) - static_cast<int>(i)) + off;
+                        const float* src = su.data() + q * S + win.c0;
+                        for (std::size_t m = 0; m < nv; m += L) total = simd::fma(simd::load(src + m), simd::load(t + m), total);
+                    }
+                    orow[j] = simd::hsum(total) * inv_z_[idx];
+                }
+            }
+        });
+    }
+
+    BlurShape shape_;
+    std::optional<SpatialBlur> gauss_;
+    std::size_t h_ = 0, w_ = 0;
+    Image sigma_;
+    std::vector<int> r_;
+    std::vector<float> inv_z_;
+    std::vector<double> row_cost_;
+    int rmax_ = 0;
+};
+
+PRODEB_END_NAMESPACE
+// ---- end prodeb/scene/blur_shaped.hpp ----
+// ---- begin prodeb/scene/maps.hpp ----
+// prodeb — scene parameters and the per-pixel maps of the forward model (docs/design.md §3, paper Eqs. 4–6).
+//
+// σ-map (blur, pixels): σ = λg·|D − h| with D and the focus h in [0, 255] and λg = blur_gain/255.
+// Attenuation (inverse-square law): Ri = λi·D/255 + α, a = 1/Ri².
+
+// ---- begin prodeb/median.hpp ----
+// prodeb — the median, the one definition behind every median in the library, the CLI and the
+// benchmarks: the middle value, or the mean of the two middle values for an even count.
+//
+// The input must be non-empty (std::invalid_argument) and finite (std::domain_error naming the
+// first bad value): a NaN in a timing, a residual or a depth map is a bug upstream, and a median
+// would hide it (std::nth_element on NaN does not even give a well-defined order).
+
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <ranges>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+
+/// A range of arithmetic values (std::vector<double>, std::span<const float>, ...).
+template <class R>
+concept ArithmeticRange = std::ranges::input_range<R> && std::is_arithmetic_v<std::ranges::range_value_t<R>>;
+
+/// The median of `values`, reordering them (std::nth_element; no allocation). Throws
+/// std::invalid_argument when empty, std::domain_error on a NaN or infinite value; `what` names
+/// the sample in those messages ("prodeb: <what> of an empty sample").
+template <class T>
+    requires std::is_arithmetic_v<T>
+double median_in_place(std::span<T> values, const char* what = "median") {
+    if (values.empty()) throw std::invalid_argument(std::string("prodeb: ") + what + " of an empty sample");
+    if constexpr (std::is_floating_point_v<T>)
+        for (std::size_t i = 0; i < values.size(); ++i)
+            if (!std::isfinite(values[i]))
+                throw std::domain_error(std::string("prodeb: ") + what + ": sample value " + std::to_string(i) + " is " +
+                                        (std::isnan(values[i]) ? "NaN" : "infinite"));
+    const std::size_t mid = values.size() / 2;
+    const auto m = values.begin() + static_cast<std::ptrdiff_t>(mid);
+    std::nth_element(values.begin(), m, values.end());
+    const double hi = static_cast<double>(*m);
+    if (values.size() % 2 == 1) return hi;
+    const double lo = static_cast<double>(*std::max_element(values.begin(), m));
+    return 0.5 * (lo + hi);
+}
+
+template <class T>
+    requires std::is_arithmetic_v<T>
+double median_in_place(std::vector<T>& values, const char* what = "median") {
+    return median_in_place(std::span<T>(values), what);
+}
+
+/// The median of a range of arithmetic values (copied: the input is left as it is); errors as
+/// median_in_place.
+template <ArithmeticRange R>
+double median(const R& values, const char* what = "median") {
+    using T = std::remove_cv_t<std::ranges::range_value_t<R>>;
+    std::vector<T> copy;
+    if constexpr (std::ranges::sized_range<const R>) copy.reserve(static_cast<std::size_t>(std::ranges::size(values)));
+    for (const auto& v : values) copy.push_back(v);
+    return median_in_place(std::span<T>(copy), what);
+}
+
+PRODEB_END_NAMESPACE
+// ---- end prodeb/median.hpp ----
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+
+/// What a scene's forward model depends on besides the depth map and the focus.
+struct SceneParams {
+    double blur_gain = 3.0;                      ///< λg·255: σ at |D − h| = 255 (pixels)
+    double atten_gain = 0.15;                    ///< λi
+    double atten_offset = 1.0;                   ///< α
+    double target_scale = 1.0 / (1.15 * 1.15);   ///< s: the target T' = s·T
+};
+
+/// Throws std::invalid_argument naming the first parameter that is NaN, infinite or out of range
+/// (blur_gain ≥ 0, atten_offset > 0, target_scale > 0; atten_gain any finite value).
+inline void validate(const SceneParams& p) {
+    auto need = [](bool ok, const char* name, double v, const char* rule) {
+        if (!ok) throw std::invalid_argument(std::string("prodeb: scene parameter ") + name + " = " + std::to_string(v) + " must be " + rule);
+    };
+    need(std::isfinite(p.blur_gain) && p.blur_gain >= 0.0, "blur_gain", p.blur_gain, "finite and >= 0");
+    need(std::isfinite(p.atten_gain), "atten_gain", p.atten_gain, "finite");
+    need(std::isfinite(p.atten_offset) && p.atten_offset > 0.0, "atten_offset", p.atten_offset, "finite and > 0");
+    need(std::isfinite(p.target_scale) && p.target_scale > 0.0, "target_scale", p.target_scale, "finite and > 0");
+}
+
+namespace detail {
+/// Throws std::domain_error unless every depth value is finite and in [0, 255].
+inline void validate_depth(const Image& depth, const std::string& what) {
+    if (depth.empty()) throw std::invalid_argument("prodeb: " + what + ": the depth map is empty");
+    check_finite(depth, what + ": depth map");
+    for (std::size_t i = 0; i < depth.size(); ++i)
+        if (depth[i] < 0.0f || depth[i] > 255.0f)
+            throw std::domain_error("prodeb: " + what + ": depth value " + std::to_string(depth[i]) + " at row " + std::to_string(i / depth.width()) +
+                                    ", column " + std::to_string(i % depth.width()) + " is outside [0, 255]");
+}
+}  // namespace detail
+
+/// σ(i,j) = (blur_gain/255)·|D(i,j) − h| in pixels. D must be finite and in [0, 255]
+/// (std::domain_error), h finite and in [0, 255] (std::invalid_argument).
+inline Image sigma_map_from_depth(const Image& depth, double focus_h, const SceneParams& p = {}) {
+    validate(p);
+    if (!std::isfinite(focus_h) || focus_h < 0.0 || focus_h > 255.0)
+        throw std::invalid_argument("prodeb: sigma_map_from_depth: focus " + std::to_string(focus_h) + " must be finite and in [0, 255]");
+    detail::validate_depth(depth, "sigma_map_from_depth");
+    const double gain = p.blur_gain / 255.0;
+    Image sigma(depth.extent());
+    for (std::size_t i = 0; i < depth.size(); ++i) sigma[i] = static_cast<float>(gain * std::fabs(static_cast<double>(depth[i]) - focus_h));
+    return sigma;
+}
+
+/// a(i,j) = 1/Ri², Ri = atten_gain·D/255 + atten_offset. Throws std::invalid_argument when some
+/// Ri ≤ 0 (a negative atten_gain can bring it there).
+inline Image attenuation_from_depth(const Image& depth, const SceneParams& p = {}) {
+    validate(p);
+    detail::validate_depth(depth, "attenuation_from_depth");
+    Image a(depth.extent());
+    for (std::size_t i = 0; i < depth.size(); ++i) {
+        const double ri = p.atten_gain * static_cast<double>(depth[i]) / 255.0 + p.atten_offset;
+        if (!(ri > 0.0))
+            throw std::invalid_argument("prodeb: attenuation_from_depth: distance factor Ri = " + std::to_string(ri) + " <= 0 at depth " +
+                                        std::to_string(depth[i]) + " (atten_gain " + std::to_string(p.atten_gain) + ")");
+        a[i] = static_cast<float>(1.0 / (ri * ri));
+    }
+    return a;
+}
+
+/// Median of all pixels (prodeb::median of prodeb/median.hpp: the mean of the two middle values
+/// for an even count), e.g. the default focus of a depth map. Throws std::domain_error on NaN/Inf
+/// (naming the pixel), std::invalid_argument when empty.
+inline double median(const Image& img) {
+    if (img.empty()) throw std::invalid_argument("prodeb: median of an empty image");
+    check_finite(img, "median input");
+    return median(std::span<const float>(img.data(), img.size()));
+}
+
+PRODEB_END_NAMESPACE
+// ---- end prodeb/scene/maps.hpp ----
+// ---- begin prodeb/scene/noise.hpp ----
+// prodeb — additive Gaussian camera noise n ~ N(0, σn²) (docs/design.md §3). Results are not clipped.
+//
+// Counter-based: the normal deviate of pixel i depends only on (seed, i) — a SplitMix64 hash of the
+// pair index feeds one Box–Muller transform for pixels 2m and 2m+1 — so the noise is reproducible,
+// independent of the thread count and identical across standard libraries (std::normal_distribution
+// is not).
+
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+
+PRODEB_BEGIN_NAMESPACE
+
+namespace detail {
+inline std::uint64_t splitmix64(std::uint64_t z) {
+    z += 0x9E3779B97F4A7C15ull;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+}
+
+/// The pair of standard normal deviates for pixels 2m and 2m+1.
+inline void normal_pair(std::uint64_t seed, std::uint64_t m, double& n0, double& n1) {
+    const std::uint64_t key = splitmix64(seed ^ 0xD1B54A32D192ED03ull);
+    const std::uint64_t a = splitmix64(key + 2 * m), b = splitmix64(key + 2 * m + 1);
+    const double u1 = (static_cast<double>(a >> 11) + 1.0) * 0x1.0p-53;  // (0, 1]
+    const double u2 = static_cast<double>(b >> 11) * 0x1.0p-53;          // [0, 1)
+    const double rad = std::sqrt(-2.0 * std::log(u1));
+    constexpr double two_pi = 6.283185307179586476925286766559;
+    n0 = rad * std::cos(two_pi * u2);
+    n1 = rad * std::sin(two_pi * u2);
+}
+
+template <class SigmaAt>
+void add_noise_impl(Image& img, std::uint64_t seed, SigmaAt sigma_at) {
+    const std::size_t n = img.size();
+    const std::size_t pairs = (n + 1) / 2;
+    parallel_for(pairs, [&](std::size_t b, std::size_t e) {
+        for (std::size_t m = b; m < e; ++m) {
+            double n0, n1;
+            normal_pair(seed, m, n0, n1);
+            img[2 * m] += static_cast<float>(sigma_at(2 * m) * n0);
+            if (2 * m + 1 < n) img[2 * m + 1] += static_cast<float>(sigma_at(2 * m + 1) * n1);
+        }
+    });
+}
+}  // namespace detail
+
+/// img += σn·N(0,1) per pixel (σn finite and ≥ 0, else std::invalid_argument).
+inline void add_gaussian_noise(Image& img, double sigma_n, std::uint64_t seed) {
+    if (!std::isfinite(sigma_n) || sigma_n < 0.0)
+        throw std::invalid_argument("prodeb: add_gaussian_noise: noise sigma " + std::to_string(sigma_n) + " must be finite and >= 0");
+    if (sigma_n == 0.0 || img.empty()) return;
+    detail::add_noise_impl(img, seed, [sigma_n](std::size_t) { return sigma_n; });
+}
+
+/// img += σn(i)·N(0,1) with a per-pixel σn map (same size; finite and ≥ 0, else
+/// std::invalid_argument / std::domain_error). The deviates are those of the scalar overload, so a
+/// constant map gives the same result as the same σn passed as a scalar.
+inline void add_gaussian_noise(Image& img, const Image& sigma_n_map, std::uint64_t seed) {
+    require_same_size(img, sigma_n_map, "add_gaussian_noise");
+    check_finite(sigma_n_map, "add_gaussian_noise: noise sigma map");
+    for (std::size_t i = 0; i < sigma_n_map.size(); ++i)
+        if (sigma_n_map[i] < 0.0f)
+            throw std::domain_error("prodeb: add_gaussian_noise: noise sigma map has a negative value at row " + std::to_string(i / img.width()) +
+                                    ", column " + std::to_string(i % img.width()));
+    if (img.empty()) return;
+    detail::add_noise_impl(img, seed, [&sigma_n_map](std::size_t i) { return static_cast<double>(sigma_n_map[i]); });
+}
+
+PRODEB_END_NAMESPACE
+// ---- end prodeb/scene/noise.hpp ----
+
+#include <cmath>
+#include <cstddef>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+PRODEB_BEGIN_NAMESPACE
+
+namespace detail {
+/// Throws std::invalid_argument unless the maps have the same size, std::domain_error unless
+/// every attenuation is finite and > 0.
+inline void validate_forward_maps(const Image& sigma, const Image& atten, const std::string& what) {
+    require_same_size(sigma, atten, what + ": sigma map and attenuation map");
+    check_finite(atten, what + ": attenuation map");
+    for (std::size_t i = 0; i < atten.size(); ++i)
+        if (!(atten[i] > 0.0f))
+            throw std::domain_error("prodeb: " + what + ": attenuation map value " + std::to_string(atten[i]) + " at " + pixel_position(i, atten.width()) +
+                                    " must be > 0");
+}
+}  // namespace detail
+
+/// F = diag(a)·A for a blur operator type (ShapedSpatialBlur, SpatialBlur or FastSpatialBlur).
+template <class Blur>
+class BasicForwardModel {
+public:
+    Extent extent() const noexcept { return blur_.extent(); }
+    const Image& sigma() const noexcept { return sigma_; }
+    const Image& attenuation() const noexcept { return atten_; }
+    const Blur& blur() const noexcept { return blur_; }
+
+    /// out = a ⊙ (A p); out is resized if needed and may be p itself.
+    void apply(const Image& p, Image& out) const { blur_.apply_and_scale(p, atten_, out); }
+    /// out = Aᵀ (a ⊙ u); out is resized if needed and may be u itself.
+    void adjoint(const Image& u, Image& out) const { blur_.scale_and_adjoint(u, atten_, out); }
+    Image apply(const Image& p) const { Image out; apply(p, out); return out; }
+    Image adjoint(const Image& u) const { Image out; adjoint(u, out); return out; }
+
+protected:
+    struct Maps {
+        Image sigma, atten;
+    };
+    // Checks the maps (sizes, a > 0) before the blur is built from σ (which checks σ).
+    static Maps validated(Image sigma, Image atten, const std::string& what) {
+        detail::validate_forward_maps(sigma, atten, what);
+        return {std::move(sigma), std::move(atten)};
+    }
+    template <class... BlurArgs>
+    explicit BasicForwardModel(Maps maps, const BlurArgs&... blur_args)
+        : sigma_(std::move(maps.sigma)), atten_(std::move(maps.atten)), blur_(sigma_, blur_args...) {}
+
+    Image sigma_, atten_;
+    Blur blur_;
+};
+
+/// The forward model with the exact blur (the reference; used by project, eval and the baselines),
+/// Gaussian unless a shape is given. Throws std::invalid_argument when the maps differ in size or
+/// the shape is invalid, std::domain_error for an attenuation that is not finite and > 0 or an
+/// invalid σ (see ShapedSpatialBlur).
+class ForwardModel : public BasicForwardModel<ShapedSpatialBlur> {
+public:
+    ForwardModel(Image sigma, Image atten, const BlurShape& shape = {})
+        : BasicForwardModel(validated(std::move(sigma), std::move(atten), "ForwardModel"), shape) {}
+    const BlurShape& shape() const noexcept { return blur_.shape(); }
+};
+
+/// The forward model with the K-level fast blur (an option for training).
+class FastForwardModel : public BasicForwardModel<FastSpatialBlur> {
+public:
+    FastForwardModel(Image sigma, Image atten, int levels_K)
+        : BasicForwardModel(validated(std::move(sigma), std::move(atten), "FastForwardModel"), levels_K) {}
+};
+
+/// The scene's exact forward model from a depth map in [0, 255] and a focus h in [0, 255].
+inline ForwardModel forward_model_from_depth(const Image& depth, double focus_h, const SceneParams& p = {}, const BlurShape& shape = {}) {
+    return ForwardModel(sigma_map_from_depth(depth, focus_h, p), attenuation_from_depth(depth, p), shape);
+}
+
+PRODEB_END_NAMESPACE
+// ---- end prodeb/scene/forward_model.hpp ----
 
 #include <array>
 #include <cmath>
 #include <concepts>
+#include <map>
 #include <stdexcept>
 #include <string>
 
@@ -4594,7 +6312,7 @@ concept GreyMethod = requires(M m, const Image& t, const Image* o, double s) {
 struct ColourResult {
     RgbImage projector;            ///< P (grey mode: three equal planes)
     std::size_t clamped = 0;       ///< luma mode: values of P clamped into [0,1]
-    std::size_t out_of_gamut = 0;  ///< values of M⁻¹T below 0 (colours no projector light mixes to), set to 0
+    std::size_t out_of_gamut = 0;  ///< values of M⁻¹T outside [0,1] (colours the projector cannot mix), clipped
 };
 
 /// P for target T (and observation R, or nullptr) in `mode`; `target_scale` is S (used by luma mode
@@ -4619,18 +6337,18 @@ ColourResult compensate_colour(ColourMode mode, const RgbImage& target, const Rg
         out.projector = grey_to_rgb(p);
         return out;
     }
-    // The target in the projector's colours; where M⁻¹T is negative the colour lies outside what
-    // the projector's primaries can mix to: it is clipped to 0 there (the nearest colour it can
-    // show, channel by channel) and counted.
+    // The target in the projector's colours; where M⁻¹T leaves [0,1] the colour lies outside what
+    // the projector's primaries can mix to: it is clipped there (the nearest colour it can show,
+    // channel by channel) and counted. The observation: see the header comment.
     RgbImage u = setup.mixing.undo(target);
     if (!setup.mixing.is_identity())
         for (Image& plane : u)
             for (std::size_t i = 0; i < plane.size(); ++i)
-                if (plane[i] < 0.0f) {
-                    plane[i] = 0.0f;
+                if (plane[i] < 0.0f || plane[i] > 1.0f) {
+                    plane[i] = plane[i] < 0.0f ? 0.0f : 1.0f;
                     ++out.out_of_gamut;
                 }
-    const RgbImage o = observed ? setup.mixing.undo(*observed) : RgbImage{};
+    const RgbImage o = observed ? setup.mixing.undo(setup.mixing.undo(*observed)) : RgbImage{};
     if (mode == ColourMode::per_channel) {
         for (std::size_t k = 0; k < 3; ++k) out.projector[k] = method(u[k], observed ? &o[k] : nullptr, setup.blur_scale[k]);
         return out;
@@ -4649,6 +6367,26 @@ ColourResult compensate_colour(ColourMode mode, const RgbImage& target, const Rg
             }
     return out;
 }
+
+/// The forward models of the channels of one scene: F with σ scaled by s (a channel's blur scale),
+/// each built once, at its first use (σ-map, attenuation and blur taps depend only on the scene).
+/// Not thread-safe: one per thread, or built before threads share it.
+class ChannelForwardModels {
+public:
+    ChannelForwardModels(Image sigma, Image attenuation) : sigma_(std::move(sigma)), atten_(std::move(attenuation)) {}
+    const ForwardModel& at(double blur_scale) {
+        auto it = models_.find(blur_scale);
+        if (it == models_.end())
+            it = models_.emplace(blur_scale, ForwardModel(blur_scale == 1.0 ? sigma_ : scaled_target(sigma_, blur_scale), atten_)).first;
+        return it->second;
+    }
+    /// F_s x.
+    Image project(const Image& x, double blur_scale) { return at(blur_scale).apply(x); }
+
+private:
+    Image sigma_, atten_;
+    std::map<double, ForwardModel> models_;
+};
 
 /// What the camera sees when the projector shows x: M·[project(x_k, s_k)]; `project` applies the
 /// grey forward model with the blur scaled by s_k.
@@ -5954,1718 +7692,6 @@ inline void write_image_rgb(const std::string& path, const RgbImage& rgb, const 
 
 PRODEB_END_NAMESPACE
 // ---- end prodeb/io/image_io.hpp ----
-// ---- begin prodeb/scene/gaussian_taps.hpp ----
-// prodeb — Gaussian tap weights and σ-map checks shared by the exact and the fast blur (docs/design.md §3).
-//
-// Both operators, and the normalisers Z they divide by, take every tap from gaussian_taps(), so a
-// tap g(d) has the same float value wherever it is used: that is what makes Aᵀ1 = 1 hold to
-// rounding and the fast blur reproduce the exact one when every σ lies on a level.
-
-
-#include <algorithm>
-#include <cmath>
-#include <cstddef>
-#include <cstring>
-#include <stdexcept>
-#include <string>
-#include <vector>
-
-PRODEB_BEGIN_NAMESPACE
-
-/// Largest blur σ (pixels) the blur operators accept. Far beyond any real defocus (the default
-/// scene has σ ≤ 3); a larger value is taken to be a unit error rather than a scene.
-inline constexpr double max_blur_sigma = 1000.0;
-
-namespace detail {
-
-inline constexpr std::size_t float_lanes = simd::width<float>;
-
-inline constexpr std::size_t round_up_lanes(std::size_t n) { return (n + float_lanes - 1) / float_lanes * float_lanes; }
-
-/// Window radius r = ceil(3σ), 0 for σ = 0 (σ already validated).
-inline int blur_radius(float s) { return s > 0.0f ? static_cast<int>(std::ceil(3.0 * static_cast<double>(s))) : 0; }
-
-/// 1/σ as float, capped so that 0·(1/σ) stays 0 (σ = 0 or subnormal): the centre tap is then
-/// exp(0) = 1 and every other tap exp(−∞) = 0, i.e. the identity.
-inline float inverse_sigma(float s) { return s > 0.0f ? static_cast<float>(std::min(1.0 / static_cast<double>(s), 1e30)) : 1e30f; }
-
-/// w[t] = exp(−½((d0+t)/σ)²) for t < n, then zeros up to round_up_lanes(n). `w` must hold
-/// round_up_lanes(n) floats. Lane-wise, so a tap's value does not depend on d0 or n.
-inline void gaussian_taps(float inv_s, std::ptrdiff_t d0, std::size_t n, float* w) {
-    alignas(64) static constexpr float iota[64] = {0,  1,  2,  3,  4,  5,  6,  7,  8,  9,  10, 11, 12, 13, 14, 15,
-                                                   16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31,
-                                                   32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47,
-                                                   48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63};
-    static_assert(float_lanes <= 64);
-    const simd::vec<float> lane = simd::load_aligned(iota);
-    const simd::vec<float> is = simd::broadcast(inv_s);
-    const simd::vec<float> minus_half = simd::broadcast(-0.5f);
-    for (std::size_t t = 0; t < n; t += float_lanes) {
-        const simd::vec<float> u = (simd::broadcast(static_cast<float>(d0 + static_cast<std::ptrdiff_t>(t))) + lane) * is;
-        simd::store(w + t, simd::exp(minus_half * u * u));
-    }
-    for (std::size_t t = n; t < round_up_lanes(n); ++t) w[t] = 0.0f;
-}
-
-/// The taps of the last window asked for, recomputed only when (1/σ, d0, n) changes: neighbouring
-/// pixels of a smooth or 8-bit-derived σ-map mostly share their window, so most lookups are free.
-class TapCache {
-public:
-    explicit TapCache(std::size_t max_n) : w_(round_up_lanes(std::max<std::size_t>(max_n, 1))) {}
-    const float* get(float inv_s, std::ptrdiff_t d0, std::size_t n) {
-        if (!valid_ || inv_s != inv_s_ || d0 != d0_ || n != n_) {
-            gaussian_taps(inv_s, d0, n, w_.data());
-            inv_s_ = inv_s;
-            d0_ = d0;
-            n_ = n;
-            valid_ = true;
-            sum_ = -1.0;
-        }
-        return w_.data();
-    }
-    /// Sum of the current taps in double (the last get()'s window).
-    double sum() {
-        if (sum_ < 0.0) {
-            sum_ = 0.0;
-            for (std::size_t t = 0; t < n_; ++t) sum_ += static_cast<double>(w_[t]);
-        }
-        return sum_;
-    }
-
-private:
-    std::vector<float> w_;
-    float inv_s_ = 0.0f;
-    std::ptrdiff_t d0_ = 0;
-    std::size_t n_ = 0;
-    bool valid_ = false;
-    double sum_ = -1.0;
-};
-
-/// Sum of the taps in double (the normalisers Z), in a fixed order.
-inline double sum_taps(const float* w, std::size_t n) {
-    double z = 0.0;
-    for (std::size_t t = 0; t < n; ++t) z += static_cast<double>(w[t]);
-    return z;
-}
-
-inline std::string pixel_position(std::size_t i, std::size_t width) {
-    return "row " + std::to_string(i / width) + ", column " + std::to_string(i % width);
-}
-
-/// Throws unless every σ is finite, ≥ 0 and ≤ max_blur_sigma (std::domain_error), and the map is
-/// non-empty (std::invalid_argument).
-inline void validate_sigma_map(const Image& sigma, const std::string& what) {
-    if (sigma.empty()) throw std::invalid_argument("prodeb: " + what + ": the sigma map is empty");
-    check_finite(sigma, what + ": sigma map");
-    for (std::size_t i = 0; i < sigma.size(); ++i) {
-        const float s = sigma[i];
-        if (s < 0.0f)
-            throw std::domain_error("prodeb: " + what + ": sigma map has a negative value (" + std::to_string(s) + ") at " +
-                                    pixel_position(i, sigma.width()));
-        if (static_cast<double>(s) > max_blur_sigma)
-            throw std::domain_error("prodeb: " + what + ": sigma map value " + std::to_string(s) + " at " + pixel_position(i, sigma.width()) +
-                                    " exceeds the maximum blur sigma " + std::to_string(max_blur_sigma) + " px");
-    }
-}
-
-/// The in-image part of the square window of radius r around source (i, j) of an h×w image: rows
-/// [r0, r1], columns [c0, c1] (shared by every exact blur).
-struct BlurWindow {
-    std::size_t r0, r1, c0, c1;
-    std::size_t nrows() const { return r1 - r0 + 1; }
-    std::size_t ncols() const { return c1 - c0 + 1; }
-    std::ptrdiff_t row_d0(std::size_t i) const { return static_cast<std::ptrdiff_t>(r0) - static_cast<std::ptrdiff_t>(i); }
-    std::ptrdiff_t col_d0(std::size_t j) const { return static_cast<std::ptrdiff_t>(c0) - static_cast<std::ptrdiff_t>(j); }
-    // Row and column taps coincide (e.g. away from the borders): one tap vector serves both.
-    bool square(std::size_t i, std::size_t j) const { return row_d0(i) == col_d0(j) && nrows() == ncols(); }
-};
-inline BlurWindow blur_window(std::size_t i, std::size_t j, int r, std::size_t h, std::size_t w) {
-    const std::size_t ru = static_cast<std::size_t>(r);
-    return {i > ru ? i - ru : 0, std::min(h - 1, i + ru), j > ru ? j - ru : 0, std::min(w - 1, j + ru)};
-}
-
-// dst = src ⊙ scale (a row of A·diag(scale)), or a plain copy without a scale; src may alias dst.
-inline void copy_scaled(const float* src, const float* scale, float* dst, std::size_t n) {
-    if (scale)
-        for (std::size_t k = 0; k < n; ++k) dst[k] = src[k] * scale[k];
-    else
-        std::memmove(dst, src, n * sizeof(float));
-}
-
-/// Throws std::invalid_argument unless img has extent e.
-inline void require_extent(const Image& img, Extent e, const std::string& what) {
-    if (img.height() != e.h || img.width() != e.w)
-        throw std::invalid_argument("prodeb: " + what + ": image is " + std::to_string(img.height()) + "x" + std::to_string(img.width()) +
-                                    ", the operator is " + to_string(e));
-}
-
-/// Makes out an h×w image (keeps its buffer when it already has that size).
-inline void ensure_extent(Image& out, Extent e) {
-    if (out.height() != e.h || out.width() != e.w) out.resize(e.h, e.w);
-}
-
-/// Splits rows [0, h) into `parts` contiguous bands of about equal cost (prefix[i] = cost of rows
-/// < i, prefix.size() = h+1). Band boundaries depend on the costs and the part count only.
-inline std::size_t band_boundary(const std::vector<double>& prefix, std::size_t part, std::size_t parts) {
-    const std::size_t h = prefix.size() - 1;
-    if (part == 0) return 0;
-    if (part >= parts) return h;
-    const double target = prefix[h] * static_cast<double>(part) / static_cast<double>(parts);
-    return static_cast<std::size_t>(std::lower_bound(prefix.begin(), prefix.end(), target) - prefix.begin());
-}
-
-}  // namespace detail
-PRODEB_END_NAMESPACE
-// ---- end prodeb/scene/gaussian_taps.hpp ----
-// ---- begin prodeb/scene/maps.hpp ----
-// prodeb — scene parameters and the per-pixel maps of the forward model (docs/design.md §3, paper Eqs. 4–6).
-//
-// σ-map (blur, pixels): σ = λg·|D − h| with D and the focus h in [0, 255] and λg = blur_gain/255.
-// Attenuation (inverse-square law): Ri = λi·D/255 + α, a = 1/Ri².
-
-// ---- begin prodeb/median.hpp ----
-// prodeb — the median, the one definition behind every median in the library, the CLI and the
-// benchmarks: the middle value, or the mean of the two middle values for an even count.
-//
-// The input must be non-empty (std::invalid_argument) and finite (std::domain_error naming the
-// first bad value): a NaN in a timing, a residual or a depth map is a bug upstream, and a median
-// would hide it (std::nth_element on NaN does not even give a well-defined order).
-
-
-#include <algorithm>
-#include <cmath>
-#include <cstddef>
-#include <ranges>
-#include <span>
-#include <stdexcept>
-#include <string>
-#include <type_traits>
-#include <vector>
-
-PRODEB_BEGIN_NAMESPACE
-
-/// A range of arithmetic values (std::vector<double>, std::span<const float>, ...).
-template <class R>
-concept ArithmeticRange = std::ranges::input_range<R> && std::is_arithmetic_v<std::ranges::range_value_t<R>>;
-
-/// The median of `values`, reordering them (std::nth_element; no allocation). Throws
-/// std::invalid_argument when empty, std::domain_error on a NaN or infinite value; `what` names
-/// the sample in those messages ("prodeb: <what> of an empty sample").
-template <class T>
-    requires std::is_arithmetic_v<T>
-double median_in_place(std::span<T> values, const char* what = "median") {
-    if (values.empty()) throw std::invalid_argument(std::string("prodeb: ") + what + " of an empty sample");
-    if constexpr (std::is_floating_point_v<T>)
-        for (std::size_t i = 0; i < values.size(); ++i)
-            if (!std::isfinite(values[i]))
-                throw std::domain_error(std::string("prodeb: ") + what + ": sample value " + std::to_string(i) + " is " +
-                                        (std::isnan(values[i]) ? "NaN" : "infinite"));
-    const std::size_t mid = values.size() / 2;
-    const auto m = values.begin() + static_cast<std::ptrdiff_t>(mid);
-    std::nth_element(values.begin(), m, values.end());
-    const double hi = static_cast<double>(*m);
-    if (values.size() % 2 == 1) return hi;
-    const double lo = static_cast<double>(*std::max_element(values.begin(), m));
-    return 0.5 * (lo + hi);
-}
-
-template <class T>
-    requires std::is_arithmetic_v<T>
-double median_in_place(std::vector<T>& values, const char* what = "median") {
-    return median_in_place(std::span<T>(values), what);
-}
-
-/// The median of a range of arithmetic values (copied: the input is left as it is); errors as
-/// median_in_place.
-template <ArithmeticRange R>
-double median(const R& values, const char* what = "median") {
-    using T = std::remove_cv_t<std::ranges::range_value_t<R>>;
-    std::vector<T> copy;
-    if constexpr (std::ranges::sized_range<const R>) copy.reserve(static_cast<std::size_t>(std::ranges::size(values)));
-    for (const auto& v : values) copy.push_back(v);
-    return median_in_place(std::span<T>(copy), what);
-}
-
-PRODEB_END_NAMESPACE
-// ---- end prodeb/median.hpp ----
-
-#include <algorithm>
-#include <cmath>
-#include <cstddef>
-#include <span>
-#include <stdexcept>
-#include <string>
-#include <vector>
-
-PRODEB_BEGIN_NAMESPACE
-
-/// What a scene's forward model depends on besides the depth map and the focus.
-struct SceneParams {
-    double blur_gain = 3.0;                      ///< λg·255: σ at |D − h| = 255 (pixels)
-    double atten_gain = 0.15;                    ///< λi
-    double atten_offset = 1.0;                   ///< α
-    double target_scale = 1.0 / (1.15 * 1.15);   ///< s: the target T' = s·T
-};
-
-/// Throws std::invalid_argument naming the first parameter that is NaN, infinite or out of range
-/// (blur_gain ≥ 0, atten_offset > 0, target_scale > 0; atten_gain any finite value).
-inline void validate(const SceneParams& p) {
-    auto need = [](bool ok, const char* name, double v, const char* rule) {
-        if (!ok) throw std::invalid_argument(std::string("prodeb: scene parameter ") + name + " = " + std::to_string(v) + " must be " + rule);
-    };
-    need(std::isfinite(p.blur_gain) && p.blur_gain >= 0.0, "blur_gain", p.blur_gain, "finite and >= 0");
-    need(std::isfinite(p.atten_gain), "atten_gain", p.atten_gain, "finite");
-    need(std::isfinite(p.atten_offset) && p.atten_offset > 0.0, "atten_offset", p.atten_offset, "finite and > 0");
-    need(std::isfinite(p.target_scale) && p.target_scale > 0.0, "target_scale", p.target_scale, "finite and > 0");
-}
-
-namespace detail {
-/// Throws std::domain_error unless every depth value is finite and in [0, 255].
-inline void validate_depth(const Image& depth, const std::string& what) {
-    if (depth.empty()) throw std::invalid_argument("prodeb: " + what + ": the depth map is empty");
-    check_finite(depth, what + ": depth map");
-    for (std::size_t i = 0; i < depth.size(); ++i)
-        if (depth[i] < 0.0f || depth[i] > 255.0f)
-            throw std::domain_error("prodeb: " + what + ": depth value " + std::to_string(depth[i]) + " at row " + std::to_string(i / depth.width()) +
-                                    ", column " + std::to_string(i % depth.width()) + " is outside [0, 255]");
-}
-}  // namespace detail
-
-/// σ(i,j) = (blur_gain/255)·|D(i,j) − h| in pixels. D must be finite and in [0, 255]
-/// (std::domain_error), h finite and in [0, 255] (std::invalid_argument).
-inline Image sigma_map_from_depth(const Image& depth, double focus_h, const SceneParams& p = {}) {
-    validate(p);
-    if (!std::isfinite(focus_h) || focus_h < 0.0 || focus_h > 255.0)
-        throw std::invalid_argument("prodeb: sigma_map_from_depth: focus " + std::to_string(focus_h) + " must be finite and in [0, 255]");
-    detail::validate_depth(depth, "sigma_map_from_depth");
-    const double gain = p.blur_gain / 255.0;
-    Image sigma(depth.extent());
-    for (std::size_t i = 0; i < depth.size(); ++i) sigma[i] = static_cast<float>(gain * std::fabs(static_cast<double>(depth[i]) - focus_h));
-    return sigma;
-}
-
-/// a(i,j) = 1/Ri², Ri = atten_gain·D/255 + atten_offset. Throws std::invalid_argument when some
-/// Ri ≤ 0 (a negative atten_gain can bring it there).
-inline Image attenuation_from_depth(const Image& depth, const SceneParams& p = {}) {
-    validate(p);
-    detail::validate_depth(depth, "attenuation_from_depth");
-    Image a(depth.extent());
-    for (std::size_t i = 0; i < depth.size(); ++i) {
-        const double ri = p.atten_gain * static_cast<double>(depth[i]) / 255.0 + p.atten_offset;
-        if (!(ri > 0.0))
-            throw std::invalid_argument("prodeb: attenuation_from_depth: distance factor Ri = " + std::to_string(ri) + " <= 0 at depth " +
-                                        std::to_string(depth[i]) + " (atten_gain " + std::to_string(p.atten_gain) + ")");
-        a[i] = static_cast<float>(1.0 / (ri * ri));
-    }
-    return a;
-}
-
-/// Median of all pixels (prodeb::median of prodeb/median.hpp: the mean of the two middle values
-/// for an even count), e.g. the default focus of a depth map. Throws std::domain_error on NaN/Inf
-/// (naming the pixel), std::invalid_argument when empty.
-inline double median(const Image& img) {
-    if (img.empty()) throw std::invalid_argument("prodeb: median of an empty image");
-    check_finite(img, "median input");
-    return median(std::span<const float>(img.data(), img.size()));
-}
-
-PRODEB_END_NAMESPACE
-// ---- end prodeb/scene/maps.hpp ----
-// ---- begin prodeb/scene/blur_exact.hpp ----
-// prodeb — the exact spatially varying Gaussian blur A of the forward model and its adjoint (docs/design.md §3).
-//
-// Scatter form: source pixel y with s = σ(y) sends x(y)·g(di)·g(dj)/Z(y) to y + (di, dj),
-// g(d) = exp(−d²/2s²), |di|, |dj| ≤ r = ceil(3s); destinations outside the image are dropped and
-// Z(y) is the sum of g(di)g(dj) over the in-image part of the window, so every source keeps all its
-// energy (Aᵀ1 = 1). s = 0 is the identity. Aᵀ is the gather form of the same weights.
-//
-// Because the in-image window is a rectangle, Z(y) = Zrow(y)·Zcol(y) (each summed in double) and
-// each source's weights are the outer product of one row of taps and one column of taps. Both
-// operators vectorise along the window row (dj), with the taps computed per source by one vector exp
-// (and reused while neighbouring sources share σ and border clipping).
-//
-// Threads: A is computed as bands of destination rows; each band visits, in raster order, every
-// source whose window reaches it and adds only that source's contributions to the band's rows (held
-// in a ring of 2R+1 rows, R the largest radius). Every destination pixel therefore receives the same
-// additions in the same order whatever the band boundaries, so results are bit-identical for any
-// thread count. Aᵀ computes each output pixel from its own window, independently. Bands are
-// balanced by the window cost of their rows. Scratch memory is O(R·width) per thread.
-//
-// Cost: about Σ_y (2r+1)·ceil((2r+1)/lanes) vector FMAs (windows clipped to the image), so it grows
-// like σ² for large σ; see benchmarks/bench_blur.cpp for times. σ is accepted up to max_sigma.
-
-
-#include <algorithm>
-#include <cstddef>
-#include <cstdint>
-#include <cstring>
-#include <vector>
-
-PRODEB_BEGIN_NAMESPACE
-
-class SpatialBlur {
-public:
-    /// Largest accepted σ in pixels (a larger one throws std::domain_error).
-    static constexpr double max_sigma = max_blur_sigma;
-
-    /// Precomputes r and 1/Z for every source pixel. Throws std::domain_error for a NaN, infinite,
-    /// negative or too large σ, std::invalid_argument for an empty map.
-    explicit SpatialBlur(const Image& sigma) {
-        detail::validate_sigma_map(sigma, "SpatialBlur");
-        h_ = sigma.height();
-        w_ = sigma.width();
-        const std::size_t n = h_ * w_;
-        inv_s_.resize(n);
-        inv_z_.assign(n, 1.0f);
-        r_.resize(n);
-        for (std::size_t i = 0; i < n; ++i) {
-            r_[i] = detail::blur_radius(sigma[i]);
-            inv_s_[i] = detail::inverse_sigma(sigma[i]);
-            rmax_ = std::max(rmax_, r_[i]);
-        }
-        identity_ = rmax_ == 0;
-        row_cost_.assign(h_ + 1, 0.0);
-        if (identity_) {
-            for (std::size_t i = 0; i < h_; ++i) row_cost_[i + 1] = row_cost_[i] + static_cast<double>(w_);
-            return;
-        }
-        std::vector<double> cost(h_, 0.0);
-        parallel_for(h_, [&](std::size_t b, std::size_t e) {
-            detail::TapCache hc(max_taps(w_)), vc(max_taps(h_));
-            for (std::size_t i = b; i < e; ++i) {
-                double c = 0.0;
-                for (std::size_t j = 0; j < w_; ++j) {
-                    const std::size_t idx = i * w_ + j;
-                    const int r = r_[idx];
-                    if (r == 0) { c += 1.0; continue; }
-                    const Window win = window(i, j, r);
-                    hc.get(inv_s_[idx], win.col_d0(j), win.ncols());
-                    const double zc = hc.sum();
-                    const double zr = win.square(i, j) ? zc : (vc.get(inv_s_[idx], win.row_d0(i), win.nrows()), vc.sum());
-                    inv_z_[idx] = static_cast<float>(1.0 / (zr * zc));
-                    c += 1.0 + static_cast<double>(win.nrows() * (detail::round_up_lanes(win.ncols()) / detail::float_lanes));
-                }
-                cost[i] = c;
-            }
-        });
-        for (std::size_t i = 0; i < h_; ++i) row_cost_[i + 1] = row_cost_[i] + cost[i];
-    }
-
-    Extent extent() const noexcept { return {h_, w_}; }
-    /// True when σ = 0 everywhere (A = Aᵀ = identity).
-    bool is_identity() const noexcept { return identity_; }
-    /// Largest window radius ceil(3σ) over the map.
-    int max_radius() const noexcept { return rmax_; }
-
-    /// out = A x (scatter form). out is resized if needed; out may be x itself.
-    void apply(const Image& x, Image& out) const { apply_impl(x, nullptr, out); }
-    /// out = Aᵀ u (gather form). out is resized if needed; out may be u itself.
-    void adjoint(const Image& u, Image& out) const { adjoint_impl(u, nullptr, out); }
-    Image apply(const Image& x) const { Image out; apply(x, out); return out; }
-    Image adjoint(const Image& u) const { Image out; adjoint(u, out); return out; }
-    /// out = scale ⊙ (A x) in one pass (the forward model's attenuation).
-    void apply_and_scale(const Image& x, const Image& scale, Image& out) const {
-        detail::require_extent(scale, extent(), "SpatialBlur::apply_and_scale scale");
-        apply_impl(x, &scale, out);
-    }
-    /// out = Aᵀ (scale ⊙ u) in one pass.
-    void scale_and_adjoint(const Image& u, const Image& scale, Image& out) const {
-        detail::require_extent(scale, extent(), "SpatialBlur::scale_and_adjoint scale");
-        adjoint_impl(u, &scale, out);
-    }
-
-private:
-    using Window = detail::BlurWindow;
-    Window window(std::size_t i, std::size_t j, int r) const { return detail::blur_window(i, j, r, h_, w_); }
-    std::size_t max_taps(std::size_t extent_len) const {
-        return std::min(extent_len, 2 * static_cast<std::size_t>(rmax_) + 1);
-    }
-    // Row stride of the padded work buffers: room for a full vector past the last column.
-    std::size_t padded_stride() const { return detail::round_up_lanes(w_ + detail::float_lanes); }
-    std::size_t band_count() const { return std::max<std::size_t>(1, std::min(num_threads(), h_)); }
-
-    void identity_impl(const Image& in, const Image* scale, Image& out) const {
-        if (&out != &in) detail::ensure_extent(out, extent());
-        for (std::size_t i = 0; i < h_; ++i) detail::copy_scaled(in.row(i), scale ? scale->row(i) : nullptr, out.row(i), w_);
-    }
-
-    void apply_impl(const Image& x_in, const Image* scale, Image& out) const {
-        detail::require_extent(x_in, extent(), "SpatialBlur::apply input");
-        check_finite(x_in, "SpatialBlur::apply input");
-        if (identity_) { identity_impl(x_in, scale, out); return; }
-        // Bands read x rows of their neighbours, so an aliased x is copied first.
-        Image copy;
-        const Image& x = &x_in == &out ? (copy = x_in) : x_in;
-        detail::ensure_extent(out, extent());
-        const std::size_t parts = band_count();
-        parallel_for(parts, [&](std::size_t p0, std::size_t p1) {
-            for (std::size_t p = p0; p < p1; ++p)
-                scatter_band(x, scale, out, detail::band_boundary(row_cost_, p, parts), detail::band_boundary(row_cost_, p + 1, parts));
-        });
-    }
-
-    // out rows [b, e) = (scale ⊙) the contributions of every source to them. Destination rows are
-    // accumulated in a ring of 2R+1 padded rows (room for a vector past the last column) and written
-    // out once no later source row can reach them.
-    void scatter_band(const Image& x, const Image* scale, Image& out, std::size_t b, std::size_t e) const {
-        if (b >= e) return;
-        constexpr std::size_t L = detail::float_lanes;
-        const std::size_t R = static_cast<std::size_t>(rmax_), S = padded_stride();
-        const std::size_t NR = std::min(2 * R + 1, e - b);
-        std::vector<float> ring(NR * S, 0.0f);
-        auto slot = [&](std::size_t q) { return ring.data() + ((q - b) % NR) * S; };
-        auto flush = [&](std::size_t q) {
-            float* src = slot(q);
-            detail::copy_scaled(src, scale ? scale->row(q) : nullptr, out.row(q), w_);
-            std::fill(src, src + S, 0.0f);
-        };
-        detail::TapCache hc(max_taps(w_)), vc(max_taps(h_));
-        std::vector<float*> dst_row(2 * R + 1);
-        const std::size_t i_lo = b > R ? b - R : 0, i_hi = std::min(h_, e + R);
-        std::size_t next_flush = b;
-        for (std::size_t i = i_lo; i < i_hi; ++i) {
-            // Band rows this source row can reach: [qa, qb].
-            const std::size_t qa = std::max(b, i > R ? i - R : 0), qb = std::min(e - 1, i + R);
-            for (std::size_t q = qa; q <= qb; ++q) dst_row[q - qa] = slot(q);
-            const float* xr = x.row(i);
-            for (std::size_t j = 0; j < w_; ++j) {
-                const float v = xr[j];
-                if (v == 0.0f) continue;  // adds nothing
-                const std::size_t idx = i * w_ + j;
-                const int r = r_[idx];
-                if (r == 0) {
-                    if (i >= b && i < e) dst_row[i - qa][j] += v;
-                    continue;
-                }
-                const Window win = window(i, j, r);
-                const std::size_t q0 = std::max(win.r0, qa), q1 = std::min(win.r1, qb);
-                if (q0 > q1) continue;
-                const float* hw = hc.get(inv_s_[idx], win.col_d0(j), win.ncols());
-                const float* vw = win.square(i, j) ? hw : vc.get(inv_s_[idx], win.row_d0(i), win.nrows());
-                const float amp = v * inv_z_[idx];
-                const std::size_t nv = detail::round_up_lanes(win.ncols());
-                for (std::size_t q = q0; q <= q1; ++q) {
-                    const simd::vec<float> a = simd::broadcast(amp * vw[q - win.r0]);
-                    float* dst = dst_row[q - qa] + win.c0;
-                    for (std::size_t t = 0; t < nv; t += L) simd::store(dst + t, simd::fma(a, simd::load(hw + t), simd::load(dst + t)));
-                }
-            }
-            while (next_flush < e && next_flush + R <= i) flush(next_flush++);
-        }
-        while (next_flush < e) flush(next_flush++);
-    }
-
-    void adjoint_impl(const Image& u_in, const Image* scale, Image& out) const {
-        detail::require_extent(u_in, extent(), "SpatialBlur::adjoint input");
-        check_finite(u_in, "SpatialBlur::adjoint input");
-        if (identity_) { identity_impl(u_in, scale, out); return; }
-        Image copy;
-        const Image& u = &u_in == &out ? (copy = u_in) : u_in;
-        detail::ensure_extent(out, extent());
-        const std::size_t parts = band_count();
-        parallel_for(parts, [&](std::size_t p0, std::size_t p1) {
-            for (std::size_t p = p0; p < p1; ++p)
-                gather_band(u, scale, out, detail::band_boundary(row_cost_, p, parts), detail::band_boundary(row_cost_, p + 1, parts));
-        });
-    }
-
-    // out(i, j) for source rows [b, e): each window's weights applied to (scale ⊙) u, whose rows are
-    // staged in a ring of 2R+1 padded rows (zeros past the last column).
-    void gather_band(const Image& u, const Image* scale, Image& out, std::size_t b, std::size_t e) const {
-        if (b >= e) return;
-        constexpr std::size_t L = detail::float_lanes;
-        const std::size_t R = static_cast<std::size_t>(rmax_), S = padded_stride();
-        const std::size_t rows_lo = b > R ? b - R : 0, rows_hi = std::min(h_, e + R);
-        const std::size_t NR = std::min(2 * R + 1, rows_hi - rows_lo);
-        std::vector<float> ring(NR * S, 0.0f);
-        auto slot = [&](std::size_t q) { return ring.data() + ((q - rows_lo) % NR) * S; };
-        detail::TapCache hc(max_taps(w_)), vc(max_taps(h_));
-        std::vector<const float*> src_row(2 * R + 1);
-        std::size_t loaded = rows_lo;  // rows [rows_lo, loaded) have been staged
-        for (std::size_t i = b; i < e; ++i) {
-            const std::size_t wa = i > R ? i - R : 0, wb = std::min(h_ - 1, i + R);
-            for (; loaded <= wb; ++loaded) detail::copy_scaled(u.row(loaded), scale ? scale->row(loaded) : nullptr, slot(loaded), w_);
-            for (std::size_t q = wa; q <= wb; ++q) src_row[q - wa] = slot(q);
-            float* orow = out.row(i);
-            for (std::size_t j = 0; j < w_; ++j) {
-                const std::size_t idx = i * w_ + j;
-                const int r = r_[idx];
-                if (r == 0) { orow[j] = src_row[i - wa][j]; continue; }
-                const Window win = window(i, j, r);
-                const float* hw = hc.get(inv_s_[idx], win.col_d0(j), win.ncols());
-                const float* vw = win.square(i, j) ? hw : vc.get(inv_s_[idx], win.row_d0(i), win.nrows());
-                const std::size_t nv = detail::round_up_lanes(win.ncols());
-                simd::vec<float> total = simd::broadcast(0.0f);
-                for (std::size_t q = win.r0; q <= win.r1; ++q) {
-                    const float* src = src_row[q - wa] + win.c0;
-                    simd::vec<float> rowsum = simd::broadcast(0.0f);
-                    for (std::size_t t = 0; t < nv; t += L) rowsum = simd::fma(simd::load(src + t), simd::load(hw + t), rowsum);
-                    total = simd::fma(simd::broadcast(vw[q - win.r0]), rowsum, total);
-                }
-                orow[j] = simd::hsum(total) * inv_z_[idx];
-            }
-        }
-    }
-
-    std::size_t h_ = 0, w_ = 0;
-    std::vector<float> inv_s_, inv_z_;
-    std::vector<int> r_;
-    std::vector<double> row_cost_;  // prefix sums of per-row window cost (band balancing)
-    int rmax_ = 0;
-    bool identity_ = true;
-};
-
-PRODEB_END_NAMESPACE
-// ---- end prodeb/scene/blur_exact.hpp ----
-// ---- begin prodeb/scene/blur_fast.hpp ----
-// prodeb — fast approximation of the spatially varying blur: σ quantised to K levels (docs/design.md §3).
-//
-//     A x  = Σk Gk(wk ⊙ x / Zk),      Aᵀ u = Σk (wk / Zk) ⊙ Gk(u)
-//
-// Gk is the separable truncated Gaussian of level σk (radius ceil(3σk), destinations outside the
-// image dropped), Zk(y) its in-image sum at source y (so each level term is exactly the exact
-// operator for a constant σ = σk), and wk(y) ≥ 0, Σk wk(y) = 1 the interpolation weights of source y
-// between the two levels around σ(y). Aᵀ1 = 1 holds as for the exact operator.
-//
-// Levels and weights (better than linear-in-σ on uniform levels, which is what docs/design.md §3 measured):
-//  * If the map has at most K distinct σ values, they are the levels: the result is then the exact
-//    operator up to float rounding (e.g. depth maps with few depths).
-//  * Otherwise the K levels are uniform in the warp φ(σ) = ∫₀^σ (1 − exp(−(t/0.4)⁴)) dt/t,
-//    between the map's min and max σ: logarithmic spacing above σ ≈ 0.5 (where the kernel error
-//    between two levels depends on their ratio) and sparse below (where the discrete kernel is
-//    close to a delta and barely changes). The warp was fitted to the minimax-optimal placement.
-//  * The weights match the variance of the discrete kernel, v(σ) = Σ d²g(d)/Σ g(d): the mixture has
-//    the exact mass and second moment (linear in v, tabulated per interval).
-//
-// Error: for x in [0, 1] and a locally constant σ, |A_fast x − A x| ≤ error_bound() (half the L1
-// norm of the worst kernel difference, sampled over each interval; for Aᵀ it bounds every pixel).
-// For a σ-map spanning [0, 3] (the default scene), measured by benchmarks/bench_blur.cpp on a smooth
-// synthetic depth, max |fast − exact| for x = uniform noise in [0, 1] / a 16-px checkerboard:
-//
-//     K   error_bound()   256×256 A (noise / checker)   1024×768 A (noise)   uniform_linear: bound, 256² noise
-//     4     1.38e-01        9.4e-02 / 5.6e-02            1.1e-01              2.39e-01, 1.6e-01
-//     8     3.42e-02        2.3e-02 / 1.3e-02            2.7e-02              1.57e-01, 1.1e-01
-//     13    1.36e-02        8.3e-03 / 5.5e-03            9.5e-03              8.92e-02, 7.2e-02
-//     25    5.30e-03        2.2e-03 / 2.3e-03            2.2e-03              2.99e-02, 2.3e-02
-//
-// (Aᵀ errors are the same to two digits.) A natural image (Kodak kodim05 luma, 512×341, same kind
-// of map) gives 4.8e-2, 1.1e-2, 3.6e-3, 1.9e-3 for K = 4, 8, 13, 25 (uniform_linear: 1.0e-1,
-// 4.6e-2, 3.6e-2, 8.4e-3). Where σ jumps (depth edges) the A error can exceed error_bound(), whose
-// premise is a locally constant σ (a Middlebury depth map: uniform_linear K=4 reached 0.25 against a
-// bound of 0.20; the default scheme stayed within); the Aᵀ error is bounded per pixel regardless.
-// The floor at large K comes from the exact operator itself: its window radius ceil(3σ) jumps at
-// σ = n/3, a small discontinuity in σ that interpolation between levels cannot follow.
-// Cost: ≈ 2·(2rk+1) FMAs per pixel of each level's support (A: dilated by rk), so about two
-// separable blurs of the local radius plus a dilation overhead that grows with K; at 256×256 on one
-// thread A takes about 0.6 ms (K=4) to 2.2 ms (K=25) and Aᵀ 0.4 to 1.0 ms (exact: 2.2 and 2.6 ms).
-
-
-#include <algorithm>
-#include <cmath>
-#include <cstddef>
-#include <cstdint>
-#include <cstring>
-#include <limits>
-#include <stdexcept>
-#include <string>
-#include <vector>
-
-PRODEB_BEGIN_NAMESPACE
-
-namespace detail {
-/// Ein(z) = ∫₀^z (1 − e^−t)/t dt (entire; series for z ≤ 1, ln z + γ + E1(z) by continued fraction above).
-inline double ein(double z) {
-    if (z <= 1.0) {
-        double term = z, sum = z;
-        for (int n = 2; n < 40; ++n) {
-            term *= -z / n;
-            sum += term / n;
-        }
-        return sum;
-    }
-    double b = z + 1.0, c = 1e300, d = 1.0 / b, h = d;
-    for (int i = 1; i < 500; ++i) {
-        const double an = -static_cast<double>(i) * i;
-        b += 2.0;
-        d = 1.0 / (an * d + b);
-        c = b + an / c;
-        const double del = c * d;
-        h *= del;
-        if (std::fabs(del - 1.0) < 1e-16) break;
-    }
-    return std::log(z) + 0.57721566490153286061 + h * std::exp(-z);
-}
-
-/// The level-placement warp φ(σ) = Ein((σ/0.4)⁴)/4 (monotone increasing).
-inline double level_warp(double s) { const double t = s / 0.4; return 0.25 * ein(t * t * t * t); }
-
-/// Variance Σ d²g(d)/Σ g(d) of the (untruncated by borders) discrete kernel of σ.
-inline double discrete_kernel_variance(float s) {
-    const int r = blur_radius(s);
-    if (r == 0) return 0.0;
-    std::vector<float> g(round_up_lanes(2 * static_cast<std::size_t>(r) + 1));
-    gaussian_taps(inverse_sigma(s), -r, 2 * static_cast<std::size_t>(r) + 1, g.data());
-    double m0 = 0.0, m2 = 0.0;
-    for (int d = -r; d <= r; ++d) {
-        m0 += g[static_cast<std::size_t>(d + r)];
-        m2 += static_cast<double>(d) * d * g[static_cast<std::size_t>(d + r)];
-    }
-    return m2 / m0;
-}
-}  // namespace detail
-
-/// How FastSpatialBlur places its levels and weighs them.
-enum class FastBlurScheme {
-    warped_variance,  ///< levels uniform in the warp φ, weights matching the kernel variance (default)
-    uniform_linear,   ///< levels uniform in σ, weights linear in σ (the plain scheme, for comparison)
-};  // Both use the map's distinct σ values as the levels when there are at most K of them.
-
-class FastSpatialBlur {
-public:
-    static constexpr int max_levels = 256;
-
-    /// Quantises σ to at most levels_K levels (1 ≤ K ≤ 256; K = 1 only for a constant map, else
-    /// std::invalid_argument). σ is validated as for SpatialBlur.
-    FastSpatialBlur(const Image& sigma, int levels_K, FastBlurScheme scheme = FastBlurScheme::warped_variance) : scheme_(scheme) {
-        detail::validate_sigma_map(sigma, "FastSpatialBlur");
-        if (levels_K < 1 || levels_K > max_levels)
-            throw std::invalid_argument("prodeb: FastSpatialBlur: level count " + std::to_string(levels_K) + " must be in [1, " +
-                                        std::to_string(max_levels) + "]");
-        h_ = sigma.height();
-        w_ = sigma.width();
-        if (w_ >= static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()))
-            throw std::invalid_argument("prodeb: FastSpatialBlur: image width " + std::to_string(w_) + " is too large");
-        choose_levels(sigma, static_cast<std::size_t>(levels_K));
-        build_levels();
-        assign_weights(sigma);
-    }
-
-    Extent extent() const noexcept { return {h_, w_}; }
-    /// The σ of each level, ascending (at most K of them).
-    std::vector<float> levels() const {
-        std::vector<float> s;
-        for (const Level& l : levels_) s.push_back(l.sigma);
-        return s;
-    }
-    bool is_identity() const noexcept { return levels_.size() == 1 && levels_[0].r == 0; }
-
-    void apply(const Image& x, Image& out) const { apply_impl(x, nullptr, out); }
-    void adjoint(const Image& u, Image& out) const { adjoint_impl(u, nullptr, out); }
-    Image apply(const Image& x) const { Image out; apply(x, out); return out; }
-    Image adjoint(const Image& u) const { Image out; adjoint(u, out); return out; }
-    void apply_and_scale(const Image& x, const Image& scale, Image& out) const {
-        detail::require_extent(scale, extent(), "FastSpatialBlur::apply_and_scale scale");
-        apply_impl(x, &scale, out);
-    }
-    void scale_and_adjoint(const Image& u, const Image& scale, Image& out) const {
-        detail::require_extent(scale, extent(), "FastSpatialBlur::scale_and_adjoint scale");
-        adjoint_impl(u, &scale, out);
-    }
-
-    /// Worst |A_fast x − A x| over x in [0, 1] where σ is locally constant (and worst |Aᵀ_fast u −
-    /// Aᵀu| over u in [0, 1] at any pixel): max over the σ between each pair of levels (32 samples
-    /// per interval) of half the L1 norm of the 2-D kernel error (interior kernels).
-    /// Costs O(K·32·(3σmax)²); computed on each call.
-    double error_bound() const {
-        double worst = 0.0;
-        constexpr int samples = 32;
-        for (std::size_t k = 0; k + 1 < levels_.size(); ++k) {
-            const float a = levels_[k].sigma, b = levels_[k + 1].sigma;
-            const std::vector<double> na = normalised_kernel(a), nb = normalised_kernel(b);
-            for (int m = 1; m < samples; ++m) {
-                const float s = static_cast<float>(a + (static_cast<double>(b) - a) * m / samples);
-                if (!(s > a && s < b)) continue;
-                const double wh = weight_high(s, k);
-                const std::vector<double> ns = normalised_kernel(s);
-                const int R = static_cast<int>(nb.size()) - 1;  // the widest (b's) half-length
-                auto at = [](const std::vector<double>& v, int d) { return d < static_cast<int>(v.size()) ? v[static_cast<std::size_t>(d)] : 0.0; };
-                double l1 = 0.0;
-                for (int di = 0; di <= R; ++di)
-                    for (int dj = 0; dj <= R; ++dj) {
-                        const double mult = (di == 0 ? 1.0 : 2.0) * (dj == 0 ? 1.0 : 2.0);
-                        const double mix = (1.0 - wh) * at(na, di) * at(na, dj) + wh * at(nb, di) * at(nb, dj);
-                        l1 += mult * std::fabs(mix - at(ns, di) * at(ns, dj));
-                    }
-                worst = std::max(worst, 0.5 * l1);
-            }
-        }
-        return worst;
-    }
-
-private:
-    static constexpr std::size_t table_steps = 32;  // variance samples per interval
-
-    struct Level {
-        float sigma = 0.0f;
-        int r = 0;
-        std::vector<float> taps;              // g(d) for d = −r..r
-        std::vector<float> inv_zrow, inv_zcol;  // 1/Zrow(i), 1/Zcol(j): Zk = Zrow·Zcol
-        std::vector<double> var_table;        // v(σ) at table_steps+1 points up to the next level
-        std::ptrdiff_t row_lo = 0, row_hi = -1;  // rows with support (sources with wk > 0)
-        std::vector<std::int32_t> col_lo, col_hi;  // per row; col_lo > col_hi when the row has none
-    };
-
-    // ---- construction ----------------------------------------------------------------------
-    void choose_levels(const Image& sigma, std::size_t K) {
-        float smin = sigma[0], smax = sigma[0];
-        for (std::size_t i = 1; i < sigma.size(); ++i) {
-            smin = std::min(smin, sigma[i]);
-            smax = std::max(smax, sigma[i]);
-        }
-        std::vector<float> lv;
-        if (smin == smax) {
-            lv.push_back(smin);
-        } else {
-            // At most K distinct values: use them (exact).
-            std::vector<float> distinct;
-            float last = std::numeric_limits<float>::quiet_NaN();
-            bool few = true;
-            for (std::size_t i = 0; i < sigma.size() && few; ++i) {
-                const float s = sigma[i];
-                if (s == last) continue;
-                last = s;
-                auto it = std::lower_bound(distinct.begin(), distinct.end(), s);
-                if (it != distinct.end() && *it == s) continue;
-                distinct.insert(it, s);
-                few = distinct.size() <= K;
-            }
-            if (few) {
-                lv = distinct;
-            } else {
-                if (K == 1)
-                    throw std::invalid_argument("prodeb: FastSpatialBlur: one level needs a constant sigma map (sigma ranges over [" +
-                                                std::to_string(smin) + ", " + std::to_string(smax) + "])");
-                const bool warped = scheme_ == FastBlurScheme::warped_variance;
-                auto warp = [&](double s) { return warped ? detail::level_warp(s) : s; };
-                const double p0 = warp(smin), p1 = warp(smax);
-                lv.push_back(smin);
-                for (std::size_t k = 1; k + 1 < K; ++k) {
-                    const double target = p0 + (p1 - p0) * static_cast<double>(k) / static_cast<double>(K - 1);
-                    double lo = smin, hi = smax;
-                    for (int it = 0; it < 200 && hi - lo > 1e-12 * hi; ++it) {
-                        const double mid = 0.5 * (lo + hi);
-                        (warp(mid) < target ? lo : hi) = mid;
-                    }
-                    const float s = static_cast<float>(0.5 * (lo + hi));
-                    if (s > lv.back() && s < smax) lv.push_back(s);
-                }
-                lv.push_back(smax);
-            }
-        }
-        levels_.resize(lv.size());
-        for (std::size_t k = 0; k < lv.size(); ++k) levels_[k].sigma = lv[k];
-    }
-
-    void build_levels() {
-        for (std::size_t k = 0; k < levels_.size(); ++k) {
-            Level& L = levels_[k];
-            L.r = detail::blur_radius(L.sigma);
-            rmax_ = std::max(rmax_, L.r);
-            const std::size_t n = 2 * static_cast<std::size_t>(L.r) + 1;
-            const float is = detail::inverse_sigma(L.sigma);
-            L.taps.assign(detail::round_up_lanes(n), 0.0f);
-            detail::gaussian_taps(is, -L.r, n, L.taps.data());
-            // The same taps and summation order as SpatialBlur's normalisers.
-            auto inv_z = [&](std::size_t len, std::vector<float>& out) {
-                out.resize(len);
-                std::vector<float> buf(detail::round_up_lanes(std::min(n, len)));
-                const std::size_t ru = static_cast<std::size_t>(L.r);
-                for (std::size_t i = 0; i < len; ++i) {
-                    const std::size_t a = i > ru ? i - ru : 0, b = std::min(len - 1, i + ru);
-                    detail::gaussian_taps(is, static_cast<std::ptrdiff_t>(a) - static_cast<std::ptrdiff_t>(i), b - a + 1, buf.data());
-                    out[i] = static_cast<float>(1.0 / detail::sum_taps(buf.data(), b - a + 1));
-                }
-            };
-            inv_z(h_, L.inv_zrow);
-            inv_z(w_, L.inv_zcol);
-            if (k + 1 < levels_.size()) {
-                const double a = L.sigma, b = levels_[k + 1].sigma;
-                L.var_table.resize(table_steps + 1);
-                for (std::size_t m = 0; m <= table_steps; ++m) {
-                    const float s = m == 0 ? L.sigma : m == table_steps ? levels_[k + 1].sigma
-                                                                        : static_cast<float>(a + (b - a) * static_cast<double>(m) / table_steps);
-                    L.var_table[m] = detail::discrete_kernel_variance(s);
-                }
-            }
-            L.col_lo.assign(h_, std::numeric_limits<std::int32_t>::max());
-            L.col_hi.assign(h_, -1);
-        }
-    }
-
-    // Weight of level k+1 for levels[k] < s < levels[k+1]: variance matching, linear in the table.
-    double weight_high(float s, std::size_t k) const {
-        const Level& L = levels_[k];
-        const double a = L.sigma, b = levels_[k + 1].sigma;
-        const double pos = (static_cast<double>(s) - a) / (b - a);
-        if (scheme_ == FastBlurScheme::uniform_linear) return std::clamp(pos, 0.0, 1.0);
-        const double t = pos * table_steps;
-        const std::size_t m = std::min<std::size_t>(table_steps - 1, static_cast<std::size_t>(std::max(0.0, t)));
-        const double f = t - static_cast<double>(m);
-        const double v = L.var_table[m] * (1.0 - f) + L.var_table[m + 1] * f;
-        const double va = L.var_table.front(), vb = L.var_table.back();
-        const double wgt = vb > va ? (v - va) / (vb - va) : pos;
-        return std::clamp(wgt, 0.0, 1.0);
-    }
-
-    void assign_weights(const Image& sigma) {
-        const std::size_t n = h_ * w_;
-        lo_.resize(n);
-        w_hi_.resize(n);
-        std::vector<float> lv = levels();
-        parallel_for(h_, [&](std::size_t b, std::size_t e) {
-            std::size_t k = 0;
-            for (std::size_t i = b; i < e; ++i)
-                for (std::size_t j = 0; j < w_; ++j) {
-                    const std::size_t idx = i * w_ + j;
-                    const float s = sigma[idx];
-                    if (!(lv[k] <= s && (k + 1 == lv.size() || s < lv[k + 1]))) {
-                        k = static_cast<std::size_t>(std::upper_bound(lv.begin(), lv.end(), s) - lv.begin());
-                        k = k == 0 ? 0 : k - 1;
-                    }
-                    const float wh = (s == lv[k] || k + 1 == lv.size()) ? 0.0f : static_cast<float>(weight_high(s, k));
-                    lo_[idx] = static_cast<std::uint16_t>(k);
-                    w_hi_[idx] = wh;
-                    const std::int32_t jj = static_cast<std::int32_t>(j);
-                    if (wh < 1.0f) {
-                        Level& L = levels_[k];
-                        L.col_lo[i] = std::min(L.col_lo[i], jj);
-                        L.col_hi[i] = std::max(L.col_hi[i], jj);
-                    }
-                    if (wh > 0.0f) {
-                        Level& L = levels_[k + 1];
-                        L.col_lo[i] = std::min(L.col_lo[i], jj);
-                        L.col_hi[i] = std::max(L.col_hi[i], jj);
-                    }
-                }
-        });
-        for (Level& L : levels_) {
-            L.row_lo = static_cast<std::ptrdiff_t>(h_);
-            L.row_hi = -1;
-            for (std::size_t i = 0; i < h_; ++i)
-                if (L.col_lo[i] <= L.col_hi[i]) {
-                    L.row_lo = std::min(L.row_lo, static_cast<std::ptrdiff_t>(i));
-                    L.row_hi = static_cast<std::ptrdiff_t>(i);
-                }
-        }
-    }
-
-    float level_weight(std::size_t idx, std::size_t k) const {
-        const std::size_t l = lo_[idx];
-        if (l == k) return 1.0f - w_hi_[idx];
-        if (l + 1 == k) return w_hi_[idx];
-        return 0.0f;
-    }
-
-    // Kernel of σ normalised to sum 1 (interior), half: values for d = 0..r.
-    static std::vector<double> normalised_kernel(float s) {
-        const int r = detail::blur_radius(s);
-        const std::size_t n = 2 * static_cast<std::size_t>(r) + 1;
-        std::vector<float> g(detail::round_up_lanes(n));
-        detail::gaussian_taps(detail::inverse_sigma(s), -r, n, g.data());
-        const double z = detail::sum_taps(g.data(), n);
-        std::vector<double> half(static_cast<std::size_t>(r) + 1);
-        for (int d = 0; d <= r; ++d) half[static_cast<std::size_t>(d)] = g[static_cast<std::size_t>(d + r)] / z;
-        return half;
-    }
-
-    // ---- application -----------------------------------------------------------------------
-    // Each thread owns a band of output rows and streams every level through a ring of 2r+1
-    // horizontally filtered rows; output rows are accumulated level by level in ascending k, so
-    // each output pixel sees the same operations for any band split (bit-identical results).
-    std::size_t stride() const { return detail::round_up_lanes(w_ + detail::float_lanes); }
-
-    static void scale_rows(const Image* scale, Image& out, std::size_t b, std::size_t e) {
-        if (!scale) return;
-        for (std::size_t i = b; i < e; ++i) {
-            const float* sc = scale->row(i);
-            float* o = out.row(i);
-            for (std::size_t j = 0; j < out.width(); ++j) o[j] *= sc[j];
-        }
-    }
-
-    // row[c .. c+L) += v for the lanes inside [c, end), a full vector when it fits the image row.
-    static void add_lanes(float* row, std::ptrdiff_t c, std::ptrdiff_t end, std::ptrdiff_t W, const simd::vec<float>& v) {
-        constexpr std::ptrdiff_t L = static_cast<std::ptrdiff_t>(detail::float_lanes);
-        if (c + L <= W && c + L <= end) {
-            simd::store(row + c, simd::load(row + c) + v);
-            return;
-        }
-        alignas(64) float lanes[detail::float_lanes];
-        simd::store_aligned(lanes, v);
-        for (std::ptrdiff_t t = c; t < std::min(end, c + L); ++t) row[t] += lanes[t - c];
-    }
-
-    void apply_impl(const Image& x_in, const Image* scale, Image& out) const {
-        detail::require_extent(x_in, extent(), "FastSpatialBlur::apply input");
-        check_finite(x_in, "FastSpatialBlur::apply input");
-        // Bands read x rows of their neighbours, so an aliased x is copied first.
-        Image copy;
-        const Image& x = &x_in == &out ? (copy = x_in) : x_in;
-        detail::ensure_extent(out, extent());
-        parallel_for(h_, [&](std::size_t b, std::size_t e) {
-            scatter_rows(x, out, b, e);
-            scale_rows(scale, out, b, e);
-        });
-    }
-
-    // out rows [b, e) = Σk Gk(wk ⊙ x / Zk) on those rows.
-    void scatter_rows(const Image& x, Image& out, std::size_t b, std::size_t e) const {
-        constexpr std::size_t L = detail::float_lanes;
-        using V = simd::vec<float>;
-        const std::ptrdiff_t R = rmax_, W = static_cast<std::ptrdiff_t>(w_);
-        const std::ptrdiff_t B = static_cast<std::ptrdiff_t>(b), E = static_cast<std::ptrdiff_t>(e);
-        const std::size_t S = stride();
-        std::vector<float> ring((2 * static_cast<std::size_t>(R) + 1) * S, 0.0f);
-        std::vector<std::ptrdiff_t> c0(2 * static_cast<std::size_t>(R) + 1), c1(c0.size());
-        const std::ptrdiff_t P = static_cast<std::ptrdiff_t>(detail::round_up_lanes(static_cast<std::size_t>(R)));
-        std::vector<float> inbuf(static_cast<std::size_t>(P + W + R) + 2 * L, 0.0f);
-        float* in = inbuf.data() + P;  // in[c] valid for c in [−P, W + R + 2L)
-        for (std::size_t i = b; i < e; ++i) std::fill(out.row(i), out.row(i) + w_, 0.0f);
-        for (std::size_t k = 0; k < levels_.size(); ++k) {
-            const Level& lv = levels_[k];
-            const std::ptrdiff_t r = lv.r, NR = 2 * r + 1;
-            if (lv.row_lo > lv.row_hi) continue;
-            const std::ptrdiff_t qlo = std::max(B, lv.row_lo - r), qhi = std::min(E - 1, lv.row_hi + r);
-            if (qlo > qhi) continue;
-            const std::ptrdiff_t slo = std::max(lv.row_lo, qlo - r), shi = std::min(lv.row_hi, qhi + r);
-            const float* taps = lv.taps.data();
-            std::ptrdiff_t done = slo - 1;  // source rows [slo, done] are filtered (ring slot s mod NR)
-            for (std::ptrdiff_t q = qlo; q <= qhi; ++q) {
-                // Horizontal pass of the level's sources up to row q + r.
-                for (; done < std::min(shi, q + r);) {
-                    const std::ptrdiff_t s = ++done;
-                    const std::size_t slot = static_cast<std::size_t>(s % NR);
-                    const std::ptrdiff_t j0 = lv.col_lo[static_cast<std::size_t>(s)], j1 = lv.col_hi[static_cast<std::size_t>(s)];
-                    if (j0 > j1) { c0[slot] = 1; c1[slot] = 0; continue; }
-                    const std::ptrdiff_t cs = std::max<std::ptrdiff_t>(0, j0 - r), ce = std::min(W - 1, j1 + r);
-                    std::fill(in + (cs - r), in + (ce + r + static_cast<std::ptrdiff_t>(L)), 0.0f);
-                    const float izr = lv.inv_zrow[static_cast<std::size_t>(s)];
-                    const float* xr = x.row(static_cast<std::size_t>(s));
-                    for (std::ptrdiff_t j = j0; j <= j1; ++j) {
-                        const std::size_t idx = static_cast<std::size_t>(s) * w_ + static_cast<std::size_t>(j);
-                        in[j] = level_weight(idx, k) * xr[j] * izr * lv.inv_zcol[static_cast<std::size_t>(j)];
-                    }
-                    float* trow = ring.data() + slot * S;
-                    for (std::ptrdiff_t c = cs; c <= ce; c += static_cast<std::ptrdiff_t>(L)) {
-                        V sum = simd::broadcast(0.0f);
-                        for (std::ptrdiff_t d = -r; d <= r; ++d) sum = simd::fma(simd::broadcast(taps[d + r]), simd::load(in + c + d), sum);
-                        simd::store(trow + c, sum);
-                    }
-                    c0[slot] = cs;
-                    c1[slot] = ce;
-                }
-                // Vertical pass into output row q over the union of the rows' column ranges; outside
-                // its own range a row is zero (masked: its ring slot holds stale values there).
-                const std::ptrdiff_t s0 = std::max(slo, q - r), s1 = std::min(shi, q + r);
-                std::ptrdiff_t v0 = W, v1 = -1;
-                for (std::ptrdiff_t s = s0; s <= s1; ++s) {
-                    const std::size_t slot = static_cast<std::size_t>(s % NR);
-                    if (c0[slot] > c1[slot]) continue;
-                    v0 = std::min(v0, c0[slot]);
-                    v1 = std::max(v1, c1[slot]);
-                }
-                if (v0 > v1) continue;
-                float* orow = out.row(static_cast<std::size_t>(q));
-                for (std::ptrdiff_t c = v0; c <= v1; c += static_cast<std::ptrdiff_t>(L)) {
-                    V sum = simd::broadcast(0.0f);
-                    for (std::ptrdiff_t s = s0; s <= s1; ++s) {
-                        const std::size_t slot = static_cast<std::size_t>(s % NR);
-                        // Rows whose filtered range misses this vector contribute exact zeros: skip.
-                        if (c0[slot] > c1[slot] || c + static_cast<std::ptrdiff_t>(L) <= c0[slot] || c > c1[slot]) continue;
-                        sum = simd::fma(simd::broadcast(taps[s - q + r]), masked_load(ring.data() + slot * S, c, c0[slot], c1[slot]), sum);
-                    }
-                    add_lanes(orow, c, v1 + 1, W, sum);
-                }
-            }
-        }
-    }
-
-    // The filtered row's vector at c, with lanes outside [lo, hi] set to zero (their slots hold
-    // values of other rows or levels).
-    static simd::vec<float> masked_load(const float* row, std::ptrdiff_t c, std::ptrdiff_t lo, std::ptrdiff_t hi) {
-        constexpr std::ptrdiff_t L = static_cast<std::ptrdiff_t>(detail::float_lanes);
-        if (c >= lo && c + L - 1 <= hi) return simd::load(row + c);
-        alignas(64) float lanes[detail::float_lanes];
-        for (std::ptrdiff_t t = 0; t < L; ++t) lanes[t] = (c + t >= lo && c + t <= hi) ? row[c + t] : 0.0f;
-        return simd::load_aligned(lanes);
-    }
-
-    void adjoint_impl(const Image& u_in, const Image* scale, Image& out) const {
-        detail::require_extent(u_in, extent(), "FastSpatialBlur::adjoint input");
-        check_finite(u_in, "FastSpatialBlur::adjoint input");
-        Image copy;
-        const Image& u = &u_in == &out ? (copy = u_in) : u_in;
-        detail::ensure_extent(out, extent());
-        parallel_for(h_, [&](std::size_t b, std::size_t e) { gather_rows(u, scale, out, b, e); });
-    }
-
-    // out rows [b, e) = Σk (wk/Zk) ⊙ Gk(scale ⊙ u) on those rows.
-    void gather_rows(const Image& u, const Image* scale, Image& out, std::size_t b, std::size_t e) const {
-        constexpr std::size_t L = detail::float_lanes;
-        using V = simd::vec<float>;
-        const std::ptrdiff_t R = rmax_, H = static_cast<std::ptrdiff_t>(h_), W = static_cast<std::ptrdiff_t>(w_);
-        const std::ptrdiff_t B = static_cast<std::ptrdiff_t>(b), E = static_cast<std::ptrdiff_t>(e);
-        const std::size_t S = stride();
-        std::vector<float> ring((2 * static_cast<std::size_t>(R) + 1) * S, 0.0f);
-        const std::ptrdiff_t P = static_cast<std::ptrdiff_t>(detail::round_up_lanes(static_cast<std::size_t>(R)));
-        std::vector<float> inbuf(static_cast<std::size_t>(P + W + R) + 2 * L, 0.0f);
-        float* in = inbuf.data() + P;  // in[c] valid for c in [−P, W + R + 2L)
-        for (std::size_t i = b; i < e; ++i) std::fill(out.row(i), out.row(i) + w_, 0.0f);
-        alignas(64) float lanes[L];
-        for (std::size_t k = 0; k < levels_.size(); ++k) {
-            const Level& lv = levels_[k];
-            const std::ptrdiff_t r = lv.r, NR = 2 * r + 1;
-            const std::ptrdiff_t qlo = std::max(B, lv.row_lo), qhi = std::min(E - 1, lv.row_hi);
-            if (qlo > qhi) continue;
-            const float* taps = lv.taps.data();
-            const std::ptrdiff_t slo = std::max<std::ptrdiff_t>(0, qlo - r), shi = std::min(H - 1, qhi + r);
-            std::ptrdiff_t done = slo - 1;  // rows [slo, done] filtered (ring slot s mod NR)
-            for (std::ptrdiff_t q = qlo; q <= qhi; ++q) {
-                const std::ptrdiff_t j0 = lv.col_lo[static_cast<std::size_t>(q)], j1 = lv.col_hi[static_cast<std::size_t>(q)];
-                if (j0 > j1) continue;
-                // Horizontal pass of (scale ⊙) u up to row q + r, over the columns the output rows
-                // within reach need.
-                for (; done < std::min(shi, q + r);) {
-                    const std::ptrdiff_t s = ++done;
-                    std::ptrdiff_t h0 = std::numeric_limits<std::ptrdiff_t>::max(), h1 = -1;
-                    for (std::ptrdiff_t t = std::max(qlo, s - r); t <= std::min(qhi, s + r); ++t) {
-                        h0 = std::min<std::ptrdiff_t>(h0, lv.col_lo[static_cast<std::size_t>(t)]);
-                        h1 = std::max<std::ptrdiff_t>(h1, lv.col_hi[static_cast<std::size_t>(t)]);
-                    }
-                    if (h0 > h1) continue;
-                    // Stage u(s, [h0 − r, h1 + r + L)) with zeros outside the image.
-                    const std::ptrdiff_t a0 = h0 - r, a1 = h1 + r + static_cast<std::ptrdiff_t>(L);
-                    const float* urow = u.row(static_cast<std::size_t>(s));
-                    const float* srow = scale ? scale->row(static_cast<std::size_t>(s)) : nullptr;
-                    const std::ptrdiff_t m0 = std::max<std::ptrdiff_t>(a0, 0), m1 = std::min(a1, W);
-                    std::fill(in + a0, in + m0, 0.0f);
-                    if (srow)
-                        for (std::ptrdiff_t c = m0; c < m1; ++c) in[c] = urow[c] * srow[c];
-                    else
-                        std::memcpy(in + m0, urow + m0, static_cast<std::size_t>(m1 - m0) * sizeof(float));
-                    std::fill(in + m1, in + a1, 0.0f);
-                    float* trow = ring.data() + static_cast<std::size_t>(s % NR) * S;
-                    for (std::ptrdiff_t c = h0; c <= h1; c += static_cast<std::ptrdiff_t>(L)) {
-                        V sum = simd::broadcast(0.0f);
-                        for (std::ptrdiff_t d = -r; d <= r; ++d) sum = simd::fma(simd::broadcast(taps[d + r]), simd::load(in + c + d), sum);
-                        simd::store(trow + c, sum);
-                    }
-                }
-                // Vertical pass at the level's support of row q, weighted into out.
-                const std::ptrdiff_t s0 = std::max<std::ptrdiff_t>(0, q - r), s1 = std::min(H - 1, q + r);
-                const float izr = lv.inv_zrow[static_cast<std::size_t>(q)];
-                float* orow = out.row(static_cast<std::size_t>(q));
-                for (std::ptrdiff_t c = j0; c <= j1; c += static_cast<std::ptrdiff_t>(L)) {
-                    V sum = simd::broadcast(0.0f);
-                    for (std::ptrdiff_t s = s0; s <= s1; ++s)
-                        sum = simd::fma(simd::broadcast(taps[s - q + r]), simd::load(ring.data() + static_cast<std::size_t>(s % NR) * S + static_cast<std::size_t>(c)), sum);
-                    simd::store_aligned(lanes, sum);
-                    const std::ptrdiff_t cend = std::min(j1 + 1, c + static_cast<std::ptrdiff_t>(L));
-                    for (std::ptrdiff_t cc = c; cc < cend; ++cc) {
-                        const std::size_t idx = static_cast<std::size_t>(q) * w_ + static_cast<std::size_t>(cc);
-                        const float wk = level_weight(idx, k);
-                        if (wk != 0.0f) orow[cc] += wk * izr * lv.inv_zcol[static_cast<std::size_t>(cc)] * lanes[cc - c];
-                    }
-                }
-            }
-        }
-    }
-
-    FastBlurScheme scheme_;
-    std::size_t h_ = 0, w_ = 0;
-    int rmax_ = 0;
-    std::vector<Level> levels_;
-    std::vector<std::uint16_t> lo_;  // per pixel: index of the level at or below σ
-    std::vector<float> w_hi_;        // per pixel: weight of level lo+1 (0 when σ is on level lo)
-};
-
-PRODEB_END_NAMESPACE
-// ---- end prodeb/scene/blur_fast.hpp ----
-// ---- begin prodeb/scene/blur_shape.hpp ----
-// prodeb — the shape of the defocus blur's point-spread function (issue 10: blur families beyond
-// the Gaussian of docs/design.md §3).
-//
-// Every shape is sized by the same σ-map, σ in pixels, and is built so that σ keeps its meaning:
-// the PSF's second moment per axis is σ² (for the ellipse: along its major axis). A Gaussian σ
-// calibrated from a dot pattern by moments (calibration/dot_fit.hpp) is therefore the σ of the map
-// whatever the true shape — what a user of the classical methods would have.
-//
-//   gaussian    exp(−d²/2σ²), |di|, |dj| ≤ ceil(3σ)                            (the reference A)
-//   pillbox     geometric defocus: a uniform disc of radius ρ = 2σ (per-axis variance ρ²/4 = σ²),
-//               anti-aliased: k(d) = clamp(ρ + ½ − |d|, 0, 1), |di|, |dj| ≤ ceil(ρ + ½) − 1
-//   elliptical  an anisotropic Gaussian, σ along the major axis, aspect·σ across it, the major axis
-//               at `angle_degrees` from the image's +x (column) axis towards +y (down)
-//   mixture     (1 − m)·gaussian + m·pillbox, each normalised to unit mass over its full window
-//
-// A kernel's taps are the same float values wherever they are used (scatter, gather and the
-// normalisers Z), so the adjoint is exact and Aᵀ1 = 1 holds to rounding (blur_shaped.hpp).
-
-
-#include <algorithm>
-#include <cmath>
-#include <cstddef>
-#include <cstdint>
-#include <cstring>
-#include <stdexcept>
-#include <string>
-#include <string_view>
-#include <vector>
-
-PRODEB_BEGIN_NAMESPACE
-
-enum class BlurKind { gaussian, pillbox, elliptical, mixture };
-
-inline constexpr std::string_view to_string(BlurKind k) noexcept {
-    switch (k) {
-        case BlurKind::gaussian: return "gaussian";
-        case BlurKind::pillbox: return "pillbox";
-        case BlurKind::elliptical: return "elliptical";
-        case BlurKind::mixture: return "mixture";
-    }
-    return "?";
-}
-
-struct BlurShape {
-    BlurKind kind = BlurKind::gaussian;
-    double aspect = 0.5;          ///< elliptical: σ across / σ along the major axis, in (0, 1]
-    double angle_degrees = 30.0;  ///< elliptical: direction of the major axis (any finite value)
-    double pillbox_share = 0.5;   ///< mixture: the pillbox's share m, in [0, 1]
-
-    bool operator==(const BlurShape&) const = default;
-};
-
-/// Largest σ (px) a non-Gaussian shape accepts: its taps are not separable, so a kernel of
-/// (6σ+1)² floats is built per distinct σ (64 px: 385² taps, 0.6 MB). The Gaussian accepts up to
-/// max_blur_sigma.
-inline constexpr double max_shaped_blur_sigma = 64.0;
-
-/// Throws std::invalid_argument naming the bad field.
-inline void validate(const BlurShape& s) {
-    if (s.kind == BlurKind::elliptical) {
-        if (!std::isfinite(s.aspect) || !(s.aspect > 0.0) || s.aspect > 1.0)
-            throw std::invalid_argument("prodeb: BlurShape: elliptical aspect " + std::to_string(s.aspect) + " must be in (0, 1]");
-        if (!std::isfinite(s.angle_degrees)) throw std::invalid_argument("prodeb: BlurShape: elliptical angle must be finite");
-    }
-    if (s.kind == BlurKind::mixture && !(std::isfinite(s.pillbox_share) && s.pillbox_share >= 0.0 && s.pillbox_share <= 1.0))
-        throw std::invalid_argument("prodeb: BlurShape: mixture pillbox share " + std::to_string(s.pillbox_share) + " must be in [0, 1]");
-}
-
-namespace detail {
-
-inline int pillbox_radius(double s) {
-    const double rho = 2.0 * s;
-    return rho > 0.5 ? static_cast<int>(std::ceil(rho + 0.5)) - 1 : 0;
-}
-
-/// Window radius of a shape at σ = s (s validated): 0 means the identity at that pixel.
-inline int shape_radius(const BlurShape& shape, float s) {
-    if (shape.kind == BlurKind::pillbox) return pillbox_radius(static_cast<double>(s));
-    return blur_radius(s);  // gaussian, elliptical, mixture (ceil(3σ) ≥ the pillbox's radius)
-}
-
-/// The (2r+1)² taps of one σ, row-major with `stride` floats per row (zeros past 2r+1, room for
-/// a full vector read from any offset of the window), and their sum in double.
-struct ShapeKernel {
-    float sigma = -1.0f;
-    int r = 0;
-    std::size_t stride = 0;
-    std::vector<float> taps;
-    double total = 0.0;
-
-    const float* row(int di) const { return taps.data() + static_cast<std::size_t>(di + r) * stride; }
-};
-
-namespace shape_detail {
-// One row of a kernel, lane-wise in float: taps t < n of row di (dj = t − r), zeros after.
-enum class Profile { gaussian, pillbox, elliptical };
-inline void kernel_row(Profile pr, const BlurShape& shape, float s, int r, int di, float* row, std::size_t n, std::size_t stride) {
-    alignas(64) static constexpr float iota[64] = {0,  1,  2,  3,  4,  5,  6,  7,  8,  9,  10, 11, 12, 13, 14, 15,
-                                                   16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31,
-                                                   32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47,
-                                                   48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63};
-    static_assert(float_lanes <= 64);
-    using V = simd::vec<float>;
-    const V lane = simd::load_aligned(iota), half = simd::broadcast(-0.5f), zero = simd::broadcast(0.0f), one = simd::broadcast(1.0f);
-    const float fdi = static_cast<float>(di);
-    const double pi = 3.14159265358979323846, th = shape.angle_degrees * pi / 180.0;
-    const double minor = shape.aspect * static_cast<double>(s);
-    const V inv_s = simd::broadcast(static_cast<float>(1.0 / static_cast<double>(s)));
-    const V inv_b = simd::broadcast(minor > 1e-30 ? static_cast<float>(1.0 / minor) : 1e30f);
-    const V c = simd::broadcast(static_cast<float>(std::cos(th))), sn = simd::broadcast(static_cast<float>(std::sin(th)));
-    const V rim = simd::broadcast(static_cast<float>(2.0 * static_cast<double>(s) + 0.5)), vdi = simd::broadcast(fdi);
-    for (std::size_t t = 0; t < n; t += float_lanes) {
-        const V dj = simd::broadcast(static_cast<float>(static_cast<long>(t) - r)) + lane;
-        V v;
-        switch (pr) {
-            case Profile::gaussian: {
-                const V a = vdi * inv_s, b = dj * inv_s;
-                v = simd::exp(half * (a * a + b * b));
-                break;
-            }
-            case Profile::pillbox: v = simd::min(one, simd::max(zero, rim - simd::sqrt(vdi * vdi + dj * dj))); break;
-            case Profile::elliptical: {
-                const V u = (dj * c + vdi * sn) * inv_s, w = (vdi * c - dj * sn) * inv_b;
-                v = simd::exp(half * (u * u + w * w));
-                break;
-            }
-        }
-        simd::store(row + t, v);
-    }
-    std::fill(row + n, row + stride, 0.0f);
-}
-}  // namespace shape_detail
-
-inline void build_shape_kernel(const BlurShape& shape, float s, ShapeKernel& k) {
-    using shape_detail::Profile;
-    const int r = shape_radius(shape, s);
-    const std::size_t n = 2 * static_cast<std::size_t>(r) + 1;
-    k.sigma = s;
-    k.r = r;
-    k.stride = round_up_lanes(n) + float_lanes;
-    k.taps.assign(n * k.stride, 0.0f);
-    if (r == 0) {
-        k.taps[0] = 1.0f;
-        k.total = 1.0;
-        return;
-    }
-    auto fill = [&](Profile pr, std::vector<float>& taps) {
-        for (int di = -r; di <= r; ++di) shape_detail::kernel_row(pr, shape, s, r, di, taps.data() + static_cast<std::size_t>(di + r) * k.stride, n, k.stride);
-    };
-    auto sum = [&](const std::vector<float>& taps) {
-        double z = 0.0;
-        for (std::size_t i = 0; i < n; ++i)
-            for (std::size_t j = 0; j < n; ++j) z += static_cast<double>(taps[i * k.stride + j]);
-        return z;
-    };
-    switch (shape.kind) {
-        case BlurKind::gaussian: fill(Profile::gaussian, k.taps); break;
-        case BlurKind::pillbox: fill(Profile::pillbox, k.taps); break;
-        case BlurKind::elliptical: fill(Profile::elliptical, k.taps); break;
-        case BlurKind::mixture: {
-            std::vector<float> p(k.taps.size());
-            fill(Profile::gaussian, k.taps);
-            fill(Profile::pillbox, p);
-            const float wg = static_cast<float>((1.0 - shape.pillbox_share) / sum(k.taps)), wp = static_cast<float>(shape.pillbox_share / sum(p));
-            for (std::size_t i = 0; i < k.taps.size(); ++i) k.taps[i] = wg * k.taps[i] + wp * p[i];
-            break;
-        }
-    }
-    k.total = sum(k.taps);
-}
-
-/// A small direct-mapped cache of kernels by σ (σ-maps from 8-bit depth have few distinct values;
-/// continuous ones miss and rebuild). One per thread.
-class ShapeKernelCache {
-public:
-    explicit ShapeKernelCache(const BlurShape& shape) : shape_(shape) {}
-    const ShapeKernel& get(float s) {
-        ShapeKernel& k = slots_[hash(s)];
-        if (k.sigma != s) build_shape_kernel(shape_, s, k);
-        return k;
-    }
-
-private:
-    static constexpr std::size_t slots = 32;
-    static std::size_t hash(float s) {
-        std::uint32_t b = 0;
-        std::memcpy(&b, &s, sizeof b);
-        return (b * 2654435761u) >> 27;  // top 5 bits: 32 slots
-    }
-    BlurShape shape_;
-    ShapeKernel slots_[slots];
-};
-
-}  // namespace detail
-PRODEB_END_NAMESPACE
-// ---- end prodeb/scene/blur_shape.hpp ----
-// ---- begin prodeb/scene/blur_shaped.hpp ----
-// prodeb — the exact spatially varying blur A for any PSF shape (blur_shape.hpp), and its adjoint.
-//
-// The scatter form of docs/design.md §3 with a non-separable kernel: source pixel y with s = σ(y)
-// sends x(y)·k_s(di, dj)/Z(y) to y + (di, dj) within the shape's window, destinations outside the
-// image dropped, Z(y) the sum of the in-image taps (every source keeps its energy: Aᵀ1 = 1). A
-// pixel whose window radius is 0 is the identity. Aᵀ is the gather form of the same taps.
-//
-// ShapedSpatialBlur has SpatialBlur's interface. For the Gaussian shape it *is* SpatialBlur (the
-// separable reference, bit for bit); the other shapes run the 2-D code below:
-//   A   bands of destination rows; each band visits, in raster order, every source whose window
-//       reaches it and adds that source's taps to the band's rows of a padded accumulator, so every
-//       destination receives the same additions in the same order whatever the bands: results are
-//       bit-identical for any thread count;
-//   Aᵀ  each output pixel from its own window, over a zero-padded copy of (scale ⊙) u.
-// Cost: Σ_y (2r+1)·ceil((2r+1)/lanes) vector FMAs, as the Gaussian's, plus building a kernel for
-// each σ not in the per-thread cache (docs/benchmarks.md). σ up to max_shaped_blur_sigma.
-
-
-#include <algorithm>
-#include <cstddef>
-#include <cstring>
-#include <optional>
-#include <stdexcept>
-#include <string>
-#include <vector>
-
-PRODEB_BEGIN_NAMESPACE
-
-class ShapedSpatialBlur {
-public:
-    /// Builds the blur of a σ-map (px) with a shape. Throws std::invalid_argument for a bad shape
-    /// or an empty map, std::domain_error for a NaN, infinite, negative or too large σ (the
-    /// Gaussian: max_blur_sigma; other shapes: max_shaped_blur_sigma).
-    explicit ShapedSpatialBlur(const Image& sigma, const BlurShape& shape = {}) : shape_(shape) {
-        validate(shape);
-        if (shape.kind == BlurKind::gaussian) {
-            gauss_.emplace(sigma);
-            return;
-        }
-        detail::validate_sigma_map(sigma, "ShapedSpatialBlur");
-        for (std::size_t i = 0; i < sigma.size(); ++i)
-            if (static_cast<double>(sigma[i]) > max_shaped_blur_sigma)
-                throw std::domain_error("prodeb: ShapedSpatialBlur: sigma map value " + std::to_string(sigma[i]) + " at " +
-                                        detail::pixel_position(i, sigma.width()) + " exceeds the largest sigma of a " +
-                                        std::string(to_string(shape.kind)) + " blur, " + std::to_string(max_shaped_blur_sigma) + " px");
-        h_ = sigma.height();
-        w_ = sigma.width();
-        sigma_ = sigma;
-        const std::size_t n = h_ * w_;
-        r_.resize(n);
-        inv_z_.assign(n, 1.0f);
-        std::vector<double> cost(h_, 0.0);
-        parallel_for(h_, [&](std::size_t b, std::size_t e) {
-            detail::ShapeKernelCache cache(shape_);
-            for (std::size_t i = b; i < e; ++i) {
-                double c = 0.0;
-                for (std::size_t j = 0; j < w_; ++j) {
-                    const std::size_t idx = i * w_ + j;
-                    const detail::ShapeKernel& k = cache.get(sigma_[idx]);
-                    r_[idx] = k.r;
-                    c += 1.0;
-                    if (k.r == 0) continue;
-                    const Window win = window(i, j, k.r);
-                    double z = 0.0;
-                    if (win.nrows() == 2 * static_cast<std::size_t>(k.r) + 1 && win.ncols() == 2 * static_cast<std::size_t>(k.r) + 1) {
-                        z = k.total;
-                    } else {
-                        for (std::size_t q = win.r0; q <= win.r1; ++q) {
-                            const float* t = k.row(static_cast<int>(q) - static_cast<int>(i)) + (win.c0 + k.r - j);
-                            for (std::size_t m = 0; m < win.ncols(); ++m) z += static_cast<double>(t[m]);
-                        }
-                    }
-                    inv_z_[idx] = static_cast<float>(1.0 / z);
-                    c += static_cast<double>(win.nrows() * (detail::round_up_lanes(win.ncols()) / detail::float_lanes));
-                }
-                cost[i] = c;
-            }
-        });
-        for (int r : r_) rmax_ = std::max(rmax_, r);
-        row_cost_.assign(h_ + 1, 0.0);
-        for (std::size_t i = 0; i < h_; ++i) row_cost_[i + 1] = row_cost_[i] + cost[i];
-    }
-
-    const BlurShape& shape() const noexcept { return shape_; }
-    Extent extent() const noexcept { return gauss_ ? gauss_->extent() : Extent{h_, w_}; }
-    /// True when every pixel's window has radius 0 (A = Aᵀ = identity).
-    bool is_identity() const noexcept { return gauss_ ? gauss_->is_identity() : rmax_ == 0; }
-    /// Largest window radius over the map.
-    int max_radius() const noexcept { return gauss_ ? gauss_->max_radius() : rmax_; }
-
-    /// out = A x (scatter form). out is resized if needed; out may be x itself.
-    void apply(const Image& x, Image& out) const {
-        if (gauss_) gauss_->apply(x, out);
-        else apply_impl(x, nullptr, out);
-    }
-    /// out = Aᵀ u (gather form). out is resized if needed; out may be u itself.
-    void adjoint(const Image& u, Image& out) const {
-        if (gauss_) gauss_->adjoint(u, out);
-        else adjoint_impl(u, nullptr, out);
-    }
-    Image apply(const Image& x) const { Image out; apply(x, out); return out; }
-    Image adjoint(const Image& u) const { Image out; adjoint(u, out); return out; }
-    /// out = scale ⊙ (A x) in one pass.
-    void apply_and_scale(const Image& x, const Image& scale, Image& out) const {
-        if (gauss_) return gauss_->apply_and_scale(x, scale, out);
-        detail::require_extent(scale, extent(), "ShapedSpatialBlur::apply_and_scale scale");
-        apply_impl(x, &scale, out);
-    }
-    /// out = Aᵀ (scale ⊙ u) in one pass.
-    void scale_and_adjoint(const Image& u, const Image& scale, Image& out) const {
-        if (gauss_) return gauss_->scale_and_adjoint(u, scale, out);
-        detail::require_extent(scale, extent(), "ShapedSpatialBlur::scale_and_adjoint scale");
-        adjoint_impl(u, &scale, out);
-    }
-
-private:
-    using Window = detail::BlurWindow;
-    Window window(std::size_t i, std::size_t j, int r) const { return detail::blur_window(i, j, r, h_, w_); }
-    // Padded rows: room for a full vector past the last column.
-    std::size_t stride() const { return detail::round_up_lanes(w_ + detail::float_lanes); }
-    std::size_t band_count() const { return std::max<std::size_t>(1, std::min(num_threads(), h_)); }
-
-    void copy_scaled_row(const float* src, const float* scale, float* dst) const { detail::copy_scaled(src, scale, dst, w_); }
-
-    void identity_impl(const Image& in, const Image* scale, Image& out) const {
-        if (&out != &in) detail::ensure_extent(out, extent());
-        for (std::size_t i = 0; i < h_; ++i) copy_scaled_row(in.row(i), scale ? scale->row(i) : nullptr, out.row(i));
-    }
-
-    void apply_impl(const Image& x_in, const Image* scale, Image& out) const {
-        detail::require_extent(x_in, extent(), "ShapedSpatialBlur::apply input");
-        check_finite(x_in, "ShapedSpatialBlur::apply input");
-        if (rmax_ == 0) { identity_impl(x_in, scale, out); return; }
-        Image copy;
-        const Image& x = &x_in == &out ? (copy = x_in) : x_in;
-        detail::ensure_extent(out, extent());
-        const std::size_t S = stride(), parts = band_count();
-        std::vector<float> acc(h_ * S, 0.0f);
-        parallel_for(parts, [&](std::size_t p0, std::size_t p1) {
-            detail::ShapeKernelCache cache(shape_);
-            for (std::size_t p = p0; p < p1; ++p) {
-                const std::size_t b = detail::band_boundary(row_cost_, p, parts), e = detail::band_boundary(row_cost_, p + 1, parts);
-                if (b < e) scatter_band(x, cache, acc.data(), b, e);
-                for (std::size_t q = b; q < e; ++q) copy_scaled_row(acc.data() + q * S, scale ? scale->row(q) : nullptr, out.row(q));
-            }
-        });
-    }
-
-    // acc rows [b, e) += the contributions of every source that reaches them, sources in raster order.
-    void scatter_band(const Image& x, detail::ShapeKernelCache& cache, float* acc, std::size_t b, std::size_t e) const {
-        constexpr std::size_t L = detail::float_lanes;
-        const std::size_t R = static_cast<std::size_t>(rmax_), S = stride();
-        const std::size_t i_lo = b > R ? b - R : 0, i_hi = std::min(h_, e + R);
-        for (std::size_t i = i_lo; i < i_hi; ++i) {
-            const float* xr = x.row(i);
-            for (std::size_t j = 0; j < w_; ++j) {
-                const float v = xr[j];
-                if (v == 0.0f) continue;
-                const std::size_t idx = i * w_ + j;
-                const int r = r_[idx];
-                if (r == 0) {
-                    if (i >= b && i < e) acc[i * S + j] += v;
-                    continue;
-                }
-                const Window win = window(i, j, r);
-                const std::size_t q0 = std::max(win.r0, b), q1 = std::min(win.r1, e - 1);
-                if (q0 > q1) continue;
-                const detail::ShapeKernel& k = cache.get(sigma_[idx]);
-                const simd::vec<float> amp = simd::broadcast(v * inv_z_[idx]);
-                const std::size_t nv = detail::round_up_lanes(win.ncols()), off = win.c0 + static_cast<std::size_t>(r) - j;
-                for (std::size_t q = q0; q <= q1; ++q) {
-                    const float* t = k.row(static_cast<int>(q) - static_cast<int>(i)) + off;
-                    float* dst = acc + q * S + win.c0;
-                    for (std::size_t m = 0; m < nv; m += L) simd::store(dst + m, simd::fma(amp, simd::load(t + m), simd::load(dst + m)));
-                }
-            }
-        }
-    }
-
-    void adjoint_impl(const Image& u_in, const Image* scale, Image& out) const {
-        detail::require_extent(u_in, extent(), "ShapedSpatialBlur::adjoint input");
-        check_finite(u_in, "ShapedSpatialBlur::adjoint input");
-        if (rmax_ == 0) { identity_impl(u_in, scale, out); return; }
-        detail::ensure_extent(out, extent());
-        const std::size_t S = stride();
-        std::vector<float> su(h_ * S, 0.0f);  // (scale ⊙) u, zero past the last column
-        for (std::size_t q = 0; q < h_; ++q) copy_scaled_row(u_in.row(q), scale ? scale->row(q) : nullptr, su.data() + q * S);
-        constexpr std::size_t L = detail::float_lanes;
-        parallel_for(h_, [&](std::size_t b, std::size_t e) {
-            detail::ShapeKernelCache cache(shape_);
-            for (std::size_t i = b; i < e; ++i) {
-                float* orow = out.row(i);
-                for (std::size_t j = 0; j < w_; ++j) {
-                    const std::size_t idx = i * w_ + j;
-                    const int r = r_[idx];
-                    if (r == 0) { orow[j] = su[i * S + j]; continue; }
-                    const Window win = window(i, j, r);
-                    const detail::ShapeKernel& k = cache.get(sigma_[idx]);
-                    const std::size_t nv = detail::round_up_lanes(win.ncols()), off = win.c0 + static_cast<std::size_t>(r) - j;
-                    simd::vec<float> total = simd::broadcast(0.0f);
-                    for (std::size_t q = win.r0; q <= win.r1; ++q) {
-                        const float* t = k.row(static_cast<int>(q) - static_cast<int>(i)) + off;
-                        const float* src = su.data() + q * S + win.c0;
-                        for (std::size_t m = 0; m < nv; m += L) total = simd::fma(simd::load(src + m), simd::load(t + m), total);
-                    }
-                    orow[j] = simd::hsum(total) * inv_z_[idx];
-                }
-            }
-        });
-    }
-
-    BlurShape shape_;
-    std::optional<SpatialBlur> gauss_;
-    std::size_t h_ = 0, w_ = 0;
-    Image sigma_;
-    std::vector<int> r_;
-    std::vector<float> inv_z_;
-    std::vector<double> row_cost_;
-    int rmax_ = 0;
-};
-
-PRODEB_END_NAMESPACE
-// ---- end prodeb/scene/blur_shaped.hpp ----
-// ---- begin prodeb/scene/noise.hpp ----
-// prodeb — additive Gaussian camera noise n ~ N(0, σn²) (docs/design.md §3). Results are not clipped.
-//
-// Counter-based: the normal deviate of pixel i depends only on (seed, i) — a SplitMix64 hash of the
-// pair index feeds one Box–Muller transform for pixels 2m and 2m+1 — so the noise is reproducible,
-// independent of the thread count and identical across standard libraries (std::normal_distribution
-// is not).
-
-
-#include <cmath>
-#include <cstddef>
-#include <cstdint>
-#include <stdexcept>
-#include <string>
-
-PRODEB_BEGIN_NAMESPACE
-
-namespace detail {
-inline std::uint64_t splitmix64(std::uint64_t z) {
-    z += 0x9E3779B97F4A7C15ull;
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-}
-
-/// The pair of standard normal deviates for pixels 2m and 2m+1.
-inline void normal_pair(std::uint64_t seed, std::uint64_t m, double& n0, double& n1) {
-    const std::uint64_t key = splitmix64(seed ^ 0xD1B54A32D192ED03ull);
-    const std::uint64_t a = splitmix64(key + 2 * m), b = splitmix64(key + 2 * m + 1);
-    const double u1 = (static_cast<double>(a >> 11) + 1.0) * 0x1.0p-53;  // (0, 1]
-    const double u2 = static_cast<double>(b >> 11) * 0x1.0p-53;          // [0, 1)
-    const double rad = std::sqrt(-2.0 * std::log(u1));
-    constexpr double two_pi = 6.283185307179586476925286766559;
-    n0 = rad * std::cos(two_pi * u2);
-    n1 = rad * std::sin(two_pi * u2);
-}
-
-template <class SigmaAt>
-void add_noise_impl(Image& img, std::uint64_t seed, SigmaAt sigma_at) {
-    const std::size_t n = img.size();
-    const std::size_t pairs = (n + 1) / 2;
-    parallel_for(pairs, [&](std::size_t b, std::size_t e) {
-        for (std::size_t m = b; m < e; ++m) {
-            double n0, n1;
-            normal_pair(seed, m, n0, n1);
-            img[2 * m] += static_cast<float>(sigma_at(2 * m) * n0);
-            if (2 * m + 1 < n) img[2 * m + 1] += static_cast<float>(sigma_at(2 * m + 1) * n1);
-        }
-    });
-}
-}  // namespace detail
-
-/// img += σn·N(0,1) per pixel (σn finite and ≥ 0, else std::invalid_argument).
-inline void add_gaussian_noise(Image& img, double sigma_n, std::uint64_t seed) {
-    if (!std::isfinite(sigma_n) || sigma_n < 0.0)
-        throw std::invalid_argument("prodeb: add_gaussian_noise: noise sigma " + std::to_string(sigma_n) + " must be finite and >= 0");
-    if (sigma_n == 0.0 || img.empty()) return;
-    detail::add_noise_impl(img, seed, [sigma_n](std::size_t) { return sigma_n; });
-}
-
-/// img += σn(i)·N(0,1) with a per-pixel σn map (same size; finite and ≥ 0, else
-/// std::invalid_argument / std::domain_error). The deviates are those of the scalar overload, so a
-/// constant map gives the same result as the same σn passed as a scalar.
-inline void add_gaussian_noise(Image& img, const Image& sigma_n_map, std::uint64_t seed) {
-    require_same_size(img, sigma_n_map, "add_gaussian_noise");
-    check_finite(sigma_n_map, "add_gaussian_noise: noise sigma map");
-    for (std::size_t i = 0; i < sigma_n_map.size(); ++i)
-        if (sigma_n_map[i] < 0.0f)
-            throw std::domain_error("prodeb: add_gaussian_noise: noise sigma map has a negative value at row " + std::to_string(i / img.width()) +
-                                    ", column " + std::to_string(i % img.width()));
-    if (img.empty()) return;
-    detail::add_noise_impl(img, seed, [&sigma_n_map](std::size_t i) { return static_cast<double>(sigma_n_map[i]); });
-}
-
-PRODEB_END_NAMESPACE
-// ---- end prodeb/scene/noise.hpp ----
-// ---- begin prodeb/scene/forward_model.hpp ----
-// prodeb — the forward model F of a scene (docs/design.md §3): F p = a ⊙ (A p), Fᵀ u = Aᵀ (a ⊙ u).
-//
-// A is the spatially varying blur of the σ-map (exact: ShapedSpatialBlur, Gaussian by default — the
-// separable SpatialBlur — or another PSF shape; or the K-level FastSpatialBlur of the Gaussian, for
-// training), a = 1/Ri² the per-pixel attenuation. Noise is added
-// separately (scene/noise.hpp), so F stays linear and Fᵀ is its exact adjoint.
-
-
-#include <cmath>
-#include <cstddef>
-#include <stdexcept>
-#include <string>
-#include <utility>
-
-PRODEB_BEGIN_NAMESPACE
-
-namespace detail {
-/// Throws std::invalid_argument unless the maps have the same size, std::domain_error unless
-/// every attenuation is finite and > 0.
-inline void validate_forward_maps(const Image& sigma, const Image& atten, const std::string& what) {
-    require_same_size(sigma, atten, what + ": sigma map and attenuation map");
-    check_finite(atten, what + ": attenuation map");
-    for (std::size_t i = 0; i < atten.size(); ++i)
-        if (!(atten[i] > 0.0f))
-            throw std::domain_error("prodeb: " + what + ": attenuation map value " + std::to_string(atten[i]) + " at " + pixel_position(i, atten.width()) +
-                                    " must be > 0");
-}
-}  // namespace detail
-
-/// F = diag(a)·A for a blur operator type (ShapedSpatialBlur, SpatialBlur or FastSpatialBlur).
-template <class Blur>
-class BasicForwardModel {
-public:
-    Extent extent() const noexcept { return blur_.extent(); }
-    const Image& sigma() const noexcept { return sigma_; }
-    const Image& attenuation() const noexcept { return atten_; }
-    const Blur& blur() const noexcept { return blur_; }
-
-    /// out = a ⊙ (A p); out is resized if needed and may be p itself.
-    void apply(const Image& p, Image& out) const { blur_.apply_and_scale(p, atten_, out); }
-    /// out = Aᵀ (a ⊙ u); out is resized if needed and may be u itself.
-    void adjoint(const Image& u, Image& out) const { blur_.scale_and_adjoint(u, atten_, out); }
-    Image apply(const Image& p) const { Image out; apply(p, out); return out; }
-    Image adjoint(const Image& u) const { Image out; adjoint(u, out); return out; }
-
-protected:
-    struct Maps {
-        Image sigma, atten;
-    };
-    // Checks the maps (sizes, a > 0) before the blur is built from σ (which checks σ).
-    static Maps validated(Image sigma, Image atten, const std::string& what) {
-        detail::validate_forward_maps(sigma, atten, what);
-        return {std::move(sigma), std::move(atten)};
-    }
-    template <class... BlurArgs>
-    explicit BasicForwardModel(Maps maps, const BlurArgs&... blur_args)
-        : sigma_(std::move(maps.sigma)), atten_(std::move(maps.atten)), blur_(sigma_, blur_args...) {}
-
-    Image sigma_, atten_;
-    Blur blur_;
-};
-
-/// The forward model with the exact blur (the reference; used by project, eval and the baselines),
-/// Gaussian unless a shape is given. Throws std::invalid_argument when the maps differ in size or
-/// the shape is invalid, std::domain_error for an attenuation that is not finite and > 0 or an
-/// invalid σ (see ShapedSpatialBlur).
-class ForwardModel : public BasicForwardModel<ShapedSpatialBlur> {
-public:
-    ForwardModel(Image sigma, Image atten, const BlurShape& shape = {})
-        : BasicForwardModel(validated(std::move(sigma), std::move(atten), "ForwardModel"), shape) {}
-    const BlurShape& shape() const noexcept { return blur_.shape(); }
-};
-
-/// The forward model with the K-level fast blur (an option for training).
-class FastForwardModel : public BasicForwardModel<FastSpatialBlur> {
-public:
-    FastForwardModel(Image sigma, Image atten, int levels_K)
-        : BasicForwardModel(validated(std::move(sigma), std::move(atten), "FastForwardModel"), levels_K) {}
-};
-
-/// The scene's exact forward model from a depth map in [0, 255] and a focus h in [0, 255].
-inline ForwardModel forward_model_from_depth(const Image& depth, double focus_h, const SceneParams& p = {}, const BlurShape& shape = {}) {
-    return ForwardModel(sigma_map_from_depth(depth, focus_h, p), attenuation_from_depth(depth, p), shape);
-}
-
-PRODEB_END_NAMESPACE
-// ---- end prodeb/scene/forward_model.hpp ----
 // ---- begin prodeb/fft.hpp ----
 // prodeb — a small complex FFT: mixed radix (4, 2, 3, 5, generic 7…13) and Bluestein for the rest.
 //
@@ -13985,14 +14011,13 @@ PRODEB_END_NAMESPACE
 //              runs per scene on the calling thread count, median over all runs of all scenes
 //   clamped    luma mode's values of P clamped into [0, 1] (the target's chroma around P_Y), in
 //              percent of P's values, mean over scenes
-//   gamut      with colour mixing: values of M⁻¹T below 0 (outside the projector's gamut), clipped
+//   gamut      with colour mixing: values of M⁻¹T outside [0,1] (outside the projector's gamut), clipped
 // Everything except the times is deterministic.
 
 
 #include <chrono>
 #include <cstdio>
 #include <functional>
-#include <map>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -14014,7 +14039,7 @@ struct ColourRow {
     double psnr = 0.0, ssim = 0.0, delta_e = 0.0;  ///< means over scenes
     double ms = 0.0;                               ///< median
     double clamped_percent = 0.0;                  ///< mean over scenes
-    double out_of_gamut_percent = 0.0;             ///< values of M⁻¹T clipped at 0, mean over scenes
+    double out_of_gamut_percent = 0.0;             ///< values of M⁻¹T clipped into [0,1], mean over scenes
 };
 
 struct ColourEvalResult {
@@ -14045,16 +14070,11 @@ inline ColourEvalResult evaluate_colour(const SceneSet& set, const std::vector<M
         if (o.progress) o.progress(si, set.scenes.size(), set.describe(sc));
         const RgbImage& T = set.colour_targets.at(sc.target);
         const Image& D = set.depths.at(sc.depth).image;
-        const Image sigma = sigma_map_from_depth(D, sc.focus, o.params), atten = attenuation_from_depth(D, o.params);
-        std::map<double, ForwardModel> models;  // one per blur scale in use
-        auto model = [&](double s) -> const ForwardModel& {
-            auto it = models.find(s);
-            if (it == models.end()) it = models.emplace(s, ForwardModel(s == 1.0 ? sigma : scaled_target(sigma, s), atten)).first;
-            return it->second;
-        };
-        auto project = [&](const Image& x, double s) { return model(s).apply(x); };
-        const RgbImage R = project_colour(T, o.setup, project);
-        const RgbImage Ts{scaled_target(T[0], S), scaled_target(T[1], S), scaled_target(T[2], S)};
+        ChannelForwardModels models(sigma_map_from_depth(D, sc.focus, o.params), attenuation_from_depth(D, o.params));
+        auto model = [&](double s) -> const ForwardModel& { return models.at(s); };
+        auto project = [&](const Image& x, double s) { return models.project(x, s); };
+        const RgbImage R = project_colour(T, o.setup, project);  // the capture of T itself
+        const RgbImage Ts = scaled_target(T, S);
         for (std::size_t mi = 0; mi < methods.size(); ++mi)
             for (std::size_t k = 0; k < o.modes.size(); ++k) {
                 auto plane_method = [&](const Image& t, const Image* r, double s) {
@@ -14113,7 +14133,7 @@ inline std::string format_colour_table(const ColourEvalResult& r) {
         s += " Per-channel blur scale " + fixed(r.setup.blur_scale[0], 2) + ", " + fixed(r.setup.blur_scale[1], 2) + ", " +
              fixed(r.setup.blur_scale[2], 2) + ".";
     const bool mixing = !r.setup.mixing.is_identity();
-    if (mixing) s += " Out of gamut: values of M^-1 T below 0 (colours the projector cannot mix), clipped to 0.";
+    if (mixing) s += " Out of gamut: values of M^-1 T outside [0,1] (colours the projector cannot mix), clipped.";
     s += "\n\n";
     std::vector<std::vector<std::string>> rows;
     for (const ColourRow& row : r.rows) {
@@ -15370,11 +15390,13 @@ PRODEB_END_NAMESPACE
 //     FramePipelineStats s = run_frame_pipeline<In, Out>(read, compute, write, options);
 //
 // read() returns the next frame or nullopt at the end; compute(In&&, index) → Out; write(Out&&,
-// index). Between the stages are bounded queues (`depth` frames each), so memory stays at a few
-// frames whatever the stream's length. The first exception thrown by any stage stops the others
-// (no further frame is read or written) and is rethrown to the caller once all threads are joined;
-// every frame written before it was written whole (the writer's own business: prodeb's image
-// writers write to a temporary file and rename).
+// index). Between the stages are bounded queues (`depth` frames each), so the frames in flight stay
+// at a few whatever the stream's length (the statistics keep one number per frame). The first
+// exception is rethrown to the caller once all threads are joined: an error of compute or write stops
+// the other stages at once (frames still queued are dropped); an error of read ends the input, and
+// the frames read before it are still computed and written. Every frame written was written whole
+// (the writer's own business: prodeb's image writers write to a temporary file and rename).
+// read() runs until it returns: a reader blocked on a slow source delays the error's report.
 
 
 #include <chrono>
@@ -15454,11 +15476,12 @@ FramePipelineStats run_frame_pipeline(const std::function<std::optional<In>()>& 
     stream_detail::BoundedQueue<Out> outputs(o.depth);
     std::mutex error_m;
     std::exception_ptr error;
-    auto fail = [&](std::exception_ptr e) {
-        {
-            std::lock_guard lock(error_m);
-            if (!error) error = e;
-        }
+    auto record = [&](std::exception_ptr e) {
+        std::lock_guard lock(error_m);
+        if (!error) error = e;
+    };
+    auto fail = [&](std::exception_ptr e) {  // compute or write failed: stop everything now
+        record(e);
         inputs.close(true);
         outputs.close(true);
     };
@@ -15471,7 +15494,10 @@ FramePipelineStats run_frame_pipeline(const std::function<std::optional<In>()>& 
                 if (!inputs.push(std::move(*f))) return;
             inputs.close();
         } catch (...) {
-            fail(std::current_exception());
+            // A read failed: the frames read before it are still computed and written, then the
+            // error is rethrown (a stream cut short keeps every complete frame).
+            record(std::current_exception());
+            inputs.close();
         }
     });
     std::thread writer([&] {

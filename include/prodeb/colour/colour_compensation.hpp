@@ -3,11 +3,13 @@
 // The projector's channel k reaches the camera blurred by its own F_k (σ_k = s_k·σ: chromatic
 // defocus, s = (1, 1, 1) by default) and mixed by M (colour_mixing.hpp):
 //     R_camera = M · [F_0 P_0, F_1 P_1, F_2 P_2].
-// Per channel: the camera-space target T and observation R are taken to the projector's colours
-// (U = max(M⁻¹T, 0): negative values are colours outside the projector's gamut, clipped and
-// counted; O = M⁻¹R) and channel k is compensated on its own, P_k = method(U_k, O_k, s_k): exact
-// for the classical methods (F_k known); for the network O_k = F_k U_k holds when the channels'
-// blurs are equal, and approximately otherwise.
+// Per channel: the camera-space target T is taken to the projector's colours, U = clip(M⁻¹T, 0, 1)
+// (values outside [0,1] are colours the projector's primaries cannot mix at full power or less:
+// clipped and counted), and channel k is compensated on its own, P_k = method(U_k, O_k, s_k): exact
+// for the classical methods (F_k known). The network also needs O_k = F_k U_k, the observation of U
+// projected. The observation R the caller has is the capture of T itself (R = M [F_j T_j]), so
+// O = M⁻¹(M⁻¹R): with equal channel blurs F_k U_k = Σ_j (M⁻¹)_kj F T_j = (M⁻¹ [F T_j])_k exactly
+// (where U was not clipped); with per-channel blur it is an approximation.
 // Luma: P_Y = method(Y(U), Y(O), s_Y) with s_Y the luma-weighted mean of s, and the target's
 // chroma scaled by the target scale S (the camera should see S·T): P = RGB(P_Y, S·Cb(U), S·Cr(U)),
 // one pass instead of three. Its chroma is not deblurred, and P leaves [0,1] where the target's
@@ -21,10 +23,12 @@
 #include "prodeb/colour/rgb_image.hpp"
 #include "prodeb/colour/ycbcr.hpp"
 #include "prodeb/config.hpp"
+#include "prodeb/scene/forward_model.hpp"
 
 #include <array>
 #include <cmath>
 #include <concepts>
+#include <map>
 #include <stdexcept>
 #include <string>
 
@@ -59,7 +63,7 @@ concept GreyMethod = requires(M m, const Image& t, const Image* o, double s) {
 struct ColourResult {
     RgbImage projector;            ///< P (grey mode: three equal planes)
     std::size_t clamped = 0;       ///< luma mode: values of P clamped into [0,1]
-    std::size_t out_of_gamut = 0;  ///< values of M⁻¹T below 0 (colours no projector light mixes to), set to 0
+    std::size_t out_of_gamut = 0;  ///< values of M⁻¹T outside [0,1] (colours the projector cannot mix), clipped
 };
 
 /// P for target T (and observation R, or nullptr) in `mode`; `target_scale` is S (used by luma mode
@@ -84,18 +88,18 @@ ColourResult compensate_colour(ColourMode mode, const RgbImage& target, const Rg
         out.projector = grey_to_rgb(p);
         return out;
     }
-    // The target in the projector's colours; where M⁻¹T is negative the colour lies outside what
-    // the projector's primaries can mix to: it is clipped to 0 there (the nearest colour it can
-    // show, channel by channel) and counted.
+    // The target in the projector's colours; where M⁻¹T leaves [0,1] the colour lies outside what
+    // the projector's primaries can mix to: it is clipped there (the nearest colour it can show,
+    // channel by channel) and counted. The observation: see the header comment.
     RgbImage u = setup.mixing.undo(target);
     if (!setup.mixing.is_identity())
         for (Image& plane : u)
             for (std::size_t i = 0; i < plane.size(); ++i)
-                if (plane[i] < 0.0f) {
-                    plane[i] = 0.0f;
+                if (plane[i] < 0.0f || plane[i] > 1.0f) {
+                    plane[i] = plane[i] < 0.0f ? 0.0f : 1.0f;
                     ++out.out_of_gamut;
                 }
-    const RgbImage o = observed ? setup.mixing.undo(*observed) : RgbImage{};
+    const RgbImage o = observed ? setup.mixing.undo(setup.mixing.undo(*observed)) : RgbImage{};
     if (mode == ColourMode::per_channel) {
         for (std::size_t k = 0; k < 3; ++k) out.projector[k] = method(u[k], observed ? &o[k] : nullptr, setup.blur_scale[k]);
         return out;
@@ -114,6 +118,26 @@ ColourResult compensate_colour(ColourMode mode, const RgbImage& target, const Rg
             }
     return out;
 }
+
+/// The forward models of the channels of one scene: F with σ scaled by s (a channel's blur scale),
+/// each built once, at its first use (σ-map, attenuation and blur taps depend only on the scene).
+/// Not thread-safe: one per thread, or built before threads share it.
+class ChannelForwardModels {
+public:
+    ChannelForwardModels(Image sigma, Image attenuation) : sigma_(std::move(sigma)), atten_(std::move(attenuation)) {}
+    const ForwardModel& at(double blur_scale) {
+        auto it = models_.find(blur_scale);
+        if (it == models_.end())
+            it = models_.emplace(blur_scale, ForwardModel(blur_scale == 1.0 ? sigma_ : scaled_target(sigma_, blur_scale), atten_)).first;
+        return it->second;
+    }
+    /// F_s x.
+    Image project(const Image& x, double blur_scale) { return at(blur_scale).apply(x); }
+
+private:
+    Image sigma_, atten_;
+    std::map<double, ForwardModel> models_;
+};
 
 /// What the camera sees when the projector shows x: M·[project(x_k, s_k)]; `project` applies the
 /// grey forward model with the blur scaled by s_k.

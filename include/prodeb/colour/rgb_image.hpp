@@ -28,6 +28,9 @@ inline bool is_grey(const RgbImage& rgb) {
     return true;
 }
 
+/// S·x, plane by plane (scaled_target of each: the colour target T' = S·T).
+inline RgbImage scaled_target(const RgbImage& x, double s) { return {scaled_target(x[0], s), scaled_target(x[1], s), scaled_target(x[2], s)}; }
+
 /// Three copies of a grey image.
 inline RgbImage grey_to_rgb(const Image& g) { return {g, g, g}; }
 

@@ -12,7 +12,7 @@
 //              runs per scene on the calling thread count, median over all runs of all scenes
 //   clamped    luma mode's values of P clamped into [0, 1] (the target's chroma around P_Y), in
 //              percent of P's values, mean over scenes
-//   gamut      with colour mixing: values of M⁻¹T below 0 (outside the projector's gamut), clipped
+//   gamut      with colour mixing: values of M⁻¹T outside [0,1] (outside the projector's gamut), clipped
 // Everything except the times is deterministic.
 #pragma once
 
@@ -30,7 +30,6 @@
 #include <chrono>
 #include <cstdio>
 #include <functional>
-#include <map>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -52,7 +51,7 @@ struct ColourRow {
     double psnr = 0.0, ssim = 0.0, delta_e = 0.0;  ///< means over scenes
     double ms = 0.0;                               ///< median
     double clamped_percent = 0.0;                  ///< mean over scenes
-    double out_of_gamut_percent = 0.0;             ///< values of M⁻¹T clipped at 0, mean over scenes
+    double out_of_gamut_percent = 0.0;             ///< values of M⁻¹T clipped into [0,1], mean over scenes
 };
 
 struct ColourEvalResult {
@@ -83,16 +82,11 @@ inline ColourEvalResult evaluate_colour(const SceneSet& set, const std::vector<M
         if (o.progress) o.progress(si, set.scenes.size(), set.describe(sc));
         const RgbImage& T = set.colour_targets.at(sc.target);
         const Image& D = set.depths.at(sc.depth).image;
-        const Image sigma = sigma_map_from_depth(D, sc.focus, o.params), atten = attenuation_from_depth(D, o.params);
-        std::map<double, ForwardModel> models;  // one per blur scale in use
-        auto model = [&](double s) -> const ForwardModel& {
-            auto it = models.find(s);
-            if (it == models.end()) it = models.emplace(s, ForwardModel(s == 1.0 ? sigma : scaled_target(sigma, s), atten)).first;
-            return it->second;
-        };
-        auto project = [&](const Image& x, double s) { return model(s).apply(x); };
-        const RgbImage R = project_colour(T, o.setup, project);
-        const RgbImage Ts{scaled_target(T[0], S), scaled_target(T[1], S), scaled_target(T[2], S)};
+        ChannelForwardModels models(sigma_map_from_depth(D, sc.focus, o.params), attenuation_from_depth(D, o.params));
+        auto model = [&](double s) -> const ForwardModel& { return models.at(s); };
+        auto project = [&](const Image& x, double s) { return models.project(x, s); };
+        const RgbImage R = project_colour(T, o.setup, project);  // the capture of T itself
+        const RgbImage Ts = scaled_target(T, S);
         for (std::size_t mi = 0; mi < methods.size(); ++mi)
             for (std::size_t k = 0; k < o.modes.size(); ++k) {
                 auto plane_method = [&](const Image& t, const Image* r, double s) {
@@ -151,7 +145,7 @@ inline std::string format_colour_table(const ColourEvalResult& r) {
         s += " Per-channel blur scale " + fixed(r.setup.blur_scale[0], 2) + ", " + fixed(r.setup.blur_scale[1], 2) + ", " +
              fixed(r.setup.blur_scale[2], 2) + ".";
     const bool mixing = !r.setup.mixing.is_identity();
-    if (mixing) s += " Out of gamut: values of M^-1 T below 0 (colours the projector cannot mix), clipped to 0.";
+    if (mixing) s += " Out of gamut: values of M^-1 T outside [0,1] (colours the projector cannot mix), clipped.";
     s += "\n\n";
     std::vector<std::vector<std::string>> rows;
     for (const ColourRow& row : r.rows) {

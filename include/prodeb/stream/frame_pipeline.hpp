@@ -5,11 +5,13 @@
 //     FramePipelineStats s = run_frame_pipeline<In, Out>(read, compute, write, options);
 //
 // read() returns the next frame or nullopt at the end; compute(In&&, index) → Out; write(Out&&,
-// index). Between the stages are bounded queues (`depth` frames each), so memory stays at a few
-// frames whatever the stream's length. The first exception thrown by any stage stops the others
-// (no further frame is read or written) and is rethrown to the caller once all threads are joined;
-// every frame written before it was written whole (the writer's own business: prodeb's image
-// writers write to a temporary file and rename).
+// index). Between the stages are bounded queues (`depth` frames each), so the frames in flight stay
+// at a few whatever the stream's length (the statistics keep one number per frame). The first
+// exception is rethrown to the caller once all threads are joined: an error of compute or write stops
+// the other stages at once (frames still queued are dropped); an error of read ends the input, and
+// the frames read before it are still computed and written. Every frame written was written whole
+// (the writer's own business: prodeb's image writers write to a temporary file and rename).
+// read() runs until it returns: a reader blocked on a slow source delays the error's report.
 #pragma once
 
 #include "prodeb/config.hpp"
@@ -91,11 +93,12 @@ FramePipelineStats run_frame_pipeline(const std::function<std::optional<In>()>& 
     stream_detail::BoundedQueue<Out> outputs(o.depth);
     std::mutex error_m;
     std::exception_ptr error;
-    auto fail = [&](std::exception_ptr e) {
-        {
-            std::lock_guard lock(error_m);
-            if (!error) error = e;
-        }
+    auto record = [&](std::exception_ptr e) {
+        std::lock_guard lock(error_m);
+        if (!error) error = e;
+    };
+    auto fail = [&](std::exception_ptr e) {  // compute or write failed: stop everything now
+        record(e);
         inputs.close(true);
         outputs.close(true);
     };
@@ -108,7 +111,10 @@ FramePipelineStats run_frame_pipeline(const std::function<std::optional<In>()>& 
                 if (!inputs.push(std::move(*f))) return;
             inputs.close();
         } catch (...) {
-            fail(std::current_exception());
+            // A read failed: the frames read before it are still computed and written, then the
+            // error is rethrown (a stream cut short keeps every complete frame).
+            record(std::current_exception());
+            inputs.close();
         }
     });
     std::thread writer([&] {
