@@ -32,10 +32,10 @@ run --images "$data/images" --depths "$data/depth" --split validation --focus-va
   --csv docs/eval/refinement_256.csv --plot docs/eval/refinement_256.svg
 echo "## colour modes"
 run --images "$data/images" --depths "$data/depth" --split validation --focus-values median \
-  --methods none,zhang-nayar,wiener,prodebnet --colour luma,per-channel,grey --threads-list 2 --repeats 1 \
+  --methods none,zhang-nayar,wiener,prodebnet --colour luma,per-channel,grey --threads-list 1 --repeats 1 \
   --csv docs/eval/colour_256.csv
 echo "## colour modes, with colour mixing and chromatic defocus"
 run --images "$data/images" --depths "$data/depth" --split validation --focus-values median \
-  --methods none,zhang-nayar,wiener,prodebnet --colour luma,per-channel --threads-list 2 --repeats 1 \
+  --methods none,zhang-nayar,wiener,prodebnet --colour luma,per-channel --threads-list 1 --repeats 1 \
   --colour-mixing 0.9,0.08,0.02,0.05,0.85,0.1,0.01,0.12,0.87 --channel-blur 0.8,1,1.3 \
   --csv docs/eval/colour_mixing_256.csv
