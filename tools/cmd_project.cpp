@@ -70,7 +70,7 @@ int run_project(const std::vector<std::string>& argv) {
     prodeb_cli::check_picture_extension(out_path, colour, "out");
     const prodeb_cli::SceneMaps maps = prodeb_cli::load_scene_maps(scene_opts, x.rgb[0].extent(), "image '" + image_path + "'");
     auto project_plane = [&](const Image& plane, double blur_scale) {
-        return surface_scene(maps.sigma_scaled(blur_scale), maps.attenuation, blur.model(family)).apply_model(plane);
+        return surface_scene(blur_scaled_sigma(maps.sigma, blur_scale), maps.attenuation, blur.model(family)).apply_model(plane);
     };
     RgbImage r = colour ? project_colour(x.rgb, colour_choice.setup, project_plane) : grey_to_rgb(project_plane(luma_of(x.rgb), 1.0));
     const std::size_t planes = colour ? 3 : 1;

@@ -165,8 +165,6 @@ struct SceneMaps {
 
     /// The exact forward model (checks σ and a; std::domain_error naming the problem).
     prodeb::ForwardModel forward_model() const { return prodeb::ForwardModel(sigma, attenuation); }
-    /// s·σ (the map itself when s = 1).
-    prodeb::Image sigma_scaled(double s) const { return s == 1.0 ? sigma : prodeb::scaled_target(sigma, s); }
 };
 
 /// Reads the scene's files and builds σ-map and a; every map must be `expected` (the size of

@@ -6368,6 +6368,9 @@ ColourResult compensate_colour(ColourMode mode, const RgbImage& target, const Rg
     return out;
 }
 
+/// s·σ, the σ-map of a channel blurred s times as much (the map itself when s = 1).
+inline Image blur_scaled_sigma(const Image& sigma, double s) { return s == 1.0 ? sigma : scaled_target(sigma, s); }
+
 /// The forward models of the channels of one scene: F with σ scaled by s (a channel's blur scale),
 /// each built once, at its first use (σ-map, attenuation and blur taps depend only on the scene).
 /// Not thread-safe: one per thread, or built before threads share it.
@@ -6377,7 +6380,7 @@ public:
     const ForwardModel& at(double blur_scale) {
         auto it = models_.find(blur_scale);
         if (it == models_.end())
-            it = models_.emplace(blur_scale, ForwardModel(blur_scale == 1.0 ? sigma_ : scaled_target(sigma_, blur_scale), atten_)).first;
+            it = models_.emplace(blur_scale, ForwardModel(blur_scaled_sigma(sigma_, blur_scale), atten_)).first;
         return it->second;
     }
     /// F_s x.
@@ -12634,12 +12637,16 @@ inline SceneSet load_scene_set(const std::string& image_dir, const std::string& 
     std::vector<NamedImage> targets;
     std::vector<RgbImage> colour_targets;
     for (std::size_t i = 0; i < files.size(); ++i) {
-        targets.push_back({files[i].filename().string(), target_crop(read_image(files[i].string()), o.crop, o.random_crop, o.seed, i)});
-        if (o.colour) {
-            const RgbImage rgb = read_image_rgb(files[i].string());
-            colour_targets.push_back({target_crop(rgb[0], o.crop, o.random_crop, o.seed, i), target_crop(rgb[1], o.crop, o.random_crop, o.seed, i),
-                                      target_crop(rgb[2], o.crop, o.random_crop, o.seed, i)});
+        auto cut = [&](const Image& img) { return target_crop(img, o.crop, o.random_crop, o.seed, i); };
+        if (!o.colour) {
+            targets.push_back({files[i].filename().string(), cut(read_image(files[i].string()))});
+            continue;
         }
+        // Colour: the file decoded once; the grey target is the luma of its planes (the colour
+        // evaluation scores only the planes).
+        const RgbImage rgb = read_image_rgb(files[i].string());
+        colour_targets.push_back({cut(rgb[0]), cut(rgb[1]), cut(rgb[2])});
+        targets.push_back({files[i].filename().string(), luma_of(colour_targets.back())});
     }
     std::vector<NamedImage> depths;
     if (!depth_dir.empty()) {

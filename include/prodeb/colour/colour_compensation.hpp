@@ -119,6 +119,9 @@ ColourResult compensate_colour(ColourMode mode, const RgbImage& target, const Rg
     return out;
 }
 
+/// s·σ, the σ-map of a channel blurred s times as much (the map itself when s = 1).
+inline Image blur_scaled_sigma(const Image& sigma, double s) { return s == 1.0 ? sigma : scaled_target(sigma, s); }
+
 /// The forward models of the channels of one scene: F with σ scaled by s (a channel's blur scale),
 /// each built once, at its first use (σ-map, attenuation and blur taps depend only on the scene).
 /// Not thread-safe: one per thread, or built before threads share it.
@@ -128,7 +131,7 @@ public:
     const ForwardModel& at(double blur_scale) {
         auto it = models_.find(blur_scale);
         if (it == models_.end())
-            it = models_.emplace(blur_scale, ForwardModel(blur_scale == 1.0 ? sigma_ : scaled_target(sigma_, blur_scale), atten_)).first;
+            it = models_.emplace(blur_scale, ForwardModel(blur_scaled_sigma(sigma_, blur_scale), atten_)).first;
         return it->second;
     }
     /// F_s x.

@@ -13,6 +13,7 @@
 // The scene list is the full product, in the order target, depth map, focus value.
 #pragma once
 
+#include "prodeb/colour/ycbcr.hpp"
 #include "prodeb/config.hpp"
 #include "prodeb/eval/statistics.hpp"
 #include "prodeb/image.hpp"
@@ -225,12 +226,16 @@ inline SceneSet load_scene_set(const std::string& image_dir, const std::string& 
     std::vector<NamedImage> targets;
     std::vector<RgbImage> colour_targets;
     for (std::size_t i = 0; i < files.size(); ++i) {
-        targets.push_back({files[i].filename().string(), target_crop(read_image(files[i].string()), o.crop, o.random_crop, o.seed, i)});
-        if (o.colour) {
-            const RgbImage rgb = read_image_rgb(files[i].string());
-            colour_targets.push_back({target_crop(rgb[0], o.crop, o.random_crop, o.seed, i), target_crop(rgb[1], o.crop, o.random_crop, o.seed, i),
-                                      target_crop(rgb[2], o.crop, o.random_crop, o.seed, i)});
+        auto cut = [&](const Image& img) { return target_crop(img, o.crop, o.random_crop, o.seed, i); };
+        if (!o.colour) {
+            targets.push_back({files[i].filename().string(), cut(read_image(files[i].string()))});
+            continue;
         }
+        // Colour: the file decoded once; the grey target is the luma of its planes (the colour
+        // evaluation scores only the planes).
+        const RgbImage rgb = read_image_rgb(files[i].string());
+        colour_targets.push_back({cut(rgb[0]), cut(rgb[1]), cut(rgb[2])});
+        targets.push_back({files[i].filename().string(), luma_of(colour_targets.back())});
     }
     std::vector<NamedImage> depths;
     if (!depth_dir.empty()) {
