@@ -3,12 +3,21 @@
 # runs each for SECONDS (default 30) from its seeds: tests/fuzz/corpus/NAME/ (read only) and, for
 # the model and checkpoint harnesses, the seeds make_seeds writes. New inputs go to
 # build-fuzz/corpus/NAME/, crashes to build-fuzz/crashes/NAME/. Prints per harness the executions,
-# edges covered (cov) and features (ft); exit status 1 when any harness found a crash.
-#     scripts/fuzz.sh [SECONDS] [HARNESS...]     e.g. scripts/fuzz.sh 1800 fuzz_image_decode
+# edges covered (cov), features (ft) and the CPU time it used; exit status 1 when any harness found
+# a crash.
+#     scripts/fuzz.sh [--cpu] [SECONDS] [HARNESS...]     e.g. scripts/fuzz.sh 1800 fuzz_image_decode
+#     scripts/fuzz.sh --build-only                       builds them (and the seeds), runs nothing
+# SECONDS is wall time, as libFuzzer's -max_total_time; with --cpu it is the harness's CPU time
+# instead (it is stopped with SIGINT once it has used that much), for long runs beside other work,
+# e.g. `nice -n 19 scripts/fuzz.sh --cpu 1800 fuzz_model`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+cpu_mode=0 limit_kind=wall build_only=0
+if [ "${1:-}" = "--cpu" ]; then cpu_mode=1 limit_kind=CPU; shift; fi
+if [ "${1:-}" = "--build-only" ]; then build_only=1; shift; fi
 seconds=${1:-30}
 shift || true
+case $seconds in ''|*[!0-9]*) echo "fuzz.sh: SECONDS must be a positive integer, not '$seconds'" >&2; exit 2;; esac
 scripts/install_deps.sh test
 jobs=$(nproc 2>/dev/null || echo 2)
 cmake -S . -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-O1 -g1" \
@@ -22,6 +31,7 @@ else
 fi
 cmake --build build-fuzz -j"$jobs" --target "${harnesses[@]}" prodeb_fuzz_seeds
 build-fuzz/tests/prodeb_fuzz_seeds build-fuzz/seeds
+[ "$build_only" = 1 ] && exit 0
 failed=0
 for h in "${harnesses[@]}"; do
   name=${h#fuzz_}
@@ -31,16 +41,37 @@ for h in "${harnesses[@]}"; do
   [ -d "build-fuzz/seeds/$name" ] && seeds+=("build-fuzz/seeds/$name")
   log="build-fuzz/$h.log"
   status=0
-  "build-fuzz/tests/$h" -max_total_time="$seconds" -rss_limit_mb=4096 -max_len=2000000 -timeout=60 -print_final_stats=1 \
-    -artifact_prefix="build-fuzz/crashes/$name/" "build-fuzz/corpus/$name" "${seeds[@]}" >"$log" 2>&1 || status=$?
-  summary=$(grep -E '^#[0-9]+[[:space:]]+DONE' "$log" | tail -1 | grep -oE 'cov: [0-9]+ ft: [0-9]+ corp: [^ ]+' || true)
+  wall_limit=$seconds
+  [ "$cpu_mode" = 1 ] && wall_limit=$((seconds * 100))
+  "build-fuzz/tests/$h" -max_total_time="$wall_limit" -rss_limit_mb=4096 -max_len=2000000 -timeout=60 -print_final_stats=1 \
+    -artifact_prefix="build-fuzz/crashes/$name/" "build-fuzz/corpus/$name" "${seeds[@]}" >"$log" 2>&1 &
+  pid=$!
+  # CPU time (user + system, in clock ticks) of the harness, sampled every 2 s until it ends.
+  ticks_per_s=$(getconf CLK_TCK)
+  cpu_ticks=0
+  interrupted=0
+  while kill -0 "$pid" 2>/dev/null; do
+    stat=$(cat "/proc/$pid/stat" 2>/dev/null) || break
+    stat=${stat##*) }
+    read -r -a fields <<<"$stat"
+    cpu_ticks=$((fields[11] + fields[12]))
+    if [ "$cpu_mode" = 1 ] && [ "$interrupted" = 0 ] && [ $((cpu_ticks / ticks_per_s)) -ge "$seconds" ]; then
+      kill -INT "$pid"; interrupted=1
+    fi
+    sleep 2
+  done
+  wait "$pid" || status=$?
+  # libFuzzer exits 72 when interrupted (SIGINT), which is how a --cpu run ends.
+  [ "$interrupted" = 1 ] && [ "$status" = 72 ] && status=0
+  summary=$(grep -E '^#[0-9]+[[:space:]].*cov: ' "$log" | tail -1 | grep -oE 'cov: [0-9]+ ft: [0-9]+ corp: [^ ]+' || true)
   runs=$(grep -E '^stat::number_of_executed_units' "$log" | awk '{print $2}' || true)
+  cpu="$((cpu_ticks / ticks_per_s)) s CPU"
   if [ "$status" -ne 0 ]; then
     echo "=== $h: FAILED (exit $status); the crash input is in build-fuzz/crashes/$name/:" >&2
     grep -E 'ERROR|SUMMARY|runtime error|Test unit written' "$log" | head -20 >&2 || true
     failed=1
   else
-    echo "=== $h: ${seconds} s, ${runs:-?} executions, ${summary:-no summary line}, no crash" >&2
+    echo "=== $h: ${seconds} s ${limit_kind} ($cpu), ${runs:-?} executions, ${summary:-no summary line}, no crash" >&2
   fi
 done
 exit $failed

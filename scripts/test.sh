@@ -9,6 +9,7 @@
 #   gcc   aarch64 (NEON), cross-compiled  the core suites, the CLI's quick tests and the embedded
 #         and run under qemu-user         example; the demo scene's results against the gcc build's
 #   clang ASan+UBSan -march=native        the whole unit suite
+#   clang libFuzzer + ASan + UBSan        every fuzz harness for 30 s (scripts/fuzz.sh 30)
 #   clang -fsyntax-only                   clang's warnings on the CLI, benchmarks and examples
 #   clang ThreadSanitizer -march=native   the concurrency tests (one model, many threads)
 #   gcc   -march=x86-64 (SSE2 kernels)    the suites whose code differs per instruction set
@@ -97,16 +98,24 @@ start=$SECONDS
 scripts/test_deb.sh build-test-gcc-native
 echo "=== build-test-gcc-native .deb: $((SECONDS - start)) s" >&2
 # aarch64 with NEON kernels (docs/embedded.md), cross-compiled, its tests under qemu-user: the core
-# suites, the CLI's tests but the slow ones under emulation (the demo, colour and stream
-# runs; cli_matches_reference runs the demo scene instead and compares it with the gcc build's
-# results) and the embedded configuration's example.
+# suites (every kernel against its reference), the embedded configuration's example, the tool's
+# self-check and error contract, and cli_matches_reference: the demo scene through this tool and
+# the gcc build's, R, P and F(P) compared. The tool's other tests check code that is the same on
+# every instruction set and run natively above (under qemu they took most of this run's CPU).
 run_config_overlapped build-test-aarch64 "prodeb_tests_core prodeb_cli example_embed_inference_minimal" \
-  '^(unit_core|cli_(version|selfcheck|missing_file|usage_error|project_blur|eval_blur|blur_.*|compensate_.*|matches_reference|train_stop_resume|train_gan_crop|train_blur_list_only)|example_embed_inference_minimal)$' \
+  '^(unit_core|cli_(version|selfcheck|missing_file|usage_error|matches_reference)|example_embed_inference_minimal)$' \
   -DCMAKE_TOOLCHAIN_FILE=cmake/toolchain-aarch64-linux-gnu.cmake -DPRODEB_MARCH=armv8-a "${core_flags[@]}" \
   -DPRODEB_BUILD_TOOLS=ON -DPRODEB_BUILD_EXAMPLES=ON "-DPRODEB_REFERENCE_CLI=$PWD/build-test-gcc-native/tools/prodeb"
 # AddressSanitizer + UBSan (clang: half gcc's compile time with the sanitizers) on the whole unit suite.
 run_config_overlapped build-test-clang-asan prodeb_tests '^unit$' -DCMAKE_CXX_COMPILER=clang++ -DPRODEB_MARCH=native \
   -DPRODEB_SANITIZE=ON -DPRODEB_BUILD_TOOLS=OFF -DPRODEB_UNITY_BUILD=OFF "${sanitizer_flags[@]}"
+# libFuzzer harnesses (clang, ASan + UBSan; docs/robustness.md): each runs 30 s from its seeds beside
+# the next configurations; a crash fails the run (its input is kept in build-fuzz/crashes/).
+start=$SECONDS
+scripts/fuzz.sh --build-only
+echo "=== build-fuzz: built in $((SECONDS - start)) s; the harnesses run beside the next configuration" >&2
+(exec scripts/fuzz.sh 30) >build-fuzz/ctest-output.log 2>&1 </dev/null &
+overlapped+=("build-fuzz:$!")
 # Clang's warnings on the rest (the front end's: -Wall -Wextra -Wpedantic are front-end warnings).
 start=$SECONDS
 echo "=== build-test-clang-syntax" >&2

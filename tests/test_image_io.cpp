@@ -465,6 +465,10 @@ TEST_CASE("image_io: PFM byte order, bottom-to-top rows, header rules") {
         {bytes_of("Pf\n2 1\n-1\n") + Bytes{0, 0, 0, 0}, "truncated"},
         {bytes_of("Pf\n0 1\n-1\n"), "zero size"},
         {bytes_of("Pf1 1\n-1\n") + Bytes{0, 0, 0, 0}, "whitespace"},
+        // Absurd scales: beyond float32, underflowing it, or far longer than any writer's.
+        {bytes_of("Pf\n1 1\n1e39\n") + Bytes{0, 0, 0, 0}, "not a finite, non-zero float32"},
+        {bytes_of("Pf\n1 1\n-1e-50\n") + Bytes{0, 0, 0, 0}, "not a finite, non-zero float32"},
+        {bytes_of("Pf\n1 1\n-1" + std::string(400, '0') + "\n") + Bytes{0, 0, 0, 0}, "characters long"},
     };
     for (const auto& entry : bad) {
         const Bytes& bytes = entry.first;
@@ -601,6 +605,28 @@ TEST_CASE("image_io: max_pixels limit for every format, absurd headers fail befo
         CHECK(read_image_from_memory(s.bytes, s.name, tight).size() == 16 * 12);
     }
     CHECK_THROWS_AS(read_image_from_memory(pnm_header("P5", 1, 1, 255) + Bytes{0}, "x", ReadOptions{0}), std::invalid_argument);
+    CHECK_THROWS_AS(read_image_from_memory(pnm_header("P5", 1, 1, 255) + Bytes{0}, "x", ReadOptions{1, 0}), std::invalid_argument);
+
+    // The side limit, for every format: 16 wide is refused at max_side 15, read at 16; the
+    // message names the limit.
+    for (const Sample& s : samples()) {
+        CAPTURE(s.name);
+        ReadOptions narrow;
+        narrow.max_side = 15;
+        const std::string msg = runtime_error_of([&] { read_image_from_memory(s.bytes, s.name, narrow); });
+        CHECK(contains(msg, "15 pixels per side (max_side)"));
+        narrow.max_side = 16;
+        CHECK(read_image_from_memory(s.bytes, s.name, narrow).size() == 16 * 12);
+    }
+    // 100000x100000 claimed: the pixel limit is named first; raised, the side limit; raised too,
+    // the file is found truncated (nothing is allocated before the checks).
+    const Bytes claim = bytes_of("P5 100000 100000 255\n") + Bytes(10, 0);
+    CHECK(contains(runtime_error_of([&] { read_image_from_memory(claim); }), "limit of 268435456 pixels (max_pixels)"));
+    ReadOptions raised;
+    raised.max_pixels = std::size_t(10000000000ull);
+    CHECK(contains(runtime_error_of([&] { read_image_from_memory(claim, "x", raised); }), "limit of 65536 pixels per side (max_side)"));
+    raised.max_side = 100000;
+    CHECK(contains(runtime_error_of([&] { read_image_from_memory(claim, "x", raised); }), "truncated"));
 
     // Headers claiming far more than the file holds: errors, not allocations.
     CHECK(contains(runtime_error_of([] { read_image_from_memory(bytes_of("P5 100000 100000 255\n") + Bytes(10, 0)); }), "limit"));

@@ -9,6 +9,8 @@
 #include "prodeb/prodebnet/network.hpp"
 
 #include <cmath>
+#include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -335,6 +337,54 @@ TEST_CASE("model files round-trip and report every kind of damage") {
     }
 }
 
+TEST_CASE("model limits: a file claiming 2^40 parameters is refused naming the limit, before its data is read") {
+    ProDebNetTraining<8> train;
+    nn::he_initialise(train, 21);
+    const auto bytes = model_bytes(train);
+    // The first tensor record's shape and count (after magic, version, name, width, count, and
+    // the record's name and rank), patched to claim 2^20 x 2^20 x 1 x 1 = 2^40 values.
+    auto claim = bytes;
+    std::size_t pos = 8 + 4;
+    auto u32_at = [&](std::size_t at) { std::uint32_t v; std::memcpy(&v, claim.data() + at, 4); return v; };
+    pos += 4 + u32_at(pos) + 4 + 4;
+    pos += 4 + u32_at(pos) + 4;
+    const std::uint32_t shape[4] = {1u << 20, 1u << 20, 1, 1};
+    const std::uint64_t count = std::uint64_t(1) << 40;
+    std::memcpy(claim.data() + pos, shape, 16);
+    std::memcpy(claim.data() + pos + 16, &count, 8);
+    CHECK_THROWS_WITH_AS(Model::load(claim, "claim.pdnm"),
+                         doctest::Contains("claims 1099511627776 parameters, more than the limit of 67108864 parameters in all (max_parameters"),
+                         std::runtime_error);
+    ModelLimits raised;
+    raised.max_parameters = std::uint64_t(1) << 41;
+    CHECK_THROWS_WITH_AS(Model::load(claim, "claim.pdnm", raised), doctest::Contains("truncated"), std::runtime_error);
+    // A shape whose product overflows 64 bits is refused by the limit too, not wrapped around.
+    const std::uint32_t overflow[4] = {0xffffffffu, 0xffffffffu, 0xffffffffu, 1};
+    std::memcpy(claim.data() + pos, overflow, 16);
+    CHECK_THROWS_WITH_AS(Model::load(claim, "claim.pdnm", raised), doctest::Contains("more than the limit"), std::runtime_error);
+    // The limit counts every tensor: the real model exceeds a limit just below its size.
+    std::uint64_t total = 0;
+    train.for_each_parameter([&](nn::ParameterRef<float> p) { if (p.name.rfind("t_head", 0) != 0) total += p.values.size(); });
+    ModelLimits tight;
+    tight.max_parameters = total - 1;
+    CHECK_THROWS_WITH_AS(Model::load(bytes, "m", tight), doctest::Contains(("more than the limit of " + std::to_string(total - 1)).c_str()), std::runtime_error);
+    tight.max_parameters = total;
+    CHECK(Model::load(bytes, "m", tight).width() == 8);
+    CHECK_THROWS_AS(Model::load(bytes, "m", ModelLimits{0}), std::invalid_argument);
+    // Files: one larger than a model within the limit can be is refused before it is read.
+    const std::string path = "test_prodebnet_limit.pdnm";
+    tight.max_parameters = 1000;
+    {
+        std::ofstream big(path, std::ios::binary);
+        big << std::string(static_cast<std::size_t>(max_model_file_bytes(tight)) + 1, 'x');
+    }
+    CHECK_THROWS_WITH_AS(read_model_file(path, tight), doctest::Contains("more than a model within the parameter limit (max_parameters)"),
+                         std::runtime_error);
+    save_model(train, path);
+    CHECK(read_model_file(path, tight) == bytes);  // within the byte bound; parse_model then applies the count
+    std::remove(path.c_str());
+}
+
 TEST_CASE("the shipped model is of the current format and passes its test vector") {
     const std::string path = std::string(PRODEB_SOURCE_DIR) + "/models/prodebnet_default.pdnm";
     const auto bytes = read_model_file(path);
@@ -398,28 +448,45 @@ TEST_CASE("the shipped model with Winograd convolutions: P-hat and the scene's S
     CHECK(std::abs(psnr_d - psnr_w) < 1e-3);
 }
 
-TEST_CASE("one model serves 4 threads x 25 calls on different inputs and sizes, bit-identical to sequential calls") {
-    ProDebNet<8> fresh;
-    nn::he_initialise(fresh, 17);
-    const Model model = Model::from_network(fresh);
-    struct Job {
-        Image t, r, expected;
-    };
-    std::vector<Job> jobs(100);
-    std::mt19937 g(3);
-    std::uniform_int_distribution<int> size(4, 44);
+namespace {
+/// A compensate call and its sequential result (refused: the call threw std::invalid_argument).
+struct CompensateJob {
+    Image t, r, expected;
+    bool refused = false;
+};
+
+/// n calls with targets of random sizes (heights and widths uniform in the given ranges), random
+/// T and R = a·T + 0.1·noise, each run once on `model` with one context, in order.
+std::vector<CompensateJob> sequential_jobs(const Model& model, std::size_t n, std::uint32_t seed, std::pair<int, int> heights,
+                                           std::pair<int, int> widths, float a) {
+    std::vector<CompensateJob> jobs(n);
+    std::mt19937 g(seed);
+    std::uniform_int_distribution<int> height(heights.first, heights.second), width(widths.first, widths.second);
     std::uniform_real_distribution<float> u(0, 1);
     Model::Context seq;
     for (auto& j : jobs) {
-        const auto h = std::size_t(size(g)), w = std::size_t(size(g));
+        const auto h = std::size_t(height(g)), w = std::size_t(width(g));
         j.t = Image(h, w);
         j.r = Image(h, w);
         for (std::size_t i = 0; i < j.t.size(); ++i) {
             j.t[i] = u(g);
-            j.r[i] = 0.8f * j.t[i] + 0.1f * u(g);
+            j.r[i] = a * j.t[i] + 0.1f * u(g);
         }
-        j.expected = model.compensate(j.t, j.r, seq);
+        try {
+            j.expected = model.compensate(j.t, j.r, seq);
+        } catch (const std::invalid_argument&) {
+            j.refused = true;
+        }
     }
+    return jobs;
+}
+}  // namespace
+
+TEST_CASE("one model serves 4 threads x 25 calls on different inputs and sizes, bit-identical to sequential calls") {
+    ProDebNet<8> fresh;
+    nn::he_initialise(fresh, 17);
+    const Model model = Model::from_network(fresh);
+    const std::vector<CompensateJob> jobs = sequential_jobs(model, 100, 3, {4, 44}, {4, 44}, 0.8f);
     std::vector<std::vector<Image>> got(4);
     std::vector<std::thread> threads;
     for (std::size_t k = 0; k < 4; ++k)
@@ -438,6 +505,48 @@ TEST_CASE("one model serves 4 threads x 25 calls on different inputs and sizes, 
             identical += same ? 1 : 0;
         }
     CHECK(identical == 100);
+}
+
+TEST_CASE("stress: 8 threads share the loaded shipped model, 96 calls of random sizes from 1x1 to 61x47, each as a sequential call") {
+    // Under ThreadSanitizer and ASan as well (unit_concurrency): every result is compared, bit for
+    // bit, with the same call made sequentially; sizes below 4x4 must fail the same way on
+    // every thread. Threads alternate between one reused context and a fresh one per call, and
+    // the library's own pool (2 threads) runs inside each call.
+    const std::string path = std::string(PRODEB_SOURCE_DIR) + "/models/prodebnet_default.pdnm";
+    const Model model = Model::load_file(path);
+    constexpr std::size_t threads = 8, calls_per_thread = 12;
+    const std::size_t previous_threads = num_threads();
+    set_num_threads(2);
+    const std::vector<CompensateJob> jobs = sequential_jobs(model, threads * calls_per_thread, 12, {1, 61}, {1, 47}, 0.75f);
+    std::size_t refused = 0;
+    for (const CompensateJob& j : jobs) refused += j.refused ? 1 : 0;
+    std::vector<std::size_t> identical(threads, 0);
+    std::vector<std::thread> pool;
+    for (std::size_t k = 0; k < threads; ++k)
+        pool.emplace_back([&, k] {
+            Model::Context reused;
+            for (std::size_t c = 0; c < calls_per_thread; ++c) {
+                const CompensateJob& j = jobs[k * calls_per_thread + c];
+                Model::Context fresh;
+                Model::Context& ctx = (k + c) % 2 == 0 ? reused : fresh;
+                try {
+                    const Image p = model.compensate(j.t, j.r, ctx);
+                    bool same = !j.refused && p.extent() == j.expected.extent();
+                    for (std::size_t i = 0; same && i < p.size(); ++i) same = p[i] == j.expected[i];
+                    identical[k] += same ? 1 : 0;
+                } catch (const std::invalid_argument&) {
+                    identical[k] += j.refused ? 1 : 0;
+                }
+            }
+        });
+    for (auto& t : pool) t.join();
+    set_num_threads(previous_threads);
+    std::size_t all = 0;
+    for (std::size_t n : identical) all += n;
+    INFO(refused << " of " << jobs.size() << " calls below 4x4 (refused)");
+    CHECK(refused > 0);
+    CHECK(refused < jobs.size() / 4);
+    CHECK(all == jobs.size());
 }
 
 TEST_CASE("a reused context allocates nothing after the first call at a size") {

@@ -100,6 +100,12 @@ if(PRODEB_BUILD_TESTS)
     add_test(NAME cli_matches_reference COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/compare_builds.sh ${PRODEB_REFERENCE_CLI} ${PRODEB_CLI_RUN}
       ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/cli_matches_reference)
   endif()
+  # Robustness (issue 12, docs/robustness.md): resource limits, full disks (RLIMIT_FSIZE), and
+  # training killed with SIGKILL at 10 random moments (scripts/train_kill.sh runs more).
+  add_test(NAME cli_limits_full_disk COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/limits_cli_test.py ${PRODEB_CLI_RUN} ${_sample}
+    ${CMAKE_CURRENT_BINARY_DIR}/cli_limits_full_disk)
+  add_test(NAME cli_train_sigkill COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/train_kill_test.py ${PRODEB_CLI_RUN} ${_sample}
+    ${CMAKE_CURRENT_BINARY_DIR}/cli_train_sigkill --trials 10)
   add_test(NAME cli_train_gan_crop COMMAND ${CMAKE_COMMAND} -DEXE=${PRODEB_CLI_RUN} -DEXPECT_RC=2
     "-DEXPECT_TEXT=--gan needs --crop to be a multiple of 8"
     -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake train --images x --depths y --out m.pdnm --gan 0.05 --crop 100)

@@ -85,7 +85,7 @@ int run_baseline_command(const std::vector<std::string>& argv) {
 
     // Usage is valid; from here on errors are runtime errors (exit 1).
     set_num_threads(threads);
-    const ImagePlanes target = read_image_planes(target_path);
+    const ImagePlanes target = read_image_planes(target_path, prodeb_cli::resource_limits().read);
     const ColourMode mode = colour_choice.resolve(target.colour);
     const bool colour = mode != ColourMode::grey;
     prodeb_cli::check_picture_extension(out_path, colour, "out");

@@ -80,7 +80,7 @@ int run_calibrate(const std::vector<std::string>& argv) {
     set_num_threads(threads);
     const bool from_depth = scene_opts.source == prodeb_cli::SceneOptions::Source::depth;
     const std::string primary = from_depth ? scene_opts.depth_path : scene_opts.sigma_path;
-    const Extent extent = (from_depth ? load_depth_map(primary) : read_image(primary)).extent();
+    const Extent extent = (from_depth ? load_depth_map(primary, prodeb_cli::resource_limits().read) : read_image(primary, prodeb_cli::resource_limits().read)).extent();
     const prodeb_cli::SceneMaps maps =
         prodeb_cli::load_scene_maps(scene_opts, extent, std::string(from_depth ? "depth map" : "sigma map") + " '" + primary + "'");
     DotPattern pattern;

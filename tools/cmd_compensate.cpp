@@ -34,8 +34,8 @@ int run(const std::vector<std::string>& argv) {
             if (args.has(n)) throw prodeb_cli::UsageError("option --" + n + " goes with --refine N (the network alone needs no scene)");
     }
     const prodeb::prodebnet::Model model = prodeb_cli::load_model(prodeb_cli::model_bytes_from(args.get("model")));
-    const prodeb::ImagePlanes target = prodeb::read_image_planes(target_path);
-    const prodeb::ImagePlanes observed = prodeb::read_image_planes(observed_path);
+    const prodeb::ImagePlanes target = prodeb::read_image_planes(target_path, prodeb_cli::resource_limits().read);
+    const prodeb::ImagePlanes observed = prodeb::read_image_planes(observed_path, prodeb_cli::resource_limits().read);
     const prodeb::Extent extent = target.rgb[0].extent();
     if (extent != observed.rgb[0].extent())
         throw std::runtime_error("target " + target_path + " is " + prodeb::to_string(extent) + " but observed " + observed_path + " is " +

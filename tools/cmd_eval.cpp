@@ -143,6 +143,7 @@ int run_eval(const std::vector<std::string>& argv) {
     const std::string depth_arg = args.get("depths").value_or("");
     const bool procedural_only = depth_arg == "procedural";
     ev::SceneListOptions so;
+    so.read = prodeb_cli::resource_limits().read;
     so.crop = static_cast<std::size_t>(args.integer("crop", 256, 16, 8192));
     so.random_crop = args.flag("random-crop");
     so.max_images = static_cast<std::size_t>(args.integer("max-images", 0, 1, 1000000000));

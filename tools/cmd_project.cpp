@@ -65,7 +65,7 @@ int run_project(const std::vector<std::string>& argv) {
     const prodeb_cli::ColourChoice colour_choice = prodeb_cli::parse_colour_choice(args);
 
     // Usage is valid; from here on errors are runtime errors (exit 1).
-    const ImagePlanes x = read_image_planes(image_path);
+    const ImagePlanes x = read_image_planes(image_path, prodeb_cli::resource_limits().read);
     const bool colour = colour_choice.resolve(x.colour) != ColourMode::grey;
     prodeb_cli::check_picture_extension(out_path, colour, "out");
     const prodeb_cli::SceneMaps maps = prodeb_cli::load_scene_maps(scene_opts, x.rgb[0].extent(), "image '" + image_path + "'");

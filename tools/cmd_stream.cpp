@@ -133,7 +133,7 @@ int run(const std::vector<std::string>& argv) {
                                          "' share the name '" + f.stem().string() + "': both would be written to " + f.stem().string() + ".png");
         std::filesystem::create_directories(out_dir, ec);
         if (!std::filesystem::is_directory(out_dir)) throw std::runtime_error("cannot create the folder '" + out_dir + "'");
-        first_frame = read_image_planes(files.front().string());  // it sizes the scene, and is decoded only once
+        first_frame = read_image_planes(files.front().string(), prodeb_cli::resource_limits().read);  // it sizes the scene, and is decoded only once
         extent = first_frame->rgb[0].extent();
     }
     std::optional<ChannelForwardModels> models;  // F per channel blur scale, each built once for the stream
@@ -153,7 +153,7 @@ int run(const std::vector<std::string>& argv) {
             if (next == files.size()) return std::nullopt;
             const bool first = next == 0;
             const std::filesystem::path& path = files[next++];
-            ImagePlanes t = first ? std::move(*first_frame) : read_image_planes(path.string());
+            ImagePlanes t = first ? std::move(*first_frame) : read_image_planes(path.string(), prodeb_cli::resource_limits().read);
             if (t.rgb[0].extent() != extent)
                 throw std::runtime_error("frame '" + path.string() + "' is " + wxh(t.rgb[0].extent()) + " (WxH), the first frame " + wxh(extent));
             f.target = std::move(t.rgb);
@@ -161,7 +161,7 @@ int run(const std::vector<std::string>& argv) {
             f.name = path.stem().string();
             if (!observed_dir.empty()) {
                 const std::filesystem::path op = std::filesystem::path(observed_dir) / path.filename();
-                ImagePlanes o = read_image_planes(op.string());
+                ImagePlanes o = read_image_planes(op.string(), prodeb_cli::resource_limits().read);
                 if (o.rgb[0].extent() != extent)
                     throw std::runtime_error("observed frame '" + op.string() + "' is " + wxh(o.rgb[0].extent()) + " (WxH), its frame " + wxh(extent));
                 if (o.colour != t.colour && colour_choice.resolve(t.colour || o.colour) != ColourMode::grey)

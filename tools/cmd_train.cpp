@@ -13,6 +13,7 @@
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -35,6 +36,31 @@ struct SamplerSource {
         return {std::move(s.target), std::move(s.observed), s.sigma(), s.attenuation(), s.blur};
     }
 };
+
+/// The training log with only the rows of steps up to `step` (and its header), rewritten
+/// atomically: a run killed after its last checkpoint logged steps that --resume repeats.
+/// Returns whether the log has its header (a run killed early may have left none, or no log).
+bool trim_log(const std::string& path, std::uint64_t step) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) return false;
+    std::string line, kept;
+    bool first = true, has_header = false;
+    while (std::getline(in, line)) {
+        if (first && line.rfind("step,", 0) == 0) {
+            has_header = true;
+        } else {
+            char* end = nullptr;
+            const unsigned long long s = std::strtoull(line.c_str(), &end, 10);
+            if (end == line.c_str() || *end != ',' || s > step) continue;  // a later step, or a row cut short by the kill
+        }
+        first = false;
+        kept += line + "\n";
+    }
+    in.close();
+    if (!has_header) kept.clear();  // rows without the header: start the log again
+    prodeb::eval::write_text_file(path, kept);
+    return has_header;
+}
 
 std::string hms(double seconds) {
     const long s = static_cast<long>(seconds + 0.5);
@@ -82,6 +108,7 @@ int train(const prodeb_cli::Args& args) {
         throw prodeb_cli::UsageError("--gan needs --crop to be a multiple of 8 (the discriminator pools three times by 2), not " +
                                      std::to_string(crop));
     so.seed = to.seed;
+    so.read = prodeb_cli::resource_limits().read;
     so.noise_max = args.number("noise-max", 0.02, 0.0, 1.0);
     so.procedural_probability = args.number("procedural", 0.5, 0.0, 1.0);
     so.validation_every = static_cast<std::size_t>(args.integer("validation-every", 10, 0, 1000000));
@@ -114,20 +141,28 @@ int train(const prodeb_cli::Args& args) {
 
     Trainer<C> trainer(to);
     if (init) {
-        trainer.initialise_from(prodeb::prodebnet::read_model_file(*init), *init);
+        trainer.initialise_from(prodeb::prodebnet::read_model_file(*init, prodeb_cli::resource_limits().model), *init,
+                                  prodeb_cli::resource_limits().model);
         std::cerr << "  initialised from " << *init << "\n";
     }
     const bool resume = args.flag("resume");
+    bool log_has_header = false;
     if (resume) {
         trainer.load_checkpoint_file(ckpt);
         std::cerr << "  resumed from " << ckpt << " at step " << trainer.step() << "\n";
+        log_has_header = trim_log(log_path, trainer.step());
+    } else {
+        // Step 0 is a checkpoint too: a run stopped at any moment after its set-up can be resumed.
+        trainer.save_checkpoint(ckpt);
+        save_model(trainer.network(), out);
     }
     if (trainer.step() >= stop_after)
         std::cerr << "  already at step " << trainer.step() << " of " << steps
                   << (stop_after < steps ? " (--stop-after " + std::to_string(stop_after) + ")" : std::string()) << "\n";
     std::ofstream log(log_path, resume ? std::ios::app : std::ios::trunc);
     if (!log) throw std::runtime_error("cannot write the training log " + log_path);
-    if (!resume) log << "step,loss,projection_ssim,grad_norm,val_psnr,val_ssim,val_psnr_uncompensated,val_ssim_uncompensated,seconds\n";
+    if (!log_has_header)
+        log << "step,loss,projection_ssim,grad_norm,val_psnr,val_ssim,val_psnr_uncompensated,val_ssim_uncompensated,seconds" << std::endl;
 
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
@@ -164,6 +199,8 @@ int train(const prodeb_cli::Args& args) {
         }
         const int sig = g_signal.load();
         if (trainer.step() % ckpt_every == 0 || trainer.step() == stop_after || sig) {
+            log.flush();  // the log holds every step up to the checkpoint before the checkpoint exists
+            if (!log) throw std::runtime_error("cannot write the training log " + log_path);
             trainer.save_checkpoint(ckpt);
             save_model(trainer.network(), out);
         }
@@ -215,8 +252,10 @@ const std::string usage =
         "Draws (target crop, depth map, focus, noise) scenes reproducibly from --seed; every --validation-every-th\n"
         "file (by name) is held out for validation. Progress goes to stderr, the log (default MODEL.log.csv) gets\n"
         "one row per step with validation PSNR/SSIM of F(P) against T' every --validate-every steps. The model and\n"
-        "a checkpoint MODEL.ckpt are written atomically every --checkpoint-every steps and on SIGINT/SIGTERM;\n"
-        "--resume continues from MODEL.ckpt and gives the same weights as an uninterrupted run.\n\n"
+        "a checkpoint MODEL.ckpt are written atomically before the first step, every --checkpoint-every steps and\n"
+        "on SIGINT/SIGTERM; --resume continues from MODEL.ckpt (also after SIGKILL or a power cut: it loses at most\n"
+        "the steps since the last checkpoint, and drops their log rows) and gives the same weights as an\n"
+        "uninterrupted run.\n\n"
         "data:\n"
         "  --images DIR             the target images (every readable image file of DIR)\n"
         "  --depths DIR             the depth maps (8/16-bit: value/maxval*255; PFM: as stored, in [0,255])\n"

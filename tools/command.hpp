@@ -7,12 +7,18 @@
 // Every option a command declares (the names passed to Args) must appear as `--name` in its usage
 // text: builds without NDEBUG (or with PRODEB_CLI_CHECK_USAGE defined) check that whenever a command
 // constructs its Args, and abort naming the undocumented options.
+//
+// Every command also takes the resource-limit options (--max-pixels, --max-side,
+// --max-model-parameters; limit_options() below): Args accepts them whatever the command
+// declares, and sets resource_limits() from them; Registrar appends their help to every usage text.
 #pragma once
 
 #include <prodeb/io/image_io.hpp>
+#include <prodeb/prodebnet/model_limits.hpp>
 #include <prodeb/thread_pool.hpp>
 
 #include <algorithm>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
@@ -83,12 +89,49 @@ inline const std::string*& running_usage() {
     return usage;
 }
 
+// ---- resource limits: options every command takes ----
+
+/// What the running command reads: images within `read`, models within `model`.
+struct ResourceLimits {
+    prodeb::ReadOptions read;
+    prodeb::prodebnet::ModelLimits model;
+};
+
+/// The limits of the command now running (its options, else the library's defaults).
+inline ResourceLimits& resource_limits() {
+    static ResourceLimits limits;
+    return limits;
+}
+
+/// One resource-limit option: its name, help, default, largest value and where it goes.
+struct LimitOption {
+    const char* name;
+    const char* help;
+    std::uint64_t fallback;
+    std::uint64_t max;
+    void (*set)(ResourceLimits&, std::uint64_t);
+};
+
+inline const std::vector<LimitOption>& limit_options() {
+    static const std::vector<LimitOption> options = {
+        {"max-pixels", "largest width*height of an image read", prodeb::ReadOptions{}.max_pixels, prodeb::io_detail::absolute_max_pixels,
+         [](ResourceLimits& l, std::uint64_t v) { l.read.max_pixels = static_cast<std::size_t>(v); }},
+        {"max-side", "largest width and largest height of an image read", prodeb::ReadOptions{}.max_side, prodeb::io_detail::absolute_max_pixels,
+         [](ResourceLimits& l, std::uint64_t v) { l.read.max_side = static_cast<std::size_t>(v); }},
+        {"max-model-parameters", "largest parameter count of a model read", prodeb::prodebnet::ModelLimits{}.max_parameters,
+         std::uint64_t(1) << 40, [](ResourceLimits& l, std::uint64_t v) { l.model.max_parameters = v; }},
+    };
+    return options;
+}
+
 /// Parsed `--name value` options and `--flag` switches; rejects anything not declared.
 class Args {
 public:
     /// `valued`: options that take a value; `flags`: switches without one; `positional`: how
     /// many bare words are allowed.
-    Args(const std::vector<std::string>& argv, const std::set<std::string>& valued, const std::set<std::string>& flags,
+    /// The resource-limit options are accepted too; they set resource_limits() (defaults for
+    /// those not given).
+    Args(const std::vector<std::string>& argv, std::set<std::string> valued, const std::set<std::string>& flags,
          std::size_t positional = 0) {
 #if !defined(NDEBUG) || defined(PRODEB_CLI_CHECK_USAGE)
         if (const std::string* usage = running_usage()) {
@@ -101,6 +144,7 @@ public:
             }
         }
 #endif
+        for (const LimitOption& o : limit_options()) valued.insert(o.name);
         for (std::size_t i = 0; i < argv.size(); ++i) {
             const std::string& a = argv[i];
             if (a.rfind("--", 0) == 0) {
@@ -126,6 +170,10 @@ public:
                 positional_.push_back(a);
             }
         }
+        ResourceLimits limits;
+        for (const LimitOption& o : limit_options())
+            o.set(limits, static_cast<std::uint64_t>(integer(o.name, static_cast<long long>(o.fallback), 1, static_cast<long long>(o.max))));
+        resource_limits() = limits;
     }
     bool flag(const std::string& name) const { return flags_.count(name) != 0; }
     bool has(const std::string& name) const { return values_.count(name) != 0; }
@@ -187,9 +235,19 @@ inline std::map<std::string, Command>& registry() {
     return r;
 }
 
-/// Registers a command; its run() sees its own usage text as running_usage() (for Args' check).
+/// The help of the resource-limit options, appended to every command's usage text.
+inline std::string limit_options_help() {
+    std::string text = "resource limits (every command; an input beyond one is an error that names the limit):\n";
+    for (const LimitOption& o : limit_options())
+        text += option_line("--" + std::string(o.name) + " N", std::string(o.help) + " (default " + std::to_string(o.fallback) + ")", 27);
+    return text;
+}
+
+/// Registers a command (its usage text gets limit_options_help()); its run() sees that usage
+/// text as running_usage() (for Args' check).
 struct Registrar {
     explicit Registrar(Command c) {
+        c.usage += limit_options_help();
         c.run = [run = std::move(c.run), usage = c.usage](const std::vector<std::string>& argv) {
             struct Scope {
                 const std::string* previous;

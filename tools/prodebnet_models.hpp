@@ -4,6 +4,7 @@
 #include <prodeb/prodeb.hpp>
 #include <prodeb/prodebnet/model.hpp>
 
+#include "command.hpp"
 #include "installed_data.hpp"
 
 #include <cstddef>
@@ -30,7 +31,7 @@ inline ModelBytes model_bytes_from(const std::optional<std::string>& path) {
     ModelBytes m;
     if (path) {
         m.source = resolve_model_path(*path);
-        m.owned = prodeb::prodebnet::read_model_file(m.source);
+        m.owned = prodeb::prodebnet::read_model_file(m.source, prodeb_cli::resource_limits().model);
         m.bytes = m.owned;
     } else {
         if (prodeb_default_model_size == 0)
@@ -42,6 +43,6 @@ inline ModelBytes model_bytes_from(const std::optional<std::string>& path) {
 }
 
 /// The loaded (and checked) model; its width is read from the file.
-inline prodeb::prodebnet::Model load_model(const ModelBytes& m) { return prodeb::prodebnet::Model::load(m.bytes, m.source); }
+inline prodeb::prodebnet::Model load_model(const ModelBytes& m) { return prodeb::prodebnet::Model::load(m.bytes, m.source, prodeb_cli::resource_limits().model); }
 
 }  // namespace prodeb_cli

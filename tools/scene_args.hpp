@@ -175,7 +175,7 @@ struct SceneMaps {
 inline SceneMaps load_scene_maps(const SceneOptions& o, prodeb::Extent expected, const std::string& expected_what) {
     SceneMaps m;
     if (o.source == SceneOptions::Source::depth) {
-        const prodeb::Image depth = prodeb::load_depth_map(o.depth_path);
+        const prodeb::Image depth = prodeb::load_depth_map(o.depth_path, prodeb_cli::resource_limits().read);
         scene_args_detail::require_extent(depth, expected, "depth map", o.depth_path, expected_what);
         const double h = o.focus ? *o.focus : prodeb::median(depth);
         m.sigma = prodeb::sigma_map_from_depth(depth, h, o.params);
@@ -184,9 +184,9 @@ inline SceneMaps load_scene_maps(const SceneOptions& o, prodeb::Extent expected,
         m.description = "depth '" + o.depth_path + "', focus " + scene_args_detail::number(h) + (o.focus ? "" : " (median)") + ", blur gain " +
                         scene_args_detail::number(o.params.blur_gain) + ", atten gain " + scene_args_detail::number(o.params.atten_gain);
     } else {
-        m.sigma = prodeb::read_image(o.sigma_path);
+        m.sigma = prodeb::read_image(o.sigma_path, prodeb_cli::resource_limits().read);
         scene_args_detail::require_extent(m.sigma, expected, "sigma map", o.sigma_path, expected_what);
-        m.attenuation = prodeb::read_image(o.atten_path);
+        m.attenuation = prodeb::read_image(o.atten_path, prodeb_cli::resource_limits().read);
         scene_args_detail::require_extent(m.attenuation, expected, "attenuation map", o.atten_path, expected_what);
         m.description = "sigma map '" + o.sigma_path + "', attenuation map '" + o.atten_path + "'";
     }

@@ -6583,7 +6583,7 @@ PRODEB_END_NAMESPACE
 // 16-bit) or .pfm (PF). Writes are atomic (file_io.hpp): on any error no output is left.
 //
 // Errors: std::runtime_error naming the file for anything wrong with a file (missing,
-// empty, truncated, corrupt, unsupported, larger than ReadOptions::max_pixels); the size a
+// empty, truncated, corrupt, unsupported, beyond ReadOptions::max_pixels or max_side); the size a
 // header claims is checked before anything is allocated. std::invalid_argument for an
 // unknown output extension or an empty image; std::domain_error for NaN/Inf data, and for
 // values outside [0,1] written to .png/.pgm/.ppm: nothing is clamped unless
@@ -6641,8 +6641,9 @@ struct FileCloser {
 using FilePtr = std::unique_ptr<std::FILE, FileCloser>;
 
 /// Reads the whole file. More than max_bytes is an error (so a huge or endless file such as
-/// a device cannot exhaust memory or hang the reader).
-inline std::vector<unsigned char> read_file_bytes(const std::string& path, std::uint64_t max_bytes) {
+/// a device cannot exhaust memory or hang the reader); `within` names what that bound is for
+/// ("an image within the pixel limit (max_pixels)").
+inline std::vector<unsigned char> read_file_bytes(const std::string& path, std::uint64_t max_bytes, const char* within) {
     namespace fs = std::filesystem;
     std::error_code ec;
     if (fs::is_directory(path, ec)) fail(path, "is a directory, not an image file");
@@ -6654,8 +6655,7 @@ inline std::vector<unsigned char> read_file_bytes(const std::string& path, std::
         const std::uintmax_t size = fs::file_size(path, ec);
         if (!ec) {
             if (size > max_bytes)
-                fail(path, "file is " + std::to_string(size) + " bytes, more than an image within the pixel limit can need (" +
-                               std::to_string(max_bytes) + ")");
+                fail(path, "file is " + std::to_string(size) + " bytes, more than " + within + " can need (" + std::to_string(max_bytes) + ")");
             out.resize(static_cast<std::size_t>(size));  // read in one go; the loop below sees EOF
             out.resize(std::fread(out.data(), 1, out.size(), f.get()));
             if (std::ferror(f.get())) fail(path, std::string("read error: ") + std::strerror(errno));
@@ -6668,7 +6668,7 @@ inline std::vector<unsigned char> read_file_bytes(const std::string& path, std::
         const std::size_t n = std::fread(out.data() + old, 1, chunk, f.get());
         out.resize(old + n);
         if (out.size() > max_bytes)
-            fail(path, "file is larger than an image within the pixel limit can need (" + std::to_string(max_bytes) + " bytes)");
+            fail(path, std::string("file is larger than ") + within + " can need (" + std::to_string(max_bytes) + " bytes)");
         if (n < chunk) {
             if (std::ferror(f.get())) fail(path, std::string("read error: ") + std::strerror(errno));
             break;
@@ -6739,8 +6739,10 @@ PRODEB_END_NAMESPACE
 // Layout: "Pf" (grey) or "PF" (RGB), whitespace, width, whitespace, height, whitespace, a
 // decimal scale, exactly ONE whitespace character, then width·height·channels float32
 // samples with rows stored bottom to top. A negative scale means little-endian samples, a
-// positive one big-endian; its magnitude is ignored (values are taken as stored) and zero is
-// an error. PFM has no comments, and the file must end right after the samples.
+// positive one big-endian (the format's rule, so a negative scale is not an error); its
+// magnitude is ignored (values are taken as stored), but a scale that is zero, longer than 64
+// characters or not a finite float32 (beyond ±3.4e38, or so small it underflows) is an error:
+// no writer produces one. PFM has no comments, and the file must end right after the samples.
 // prodeb writes "Pf\n<w> <h>\n-1\n" + little-endian samples, bottom row first.
 
 // ---- begin prodeb/io/pnm.hpp ----
@@ -6775,6 +6777,16 @@ PRODEB_END_NAMESPACE
 #include <utility>
 
 PRODEB_BEGIN_NAMESPACE
+
+/// What the image readers accept. Every limit is checked against the file's header before any
+/// pixel memory is allocated; a file beyond one is an error that names the limit.
+struct ReadOptions {
+    /// Largest width·height accepted (default 2^28: 1 GiB as float, a 16384×16384 image).
+    std::size_t max_pixels = std::size_t(1) << 28;
+    /// Largest width and largest height accepted (default 65536).
+    std::size_t max_side = std::size_t(1) << 16;
+};
+
 namespace io_detail {
 
 enum class SampleType { u8, u16_native, u16_be, f32_le, f32_be };
@@ -6869,14 +6881,20 @@ inline double luma601(const double* s, std::size_t channels) noexcept {
     return 0.299 * s[0] + 0.587 * s[1] + 0.114 * s[2];
 }
 
-/// Size checks every decoder runs before allocating: non-zero, within max_pixels, and within
-/// what prodeb images can hold at all (2^34 pixels), so later size arithmetic cannot overflow.
-inline void check_pixel_limit(std::uint64_t w, std::uint64_t h, std::size_t max_pixels, const std::string& name) {
-    if (w == 0 || h == 0) fail(name, "image has zero size (" + std::to_string(w) + "x" + std::to_string(h) + ")");
-    const std::uint64_t limit = std::min<std::uint64_t>(max_pixels, std::uint64_t(1) << 34);
+/// What prodeb images can hold at all, whatever ReadOptions allow: 2^34 pixels, so that later
+/// size arithmetic cannot overflow.
+inline constexpr std::uint64_t absolute_max_pixels = std::uint64_t(1) << 34;
+
+/// Size checks every decoder runs before allocating: non-zero, within max_pixels (and
+/// absolute_max_pixels), then each side within max_side.
+inline void check_pixel_limit(std::uint64_t w, std::uint64_t h, const ReadOptions& o, const std::string& name) {
+    const std::string size = std::to_string(w) + "x" + std::to_string(h);
+    if (w == 0 || h == 0) fail(name, "image has zero size (" + size + ")");
+    const std::uint64_t limit = std::min<std::uint64_t>(o.max_pixels, absolute_max_pixels);
     if (w > limit || h > limit || w > limit / h)
-        fail(name, "image of " + std::to_string(w) + "x" + std::to_string(h) + " pixels exceeds the limit of " + std::to_string(limit) +
-                       " pixels");
+        fail(name, "image of " + size + " pixels exceeds the limit of " + std::to_string(limit) + " pixels (max_pixels)");
+    if (w > o.max_side || h > o.max_side)
+        fail(name, "image of " + size + " pixels exceeds the limit of " + std::to_string(o.max_side) + " pixels per side (max_side)");
 }
 
 [[noreturn]] inline void non_finite(const std::string& name, double v, std::size_t y, std::size_t x) {
@@ -6966,7 +6984,7 @@ inline void pnm_separator(std::span<const unsigned char> b, std::size_t& pos, co
 }
 
 /// Decodes P5/P6; the Raster points into `b`.
-inline Raster decode_pnm(std::span<const unsigned char> b, const std::string& name, std::size_t max_pixels) {
+inline Raster decode_pnm(std::span<const unsigned char> b, const std::string& name, const ReadOptions& o) {
     if (b.size() < 2 || b[0] != 'P') fail(name, "not a PGM/PPM file");
     if (b[1] != '5' && b[1] != '6') {
         if (b[1] >= '1' && b[1] <= '7')
@@ -6993,7 +7011,7 @@ inline Raster decode_pnm(std::span<const unsigned char> b, const std::string& na
         fail(name, "corrupt header: expected one whitespace character after maxval");
     }
     if (maxval == 0 || maxval > 65535) fail(name, "corrupt header: maxval " + std::to_string(maxval) + " is not in 1..65535");
-    check_pixel_limit(w, h, max_pixels, name);
+    check_pixel_limit(w, h, o, name);
     const std::size_t bps = maxval < 256 ? 1 : 2;
     const std::uint64_t need = w * h * channels * bps;
     if (need > b.size() - pos)
@@ -7036,11 +7054,15 @@ inline std::vector<unsigned char> encode_pnm16(std::size_t h, std::size_t w, std
 PRODEB_END_NAMESPACE
 // ---- end prodeb/io/pnm.hpp ----
 
+#include <charconv>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <span>
 #include <string>
+#include <system_error>
 #include <utility>
 #include <vector>
 
@@ -7057,6 +7079,7 @@ inline void pfm_space(std::span<const unsigned char> b, std::size_t& pos, const 
 /// Parses the scale token [+-]digits[.digits][(e|E)[+-]digits] and returns its sign
 /// (-1 or +1); zero is an error. Parsed by hand: locale-independent and needs only the sign.
 inline int pfm_scale_sign(std::span<const unsigned char> b, std::size_t& pos, const std::string& name) {
+    const std::size_t start = pos;
     int sign = 1;
     if (pos < b.size() && (b[pos] == '+' || b[pos] == '-')) sign = b[pos++] == '-' ? -1 : 1;
     bool digits = false, nonzero = false;
@@ -7073,11 +7096,23 @@ inline int pfm_scale_sign(std::span<const unsigned char> b, std::size_t& pos, co
         while (pos < b.size() && is_digit(b[pos])) ++pos;
     }
     if (!nonzero) fail(name, "corrupt header: the scale is zero (its sign gives the byte order)");
+    constexpr std::size_t max_scale_chars = 64;
+    if (pos - start > max_scale_chars)
+        fail(name, "corrupt header: the scale is " + std::to_string(pos - start) + " characters long (at most " +
+                       std::to_string(max_scale_chars) + ")");
+    const char* first = reinterpret_cast<const char*>(b.data() + start);
+    if (*first == '+') ++first;  // from_chars takes '-' but not '+'
+    double magnitude = 0;
+    const auto parsed = std::from_chars(first, reinterpret_cast<const char*>(b.data() + pos), magnitude);
+    if (parsed.ec != std::errc() || !(std::abs(magnitude) <= double(std::numeric_limits<float>::max())) ||
+        std::abs(magnitude) < double(std::numeric_limits<float>::denorm_min()))
+        fail(name, "corrupt header: the scale " + std::string(reinterpret_cast<const char*>(b.data() + start), pos - start) +
+                       " is not a finite, non-zero float32");
     return sign;
 }
 
 /// Decodes Pf/PF; the Raster points into `b`.
-inline Raster decode_pfm(std::span<const unsigned char> b, const std::string& name, std::size_t max_pixels) {
+inline Raster decode_pfm(std::span<const unsigned char> b, const std::string& name, const ReadOptions& o) {
     if (b.size() < 2 || b[0] != 'P' || (b[1] != 'f' && b[1] != 'F')) fail(name, "not a PFM file");
     const std::size_t channels = b[1] == 'f' ? 1 : 3;
     std::size_t pos = 2;
@@ -7090,7 +7125,7 @@ inline Raster decode_pfm(std::span<const unsigned char> b, const std::string& na
     if (pos >= b.size()) fail(name, "truncated: no image data after the header");
     if (!pnm_space(b[pos])) fail(name, "corrupt header: expected one whitespace character after the scale");
     ++pos;
-    check_pixel_limit(w, h, max_pixels, name);
+    check_pixel_limit(w, h, o, name);
     const std::uint64_t need = w * h * channels * 4;
     const std::uint64_t have = b.size() - pos;
     if (need > have)
@@ -7153,7 +7188,7 @@ PRODEB_END_NAMESPACE
 //    end-of-image marker present; and the pixels claimed must be codable in the file's size (a valid JPEG spends at least one bit
 //    per 8x8 block, i.e. 512 pixels per byte; 4096 is allowed).
 //  - BMP: header complete, sizes sane, and all uncompressed pixel rows present.
-// Size limits (max_pixels) are checked here too, before any allocation.
+// Size limits (ReadOptions) are checked here too, before any allocation.
 
 
 #include <array>
@@ -7192,8 +7227,8 @@ inline std::uint32_t crc32(const unsigned char* p, std::size_t n) noexcept {
     return c ^ 0xffffffffu;
 }
 
-inline void check_pixel_count(std::uint64_t w, std::uint64_t h, std::size_t max_pixels, const std::string& name) {
-    check_pixel_limit(w, h, max_pixels, name);
+inline void check_pixel_count(std::uint64_t w, std::uint64_t h, const ReadOptions& o, const std::string& name) {
+    check_pixel_limit(w, h, o, name);
     if (w > stb_max_dimension || h > stb_max_dimension)
         fail(name, "image of " + std::to_string(w) + "x" + std::to_string(h) + " pixels exceeds the decoder's limit of " +
                        std::to_string(stb_max_dimension) + " pixels per side");
@@ -7207,7 +7242,7 @@ inline bool is_png(std::span<const unsigned char> b) noexcept {
     return true;
 }
 
-inline void check_png(std::span<const unsigned char> b, const std::string& name, std::size_t max_pixels) {
+inline void check_png(std::span<const unsigned char> b, const std::string& name, const ReadOptions& o) {
     if (!is_png(b)) fail(name, "not a PNG file");
     std::size_t pos = 8;
     std::uint64_t w = 0, h = 0, idat = 0;
@@ -7232,7 +7267,7 @@ inline void check_png(std::span<const unsigned char> b, const std::string& name,
             h = be32(type + 8);
             depth = type[12];
             colour = type[13];
-            check_pixel_count(w, h, max_pixels, name);
+            check_pixel_count(w, h, o, name);
         } else if (tname == "IDAT") {
             idat += len;
         } else if (tname == "IEND") {
@@ -7314,7 +7349,7 @@ inline void check_jpeg_size(std::uint64_t w, std::uint64_t h, std::size_t file_b
 
 inline bool is_bmp(std::span<const unsigned char> b) noexcept { return b.size() >= 2 && b[0] == 'B' && b[1] == 'M'; }
 
-inline void check_bmp(std::span<const unsigned char> b, const std::string& name, std::size_t max_pixels) {
+inline void check_bmp(std::span<const unsigned char> b, const std::string& name, const ReadOptions& o) {
     if (!is_bmp(b)) fail(name, "not a BMP file");
     if (b.size() < 18) fail(name, "truncated BMP header");
     const std::uint64_t offset = le32(&b[10]);
@@ -7336,7 +7371,7 @@ inline void check_bmp(std::span<const unsigned char> b, const std::string& name,
     }
     if (w < 0) fail(name, "corrupt BMP: negative width " + std::to_string(w));
     const std::uint64_t rows = static_cast<std::uint64_t>(h < 0 ? -h : h);
-    check_pixel_count(static_cast<std::uint64_t>(w), rows, max_pixels, name);
+    check_pixel_count(static_cast<std::uint64_t>(w), rows, o, name);
     if (bpp != 1 && bpp != 4 && bpp != 8 && bpp != 16 && bpp != 24 && bpp != 32)
         fail(name, "corrupt BMP: " + std::to_string(bpp) + " bits per pixel");
     if (compression == 0 || compression == 3) {  // uncompressed rows (3: bit fields)
@@ -7474,19 +7509,19 @@ inline std::string stb_reason() {
 }
 
 /// Decodes with stb after the checks; the Raster owns stb's output buffer.
-inline Raster decode_stb(std::span<const unsigned char> b, StbFormat format, const std::string& name, std::size_t max_pixels) {
+inline Raster decode_stb(std::span<const unsigned char> b, StbFormat format, const std::string& name, const ReadOptions& o) {
     const std::string fmt = stb_format_name(format);
     switch (format) {
-        case StbFormat::png: check_png(b, name, max_pixels); break;
+        case StbFormat::png: check_png(b, name, o); break;
         case StbFormat::jpeg: check_jpeg(b, name); break;
-        case StbFormat::bmp: check_bmp(b, name, max_pixels); break;
+        case StbFormat::bmp: check_bmp(b, name, o); break;
     }
     if (b.size() > static_cast<std::size_t>(INT_MAX)) fail(name, "file is too large for the " + fmt + " decoder");
     const int len = static_cast<int>(b.size());
     int x = 0, y = 0, comp = 0;
     if (!stbi_info_from_memory(b.data(), len, &x, &y, &comp)) fail(name, "cannot decode " + fmt + ": " + stb_reason());
     if (x <= 0 || y <= 0) fail(name, "image has zero size");
-    check_pixel_count(std::uint64_t(x), std::uint64_t(y), max_pixels, name);
+    check_pixel_count(std::uint64_t(x), std::uint64_t(y), o, name);
     if (format == StbFormat::jpeg) check_jpeg_size(std::uint64_t(x), std::uint64_t(y), b.size(), name);
 
 #if defined(PRODEB_STB_IMAGE_OWN_COPY) && defined(STBI_THREAD_LOCAL)
@@ -7554,11 +7589,6 @@ PRODEB_END_NAMESPACE
 
 PRODEB_BEGIN_NAMESPACE
 
-struct ReadOptions {
-    /// Largest width·height accepted; larger files are an error before any allocation.
-    std::size_t max_pixels = std::size_t(1) << 28;
-};
-
 struct WriteOptions {
     /// Clamp values outside [0,1] (and ±Inf) into range for 8/16-bit outputs instead of
     /// throwing std::domain_error. NaN is always an error.
@@ -7581,6 +7611,7 @@ namespace io_detail {
 
 inline void check_read_options(const ReadOptions& o) {
     if (o.max_pixels == 0) throw std::invalid_argument("prodeb: ReadOptions::max_pixels must be positive");
+    if (o.max_side == 0) throw std::invalid_argument("prodeb: ReadOptions::max_side must be positive");
 }
 
 /// The largest file an image within max_pixels can need: 12 bytes per pixel (RGB float)
@@ -7593,14 +7624,19 @@ inline std::uint64_t max_file_bytes(std::size_t max_pixels) {
 }
 
 /// Recognises the format by its signature and decodes it (the Raster may point into b).
+/// An image file's bytes, at most what an image within o.max_pixels can need.
+inline std::vector<unsigned char> read_image_file(const std::string& path, const ReadOptions& o) {
+    return read_file_bytes(path, max_file_bytes(o.max_pixels), "an image within the pixel limit (max_pixels)");
+}
+
 inline Raster decode_any(std::span<const unsigned char> b, const std::string& name, const ReadOptions& o) {
     check_read_options(o);
     if (b.empty()) fail(name, "file is empty");
-    if (is_png(b)) return decode_stb(b, StbFormat::png, name, o.max_pixels);
-    if (is_jpeg(b)) return decode_stb(b, StbFormat::jpeg, name, o.max_pixels);
-    if (is_bmp(b)) return decode_stb(b, StbFormat::bmp, name, o.max_pixels);
-    if (b.size() >= 2 && b[0] == 'P' && (b[1] == 'f' || b[1] == 'F')) return decode_pfm(b, name, o.max_pixels);
-    if (b.size() >= 2 && b[0] == 'P' && b[1] >= '1' && b[1] <= '7') return decode_pnm(b, name, o.max_pixels);
+    if (is_png(b)) return decode_stb(b, StbFormat::png, name, o);
+    if (is_jpeg(b)) return decode_stb(b, StbFormat::jpeg, name, o);
+    if (is_bmp(b)) return decode_stb(b, StbFormat::bmp, name, o);
+    if (b.size() >= 2 && b[0] == 'P' && (b[1] == 'f' || b[1] == 'F')) return decode_pfm(b, name, o);
+    if (b.size() >= 2 && b[0] == 'P' && b[1] >= '1' && b[1] <= '7') return decode_pnm(b, name, o);
     if (b.size() < 8) fail(name, "truncated or unsupported file (" + std::to_string(b.size()) + " bytes)");
     fail(name, "unsupported format (not PNG, JPEG, BMP, PGM/PPM or PFM)");
 }
@@ -7681,7 +7717,7 @@ inline Image read_image_from_memory(std::span<const unsigned char> bytes, const 
 /// One-channel image: grey values, or the luma of a colour file, in [0,1] (PFM: as stored).
 inline Image read_image(const std::string& path, const ReadOptions& o = {}) {
     io_detail::check_read_options(o);
-    const std::vector<unsigned char> bytes = io_detail::read_file_bytes(path, io_detail::max_file_bytes(o.max_pixels));
+    const std::vector<unsigned char> bytes = io_detail::read_image_file(path, o);
     return read_image_from_memory(bytes, path, o);
 }
 
@@ -7693,7 +7729,7 @@ inline RgbImage read_image_rgb_from_memory(std::span<const unsigned char> bytes,
 /// R, G, B planes in [0,1] (PFM: as stored); a grey file gives three equal planes.
 inline RgbImage read_image_rgb(const std::string& path, const ReadOptions& o = {}) {
     io_detail::check_read_options(o);
-    const std::vector<unsigned char> bytes = io_detail::read_file_bytes(path, io_detail::max_file_bytes(o.max_pixels));
+    const std::vector<unsigned char> bytes = io_detail::read_image_file(path, o);
     return read_image_rgb_from_memory(bytes, path, o);
 }
 
@@ -7712,7 +7748,7 @@ inline ImagePlanes read_image_planes_from_memory(std::span<const unsigned char> 
 /// read_image_rgb, telling colour files from grey ones (the CLI's colour modes decide by it).
 inline ImagePlanes read_image_planes(const std::string& path, const ReadOptions& o = {}) {
     io_detail::check_read_options(o);
-    const std::vector<unsigned char> bytes = io_detail::read_file_bytes(path, io_detail::max_file_bytes(o.max_pixels));
+    const std::vector<unsigned char> bytes = io_detail::read_image_file(path, o);
     return read_image_planes_from_memory(bytes, path, o);
 }
 
@@ -7726,7 +7762,7 @@ inline Image read_depth_from_memory(std::span<const unsigned char> bytes, const 
 /// depth units, any range) and must be finite. A colour file's luma is used.
 inline Image read_depth(const std::string& path, const ReadOptions& o = {}) {
     io_detail::check_read_options(o);
-    const std::vector<unsigned char> bytes = io_detail::read_file_bytes(path, io_detail::max_file_bytes(o.max_pixels));
+    const std::vector<unsigned char> bytes = io_detail::read_image_file(path, o);
     return read_depth_from_memory(bytes, path, o);
 }
 
@@ -12575,6 +12611,7 @@ struct SceneListOptions {
     enum class Split { all, training, validation } split = Split::all;
     std::size_t validation_every = 10;      ///< k of the split (≥ 1 unless split is all)
     bool colour = false;                    ///< also keep each target's R, G, B planes (colour evaluation)
+    ReadOptions read{};                     ///< limits for every target and depth file read
 };
 
 namespace detail {
@@ -12701,12 +12738,12 @@ inline SceneSet load_scene_set(const std::string& image_dir, const std::string& 
     for (std::size_t i = 0; i < files.size(); ++i) {
         auto cut = [&](const Image& img) { return target_crop(img, o.crop, o.random_crop, o.seed, i); };
         if (!o.colour) {
-            targets.push_back({files[i].filename().string(), cut(read_image(files[i].string()))});
+            targets.push_back({files[i].filename().string(), cut(read_image(files[i].string(), o.read))});
             continue;
         }
         // Colour: the file decoded once; the grey target is the luma of its planes (the colour
         // evaluation scores only the planes).
-        const RgbImage rgb = read_image_rgb(files[i].string());
+        const RgbImage rgb = read_image_rgb(files[i].string(), o.read);
         colour_targets.push_back({cut(rgb[0]), cut(rgb[1]), cut(rgb[2])});
         targets.push_back({files[i].filename().string(), luma_of(colour_targets.back())});
     }
@@ -12714,7 +12751,7 @@ inline SceneSet load_scene_set(const std::string& image_dir, const std::string& 
     if (!depth_dir.empty()) {
         std::vector<std::filesystem::path> dfiles = detail::select_split(list_image_files(depth_dir, "depth folder"), o, "depth folder");
         if (o.max_depths > 0 && dfiles.size() > o.max_depths) dfiles.resize(o.max_depths);
-        for (const auto& p : dfiles) depths.push_back({p.filename().string(), depth_fit(load_depth_map(p.string()), o.crop)});
+        for (const auto& p : dfiles) depths.push_back({p.filename().string(), depth_fit(load_depth_map(p.string(), o.read), o.crop)});
     }
     for (NamedImage& d : procedural_depths(o.procedural_per_shape, o.crop, o.seed)) depths.push_back(std::move(d));
     SceneSet set = make_scene_set(std::move(targets), std::move(depths), o.focus);
@@ -14422,10 +14459,50 @@ PRODEB_END_NAMESPACE
 // wrong: magic, version, name, width, every tensor's name/shape/size (unknown, repeated or
 // missing names included), the checksum, then runs the test vector through the network.
 
+// ---- begin prodeb/prodebnet/model_limits.hpp ----
+// prodeb — the size bounds of ProDebNet model files: the fixed ones of the format and the
+// parameter limit a reader applies (ModelLimits), so that a file claiming more is refused
+// before anything of that size is allocated or read.
 
+
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+
+PRODEB_BEGIN_NAMESPACE
+namespace prodebnet {
+
+inline constexpr std::size_t test_vector_size = 16;      // side of the embedded test vector's images
+inline constexpr std::uint32_t max_model_tensors = 4096;  // tensor records a file may hold
+inline constexpr std::size_t max_tensor_name = 256;       // bytes of a tensor's name
+
+/// What model loading accepts. The parameter count a file claims is checked against it before
+/// the tensor data is read (the file is only ever read as a whole within the derived size, so
+/// nothing larger is allocated either); a file beyond it is an error that names the limit.
+struct ModelLimits {
+    /// Largest number of parameters of all tensors together (default 2^26: 256 MiB of float32;
+    /// ProDebNet at C=64 has about 5.5 million).
+    std::uint64_t max_parameters = std::uint64_t(1) << 26;
+};
+
+/// The largest model file within `l`: the parameters, plus every tensor record's header, the
+/// file header and the test vector.
+inline std::uint64_t max_model_file_bytes(const ModelLimits& l) {
+    const std::uint64_t overhead = std::uint64_t(max_model_tensors) * (4 + max_tensor_name + 4 + 16 + 8) + 4096 +
+                                   3 * test_vector_size * test_vector_size * 4;
+    if (l.max_parameters > (std::numeric_limits<std::uint64_t>::max() - overhead) / 4) return std::numeric_limits<std::uint64_t>::max();
+    return l.max_parameters * 4 + overhead;
+}
+
+}  // namespace prodebnet
+PRODEB_END_NAMESPACE
+// ---- end prodeb/prodebnet/model_limits.hpp ----
+
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <span>
 #include <stdexcept>
@@ -14439,8 +14516,6 @@ inline constexpr char model_magic[8] = {'P', 'R', 'O', 'D', 'E', 'B', 'N', 'M'};
 inline constexpr std::uint32_t model_version = 2;
 inline constexpr std::uint32_t oldest_model_version = 1;
 inline constexpr const char* model_name = "prodebnet";
-inline constexpr std::size_t test_vector_size = 16;
-
 inline std::uint64_t fnv1a64(std::span<const unsigned char> bytes) {
     std::uint64_t h = 0xcbf29ce484222325ull;
     for (unsigned char b : bytes) {
@@ -14474,7 +14549,7 @@ struct Reader {
     std::uint32_t u32(const char* what) { std::uint32_t v; raw(&v, 4, what); return v; }
     std::uint64_t u64(const char* what) { std::uint64_t v; raw(&v, 8, what); return v; }
     float f32(const char* what) { float v; raw(&v, 4, what); return v; }
-    std::string str(const char* what, std::size_t max = 256) {
+    std::string str(const char* what, std::size_t max = max_tensor_name) {
         const std::uint32_t n = u32(what);
         if (n > max) fail(std::string("corrupt ") + what + " (length " + std::to_string(n) + ")");
         need(n, what);
@@ -14540,7 +14615,9 @@ inline std::size_t model_width(std::span<const unsigned char> bytes, const std::
 
 /// Parses and checks everything that does not need the network: header, tensor records,
 /// checksum, test vector, no trailing bytes.
-inline ModelFileContents parse_model(std::span<const unsigned char> bytes, const std::string& source = "(memory)") {
+inline ModelFileContents parse_model(std::span<const unsigned char> bytes, const std::string& source = "(memory)",
+                                     const ModelLimits& limits = {}) {
+    if (limits.max_parameters == 0) throw std::invalid_argument("prodeb: ModelLimits::max_parameters must be positive");
     ModelFileContents m;
     m.source = source;
     m.width = model_width(bytes, source);
@@ -14549,18 +14626,27 @@ inline ModelFileContents parse_model(std::span<const unsigned char> bytes, const
     (void)r.str("network name");
     (void)r.u32("width");
     const std::uint32_t count = r.u32("tensor count");
-    if (count > 4096) r.fail("claims " + std::to_string(count) + " parameter tensors");
+    if (count > max_model_tensors)
+        r.fail("claims " + std::to_string(count) + " parameter tensors, more than the limit of " + std::to_string(max_model_tensors));
+    std::uint64_t total = 0;  // parameters so far, at most limits.max_parameters
     for (std::uint32_t k = 0; k < count; ++k) {
         const std::string name = r.str("tensor name");
         if (r.u32("rank") != 4) r.fail("tensor " + name + " has a rank other than 4");
         StoredTensor t;
+        // The shape's product, saturated: 4 × u32 can exceed 2^64.
         std::uint64_t elements = 1;
         for (auto& s : t.shape) {
             s = r.u32("shape");
-            elements *= s;
+            elements = s != 0 && elements > std::numeric_limits<std::uint64_t>::max() / s ? std::numeric_limits<std::uint64_t>::max()
+                                                                                            : elements * s;
         }
         const std::uint64_t n = r.u64("size");
+        if (elements > limits.max_parameters - total || n > limits.max_parameters - total)
+            r.fail("tensor " + name + " claims " + std::to_string(std::max(n, elements)) + " parameters, more than the limit of " +
+                   std::to_string(limits.max_parameters) + " parameters in all (max_parameters; " + std::to_string(total) +
+                   " in the tensors before it)");
         if (n != elements) r.fail("tensor " + name + " has " + std::to_string(n) + " values for its shape of " + std::to_string(elements));
+        total += n;
         if (n > (bytes.size() - r.pos) / 4) r.fail("truncated (while reading tensor data of " + name + ")");
         t.data = bytes.subspan(r.pos, n * 4);
         r.pos += n * 4;
@@ -14669,16 +14755,17 @@ std::vector<unsigned char> model_bytes(Net& net) {
 /// Loads a model of width C from memory into `net` (a ProDebNet<C> or ProDebNetTraining<C>,
 /// of any scalar type; the T̂ head of a training network is left as it is).
 template <class Net>
-void load_model(Net& net, std::span<const unsigned char> bytes, const std::string& source = "(memory)") {
+void load_model(Net& net, std::span<const unsigned char> bytes, const std::string& source = "(memory)", const ModelLimits& limits = {}) {
     constexpr std::size_t C = width_of<Net>;
-    const ModelFileContents m = parse_model(bytes, source);
+    const ModelFileContents m = parse_model(bytes, source, limits);
     ProDebNet<C> deploy;
     fill_model(deploy, m);
     copy_parameters_by_name(net, deploy);
 }
 
-inline std::vector<unsigned char> read_model_file(const std::string& path) {
-    return io_detail::read_file_bytes(path, std::uint64_t(1) << 32);
+/// A model file's bytes, at most max_model_file_bytes(limits).
+inline std::vector<unsigned char> read_model_file(const std::string& path, const ModelLimits& limits = {}) {
+    return io_detail::read_file_bytes(path, max_model_file_bytes(limits), "a model within the parameter limit (max_parameters)");
 }
 
 template <class Net>
@@ -14814,15 +14901,15 @@ public:
     using Context = nn::Context<float>;
 
     /// Loads and checks a model (see model_file.hpp; the test vector runs on load).
-    static Model load(std::span<const unsigned char> bytes, const std::string& source = "(memory)") {
-        const ModelFileContents contents = parse_model(bytes, source);
+    static Model load(std::span<const unsigned char> bytes, const std::string& source = "(memory)", const ModelLimits& limits = {}) {
+        const ModelFileContents contents = parse_model(bytes, source, limits);
         return with_width(contents.width, [&](auto c) {
             auto impl = std::make_shared<Impl<decltype(c)::value>>();
             fill_model(impl->net, contents);
             return Model(std::move(impl));
         });
     }
-    static Model load_file(const std::string& path) { return load(read_model_file(path), path); }
+    static Model load_file(const std::string& path, const ModelLimits& limits = {}) { return load(read_model_file(path, limits), path, limits); }
     /// Wraps an existing deployment network (its parameters are copied).
     template <std::size_t C>
     static Model from_network(ProDebNet<C>& net) {
@@ -15214,16 +15301,22 @@ public:
         net_.prepare();
     }
     void load_checkpoint_file(const std::string& path) {
-        const auto b = io_detail::read_file_bytes(path, std::uint64_t(1) << 33);
+        // A bound on this trainer's checkpoint: 16 bytes per value (the value and Adam's two
+        // moments take 12) plus room for the records' headers; a larger file is refused unread.
+        std::uint64_t values = 0;
+        for (const auto& p : parameter_table(net_)) values += p.values.size();
+        if (gan())
+            for (const auto& p : parameter_table(disc_)) values += p.values.size();
+        const auto b = io_detail::read_file_bytes(path, 16 * values + (std::uint64_t(1) << 20), "a checkpoint of this network");
         load_checkpoint(b, path);
     }
 
     /// Fine-tuning: starts from a model file's weights (checked, test vector included: load_model);
     /// the training-only T̂ head keeps its He initialisation. Only before the first step
     /// (std::logic_error after); std::runtime_error for a bad model or one of another width.
-    void initialise_from(std::span<const unsigned char> model_bytes, const std::string& source) {
+    void initialise_from(std::span<const unsigned char> model_bytes, const std::string& source, const ModelLimits& limits = {}) {
         if (adam_.steps() != 0) throw std::logic_error("prodeb: Trainer::initialise_from: training has already started");
-        load_model(net_, model_bytes, source);
+        load_model(net_, model_bytes, source, limits);
         net_.prepare();
     }
 

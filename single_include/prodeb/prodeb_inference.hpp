@@ -3479,8 +3479,9 @@ struct FileCloser {
 using FilePtr = std::unique_ptr<std::FILE, FileCloser>;
 
 /// Reads the whole file. More than max_bytes is an error (so a huge or endless file such as
-/// a device cannot exhaust memory or hang the reader).
-inline std::vector<unsigned char> read_file_bytes(const std::string& path, std::uint64_t max_bytes) {
+/// a device cannot exhaust memory or hang the reader); `within` names what that bound is for
+/// ("an image within the pixel limit (max_pixels)").
+inline std::vector<unsigned char> read_file_bytes(const std::string& path, std::uint64_t max_bytes, const char* within) {
     namespace fs = std::filesystem;
     std::error_code ec;
     if (fs::is_directory(path, ec)) fail(path, "is a directory, not an image file");
@@ -3492,8 +3493,7 @@ inline std::vector<unsigned char> read_file_bytes(const std::string& path, std::
         const std::uintmax_t size = fs::file_size(path, ec);
         if (!ec) {
             if (size > max_bytes)
-                fail(path, "file is " + std::to_string(size) + " bytes, more than an image within the pixel limit can need (" +
-                               std::to_string(max_bytes) + ")");
+                fail(path, "file is " + std::to_string(size) + " bytes, more than " + within + " can need (" + std::to_string(max_bytes) + ")");
             out.resize(static_cast<std::size_t>(size));  // read in one go; the loop below sees EOF
             out.resize(std::fread(out.data(), 1, out.size(), f.get()));
             if (std::ferror(f.get())) fail(path, std::string("read error: ") + std::strerror(errno));
@@ -3506,7 +3506,7 @@ inline std::vector<unsigned char> read_file_bytes(const std::string& path, std::
         const std::size_t n = std::fread(out.data() + old, 1, chunk, f.get());
         out.resize(old + n);
         if (out.size() > max_bytes)
-            fail(path, "file is larger than an image within the pixel limit can need (" + std::to_string(max_bytes) + " bytes)");
+            fail(path, std::string("file is larger than ") + within + " can need (" + std::to_string(max_bytes) + " bytes)");
         if (n < chunk) {
             if (std::ferror(f.get())) fail(path, std::string("read error: ") + std::strerror(errno));
             break;
@@ -3571,10 +3571,50 @@ inline void write_file_atomic(const std::string& path, std::span<const unsigned 
 }  // namespace io_detail
 PRODEB_END_NAMESPACE
 // ---- end prodeb/io/file_io.hpp ----
+// ---- begin prodeb/prodebnet/model_limits.hpp ----
+// prodeb — the size bounds of ProDebNet model files: the fixed ones of the format and the
+// parameter limit a reader applies (ModelLimits), so that a file claiming more is refused
+// before anything of that size is allocated or read.
 
+
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+
+PRODEB_BEGIN_NAMESPACE
+namespace prodebnet {
+
+inline constexpr std::size_t test_vector_size = 16;      // side of the embedded test vector's images
+inline constexpr std::uint32_t max_model_tensors = 4096;  // tensor records a file may hold
+inline constexpr std::size_t max_tensor_name = 256;       // bytes of a tensor's name
+
+/// What model loading accepts. The parameter count a file claims is checked against it before
+/// the tensor data is read (the file is only ever read as a whole within the derived size, so
+/// nothing larger is allocated either); a file beyond it is an error that names the limit.
+struct ModelLimits {
+    /// Largest number of parameters of all tensors together (default 2^26: 256 MiB of float32;
+    /// ProDebNet at C=64 has about 5.5 million).
+    std::uint64_t max_parameters = std::uint64_t(1) << 26;
+};
+
+/// The largest model file within `l`: the parameters, plus every tensor record's header, the
+/// file header and the test vector.
+inline std::uint64_t max_model_file_bytes(const ModelLimits& l) {
+    const std::uint64_t overhead = std::uint64_t(max_model_tensors) * (4 + max_tensor_name + 4 + 16 + 8) + 4096 +
+                                   3 * test_vector_size * test_vector_size * 4;
+    if (l.max_parameters > (std::numeric_limits<std::uint64_t>::max() - overhead) / 4) return std::numeric_limits<std::uint64_t>::max();
+    return l.max_parameters * 4 + overhead;
+}
+
+}  // namespace prodebnet
+PRODEB_END_NAMESPACE
+// ---- end prodeb/prodebnet/model_limits.hpp ----
+
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <span>
 #include <stdexcept>
@@ -3588,8 +3628,6 @@ inline constexpr char model_magic[8] = {'P', 'R', 'O', 'D', 'E', 'B', 'N', 'M'};
 inline constexpr std::uint32_t model_version = 2;
 inline constexpr std::uint32_t oldest_model_version = 1;
 inline constexpr const char* model_name = "prodebnet";
-inline constexpr std::size_t test_vector_size = 16;
-
 inline std::uint64_t fnv1a64(std::span<const unsigned char> bytes) {
     std::uint64_t h = 0xcbf29ce484222325ull;
     for (unsigned char b : bytes) {
@@ -3623,7 +3661,7 @@ struct Reader {
     std::uint32_t u32(const char* what) { std::uint32_t v; raw(&v, 4, what); return v; }
     std::uint64_t u64(const char* what) { std::uint64_t v; raw(&v, 8, what); return v; }
     float f32(const char* what) { float v; raw(&v, 4, what); return v; }
-    std::string str(const char* what, std::size_t max = 256) {
+    std::string str(const char* what, std::size_t max = max_tensor_name) {
         const std::uint32_t n = u32(what);
         if (n > max) fail(std::string("corrupt ") + what + " (length " + std::to_string(n) + ")");
         need(n, what);
@@ -3689,7 +3727,9 @@ inline std::size_t model_width(std::span<const unsigned char> bytes, const std::
 
 /// Parses and checks everything that does not need the network: header, tensor records,
 /// checksum, test vector, no trailing bytes.
-inline ModelFileContents parse_model(std::span<const unsigned char> bytes, const std::string& source = "(memory)") {
+inline ModelFileContents parse_model(std::span<const unsigned char> bytes, const std::string& source = "(memory)",
+                                     const ModelLimits& limits = {}) {
+    if (limits.max_parameters == 0) throw std::invalid_argument("prodeb: ModelLimits::max_parameters must be positive");
     ModelFileContents m;
     m.source = source;
     m.width = model_width(bytes, source);
@@ -3698,18 +3738,27 @@ inline ModelFileContents parse_model(std::span<const unsigned char> bytes, const
     (void)r.str("network name");
     (void)r.u32("width");
     const std::uint32_t count = r.u32("tensor count");
-    if (count > 4096) r.fail("claims " + std::to_string(count) + " parameter tensors");
+    if (count > max_model_tensors)
+        r.fail("claims " + std::to_string(count) + " parameter tensors, more than the limit of " + std::to_string(max_model_tensors));
+    std::uint64_t total = 0;  // parameters so far, at most limits.max_parameters
     for (std::uint32_t k = 0; k < count; ++k) {
         const std::string name = r.str("tensor name");
         if (r.u32("rank") != 4) r.fail("tensor " + name + " has a rank other than 4");
         StoredTensor t;
+        // The shape's product, saturated: 4 × u32 can exceed 2^64.
         std::uint64_t elements = 1;
         for (auto& s : t.shape) {
             s = r.u32("shape");
-            elements *= s;
+            elements = s != 0 && elements > std::numeric_limits<std::uint64_t>::max() / s ? std::numeric_limits<std::uint64_t>::max()
+                                                                                            : elements * s;
         }
         const std::uint64_t n = r.u64("size");
+        if (elements > limits.max_parameters - total || n > limits.max_parameters - total)
+            r.fail("tensor " + name + " claims " + std::to_string(std::max(n, elements)) + " parameters, more than the limit of " +
+                   std::to_string(limits.max_parameters) + " parameters in all (max_parameters; " + std::to_string(total) +
+                   " in the tensors before it)");
         if (n != elements) r.fail("tensor " + name + " has " + std::to_string(n) + " values for its shape of " + std::to_string(elements));
+        total += n;
         if (n > (bytes.size() - r.pos) / 4) r.fail("truncated (while reading tensor data of " + name + ")");
         t.data = bytes.subspan(r.pos, n * 4);
         r.pos += n * 4;
@@ -3818,16 +3867,17 @@ std::vector<unsigned char> model_bytes(Net& net) {
 /// Loads a model of width C from memory into `net` (a ProDebNet<C> or ProDebNetTraining<C>,
 /// of any scalar type; the T̂ head of a training network is left as it is).
 template <class Net>
-void load_model(Net& net, std::span<const unsigned char> bytes, const std::string& source = "(memory)") {
+void load_model(Net& net, std::span<const unsigned char> bytes, const std::string& source = "(memory)", const ModelLimits& limits = {}) {
     constexpr std::size_t C = width_of<Net>;
-    const ModelFileContents m = parse_model(bytes, source);
+    const ModelFileContents m = parse_model(bytes, source, limits);
     ProDebNet<C> deploy;
     fill_model(deploy, m);
     copy_parameters_by_name(net, deploy);
 }
 
-inline std::vector<unsigned char> read_model_file(const std::string& path) {
-    return io_detail::read_file_bytes(path, std::uint64_t(1) << 32);
+/// A model file's bytes, at most max_model_file_bytes(limits).
+inline std::vector<unsigned char> read_model_file(const std::string& path, const ModelLimits& limits = {}) {
+    return io_detail::read_file_bytes(path, max_model_file_bytes(limits), "a model within the parameter limit (max_parameters)");
 }
 
 template <class Net>
@@ -3898,15 +3948,15 @@ public:
     using Context = nn::Context<float>;
 
     /// Loads and checks a model (see model_file.hpp; the test vector runs on load).
-    static Model load(std::span<const unsigned char> bytes, const std::string& source = "(memory)") {
-        const ModelFileContents contents = parse_model(bytes, source);
+    static Model load(std::span<const unsigned char> bytes, const std::string& source = "(memory)", const ModelLimits& limits = {}) {
+        const ModelFileContents contents = parse_model(bytes, source, limits);
         return with_width(contents.width, [&](auto c) {
             auto impl = std::make_shared<Impl<decltype(c)::value>>();
             fill_model(impl->net, contents);
             return Model(std::move(impl));
         });
     }
-    static Model load_file(const std::string& path) { return load(read_model_file(path), path); }
+    static Model load_file(const std::string& path, const ModelLimits& limits = {}) { return load(read_model_file(path, limits), path, limits); }
     /// Wraps an existing deployment network (its parameters are copied).
     template <std::size_t C>
     static Model from_network(ProDebNet<C>& net) {

@@ -11,10 +11,10 @@
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     using namespace prodeb::io_detail;
     const std::span<const unsigned char> bytes(data, size);
-    const std::size_t max_pixels = std::size_t(1) << 16;  // larger claims must fail before allocating
+    const prodeb::ReadOptions limits{std::size_t(1) << 16};  // larger claims must fail before allocating
     for (int which = 0; which < 2; ++which) {
         try {
-            const Raster r = which == 0 ? decode_pnm(bytes, "fuzz", max_pixels) : decode_pfm(bytes, "fuzz", max_pixels);
+            const Raster r = which == 0 ? decode_pnm(bytes, "fuzz", limits) : decode_pfm(bytes, "fuzz", limits);
             (void)raster_to_rgb(r, unit_scale(r), "fuzz");
         } catch (const std::exception&) {
         }

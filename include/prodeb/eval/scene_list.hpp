@@ -102,6 +102,7 @@ struct SceneListOptions {
     enum class Split { all, training, validation } split = Split::all;
     std::size_t validation_every = 10;      ///< k of the split (≥ 1 unless split is all)
     bool colour = false;                    ///< also keep each target's R, G, B planes (colour evaluation)
+    ReadOptions read{};                     ///< limits for every target and depth file read
 };
 
 namespace detail {
@@ -228,12 +229,12 @@ inline SceneSet load_scene_set(const std::string& image_dir, const std::string& 
     for (std::size_t i = 0; i < files.size(); ++i) {
         auto cut = [&](const Image& img) { return target_crop(img, o.crop, o.random_crop, o.seed, i); };
         if (!o.colour) {
-            targets.push_back({files[i].filename().string(), cut(read_image(files[i].string()))});
+            targets.push_back({files[i].filename().string(), cut(read_image(files[i].string(), o.read))});
             continue;
         }
         // Colour: the file decoded once; the grey target is the luma of its planes (the colour
         // evaluation scores only the planes).
-        const RgbImage rgb = read_image_rgb(files[i].string());
+        const RgbImage rgb = read_image_rgb(files[i].string(), o.read);
         colour_targets.push_back({cut(rgb[0]), cut(rgb[1]), cut(rgb[2])});
         targets.push_back({files[i].filename().string(), luma_of(colour_targets.back())});
     }
@@ -241,7 +242,7 @@ inline SceneSet load_scene_set(const std::string& image_dir, const std::string& 
     if (!depth_dir.empty()) {
         std::vector<std::filesystem::path> dfiles = detail::select_split(list_image_files(depth_dir, "depth folder"), o, "depth folder");
         if (o.max_depths > 0 && dfiles.size() > o.max_depths) dfiles.resize(o.max_depths);
-        for (const auto& p : dfiles) depths.push_back({p.filename().string(), depth_fit(load_depth_map(p.string()), o.crop)});
+        for (const auto& p : dfiles) depths.push_back({p.filename().string(), depth_fit(load_depth_map(p.string(), o.read), o.crop)});
     }
     for (NamedImage& d : procedural_depths(o.procedural_per_shape, o.crop, o.seed)) depths.push_back(std::move(d));
     SceneSet set = make_scene_set(std::move(targets), std::move(depths), o.focus);

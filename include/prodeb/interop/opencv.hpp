@@ -29,6 +29,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <stdexcept>
 #include <string>
@@ -91,7 +92,8 @@ inline io_detail::Raster raster_view(const cv::Mat& m, const std::string& name) 
             break;
         default: refuse(name, "a cv::Mat of " + depth_name(m.depth()) + " samples (prodeb reads CV_8U, CV_16U and CV_32F)");
     }
-    io_detail::check_pixel_limit(static_cast<std::uint64_t>(m.cols), static_cast<std::uint64_t>(m.rows), std::size_t(1) << 34, name);
+    io_detail::check_pixel_limit(static_cast<std::uint64_t>(m.cols), static_cast<std::uint64_t>(m.rows), 
+                                 ReadOptions{std::numeric_limits<std::size_t>::max(), std::numeric_limits<std::size_t>::max()}, name);
     r.height = static_cast<std::size_t>(m.rows);
     r.width = static_cast<std::size_t>(m.cols);
     r.channels = static_cast<std::size_t>(channels);

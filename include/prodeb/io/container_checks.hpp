@@ -10,7 +10,7 @@
 //    end-of-image marker present; and the pixels claimed must be codable in the file's size (a valid JPEG spends at least one bit
 //    per 8x8 block, i.e. 512 pixels per byte; 4096 is allowed).
 //  - BMP: header complete, sizes sane, and all uncompressed pixel rows present.
-// Size limits (max_pixels) are checked here too, before any allocation.
+// Size limits (ReadOptions) are checked here too, before any allocation.
 #pragma once
 
 #include "prodeb/config.hpp"
@@ -53,8 +53,8 @@ inline std::uint32_t crc32(const unsigned char* p, std::size_t n) noexcept {
     return c ^ 0xffffffffu;
 }
 
-inline void check_pixel_count(std::uint64_t w, std::uint64_t h, std::size_t max_pixels, const std::string& name) {
-    check_pixel_limit(w, h, max_pixels, name);
+inline void check_pixel_count(std::uint64_t w, std::uint64_t h, const ReadOptions& o, const std::string& name) {
+    check_pixel_limit(w, h, o, name);
     if (w > stb_max_dimension || h > stb_max_dimension)
         fail(name, "image of " + std::to_string(w) + "x" + std::to_string(h) + " pixels exceeds the decoder's limit of " +
                        std::to_string(stb_max_dimension) + " pixels per side");
@@ -68,7 +68,7 @@ inline bool is_png(std::span<const unsigned char> b) noexcept {
     return true;
 }
 
-inline void check_png(std::span<const unsigned char> b, const std::string& name, std::size_t max_pixels) {
+inline void check_png(std::span<const unsigned char> b, const std::string& name, const ReadOptions& o) {
     if (!is_png(b)) fail(name, "not a PNG file");
     std::size_t pos = 8;
     std::uint64_t w = 0, h = 0, idat = 0;
@@ -93,7 +93,7 @@ inline void check_png(std::span<const unsigned char> b, const std::string& name,
             h = be32(type + 8);
             depth = type[12];
             colour = type[13];
-            check_pixel_count(w, h, max_pixels, name);
+            check_pixel_count(w, h, o, name);
         } else if (tname == "IDAT") {
             idat += len;
         } else if (tname == "IEND") {
@@ -175,7 +175,7 @@ inline void check_jpeg_size(std::uint64_t w, std::uint64_t h, std::size_t file_b
 
 inline bool is_bmp(std::span<const unsigned char> b) noexcept { return b.size() >= 2 && b[0] == 'B' && b[1] == 'M'; }
 
-inline void check_bmp(std::span<const unsigned char> b, const std::string& name, std::size_t max_pixels) {
+inline void check_bmp(std::span<const unsigned char> b, const std::string& name, const ReadOptions& o) {
     if (!is_bmp(b)) fail(name, "not a BMP file");
     if (b.size() < 18) fail(name, "truncated BMP header");
     const std::uint64_t offset = le32(&b[10]);
@@ -197,7 +197,7 @@ inline void check_bmp(std::span<const unsigned char> b, const std::string& name,
     }
     if (w < 0) fail(name, "corrupt BMP: negative width " + std::to_string(w));
     const std::uint64_t rows = static_cast<std::uint64_t>(h < 0 ? -h : h);
-    check_pixel_count(static_cast<std::uint64_t>(w), rows, max_pixels, name);
+    check_pixel_count(static_cast<std::uint64_t>(w), rows, o, name);
     if (bpp != 1 && bpp != 4 && bpp != 8 && bpp != 16 && bpp != 24 && bpp != 32)
         fail(name, "corrupt BMP: " + std::to_string(bpp) + " bits per pixel");
     if (compression == 0 || compression == 3) {  // uncompressed rows (3: bit fields)

@@ -34,8 +34,9 @@ struct FileCloser {
 using FilePtr = std::unique_ptr<std::FILE, FileCloser>;
 
 /// Reads the whole file. More than max_bytes is an error (so a huge or endless file such as
-/// a device cannot exhaust memory or hang the reader).
-inline std::vector<unsigned char> read_file_bytes(const std::string& path, std::uint64_t max_bytes) {
+/// a device cannot exhaust memory or hang the reader); `within` names what that bound is for
+/// ("an image within the pixel limit (max_pixels)").
+inline std::vector<unsigned char> read_file_bytes(const std::string& path, std::uint64_t max_bytes, const char* within) {
     namespace fs = std::filesystem;
     std::error_code ec;
     if (fs::is_directory(path, ec)) fail(path, "is a directory, not an image file");
@@ -47,8 +48,7 @@ inline std::vector<unsigned char> read_file_bytes(const std::string& path, std::
         const std::uintmax_t size = fs::file_size(path, ec);
         if (!ec) {
             if (size > max_bytes)
-                fail(path, "file is " + std::to_string(size) + " bytes, more than an image within the pixel limit can need (" +
-                               std::to_string(max_bytes) + ")");
+                fail(path, "file is " + std::to_string(size) + " bytes, more than " + within + " can need (" + std::to_string(max_bytes) + ")");
             out.resize(static_cast<std::size_t>(size));  // read in one go; the loop below sees EOF
             out.resize(std::fread(out.data(), 1, out.size(), f.get()));
             if (std::ferror(f.get())) fail(path, std::string("read error: ") + std::strerror(errno));
@@ -61,7 +61,7 @@ inline std::vector<unsigned char> read_file_bytes(const std::string& path, std::
         const std::size_t n = std::fread(out.data() + old, 1, chunk, f.get());
         out.resize(old + n);
         if (out.size() > max_bytes)
-            fail(path, "file is larger than an image within the pixel limit can need (" + std::to_string(max_bytes) + " bytes)");
+            fail(path, std::string("file is larger than ") + within + " can need (" + std::to_string(max_bytes) + " bytes)");
         if (n < chunk) {
             if (std::ferror(f.get())) fail(path, std::string("read error: ") + std::strerror(errno));
             break;

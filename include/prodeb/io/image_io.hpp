@@ -11,7 +11,7 @@
 // 16-bit) or .pfm (PF). Writes are atomic (file_io.hpp): on any error no output is left.
 //
 // Errors: std::runtime_error naming the file for anything wrong with a file (missing,
-// empty, truncated, corrupt, unsupported, larger than ReadOptions::max_pixels); the size a
+// empty, truncated, corrupt, unsupported, beyond ReadOptions::max_pixels or max_side); the size a
 // header claims is checked before anything is allocated. std::invalid_argument for an
 // unknown output extension or an empty image; std::domain_error for NaN/Inf data, and for
 // values outside [0,1] written to .png/.pgm/.ppm: nothing is clamped unless
@@ -41,11 +41,6 @@
 
 PRODEB_BEGIN_NAMESPACE
 
-struct ReadOptions {
-    /// Largest width·height accepted; larger files are an error before any allocation.
-    std::size_t max_pixels = std::size_t(1) << 28;
-};
-
 struct WriteOptions {
     /// Clamp values outside [0,1] (and ±Inf) into range for 8/16-bit outputs instead of
     /// throwing std::domain_error. NaN is always an error.
@@ -68,6 +63,7 @@ namespace io_detail {
 
 inline void check_read_options(const ReadOptions& o) {
     if (o.max_pixels == 0) throw std::invalid_argument("prodeb: ReadOptions::max_pixels must be positive");
+    if (o.max_side == 0) throw std::invalid_argument("prodeb: ReadOptions::max_side must be positive");
 }
 
 /// The largest file an image within max_pixels can need: 12 bytes per pixel (RGB float)
@@ -80,14 +76,19 @@ inline std::uint64_t max_file_bytes(std::size_t max_pixels) {
 }
 
 /// Recognises the format by its signature and decodes it (the Raster may point into b).
+/// An image file's bytes, at most what an image within o.max_pixels can need.
+inline std::vector<unsigned char> read_image_file(const std::string& path, const ReadOptions& o) {
+    return read_file_bytes(path, max_file_bytes(o.max_pixels), "an image within the pixel limit (max_pixels)");
+}
+
 inline Raster decode_any(std::span<const unsigned char> b, const std::string& name, const ReadOptions& o) {
     check_read_options(o);
     if (b.empty()) fail(name, "file is empty");
-    if (is_png(b)) return decode_stb(b, StbFormat::png, name, o.max_pixels);
-    if (is_jpeg(b)) return decode_stb(b, StbFormat::jpeg, name, o.max_pixels);
-    if (is_bmp(b)) return decode_stb(b, StbFormat::bmp, name, o.max_pixels);
-    if (b.size() >= 2 && b[0] == 'P' && (b[1] == 'f' || b[1] == 'F')) return decode_pfm(b, name, o.max_pixels);
-    if (b.size() >= 2 && b[0] == 'P' && b[1] >= '1' && b[1] <= '7') return decode_pnm(b, name, o.max_pixels);
+    if (is_png(b)) return decode_stb(b, StbFormat::png, name, o);
+    if (is_jpeg(b)) return decode_stb(b, StbFormat::jpeg, name, o);
+    if (is_bmp(b)) return decode_stb(b, StbFormat::bmp, name, o);
+    if (b.size() >= 2 && b[0] == 'P' && (b[1] == 'f' || b[1] == 'F')) return decode_pfm(b, name, o);
+    if (b.size() >= 2 && b[0] == 'P' && b[1] >= '1' && b[1] <= '7') return decode_pnm(b, name, o);
     if (b.size() < 8) fail(name, "truncated or unsupported file (" + std::to_string(b.size()) + " bytes)");
     fail(name, "unsupported format (not PNG, JPEG, BMP, PGM/PPM or PFM)");
 }
@@ -168,7 +169,7 @@ inline Image read_image_from_memory(std::span<const unsigned char> bytes, const 
 /// One-channel image: grey values, or the luma of a colour file, in [0,1] (PFM: as stored).
 inline Image read_image(const std::string& path, const ReadOptions& o = {}) {
     io_detail::check_read_options(o);
-    const std::vector<unsigned char> bytes = io_detail::read_file_bytes(path, io_detail::max_file_bytes(o.max_pixels));
+    const std::vector<unsigned char> bytes = io_detail::read_image_file(path, o);
     return read_image_from_memory(bytes, path, o);
 }
 
@@ -180,7 +181,7 @@ inline RgbImage read_image_rgb_from_memory(std::span<const unsigned char> bytes,
 /// R, G, B planes in [0,1] (PFM: as stored); a grey file gives three equal planes.
 inline RgbImage read_image_rgb(const std::string& path, const ReadOptions& o = {}) {
     io_detail::check_read_options(o);
-    const std::vector<unsigned char> bytes = io_detail::read_file_bytes(path, io_detail::max_file_bytes(o.max_pixels));
+    const std::vector<unsigned char> bytes = io_detail::read_image_file(path, o);
     return read_image_rgb_from_memory(bytes, path, o);
 }
 
@@ -199,7 +200,7 @@ inline ImagePlanes read_image_planes_from_memory(std::span<const unsigned char> 
 /// read_image_rgb, telling colour files from grey ones (the CLI's colour modes decide by it).
 inline ImagePlanes read_image_planes(const std::string& path, const ReadOptions& o = {}) {
     io_detail::check_read_options(o);
-    const std::vector<unsigned char> bytes = io_detail::read_file_bytes(path, io_detail::max_file_bytes(o.max_pixels));
+    const std::vector<unsigned char> bytes = io_detail::read_image_file(path, o);
     return read_image_planes_from_memory(bytes, path, o);
 }
 
@@ -213,7 +214,7 @@ inline Image read_depth_from_memory(std::span<const unsigned char> bytes, const 
 /// depth units, any range) and must be finite. A colour file's luma is used.
 inline Image read_depth(const std::string& path, const ReadOptions& o = {}) {
     io_detail::check_read_options(o);
-    const std::vector<unsigned char> bytes = io_detail::read_file_bytes(path, io_detail::max_file_bytes(o.max_pixels));
+    const std::vector<unsigned char> bytes = io_detail::read_image_file(path, o);
     return read_depth_from_memory(bytes, path, o);
 }
 

@@ -3,8 +3,10 @@
 // Layout: "Pf" (grey) or "PF" (RGB), whitespace, width, whitespace, height, whitespace, a
 // decimal scale, exactly ONE whitespace character, then width·height·channels float32
 // samples with rows stored bottom to top. A negative scale means little-endian samples, a
-// positive one big-endian; its magnitude is ignored (values are taken as stored) and zero is
-// an error. PFM has no comments, and the file must end right after the samples.
+// positive one big-endian (the format's rule, so a negative scale is not an error); its
+// magnitude is ignored (values are taken as stored), but a scale that is zero, longer than 64
+// characters or not a finite float32 (beyond ±3.4e38, or so small it underflows) is an error:
+// no writer produces one. PFM has no comments, and the file must end right after the samples.
 // prodeb writes "Pf\n<w> <h>\n-1\n" + little-endian samples, bottom row first.
 #pragma once
 
@@ -13,11 +15,15 @@
 #include "prodeb/io/pnm.hpp"
 #include "prodeb/io/raster.hpp"
 
+#include <charconv>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <span>
 #include <string>
+#include <system_error>
 #include <utility>
 #include <vector>
 
@@ -34,6 +40,7 @@ inline void pfm_space(std::span<const unsigned char> b, std::size_t& pos, const 
 /// Parses the scale token [+-]digits[.digits][(e|E)[+-]digits] and returns its sign
 /// (-1 or +1); zero is an error. Parsed by hand: locale-independent and needs only the sign.
 inline int pfm_scale_sign(std::span<const unsigned char> b, std::size_t& pos, const std::string& name) {
+    const std::size_t start = pos;
     int sign = 1;
     if (pos < b.size() && (b[pos] == '+' || b[pos] == '-')) sign = b[pos++] == '-' ? -1 : 1;
     bool digits = false, nonzero = false;
@@ -50,11 +57,23 @@ inline int pfm_scale_sign(std::span<const unsigned char> b, std::size_t& pos, co
         while (pos < b.size() && is_digit(b[pos])) ++pos;
     }
     if (!nonzero) fail(name, "corrupt header: the scale is zero (its sign gives the byte order)");
+    constexpr std::size_t max_scale_chars = 64;
+    if (pos - start > max_scale_chars)
+        fail(name, "corrupt header: the scale is " + std::to_string(pos - start) + " characters long (at most " +
+                       std::to_string(max_scale_chars) + ")");
+    const char* first = reinterpret_cast<const char*>(b.data() + start);
+    if (*first == '+') ++first;  // from_chars takes '-' but not '+'
+    double magnitude = 0;
+    const auto parsed = std::from_chars(first, reinterpret_cast<const char*>(b.data() + pos), magnitude);
+    if (parsed.ec != std::errc() || !(std::abs(magnitude) <= double(std::numeric_limits<float>::max())) ||
+        std::abs(magnitude) < double(std::numeric_limits<float>::denorm_min()))
+        fail(name, "corrupt header: the scale " + std::string(reinterpret_cast<const char*>(b.data() + start), pos - start) +
+                       " is not a finite, non-zero float32");
     return sign;
 }
 
 /// Decodes Pf/PF; the Raster points into `b`.
-inline Raster decode_pfm(std::span<const unsigned char> b, const std::string& name, std::size_t max_pixels) {
+inline Raster decode_pfm(std::span<const unsigned char> b, const std::string& name, const ReadOptions& o) {
     if (b.size() < 2 || b[0] != 'P' || (b[1] != 'f' && b[1] != 'F')) fail(name, "not a PFM file");
     const std::size_t channels = b[1] == 'f' ? 1 : 3;
     std::size_t pos = 2;
@@ -67,7 +86,7 @@ inline Raster decode_pfm(std::span<const unsigned char> b, const std::string& na
     if (pos >= b.size()) fail(name, "truncated: no image data after the header");
     if (!pnm_space(b[pos])) fail(name, "corrupt header: expected one whitespace character after the scale");
     ++pos;
-    check_pixel_limit(w, h, max_pixels, name);
+    check_pixel_limit(w, h, o, name);
     const std::uint64_t need = w * h * channels * 4;
     const std::uint64_t have = b.size() - pos;
     if (need > have)

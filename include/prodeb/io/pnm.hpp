@@ -63,7 +63,7 @@ inline void pnm_separator(std::span<const unsigned char> b, std::size_t& pos, co
 }
 
 /// Decodes P5/P6; the Raster points into `b`.
-inline Raster decode_pnm(std::span<const unsigned char> b, const std::string& name, std::size_t max_pixels) {
+inline Raster decode_pnm(std::span<const unsigned char> b, const std::string& name, const ReadOptions& o) {
     if (b.size() < 2 || b[0] != 'P') fail(name, "not a PGM/PPM file");
     if (b[1] != '5' && b[1] != '6') {
         if (b[1] >= '1' && b[1] <= '7')
@@ -90,7 +90,7 @@ inline Raster decode_pnm(std::span<const unsigned char> b, const std::string& na
         fail(name, "corrupt header: expected one whitespace character after maxval");
     }
     if (maxval == 0 || maxval > 65535) fail(name, "corrupt header: maxval " + std::to_string(maxval) + " is not in 1..65535");
-    check_pixel_limit(w, h, max_pixels, name);
+    check_pixel_limit(w, h, o, name);
     const std::size_t bps = maxval < 256 ? 1 : 2;
     const std::uint64_t need = w * h * channels * bps;
     if (need > b.size() - pos)

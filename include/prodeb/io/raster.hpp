@@ -21,6 +21,16 @@
 #include <utility>
 
 PRODEB_BEGIN_NAMESPACE
+
+/// What the image readers accept. Every limit is checked against the file's header before any
+/// pixel memory is allocated; a file beyond one is an error that names the limit.
+struct ReadOptions {
+    /// Largest width·height accepted (default 2^28: 1 GiB as float, a 16384×16384 image).
+    std::size_t max_pixels = std::size_t(1) << 28;
+    /// Largest width and largest height accepted (default 65536).
+    std::size_t max_side = std::size_t(1) << 16;
+};
+
 namespace io_detail {
 
 enum class SampleType { u8, u16_native, u16_be, f32_le, f32_be };
@@ -115,14 +125,20 @@ inline double luma601(const double* s, std::size_t channels) noexcept {
     return 0.299 * s[0] + 0.587 * s[1] + 0.114 * s[2];
 }
 
-/// Size checks every decoder runs before allocating: non-zero, within max_pixels, and within
-/// what prodeb images can hold at all (2^34 pixels), so later size arithmetic cannot overflow.
-inline void check_pixel_limit(std::uint64_t w, std::uint64_t h, std::size_t max_pixels, const std::string& name) {
-    if (w == 0 || h == 0) fail(name, "image has zero size (" + std::to_string(w) + "x" + std::to_string(h) + ")");
-    const std::uint64_t limit = std::min<std::uint64_t>(max_pixels, std::uint64_t(1) << 34);
+/// What prodeb images can hold at all, whatever ReadOptions allow: 2^34 pixels, so that later
+/// size arithmetic cannot overflow.
+inline constexpr std::uint64_t absolute_max_pixels = std::uint64_t(1) << 34;
+
+/// Size checks every decoder runs before allocating: non-zero, within max_pixels (and
+/// absolute_max_pixels), then each side within max_side.
+inline void check_pixel_limit(std::uint64_t w, std::uint64_t h, const ReadOptions& o, const std::string& name) {
+    const std::string size = std::to_string(w) + "x" + std::to_string(h);
+    if (w == 0 || h == 0) fail(name, "image has zero size (" + size + ")");
+    const std::uint64_t limit = std::min<std::uint64_t>(o.max_pixels, absolute_max_pixels);
     if (w > limit || h > limit || w > limit / h)
-        fail(name, "image of " + std::to_string(w) + "x" + std::to_string(h) + " pixels exceeds the limit of " + std::to_string(limit) +
-                       " pixels");
+        fail(name, "image of " + size + " pixels exceeds the limit of " + std::to_string(limit) + " pixels (max_pixels)");
+    if (w > o.max_side || h > o.max_side)
+        fail(name, "image of " + size + " pixels exceeds the limit of " + std::to_string(o.max_side) + " pixels per side (max_side)");
 }
 
 [[noreturn]] inline void non_finite(const std::string& name, double v, std::size_t y, std::size_t x) {

@@ -73,15 +73,15 @@ public:
     using Context = nn::Context<float>;
 
     /// Loads and checks a model (see model_file.hpp; the test vector runs on load).
-    static Model load(std::span<const unsigned char> bytes, const std::string& source = "(memory)") {
-        const ModelFileContents contents = parse_model(bytes, source);
+    static Model load(std::span<const unsigned char> bytes, const std::string& source = "(memory)", const ModelLimits& limits = {}) {
+        const ModelFileContents contents = parse_model(bytes, source, limits);
         return with_width(contents.width, [&](auto c) {
             auto impl = std::make_shared<Impl<decltype(c)::value>>();
             fill_model(impl->net, contents);
             return Model(std::move(impl));
         });
     }
-    static Model load_file(const std::string& path) { return load(read_model_file(path), path); }
+    static Model load_file(const std::string& path, const ModelLimits& limits = {}) { return load(read_model_file(path, limits), path, limits); }
     /// Wraps an existing deployment network (its parameters are copied).
     template <std::size_t C>
     static Model from_network(ProDebNet<C>& net) {

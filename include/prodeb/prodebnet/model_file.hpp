@@ -20,11 +20,14 @@
 #include "prodeb/config.hpp"
 #include "prodeb/io/file_io.hpp"
 #include "prodeb/nn/layer.hpp"
+#include "prodeb/prodebnet/model_limits.hpp"
 #include "prodeb/prodebnet/network.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <span>
 #include <stdexcept>
@@ -38,8 +41,6 @@ inline constexpr char model_magic[8] = {'P', 'R', 'O', 'D', 'E', 'B', 'N', 'M'};
 inline constexpr std::uint32_t model_version = 2;
 inline constexpr std::uint32_t oldest_model_version = 1;
 inline constexpr const char* model_name = "prodebnet";
-inline constexpr std::size_t test_vector_size = 16;
-
 inline std::uint64_t fnv1a64(std::span<const unsigned char> bytes) {
     std::uint64_t h = 0xcbf29ce484222325ull;
     for (unsigned char b : bytes) {
@@ -73,7 +74,7 @@ struct Reader {
     std::uint32_t u32(const char* what) { std::uint32_t v; raw(&v, 4, what); return v; }
     std::uint64_t u64(const char* what) { std::uint64_t v; raw(&v, 8, what); return v; }
     float f32(const char* what) { float v; raw(&v, 4, what); return v; }
-    std::string str(const char* what, std::size_t max = 256) {
+    std::string str(const char* what, std::size_t max = max_tensor_name) {
         const std::uint32_t n = u32(what);
         if (n > max) fail(std::string("corrupt ") + what + " (length " + std::to_string(n) + ")");
         need(n, what);
@@ -139,7 +140,9 @@ inline std::size_t model_width(std::span<const unsigned char> bytes, const std::
 
 /// Parses and checks everything that does not need the network: header, tensor records,
 /// checksum, test vector, no trailing bytes.
-inline ModelFileContents parse_model(std::span<const unsigned char> bytes, const std::string& source = "(memory)") {
+inline ModelFileContents parse_model(std::span<const unsigned char> bytes, const std::string& source = "(memory)",
+                                     const ModelLimits& limits = {}) {
+    if (limits.max_parameters == 0) throw std::invalid_argument("prodeb: ModelLimits::max_parameters must be positive");
     ModelFileContents m;
     m.source = source;
     m.width = model_width(bytes, source);
@@ -148,18 +151,27 @@ inline ModelFileContents parse_model(std::span<const unsigned char> bytes, const
     (void)r.str("network name");
     (void)r.u32("width");
     const std::uint32_t count = r.u32("tensor count");
-    if (count > 4096) r.fail("claims " + std::to_string(count) + " parameter tensors");
+    if (count > max_model_tensors)
+        r.fail("claims " + std::to_string(count) + " parameter tensors, more than the limit of " + std::to_string(max_model_tensors));
+    std::uint64_t total = 0;  // parameters so far, at most limits.max_parameters
     for (std::uint32_t k = 0; k < count; ++k) {
         const std::string name = r.str("tensor name");
         if (r.u32("rank") != 4) r.fail("tensor " + name + " has a rank other than 4");
         StoredTensor t;
+        // The shape's product, saturated: 4 × u32 can exceed 2^64.
         std::uint64_t elements = 1;
         for (auto& s : t.shape) {
             s = r.u32("shape");
-            elements *= s;
+            elements = s != 0 && elements > std::numeric_limits<std::uint64_t>::max() / s ? std::numeric_limits<std::uint64_t>::max()
+                                                                                            : elements * s;
         }
         const std::uint64_t n = r.u64("size");
+        if (elements > limits.max_parameters - total || n > limits.max_parameters - total)
+            r.fail("tensor " + name + " claims " + std::to_string(std::max(n, elements)) + " parameters, more than the limit of " +
+                   std::to_string(limits.max_parameters) + " parameters in all (max_parameters; " + std::to_string(total) +
+                   " in the tensors before it)");
         if (n != elements) r.fail("tensor " + name + " has " + std::to_string(n) + " values for its shape of " + std::to_string(elements));
+        total += n;
         if (n > (bytes.size() - r.pos) / 4) r.fail("truncated (while reading tensor data of " + name + ")");
         t.data = bytes.subspan(r.pos, n * 4);
         r.pos += n * 4;
@@ -268,16 +280,17 @@ std::vector<unsigned char> model_bytes(Net& net) {
 /// Loads a model of width C from memory into `net` (a ProDebNet<C> or ProDebNetTraining<C>,
 /// of any scalar type; the T̂ head of a training network is left as it is).
 template <class Net>
-void load_model(Net& net, std::span<const unsigned char> bytes, const std::string& source = "(memory)") {
+void load_model(Net& net, std::span<const unsigned char> bytes, const std::string& source = "(memory)", const ModelLimits& limits = {}) {
     constexpr std::size_t C = width_of<Net>;
-    const ModelFileContents m = parse_model(bytes, source);
+    const ModelFileContents m = parse_model(bytes, source, limits);
     ProDebNet<C> deploy;
     fill_model(deploy, m);
     copy_parameters_by_name(net, deploy);
 }
 
-inline std::vector<unsigned char> read_model_file(const std::string& path) {
-    return io_detail::read_file_bytes(path, std::uint64_t(1) << 32);
+/// A model file's bytes, at most max_model_file_bytes(limits).
+inline std::vector<unsigned char> read_model_file(const std::string& path, const ModelLimits& limits = {}) {
+    return io_detail::read_file_bytes(path, max_model_file_bytes(limits), "a model within the parameter limit (max_parameters)");
 }
 
 template <class Net>

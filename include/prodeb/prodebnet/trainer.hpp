@@ -251,16 +251,22 @@ public:
         net_.prepare();
     }
     void load_checkpoint_file(const std::string& path) {
-        const auto b = io_detail::read_file_bytes(path, std::uint64_t(1) << 33);
+        // A bound on this trainer's checkpoint: 16 bytes per value (the value and Adam's two
+        // moments take 12) plus room for the records' headers; a larger file is refused unread.
+        std::uint64_t values = 0;
+        for (const auto& p : parameter_table(net_)) values += p.values.size();
+        if (gan())
+            for (const auto& p : parameter_table(disc_)) values += p.values.size();
+        const auto b = io_detail::read_file_bytes(path, 16 * values + (std::uint64_t(1) << 20), "a checkpoint of this network");
         load_checkpoint(b, path);
     }
 
     /// Fine-tuning: starts from a model file's weights (checked, test vector included: load_model);
     /// the training-only T̂ head keeps its He initialisation. Only before the first step
     /// (std::logic_error after); std::runtime_error for a bad model or one of another width.
-    void initialise_from(std::span<const unsigned char> model_bytes, const std::string& source) {
+    void initialise_from(std::span<const unsigned char> model_bytes, const std::string& source, const ModelLimits& limits = {}) {
         if (adam_.steps() != 0) throw std::logic_error("prodeb: Trainer::initialise_from: training has already started");
-        load_model(net_, model_bytes, source);
+        load_model(net_, model_bytes, source, limits);
         net_.prepare();
     }
 
