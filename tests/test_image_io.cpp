@@ -837,4 +837,38 @@ TEST_CASE("image_io: writes are atomic: no temporary files, no partial output") 
     CHECK(matches == 1);
     CHECK(dir.listing() == std::set<std::string>{"d.png", "out.pgm", "same.pfm"});
 }
+// ---- fuzz findings (tests/fuzz/, docs/robustness.md), one test each --------------------------
+
+TEST_CASE("fuzz finding: a JPEG scan using a Huffman table no segment defined is an error; stb's assertions throw, nothing leaked") {
+    // fuzz_image_decode, 2026-12-17: Debian's stb_image 2.27 decoded such a scan with whatever its
+    // uninitialised table memory held, and asserted in stbi__jpeg_huff_decode (an abort; under
+    // NDEBUG, tables indexed out of range). check_jpeg refuses the file before stb sees it.
+    const std::string path = std::string(PRODEB_TEST_DATA_DIR) + "/fuzz_findings/jpeg_huffman_assertion.jpg";
+    for (int k = 0; k < 2; ++k) {  // the fuzzer crashed on the second decode of the same bytes
+        const std::string msg = runtime_error_of([&] { (void)read_image(path); });
+        CHECK(contains(msg, "jpeg_huffman_assertion.jpg"));
+        CHECK(contains(msg, "corrupt JPEG: scan 1 uses Huffman table AC 0, which no DHT segment before it defines"));
+        CHECK(contains(runtime_error_of([&] { (void)read_depth(path); }), "Huffman table AC 0"));
+    }
+    // A valid JPEG decodes as before after the failure, baseline and (through stb's own encoder
+    // being baseline only) the same file's tables.
+    CHECK(read_image_from_memory(stb_jpg(16, 12, 3, pattern8(16, 12, 3), 90)).size() == 16 * 12);
+#if defined(PRODEB_STB_IMAGE_OWN_COPY)
+    // Any other failed stb assertion throws, and what the abandoned decode allocated is freed
+    // (ASan's leak check runs over this test).
+    CHECK_THROWS_AS(STBI_ASSERT(1 + 1 == 3), io_detail::StbAssertionFailure);
+    CHECK_THROWS_WITH_AS(
+        [] {
+            io_detail::StbDecodeScope scope;
+            void* kept = STBI_MALLOC(100);
+            void* grown = STBI_REALLOC(STBI_MALLOC(10), 1000);
+            STBI_FREE(kept);
+            static_cast<unsigned char*>(grown)[999] = 1;
+            STBI_ASSERT(grown == nullptr);
+        }(),
+        doctest::Contains("consistency check failed (grown == nullptr)"), io_detail::StbAssertionFailure);
+    CHECK(io_detail::stb_live_allocations() == nullptr);
+#endif
+}
+
 }  // namespace test_image_io

@@ -7304,6 +7304,12 @@ inline void check_jpeg(std::span<const unsigned char> b, const std::string& name
     const std::size_t n = b.size();
     std::size_t pos = 2;
     bool scanned = false;  // a scan (SOS) was seen: entropy-coded data may precede a marker
+    // Huffman tables defined so far (bit th of [tc]: class DC 0 / AC 1, slot 0-3) and the frame's
+    // kind: a scan must use only defined tables (stb_image 2.27 decodes with whatever its
+    // uninitialised tables hold otherwise, and failed its assertion on such a file: tests/fuzz/).
+    unsigned defined[2] = {0, 0};
+    bool progressive = false;
+    std::size_t scans = 0;
     for (;;) {
         if (scanned) {  // skip entropy-coded data: FF 00 is a stuffed byte, FF D0..D7 a restart
             while (pos + 1 < n && !(b[pos] == 0xff && b[pos + 1] != 0x00 && b[pos + 1] != 0xff && (b[pos + 1] < 0xd0 || b[pos + 1] > 0xd7))) ++pos;
@@ -7333,7 +7339,29 @@ inline void check_jpeg(std::span<const unsigned char> b, const std::string& name
                 for (std::size_t i = 1; i <= 16; ++i) count += b[t + i];
                 if (count > 256 || end - t - 17 < count)
                     fail(name, "corrupt JPEG: malformed Huffman table (" + std::to_string(count) + " codes)");
+                const unsigned tc = b[t] >> 4, th = b[t] & 15u;
+                if (tc > 1 || th > 3) fail(name, "corrupt JPEG: Huffman table of class " + std::to_string(tc) + ", slot " + std::to_string(th));
+                defined[tc] |= 1u << th;
                 t += 17 + count;
+            }
+        }
+        if (m == 0xc2) progressive = true;
+        if (m == 0xda) {  // SOS: Ns, Ns × (component, DC table << 4 | AC table), Ss, Se, Ah << 4 | Al
+            ++scans;
+            const std::size_t ns = len >= 3 ? b[pos + 2] : 0;
+            if (ns < 1 || ns > 4 || len != 6 + 2 * ns) fail(name, "corrupt JPEG: malformed scan header (scan " + std::to_string(scans) + ")");
+            const unsigned ss = b[pos + 3 + 2 * ns], ah = b[pos + 5 + 2 * ns] >> 4;
+            const bool uses_dc = !progressive || (ss == 0 && ah == 0), uses_ac = !progressive || ss > 0;
+            for (std::size_t c = 0; c < ns; ++c) {
+                const unsigned td = b[pos + 4 + 2 * c] >> 4, ta = b[pos + 4 + 2 * c] & 15u;
+                auto need = [&](bool used, unsigned cls, unsigned slot) {
+                    if (!used) return;
+                    if (slot > 3 || !(defined[cls] >> slot & 1u))
+                        fail(name, "corrupt JPEG: scan " + std::to_string(scans) + " uses Huffman table " + (cls == 0 ? "DC " : "AC ") +
+                                       std::to_string(slot) + ", which no DHT segment before it defines");
+                };
+                need(uses_dc, 0, td);
+                need(uses_ac, 1, ta);
             }
         }
         pos += len;
@@ -7401,6 +7429,83 @@ PRODEB_END_NAMESPACE
 // implementation (STB_IMAGE_IMPLEMENTATION in one .cpp, as stb documents). Including
 // stb's headers AFTER prodeb in the same TU gets prodeb's static copy; do not define
 // STB_IMAGE_IMPLEMENTATION / STB_IMAGE_WRITE_IMPLEMENTATION there.
+//
+// In prodeb's own copy, stb_image's consistency checks (STBI_ASSERT) stay on in every build and
+// throw StbAssertionFailure instead of aborting (or, under NDEBUG, of going on with corrupt state):
+// Debian's stb_image 2.27 fails one on crafted JPEG Huffman data (found by tests/fuzz/), where a
+// release build would index its tables out of range. Its allocations are tracked while a decode
+// runs (StbDecodeScope), so a decode abandoned that way frees everything it allocated, and
+// zeroed (the assertion came from tables stb left uninitialised: a scan used a Huffman table no
+// segment had defined; check_jpeg now refuses such files before stb sees them).
+
+
+#include <algorithm>
+#include <cstddef>
+#include <cstdlib>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+namespace io_detail {
+
+/// A failed consistency check inside stb_image: the file is corrupt in a way stb did not expect.
+struct StbAssertionFailure : std::runtime_error {
+    using std::runtime_error::runtime_error;
+};
+
+/// stb_image's live allocations on this thread while a StbDecodeScope is open (null otherwise).
+inline std::vector<void*>*& stb_live_allocations() {
+    thread_local std::vector<void*>* live = nullptr;
+    return live;
+}
+inline void* stb_malloc(std::size_t n) {
+    void* p = std::calloc(1, n);  // zeroed: no decoder path can read memory a previous decode left
+    if (p && stb_live_allocations()) stb_live_allocations()->push_back(p);
+    return p;
+}
+inline void stb_forget(void* p) {
+    if (std::vector<void*>* live = stb_live_allocations()) {
+        const auto it = std::find(live->begin(), live->end(), p);
+        if (it != live->end()) live->erase(it);
+    }
+}
+inline void* stb_realloc(void* p, std::size_t n) {
+    void* q = std::realloc(p, n);
+    if (q) {
+        if (p) stb_forget(p);
+        if (stb_live_allocations()) stb_live_allocations()->push_back(q);
+    }
+    return q;
+}
+inline void stb_free(void* p) {
+    if (p) stb_forget(p);
+    std::free(p);
+}
+[[noreturn]] inline void stb_assertion_failed(const char* check) {
+    throw StbAssertionFailure(std::string("the decoder's consistency check failed (") + check + ")");
+}
+
+/// Tracks stb_image's allocations on this thread while it lives; what is still allocated when it
+/// ends without keep() (a decode abandoned by an exception) is freed. Scopes do not nest.
+class StbDecodeScope {
+public:
+    StbDecodeScope() { stb_live_allocations() = &live_; }
+    StbDecodeScope(const StbDecodeScope&) = delete;
+    StbDecodeScope& operator=(const StbDecodeScope&) = delete;
+    /// The decode succeeded: what it returned belongs to the caller.
+    void keep() noexcept { live_.clear(); }
+    ~StbDecodeScope() {
+        stb_live_allocations() = nullptr;
+        for (void* p : live_) std::free(p);
+    }
+
+private:
+    std::vector<void*> live_;
+};
+
+}  // namespace io_detail
+PRODEB_END_NAMESPACE
 
 #if __has_include(<stb/stb_image.h>)
 #define PRODEB_STB_IMAGE_HEADER <stb/stb_image.h>
@@ -7459,6 +7564,10 @@ PRODEB_END_NAMESPACE
 #define STBI_NO_STDIO
 #define STBI_NO_LINEAR
 #define STBI_NO_HDR
+#define STBI_ASSERT(x) ((x) ? (void)0 : ::prodeb::io_detail::stb_assertion_failed(#x))
+#define STBI_MALLOC(sz) ::prodeb::io_detail::stb_malloc(sz)
+#define STBI_REALLOC(p, newsz) ::prodeb::io_detail::stb_realloc(p, newsz)
+#define STBI_FREE(p) ::prodeb::io_detail::stb_free(p)
 #include PRODEB_STB_IMAGE_HEADER
 #undef STB_IMAGE_IMPLEMENTATION
 #define PRODEB_STB_IMAGE_OWN_COPY 1  // prodeb's static copy: the *_thread setters exist
@@ -7518,22 +7627,30 @@ inline Raster decode_stb(std::span<const unsigned char> b, StbFormat format, con
     }
     if (b.size() > static_cast<std::size_t>(INT_MAX)) fail(name, "file is too large for the " + fmt + " decoder");
     const int len = static_cast<int>(b.size());
-    int x = 0, y = 0, comp = 0;
-    if (!stbi_info_from_memory(b.data(), len, &x, &y, &comp)) fail(name, "cannot decode " + fmt + ": " + stb_reason());
-    if (x <= 0 || y <= 0) fail(name, "image has zero size");
-    check_pixel_count(std::uint64_t(x), std::uint64_t(y), o, name);
-    if (format == StbFormat::jpeg) check_jpeg_size(std::uint64_t(x), std::uint64_t(y), b.size(), name);
+    int x = 0, y = 0, comp = 0, dx = 0, dy = 0, channels = 0;
+    bool sixteen = false;
+    std::shared_ptr<void> owner;
+    try {
+        StbDecodeScope scope;  // a failed stb assertion leaves nothing allocated
+        if (!stbi_info_from_memory(b.data(), len, &x, &y, &comp)) fail(name, "cannot decode " + fmt + ": " + stb_reason());
+        if (x <= 0 || y <= 0) fail(name, "image has zero size");
+        check_pixel_count(std::uint64_t(x), std::uint64_t(y), o, name);
+        if (format == StbFormat::jpeg) check_jpeg_size(std::uint64_t(x), std::uint64_t(y), b.size(), name);
 
 #if defined(PRODEB_STB_IMAGE_OWN_COPY) && defined(STBI_THREAD_LOCAL)
-    // Whatever another caller set (stb state is per translation unit): rows as stored.
-    stbi_set_flip_vertically_on_load_thread(0);
+        // Whatever another caller set (stb state is per translation unit): rows as stored.
+        stbi_set_flip_vertically_on_load_thread(0);
 #endif
-    const bool sixteen = stbi_is_16_bit_from_memory(b.data(), len) != 0;
-    int dx = 0, dy = 0, channels = 0;
-    void* pixels = sixteen ? static_cast<void*>(stbi_load_16_from_memory(b.data(), len, &dx, &dy, &channels, 0))
-                           : static_cast<void*>(stbi_load_from_memory(b.data(), len, &dx, &dy, &channels, 0));
-    if (!pixels) fail(name, "cannot decode " + fmt + ": " + stb_reason());
-    std::shared_ptr<void> owner(pixels, [](void* p) { stbi_image_free(p); });
+        sixteen = stbi_is_16_bit_from_memory(b.data(), len) != 0;
+        void* pixels = sixteen ? static_cast<void*>(stbi_load_16_from_memory(b.data(), len, &dx, &dy, &channels, 0))
+                               : static_cast<void*>(stbi_load_from_memory(b.data(), len, &dx, &dy, &channels, 0));
+        if (!pixels) fail(name, "cannot decode " + fmt + ": " + stb_reason());
+        scope.keep();  // before the shared_ptr, whose constructor frees `pixels` itself if it throws
+        owner = std::shared_ptr<void>(pixels, [](void* p) { stbi_image_free(p); });
+    } catch (const StbAssertionFailure& e) {
+        fail(name, "cannot decode " + fmt + ": " + e.what());
+    }
+    const void* pixels = owner.get();
     if (dx != x || dy != y || channels < 1 || channels > 4) fail(name, "cannot decode " + fmt + ": inconsistent image size");
     Raster r;
     r.height = static_cast<std::size_t>(dy);

@@ -130,6 +130,12 @@ inline void check_jpeg(std::span<const unsigned char> b, const std::string& name
     const std::size_t n = b.size();
     std::size_t pos = 2;
     bool scanned = false;  // a scan (SOS) was seen: entropy-coded data may precede a marker
+    // Huffman tables defined so far (bit th of [tc]: class DC 0 / AC 1, slot 0-3) and the frame's
+    // kind: a scan must use only defined tables (stb_image 2.27 decodes with whatever its
+    // uninitialised tables hold otherwise, and failed its assertion on such a file: tests/fuzz/).
+    unsigned defined[2] = {0, 0};
+    bool progressive = false;
+    std::size_t scans = 0;
     for (;;) {
         if (scanned) {  // skip entropy-coded data: FF 00 is a stuffed byte, FF D0..D7 a restart
             while (pos + 1 < n && !(b[pos] == 0xff && b[pos + 1] != 0x00 && b[pos + 1] != 0xff && (b[pos + 1] < 0xd0 || b[pos + 1] > 0xd7))) ++pos;
@@ -159,7 +165,29 @@ inline void check_jpeg(std::span<const unsigned char> b, const std::string& name
                 for (std::size_t i = 1; i <= 16; ++i) count += b[t + i];
                 if (count > 256 || end - t - 17 < count)
                     fail(name, "corrupt JPEG: malformed Huffman table (" + std::to_string(count) + " codes)");
+                const unsigned tc = b[t] >> 4, th = b[t] & 15u;
+                if (tc > 1 || th > 3) fail(name, "corrupt JPEG: Huffman table of class " + std::to_string(tc) + ", slot " + std::to_string(th));
+                defined[tc] |= 1u << th;
                 t += 17 + count;
+            }
+        }
+        if (m == 0xc2) progressive = true;
+        if (m == 0xda) {  // SOS: Ns, Ns × (component, DC table << 4 | AC table), Ss, Se, Ah << 4 | Al
+            ++scans;
+            const std::size_t ns = len >= 3 ? b[pos + 2] : 0;
+            if (ns < 1 || ns > 4 || len != 6 + 2 * ns) fail(name, "corrupt JPEG: malformed scan header (scan " + std::to_string(scans) + ")");
+            const unsigned ss = b[pos + 3 + 2 * ns], ah = b[pos + 5 + 2 * ns] >> 4;
+            const bool uses_dc = !progressive || (ss == 0 && ah == 0), uses_ac = !progressive || ss > 0;
+            for (std::size_t c = 0; c < ns; ++c) {
+                const unsigned td = b[pos + 4 + 2 * c] >> 4, ta = b[pos + 4 + 2 * c] & 15u;
+                auto need = [&](bool used, unsigned cls, unsigned slot) {
+                    if (!used) return;
+                    if (slot > 3 || !(defined[cls] >> slot & 1u))
+                        fail(name, "corrupt JPEG: scan " + std::to_string(scans) + " uses Huffman table " + (cls == 0 ? "DC " : "AC ") +
+                                       std::to_string(slot) + ", which no DHT segment before it defines");
+                };
+                need(uses_dc, 0, td);
+                need(uses_ac, 1, ta);
             }
         }
         pos += len;

@@ -11,7 +11,85 @@
 // implementation (STB_IMAGE_IMPLEMENTATION in one .cpp, as stb documents). Including
 // stb's headers AFTER prodeb in the same TU gets prodeb's static copy; do not define
 // STB_IMAGE_IMPLEMENTATION / STB_IMAGE_WRITE_IMPLEMENTATION there.
+//
+// In prodeb's own copy, stb_image's consistency checks (STBI_ASSERT) stay on in every build and
+// throw StbAssertionFailure instead of aborting (or, under NDEBUG, of going on with corrupt state):
+// Debian's stb_image 2.27 fails one on crafted JPEG Huffman data (found by tests/fuzz/), where a
+// release build would index its tables out of range. Its allocations are tracked while a decode
+// runs (StbDecodeScope), so a decode abandoned that way frees everything it allocated, and
+// zeroed (the assertion came from tables stb left uninitialised: a scan used a Huffman table no
+// segment had defined; check_jpeg now refuses such files before stb sees them).
 #pragma once
+
+#include "prodeb/config.hpp"
+
+#include <algorithm>
+#include <cstddef>
+#include <cstdlib>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+namespace io_detail {
+
+/// A failed consistency check inside stb_image: the file is corrupt in a way stb did not expect.
+struct StbAssertionFailure : std::runtime_error {
+    using std::runtime_error::runtime_error;
+};
+
+/// stb_image's live allocations on this thread while a StbDecodeScope is open (null otherwise).
+inline std::vector<void*>*& stb_live_allocations() {
+    thread_local std::vector<void*>* live = nullptr;
+    return live;
+}
+inline void* stb_malloc(std::size_t n) {
+    void* p = std::calloc(1, n);  // zeroed: no decoder path can read memory a previous decode left
+    if (p && stb_live_allocations()) stb_live_allocations()->push_back(p);
+    return p;
+}
+inline void stb_forget(void* p) {
+    if (std::vector<void*>* live = stb_live_allocations()) {
+        const auto it = std::find(live->begin(), live->end(), p);
+        if (it != live->end()) live->erase(it);
+    }
+}
+inline void* stb_realloc(void* p, std::size_t n) {
+    void* q = std::realloc(p, n);
+    if (q) {
+        if (p) stb_forget(p);
+        if (stb_live_allocations()) stb_live_allocations()->push_back(q);
+    }
+    return q;
+}
+inline void stb_free(void* p) {
+    if (p) stb_forget(p);
+    std::free(p);
+}
+[[noreturn]] inline void stb_assertion_failed(const char* check) {
+    throw StbAssertionFailure(std::string("the decoder's consistency check failed (") + check + ")");
+}
+
+/// Tracks stb_image's allocations on this thread while it lives; what is still allocated when it
+/// ends without keep() (a decode abandoned by an exception) is freed. Scopes do not nest.
+class StbDecodeScope {
+public:
+    StbDecodeScope() { stb_live_allocations() = &live_; }
+    StbDecodeScope(const StbDecodeScope&) = delete;
+    StbDecodeScope& operator=(const StbDecodeScope&) = delete;
+    /// The decode succeeded: what it returned belongs to the caller.
+    void keep() noexcept { live_.clear(); }
+    ~StbDecodeScope() {
+        stb_live_allocations() = nullptr;
+        for (void* p : live_) std::free(p);
+    }
+
+private:
+    std::vector<void*> live_;
+};
+
+}  // namespace io_detail
+PRODEB_END_NAMESPACE
 
 #if __has_include(<stb/stb_image.h>)
 #define PRODEB_STB_IMAGE_HEADER <stb/stb_image.h>
@@ -70,6 +148,10 @@
 #define STBI_NO_STDIO
 #define STBI_NO_LINEAR
 #define STBI_NO_HDR
+#define STBI_ASSERT(x) ((x) ? (void)0 : ::prodeb::io_detail::stb_assertion_failed(#x))
+#define STBI_MALLOC(sz) ::prodeb::io_detail::stb_malloc(sz)
+#define STBI_REALLOC(p, newsz) ::prodeb::io_detail::stb_realloc(p, newsz)
+#define STBI_FREE(p) ::prodeb::io_detail::stb_free(p)
 #include PRODEB_STB_IMAGE_HEADER
 #undef STB_IMAGE_IMPLEMENTATION
 #define PRODEB_STB_IMAGE_OWN_COPY 1  // prodeb's static copy: the *_thread setters exist
