@@ -55,10 +55,13 @@ inline void stb_forget(void* p) {
     }
 }
 inline void* stb_realloc(void* p, std::size_t n) {
+    std::vector<void*>* live = stb_live_allocations();
+    std::size_t slot = live ? live->size() : 0;  // p's entry (found before realloc: p is invalid after)
+    if (live && p) slot = static_cast<std::size_t>(std::find(live->begin(), live->end(), p) - live->begin());
     void* q = std::realloc(p, n);
-    if (q) {
-        if (p) stb_forget(p);
-        if (stb_live_allocations()) stb_live_allocations()->push_back(q);
+    if (q && live) {
+        if (slot < live->size()) (*live)[slot] = q;
+        else live->push_back(q);
     }
     return q;
 }
