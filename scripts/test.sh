@@ -101,11 +101,13 @@ echo "=== build-test-gcc-native .deb: $((SECONDS - start)) s" >&2
 # suites (every kernel against its reference), the embedded configuration's example, the tool's
 # self-check and error contract, and cli_matches_reference: the demo scene through this tool and
 # the gcc build's, R, P and F(P) compared. The tool's other tests check code that is the same on
-# every instruction set and run natively above (under qemu they took most of this run's CPU).
+# every instruction set and run natively above (under qemu they took most of this run's CPU), so
+# only the commands these tests run are compiled (PRODEB_CLI_COMMANDS).
 run_config_overlapped build-test-aarch64 "prodeb_tests_core prodeb_cli example_embed_inference_minimal" \
   '^(unit_core|cli_(version|selfcheck|missing_file|usage_error|matches_reference)|example_embed_inference_minimal)$' \
   -DCMAKE_TOOLCHAIN_FILE=cmake/toolchain-aarch64-linux-gnu.cmake -DPRODEB_MARCH=armv8-a "${core_flags[@]}" \
-  -DPRODEB_BUILD_TOOLS=ON -DPRODEB_BUILD_EXAMPLES=ON "-DPRODEB_REFERENCE_CLI=$PWD/build-test-gcc-native/tools/prodeb"
+  -DPRODEB_BUILD_TOOLS=ON -DPRODEB_CLI_COMMANDS=compensate,project,selfcheck -DPRODEB_BUILD_EXAMPLES=ON \
+  "-DPRODEB_REFERENCE_CLI=$PWD/build-test-gcc-native/tools/prodeb"
 # AddressSanitizer + UBSan (clang: half gcc's compile time with the sanitizers) on the whole unit suite.
 run_config_overlapped build-test-clang-asan prodeb_tests '^unit$' -DCMAKE_CXX_COMPILER=clang++ -DPRODEB_MARCH=native \
   -DPRODEB_SANITIZE=ON -DPRODEB_BUILD_TOOLS=OFF -DPRODEB_UNITY_BUILD=OFF "${sanitizer_flags[@]}"

@@ -29,9 +29,38 @@ endforeach()
 # Not a unity build: the commands compiled one by one take no more CPU than two unity batches
 # (gcc -O2: 291 s against about 300 s) and spread evenly over the cores, the longest (train,
 # 71 s) first, so that it does not finish alone (scripts/setup.sh builds only this target).
-file(GLOB PRODEB_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-list(REMOVE_ITEM PRODEB_TOOL_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/cmd_train.cpp)
-add_executable(prodeb_cli ${CMAKE_CURRENT_SOURCE_DIR}/cmd_train.cpp ${PRODEB_TOOL_SOURCES} ${PRODEB_EMBEDDED_MODEL_CPP} ${PRODEB_EMBEDDED_SAMPLE_CPPS})
+#
+# PRODEB_CLI_COMMANDS picks the subcommands compiled in (each cmd_<name>.cpp registers itself, so
+# one left out is simply absent from the tool): "all", or a list such as
+# "compensate;project;selfcheck" for a small embedded tool (and for the aarch64 test build, which
+# runs only those under qemu). The tests of commands left out are registered but disabled.
+set(PRODEB_CLI_COMMANDS all CACHE STRING "prodeb subcommands to build: all, or a list (compensate;project;...)")
+file(GLOB _command_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
+set(PRODEB_CLI_ALL_COMMANDS)
+foreach(_src ${_command_sources})
+  get_filename_component(_name ${_src} NAME_WE)
+  string(REGEX REPLACE "^cmd_" "" _name ${_name})
+  list(APPEND PRODEB_CLI_ALL_COMMANDS ${_name})
+endforeach()
+if(PRODEB_CLI_COMMANDS STREQUAL "all")
+  set(PRODEB_CLI_BUILT_COMMANDS ${PRODEB_CLI_ALL_COMMANDS})
+else()
+  string(REPLACE "," ";" PRODEB_CLI_BUILT_COMMANDS "${PRODEB_CLI_COMMANDS}")
+  foreach(_name ${PRODEB_CLI_BUILT_COMMANDS})
+    if(NOT _name IN_LIST PRODEB_CLI_ALL_COMMANDS)
+      string(REPLACE ";" ", " _known "${PRODEB_CLI_ALL_COMMANDS}")
+      message(FATAL_ERROR "PRODEB_CLI_COMMANDS: no command '${_name}' (the commands: all, or a list of ${_known})")
+    endif()
+  endforeach()
+endif()
+set(PRODEB_TOOL_SOURCES)
+foreach(_name train ${PRODEB_CLI_BUILT_COMMANDS})  # train first when built (see above)
+  if(_name IN_LIST PRODEB_CLI_BUILT_COMMANDS)
+    list(APPEND PRODEB_TOOL_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/cmd_${_name}.cpp)
+  endif()
+endforeach()
+list(REMOVE_DUPLICATES PRODEB_TOOL_SOURCES)
+add_executable(prodeb_cli ${PRODEB_TOOL_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp ${PRODEB_EMBEDDED_MODEL_CPP} ${PRODEB_EMBEDDED_SAMPLE_CPPS})
 set_target_properties(prodeb_cli PROPERTIES OUTPUT_NAME prodeb)
 target_link_libraries(prodeb_cli PRIVATE prodeb::prodeb prodeb_build_flags)
 # The installed tool finds <prefix>/share/prodeb from its own location (tools/installed_data.hpp).
@@ -112,4 +141,27 @@ if(PRODEB_BUILD_TESTS)
   add_test(NAME cli_train_blur_list_only COMMAND ${CMAKE_COMMAND} -DEXE=${PRODEB_CLI_RUN} -DEXPECT_RC=2
     "-DEXPECT_TEXT=unknown option --subsurface-fraction"
     -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake train --images x --depths y --out m.pdnm --blur random --subsurface-fraction 0.2)
+  # The commands each test runs ("all": every one); with PRODEB_CLI_COMMANDS a test whose commands
+  # are not all built is disabled (ctest lists it as such).
+  set(_test_commands
+    cli_selfcheck=selfcheck cli_demo=demo cli_missing_file=compensate cli_usage_error=compensate cli_project_blur=project
+    cli_eval_blur=eval cli_blur_unknown=project cli_blur_stray_parameter=project cli_compensate_refine=compensate
+    cli_compensate_scene_needs_refine=compensate cli_train_stop_resume=train cli_colour=all cli_stream=stream
+    cli_matches_reference=project,compensate cli_limits_full_disk=project,compensate,train cli_train_sigkill=train
+    cli_train_gan_crop=train cli_train_blur_list_only=train)
+  foreach(_entry ${_test_commands})
+    string(REPLACE "=" ";" _entry ${_entry})
+    list(GET _entry 0 _test)
+    list(GET _entry 1 _needs)
+    if(_needs STREQUAL "all")
+      set(_needs ${PRODEB_CLI_ALL_COMMANDS})
+    else()
+      string(REPLACE "," ";" _needs ${_needs})
+    endif()
+    foreach(_name ${_needs})
+      if(TEST ${_test} AND NOT _name IN_LIST PRODEB_CLI_BUILT_COMMANDS)
+        set_tests_properties(${_test} PROPERTIES DISABLED TRUE)
+      endif()
+    endforeach()
+  endforeach()
 endif()
