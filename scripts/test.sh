@@ -98,13 +98,12 @@ start=$SECONDS
 scripts/test_deb.sh build-test-gcc-native
 echo "=== build-test-gcc-native .deb: $((SECONDS - start)) s" >&2
 # aarch64 with NEON kernels (docs/embedded.md), cross-compiled, its tests under qemu-user: the core
-# suites (every kernel against its reference), the embedded configuration's example, the tool's
-# self-check and error contract, and cli_matches_reference: the demo scene through this tool and
-# the gcc build's, R, P and F(P) compared. The tool's other tests check code that is the same on
-# every instruction set and run natively above (under qemu they took most of this run's CPU), so
-# only the commands these tests run are compiled (PRODEB_CLI_COMMANDS).
-run_config_overlapped build-test-aarch64 "prodeb_tests_core prodeb_cli example_embed_inference_minimal" \
-  '^(unit_core|cli_(version|selfcheck|missing_file|usage_error|matches_reference)|example_embed_inference_minimal)$' \
+# suites (every kernel against its reference), the tool's self-check and error contract, and
+# cli_matches_reference: the demo scene through this tool and the gcc build's, R, P and F(P)
+# compared. The tool's other tests and the embedded example (no threads, one width: 168 s under
+# qemu, the same NEON kernels) check code that is the same on every instruction set and run
+# natively above, so only the commands these tests run are compiled (PRODEB_CLI_COMMANDS).
+run_config_overlapped build-test-aarch64 "prodeb_tests_core prodeb_cli" '^(unit_core|cli_(version|selfcheck|missing_file|usage_error|matches_reference))$' \
   -DCMAKE_TOOLCHAIN_FILE=cmake/toolchain-aarch64-linux-gnu.cmake -DPRODEB_MARCH=armv8-a "${core_flags[@]}" \
   -DPRODEB_BUILD_TOOLS=ON -DPRODEB_CLI_COMMANDS=compensate,project,selfcheck -DPRODEB_BUILD_EXAMPLES=ON \
   "-DPRODEB_REFERENCE_CLI=$PWD/build-test-gcc-native/tools/prodeb"
