@@ -70,8 +70,8 @@ Bytes dc_ramp_jpeg(unsigned blocks_x, unsigned blocks_y, unsigned dc_quant) {
     Bytes b = {0xff, 0xd8};
     auto segment = [&](unsigned marker, const Bytes& payload) {
         const std::size_t len = payload.size() + 2;
-        b.insert(b.end(), {0xff, static_cast<unsigned char>(marker), static_cast<unsigned char>(len >> 8), static_cast<unsigned char>(len)});
-        b.insert(b.end(), payload.begin(), payload.end());
+        for (const std::size_t v : {std::size_t(0xff), std::size_t(marker), len >> 8, len & 0xff}) b.push_back(static_cast<unsigned char>(v));
+        for (const unsigned char v : payload) b.push_back(v);  // (not insert: GCC 12's -Warray-bounds misfires on it at -O2)
     };
     Bytes dqt = {0x10, static_cast<unsigned char>(dc_quant >> 8), static_cast<unsigned char>(dc_quant)};  // 16-bit table 0
     for (int i = 1; i < 64; ++i) dqt.insert(dqt.end(), {0, 1});

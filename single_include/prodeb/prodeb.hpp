@@ -15638,6 +15638,12 @@ PRODEB_END_NAMESPACE
 // generator's, so a GAN run is bit-identical on any thread count too. After the generator's Adam
 // step, D takes its own (discriminator_adam). Checkpoints of a GAN run are version 3: D's
 // parameters and Adam state follow the generator's.
+//
+// Data-parallel runs (train_step with a GradientExchange, gradient_exchange.hpp; over MPI:
+// interop/mpi.hpp): each process computes the samples of its share of the batch, keeping each
+// sample's gradient, and the exchange adds them in the same sample order across the processes, so
+// the weights after any step are the one-process run's bit for bit, for any number of processes
+// and threads.
 
 // ---- begin prodeb/prodebnet/discriminator.hpp ----
 // prodeb — the GAN term of the paper's Table 2 (issue 10, part 4): a patch discriminator composed
@@ -15756,6 +15762,70 @@ AdversarialValue<T> adversarial_gradient(D& disc, const Forward& F, const BasicI
 }  // namespace prodebnet
 PRODEB_END_NAMESPACE
 // ---- end prodeb/prodebnet/discriminator.hpp ----
+// ---- begin prodeb/prodebnet/gradient_exchange.hpp ----
+// prodeb — data-parallel training's contract: how a step's batch is shared among processes and
+// how their gradients are combined (an implementation over MPI: interop/mpi.hpp).
+//
+// The combined gradient is the single process's, bit for bit, for any number of processes: the
+// gradient g_i of sample i is added in sample order to a total that starts at zero,
+// ((0 + g_0) + g_1) + ... + g_{B-1}. Floating-point addition is not associative, so no other
+// grouping gives those bits; in particular a tree or ring allreduce does not. A process therefore
+// holds a contiguous share of the batch and keeps its samples' gradients one by one, and the
+// processes form a chain: process p receives the sum of the samples before its share, adds its
+// own in order and passes the sum on; the last process's total goes to all of them. Every process
+// then takes the same optimiser step on the same numbers, so their weights stay identical without
+// ever being sent.
+
+
+#include <algorithm>
+#include <cstddef>
+#include <span>
+#include <stdexcept>
+#include <string>
+
+PRODEB_BEGIN_NAMESPACE
+namespace prodebnet {
+
+/// Samples [begin, end) of a step's batch.
+struct BatchShare {
+    std::size_t begin = 0, end = 0;
+    std::size_t size() const noexcept { return end - begin; }
+};
+
+/// Process `rank` of `processes` gets a contiguous share; the first (batch mod processes) get one
+/// sample more. With more processes than samples the last ones get none (and only pass sums on).
+inline BatchShare batch_share(std::size_t batch, std::size_t rank, std::size_t processes) {
+    if (processes == 0 || rank >= processes)
+        throw std::invalid_argument("prodeb: batch_share: rank " + std::to_string(rank) + " of " + std::to_string(processes) + " processes");
+    const std::size_t base = batch / processes, extra = batch % processes;
+    const std::size_t begin = rank * base + std::min(rank, extra);
+    return {begin, begin + base + (rank < extra ? 1 : 0)};
+}
+
+/// Doubles of per-sample statistics a step combines (its loss terms: total, projection SSIM, and
+/// the GAN run's adversarial and discriminator losses).
+inline constexpr std::size_t sample_statistics = 4;
+
+/// What a Trainer needs from the processes of a data-parallel run. Every process calls the same
+/// members in the same order (they are collective).
+class GradientExchange {
+public:
+    virtual ~GradientExchange() = default;
+    virtual std::size_t rank() const = 0;
+    virtual std::size_t processes() const = 0;
+    BatchShare share(std::size_t batch) const { return batch_share(batch, rank(), processes()); }
+    /// `local` holds the gradients of this process's share of the batch, `n` floats per sample, in
+    /// sample order; writes the whole batch's sum in sample order (the file comment) to `total`
+    /// (n floats) on every process.
+    virtual void sum_in_sample_order(std::span<const float> local, std::size_t n, std::span<float> total) = 0;
+    /// `local`: sample_statistics doubles per sample of this process's share; writes the whole
+    /// batch's, in sample order, to `all` on every process.
+    virtual void gather_statistics(std::span<const double> local, std::span<double> all) = 0;
+};
+
+}  // namespace prodebnet
+PRODEB_END_NAMESPACE
+// ---- end prodeb/prodebnet/gradient_exchange.hpp ----
 
 #include <algorithm>
 #include <cmath>
@@ -15874,6 +15944,79 @@ public:
             res.discriminator += disc_loss[i] / double(opt_.batch);
         }
         res.grad_norm = adam_.step(net_, 1.0 / double(opt_.batch));  // Adam::step prepares the network
+        if (gan()) disc_adam_.step(disc_, 1.0 / double(opt_.batch));
+        return res;
+    }
+
+    /// One step of a data-parallel run (see the file comment): this process computes the samples
+    /// of its share of the batch, `exchange` sums all processes' gradients in sample order, and
+    /// every process takes the same Adam step. Collective: every process calls it at every step.
+    template <class Source>
+    StepResult train_step(const Source& source, GradientExchange& exchange) {
+        const BatchShare share = exchange.share(opt_.batch);
+        const std::uint64_t first = adam_.steps() * opt_.batch + share.begin;
+        const auto disc_total = parameter_table(disc_);
+        std::vector<double> local_stats(share.size() * sample_statistics);
+        // Sample i's gradients, generator's then discriminator's, at slot i of local_gradients_.
+        auto keep = [&](std::size_t i, const std::vector<nn::ParameterRef<float>>& table, const Lane& lane, const LossValue<float>& lv) {
+            float* out = local_gradients_.data() + i * gradient_floats_;
+            for (const auto& p : table) out = std::copy(p.grads.begin(), p.grads.end(), out);
+            if (gan())
+                for (const auto& p : lane.disc_parameters) out = std::copy(p.grads.begin(), p.grads.end(), out);
+            const double stats[sample_statistics] = {lv.total, lv.projection_ssim, lane.adversarial, lane.discriminator};
+            std::copy(stats, stats + sample_statistics, local_stats.begin() + std::ptrdiff_t(i * sample_statistics));
+        };
+        const auto generator = parameter_table(net_);  // its spans stay valid through prepare()
+        if (gradient_floats_ == 0) {
+            for (const auto& p : generator) gradient_floats_ += p.grads.size();
+            for (const auto& p : disc_total) gradient_floats_ += gan() ? p.grads.size() : 0;
+        }
+        local_gradients_.resize(share.size() * gradient_floats_);
+        const std::size_t lanes = std::min(num_threads(), share.size());
+        try {
+            if (lanes <= 1) {
+                net_.prepare();  // taking its table marked the packed weights stale
+                sync_discriminator(main_lane_, disc_total);
+                for (std::size_t i = 0; i < share.size(); ++i) {
+                    net_.zero_grad();
+                    const auto lv = accumulate(net_, main_lane_, source.sample(first + i));
+                    keep(i, generator, main_lane_, lv);
+                }
+            } else {
+                prepare_replicas(lanes, generator, disc_total);
+                on_lanes(share.size(), lanes, [&](std::size_t i, std::size_t k) {
+                    Replica& r = *replicas_[k];
+                    r.net.zero_grad();
+                    keep(i, r.parameters, r.lane, accumulate(r.net, r.lane, source.sample(first + i)));
+                    return true;
+                });
+            }
+        } catch (...) {
+            net_.prepare();
+            throw;
+        }
+        std::vector<float> sum(gradient_floats_);
+        exchange.sum_in_sample_order(std::span<const float>(local_gradients_.data(), share.size() * gradient_floats_), gradient_floats_, sum);
+        const float* in = sum.data();
+        auto take = [&](const std::vector<nn::ParameterRef<float>>& table) {
+            for (const auto& p : table) {
+                std::copy(in, in + p.grads.size(), p.grads.begin());
+                in += p.grads.size();
+            }
+        };
+        take(generator);
+        if (gan()) take(disc_total);
+        std::vector<double> all(opt_.batch * sample_statistics);
+        exchange.gather_statistics(local_stats, all);
+        StepResult res;
+        for (std::size_t i = 0; i < opt_.batch; ++i) {  // the same sums as the one-process step's
+            const double* st = all.data() + i * sample_statistics;
+            res.loss += st[0] / double(opt_.batch);
+            res.projection_ssim += st[1] / double(opt_.batch);
+            res.adversarial += st[2] / double(opt_.batch);
+            res.discriminator += st[3] / double(opt_.batch);
+        }
+        res.grad_norm = adam_.step(net_, 1.0 / double(opt_.batch));
         if (gan()) disc_adam_.step(disc_, 1.0 / double(opt_.batch));
         return res;
     }
@@ -16072,14 +16215,10 @@ private:
         return lv;
     }
 
-    /// The batch on `lanes` replicas; gradients summed into net_'s in sample order (see the
-    /// file comment).
-    template <class Source>
-    void step_on_lanes(const Source& source, std::uint64_t first, std::size_t lanes, std::vector<double>& loss,
-                       std::vector<double>& projection_ssim, std::vector<double>& adversarial, std::vector<double>& disc_loss,
-                       const std::vector<nn::ParameterRef<float>>& disc_total) {
+    /// `lanes` replicas holding the current weights (the generator's in `total`, D's in `disc_total`).
+    void prepare_replicas(std::size_t lanes, const std::vector<nn::ParameterRef<float>>& total,
+                          const std::vector<nn::ParameterRef<float>>& disc_total) {
         while (replicas_.size() < lanes) replicas_.push_back(std::make_unique<Replica>());
-        const auto total = parameter_table(net_);
         for (std::size_t k = 0; k < lanes; ++k) {
             Replica& r = *replicas_[k];
             r.parameters = parameter_table(r.net);
@@ -16088,6 +16227,16 @@ private:
             r.net.prepare();  // the table's spans stay valid; prepare() only repacks
             sync_discriminator(r.lane, disc_total);
         }
+    }
+
+    /// The batch on `lanes` replicas; gradients summed into net_'s in sample order (see the
+    /// file comment).
+    template <class Source>
+    void step_on_lanes(const Source& source, std::uint64_t first, std::size_t lanes, std::vector<double>& loss,
+                       std::vector<double>& projection_ssim, std::vector<double>& adversarial, std::vector<double>& disc_loss,
+                       const std::vector<nn::ParameterRef<float>>& disc_total) {
+        const auto total = parameter_table(net_);
+        prepare_replicas(lanes, total, disc_total);
         std::mutex m;
         std::condition_variable turn_cv;
         std::size_t turn = 0;  // the sample whose gradient is added next
@@ -16149,6 +16298,8 @@ private:
     nn::Adam disc_adam_;
     Lane main_lane_;
     std::vector<std::unique_ptr<Replica>> replicas_;
+    std::size_t gradient_floats_ = 0;   // data-parallel steps: floats of one sample's gradients (D's included)
+    std::vector<float> local_gradients_;  // data-parallel steps: this process's samples' gradients
     std::vector<std::unique_ptr<nn::Context<float>>> validation_contexts_;
 };
 

@@ -1,0 +1,173 @@
+// prodeb — data-parallel training over MPI (optional: include it and link MPI; not in the single
+// headers). `mpirun -np N prodeb train ...` uses it when the tool is built with -DPRODEB_WITH_MPI=ON.
+//
+//  - MpiSession: MPI_Init_thread / MPI_Finalize for a program that may or may not have been
+//    started by mpirun (launched_by_mpi() reads the launcher's environment: Open MPI, MPICH/PMI,
+//    PMIx); without a launcher nothing is initialised and the run is one process.
+//  - MpiGradientExchange: prodebnet::GradientExchange over a communicator. The sum in sample order
+//    (prodebnet/gradient_exchange.hpp) runs as a pipelined chain: the flat gradient is cut into
+//    chunks; process p receives chunk c of the prefix sum from p − 1, adds its samples' chunk c in
+//    order, and sends it on to p + 1 while it works on chunk c + 1, so the chain costs about one
+//    pass over the gradient plus (N − 1) chunk latencies rather than N passes. The last process
+//    then broadcasts the total (MPI_Bcast). Only the thread that called MpiSession's constructor
+//    calls MPI (MPI_THREAD_FUNNELED): the trainer's worker threads never do.
+//  - broadcast_bytes / any_process: what the tool needs besides (rank 0 reads files, a signal on
+//    one process stops all of them at the same step).
+#pragma once
+
+#include "prodeb/config.hpp"
+#include "prodeb/prodebnet/gradient_exchange.hpp"
+
+#include <mpi.h>
+
+#include <algorithm>
+#include <climits>
+#include <cstddef>
+#include <cstdint>
+#include <cstdlib>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+namespace mpi {
+
+/// Throws std::runtime_error naming `what` when an MPI call did not succeed.
+inline void check(int rc, const char* what) {
+    if (rc == MPI_SUCCESS) return;
+    char text[MPI_MAX_ERROR_STRING];
+    int len = 0;
+    MPI_Error_string(rc, text, &len);
+    throw std::runtime_error(std::string("prodeb: MPI: ") + what + " failed: " + std::string(text, std::size_t(len)));
+}
+
+/// Whether an MPI launcher (mpirun, mpiexec, srun) started this process.
+inline bool launched_by_mpi() noexcept {
+    for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "PMI_RANK"})
+        if (std::getenv(v)) return true;
+    return false;
+}
+
+/// Initialises MPI for the process's lifetime when a launcher started it.
+class MpiSession {
+public:
+    MpiSession() {
+        if (!launched_by_mpi()) return;
+        int provided = 0;
+        check(MPI_Init_thread(nullptr, nullptr, MPI_THREAD_FUNNELED, &provided), "MPI_Init_thread");
+        active_ = true;
+        if (provided < MPI_THREAD_FUNNELED) {
+            MPI_Finalize();
+            active_ = false;
+            throw std::runtime_error("prodeb: MPI: the library does not support MPI_THREAD_FUNNELED");
+        }
+        MPI_Comm_set_errhandler(MPI_COMM_WORLD, MPI_ERRORS_RETURN);
+        int r = 0, n = 1;
+        MPI_Comm_rank(MPI_COMM_WORLD, &r);
+        MPI_Comm_size(MPI_COMM_WORLD, &n);
+        rank_ = std::size_t(r);
+        size_ = std::size_t(n);
+    }
+    ~MpiSession() {
+        if (active_) MPI_Finalize();
+    }
+    MpiSession(const MpiSession&) = delete;
+    MpiSession& operator=(const MpiSession&) = delete;
+    bool active() const noexcept { return active_; }
+    std::size_t rank() const noexcept { return rank_; }
+    std::size_t size() const noexcept { return size_; }
+    /// Ends every process of the job (an error on one process would leave the others waiting).
+    [[noreturn]] void abort(int code) const {
+        if (active_) MPI_Abort(MPI_COMM_WORLD, code);
+        std::exit(code);
+    }
+
+private:
+    bool active_ = false;
+    std::size_t rank_ = 0, size_ = 1;
+};
+
+/// Sends `bytes` of process `root` to every process of `comm` (resized there).
+inline void broadcast_bytes(std::vector<unsigned char>& bytes, int root = 0, MPI_Comm comm = MPI_COMM_WORLD) {
+    std::uint64_t n = bytes.size();
+    check(MPI_Bcast(&n, 1, MPI_UINT64_T, root, comm), "MPI_Bcast (size)");
+    bytes.resize(static_cast<std::size_t>(n));
+    for (std::uint64_t done = 0; done < n;) {
+        const int part = static_cast<int>(std::min<std::uint64_t>(n - done, INT_MAX));
+        check(MPI_Bcast(bytes.data() + done, part, MPI_UNSIGNED_CHAR, root, comm), "MPI_Bcast (bytes)");
+        done += std::uint64_t(part);
+    }
+}
+
+/// The largest `value` of all processes (e.g. a signal number, 0 for none), on every process.
+inline int max_over_processes(int value, MPI_Comm comm = MPI_COMM_WORLD) {
+    int out = 0;
+    check(MPI_Allreduce(&value, &out, 1, MPI_INT, MPI_MAX, comm), "MPI_Allreduce (max)");
+    return out;
+}
+
+class MpiGradientExchange final : public prodebnet::GradientExchange {
+public:
+    /// `chunk_floats`: the pipeline's unit (default 64 Ki floats = 256 KiB).
+    explicit MpiGradientExchange(MPI_Comm comm = MPI_COMM_WORLD, std::size_t chunk_floats = std::size_t(1) << 16) : comm_(comm), chunk_(chunk_floats) {
+        if (chunk_ == 0 || chunk_ > std::size_t(INT_MAX)) throw std::invalid_argument("prodeb: MpiGradientExchange: bad chunk size");
+        int r = 0, n = 1;
+        check(MPI_Comm_rank(comm_, &r), "MPI_Comm_rank");
+        check(MPI_Comm_size(comm_, &n), "MPI_Comm_size");
+        rank_ = std::size_t(r);
+        size_ = std::size_t(n);
+    }
+    std::size_t rank() const override { return rank_; }
+    std::size_t processes() const override { return size_; }
+
+    void sum_in_sample_order(std::span<const float> local, std::size_t n, std::span<float> total) override {
+        if (total.size() != n || (n == 0 ? !local.empty() : local.size() % n != 0))
+            throw std::invalid_argument("prodeb: MpiGradientExchange: gradient buffers of inconsistent sizes");
+        const std::size_t samples = n == 0 ? 0 : local.size() / n, chunks = (n + chunk_ - 1) / chunk_;
+        const int r = int(rank_), last = int(size_) - 1;
+        std::vector<MPI_Request> received(chunks, MPI_REQUEST_NULL), sent(chunks, MPI_REQUEST_NULL);
+        auto chunk = [&](std::size_t c) { return std::make_pair(c * chunk_, std::min(n, (c + 1) * chunk_)); };
+        if (r > 0)  // the predecessor's prefix sums, chunk by chunk, straight into `total`
+            for (std::size_t c = 0; c < chunks; ++c) {
+                const auto [b, e] = chunk(c);
+                check(MPI_Irecv(total.data() + b, int(e - b), MPI_FLOAT, r - 1, tag_, comm_, &received[c]), "MPI_Irecv");
+            }
+        for (std::size_t c = 0; c < chunks; ++c) {
+            const auto [b, e] = chunk(c);
+            if (r > 0) check(MPI_Wait(&received[c], MPI_STATUS_IGNORE), "MPI_Wait (receive)");
+            else std::fill(total.begin() + std::ptrdiff_t(b), total.begin() + std::ptrdiff_t(e), 0.0f);
+            for (std::size_t s = 0; s < samples; ++s) {  // in sample order: the single process's additions
+                const float* g = local.data() + s * n;
+                for (std::size_t j = b; j < e; ++j) total[j] += g[j];
+            }
+            if (r < last) check(MPI_Isend(total.data() + b, int(e - b), MPI_FLOAT, r + 1, tag_, comm_, &sent[c]), "MPI_Isend");
+        }
+        if (r < last) check(MPI_Waitall(int(chunks), sent.data(), MPI_STATUSES_IGNORE), "MPI_Waitall (send)");
+        for (std::size_t c = 0; c < chunks; ++c) {  // the total, from the end of the chain
+            const auto [b, e] = chunk(c);
+            check(MPI_Bcast(total.data() + b, int(e - b), MPI_FLOAT, last, comm_), "MPI_Bcast (gradient)");
+        }
+    }
+
+    void gather_statistics(std::span<const double> local, std::span<double> all) override {
+        const std::size_t batch = all.size() / prodebnet::sample_statistics;
+        std::vector<int> counts(size_), offsets(size_);
+        for (std::size_t p = 0; p < size_; ++p) {
+            const prodebnet::BatchShare s = prodebnet::batch_share(batch, p, size_);
+            counts[p] = int(s.size() * prodebnet::sample_statistics);
+            offsets[p] = int(s.begin * prodebnet::sample_statistics);
+        }
+        if (local.size() != std::size_t(counts[rank_])) throw std::invalid_argument("prodeb: MpiGradientExchange: statistics of another share");
+        check(MPI_Allgatherv(local.data(), counts[rank_], MPI_DOUBLE, all.data(), counts.data(), offsets.data(), MPI_DOUBLE, comm_),
+              "MPI_Allgatherv (statistics)");
+    }
+
+private:
+    MPI_Comm comm_;
+    std::size_t chunk_, rank_ = 0, size_ = 1;
+    static constexpr int tag_ = 0x5052;  // messages of one pair and tag arrive in order: chunk c is the c-th
+};
+
+}  // namespace mpi
+PRODEB_END_NAMESPACE
