@@ -5,12 +5,13 @@
 #   scripts/install_deps.sh test   also what scripts/test.sh and scripts/fuzz.sh need: clang and its
 #                                  sanitizer and libFuzzer runtimes (which clang only recommends),
 #                                  OpenCV (interop/opencv.hpp's test and example), the aarch64
-#                                  cross compiler and qemu-user (the aarch64 configuration)
+#                                  cross compiler and qemu-user (the aarch64 configuration), Open MPI
+#                                  (the MPI configuration: -DPRODEB_WITH_MPI=ON, mpirun)
 set -euo pipefail
 need=()
 packages=(cmake g++ libxsimd-dev doctest-dev libstb-dev python3 make pkg-config dpkg-dev)
 if [ "${1:-}" = test ]; then
-  packages+=(clang libclang-rt-14-dev libopencv-dev g++-aarch64-linux-gnu qemu-user)
+  packages+=(clang libclang-rt-14-dev libopencv-dev g++-aarch64-linux-gnu qemu-user libopenmpi-dev openmpi-bin)
 fi
 for pkg in "${packages[@]}"; do
   dpkg -s "$pkg" >/dev/null 2>&1 || need+=("$pkg")

@@ -55,11 +55,12 @@ add_test(NAME install_and_consume COMMAND ${CMAKE_COMMAND}
 #   unit_core         the suites whose code differs per instruction set (tensors, kernels, layers,
 #                     accumulation, Winograd, metrics), e.g. for SSE2 and the scalar fallback;
 #   unit_concurrency  the tests that share one model between threads, the sample-parallel
-#                     training step and the frame pipeline's threads, e.g. under ThreadSanitizer.
+#                     training step, data-parallel training's simulated processes and the frame
+#                     pipeline's threads, e.g. under ThreadSanitizer.
 if(PRODEB_BUILD_EXTRA_TESTS)
   add_executable(prodeb_tests_core main.cpp test_tensor.cpp test_nn_kernels.cpp test_nn_layers.cpp test_metrics.cpp
     test_nn_accumulate.cpp test_winograd.cpp)
-  add_executable(prodeb_tests_concurrency main.cpp test_prodebnet.cpp test_trainer.cpp test_frame_pipeline.cpp)
+  add_executable(prodeb_tests_concurrency main.cpp test_prodebnet.cpp test_trainer.cpp test_frame_pipeline.cpp test_data_parallel.cpp)
   foreach(t prodeb_tests_core prodeb_tests_concurrency)
     target_link_libraries(${t} PRIVATE prodeb::prodeb prodeb_build_flags doctest::doctest)
     target_compile_definitions(${t} PRIVATE PRODEB_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"

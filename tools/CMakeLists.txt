@@ -66,6 +66,13 @@ target_link_libraries(prodeb_cli PRIVATE prodeb::prodeb prodeb_build_flags)
 # The installed tool finds <prefix>/share/prodeb from its own location (tools/installed_data.hpp).
 target_compile_definitions(prodeb_cli PRIVATE PRODEB_DATADIR_RELATIVE="${CMAKE_INSTALL_DATADIR}/prodeb")
 install(TARGETS prodeb_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# Data-parallel training under mpirun (issue 13): the tool links MPI; without a launcher it runs as
+# one process, as any other build.
+if(PRODEB_WITH_MPI)
+  find_package(MPI REQUIRED COMPONENTS CXX)
+  target_link_libraries(prodeb_cli PRIVATE MPI::MPI_CXX)
+  target_compile_definitions(prodeb_cli PRIVATE PRODEB_WITH_MPI=1)
+endif()
 
 # The tool as the script-driven tests run it: directly, or through the emulator in a cross build
 # (ctest adds CMAKE_CROSSCOMPILING_EMULATOR only to tests whose command is the target itself).
@@ -135,6 +142,11 @@ if(PRODEB_BUILD_TESTS)
     ${CMAKE_CURRENT_BINARY_DIR}/cli_limits_full_disk)
   add_test(NAME cli_train_sigkill COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/train_kill_test.py ${PRODEB_CLI_RUN} ${_sample}
     ${CMAKE_CURRENT_BINARY_DIR}/cli_train_sigkill --trials 10)
+  if(PRODEB_WITH_MPI)  # N processes give the one-process model bit for bit (mpiexec from FindMPI)
+    add_test(NAME cli_mpi_train COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/mpi_train_test.py ${PRODEB_CLI_RUN} ${_sample}
+      ${CMAKE_CURRENT_BINARY_DIR}/cli_mpi_train ${MPIEXEC_EXECUTABLE} 2 3)
+    list(APPEND _mpi_tests cli_mpi_train=train,selfcheck)
+  endif()
   add_test(NAME cli_train_gan_crop COMMAND ${CMAKE_COMMAND} -DEXE=${PRODEB_CLI_RUN} -DEXPECT_RC=2
     "-DEXPECT_TEXT=--gan needs --crop to be a multiple of 8"
     -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake train --images x --depths y --out m.pdnm --gan 0.05 --crop 100)
@@ -148,7 +160,7 @@ if(PRODEB_BUILD_TESTS)
     cli_eval_blur=eval cli_blur_unknown=project cli_blur_stray_parameter=project cli_compensate_refine=compensate
     cli_compensate_scene_needs_refine=compensate cli_train_stop_resume=train cli_colour=all cli_stream=stream
     cli_matches_reference=project,compensate cli_limits_full_disk=project,compensate,train cli_train_sigkill=train
-    cli_train_gan_crop=train cli_train_blur_list_only=train)
+    cli_train_gan_crop=train cli_train_blur_list_only=train ${_mpi_tests})
   foreach(_entry ${_test_commands})
     string(REPLACE "=" ";" _entry ${_entry})
     list(GET _entry 0 _test)

@@ -18,7 +18,12 @@
 #include <fstream>
 #include <iterator>
 #include <iostream>
+#include <memory>
 #include <sstream>
+
+#if defined(PRODEB_WITH_MPI)
+#include <prodeb/interop/mpi.hpp>
+#endif
 
 namespace cmd_train {  // named, not anonymous: the tool is built as a unity build
 using namespace prodeb;
@@ -69,8 +74,46 @@ std::string hms(double seconds) {
     return b;
 }
 
+/// What a data-parallel run (mpirun -np N, PRODEB_WITH_MPI builds) shares between its processes:
+/// process 0 reads the files every process needs and writes every output; the gradient exchange;
+/// agreement on when to stop. One process: nothing is shared.
+struct Job {
+    prodeb_cli::Processes processes = prodeb_cli::processes();
+#if defined(PRODEB_WITH_MPI)
+    std::unique_ptr<prodeb::mpi::MpiGradientExchange> exchange =
+        processes.count > 1 ? std::make_unique<prodeb::mpi::MpiGradientExchange>() : nullptr;
+#endif
+    bool leader() const { return processes.leader(); }
+    /// `read()`'s bytes on process 0, sent to every process.
+    template <class Read>
+    std::vector<unsigned char> bytes_from_leader(Read&& read) const {
+        std::vector<unsigned char> b;
+        if (leader()) b = read();
+#if defined(PRODEB_WITH_MPI)
+        if (exchange) prodeb::mpi::broadcast_bytes(b);
+#endif
+        return b;
+    }
+    /// The signal any process got (0: none), the same on every process.
+    int signal_anywhere(int own) const {
+#if defined(PRODEB_WITH_MPI)
+        if (exchange) return prodeb::mpi::max_over_processes(own);
+#endif
+        return own;
+    }
+    template <class Trainer, class Source>
+    StepResult step(Trainer& trainer, const Source& source) const {
+#if defined(PRODEB_WITH_MPI)
+        if (exchange) return trainer.train_step(source, *exchange);
+#endif
+        return trainer.train_step(source);
+    }
+};
+
 template <std::size_t C>
 int train(const prodeb_cli::Args& args) {
+    const Job job;
+    const bool leader = job.leader();
     const std::string out = args.required("out");
     const std::string ckpt = out + ".ckpt";
     const std::string log_path = args.get("log").value_or(out + ".log.csv");
@@ -126,42 +169,48 @@ int train(const prodeb_cli::Args& args) {
     const std::optional<std::string> plot_path = args.get("plot");
     if (plot_path) prodeb_cli::require_extension(*plot_path, ".svg", "plot", "'" + *plot_path + "' must end in .svg");
     if (init && args.flag("resume")) throw prodeb_cli::UsageError("--init starts a new run; --resume continues one: give one of them");
-    std::cerr << "prodeb train: loading images from " << args.required("images") << " and depth maps from " << args.required("depths") << "\n";
+    if (leader)
+        std::cerr << "prodeb train: loading images from " << args.required("images") << " and depth maps from " << args.required("depths") << "\n";
     const SceneSampler sampler(args.required("images"), args.required("depths"), so);
-    std::cerr << "  " << sampler.image_files().size() << " training images, " << sampler.image_files(Split::validation).size()
+    if (leader)
+        std::cerr << "  " << sampler.image_files().size() << " training images, " << sampler.image_files(Split::validation).size()
               << " validation images; " << sampler.depth_files().size() << " + " << sampler.depth_files(Split::validation).size()
               << " depth maps; width C=" << C << ", crop " << crop << ", batch " << to.batch << ", " << steps << " steps, "
-              << num_threads() << " threads\n";
+              << num_threads() << " threads"
+              << (job.processes.count > 1 ? " in each of " + std::to_string(job.processes.count) + " processes (MPI)" : std::string()) << "\n";
     const SamplerSource source{sampler};
     std::vector<TrainingSample> validation;
-    if (val_count > 0 && !sampler.image_files(Split::validation).empty()) {
+    if (leader && val_count > 0 && !sampler.image_files(Split::validation).empty()) {  // process 0 validates
         const SamplerSource vs{sampler, Split::validation};
         for (std::size_t i = 0; i < val_count; ++i) validation.push_back(vs.sample(i));
     }
 
     Trainer<C> trainer(to);
     if (init) {
-        trainer.initialise_from(prodeb::prodebnet::read_model_file(*init, prodeb_cli::resource_limits().model), *init,
-                                  prodeb_cli::resource_limits().model);
-        std::cerr << "  initialised from " << *init << "\n";
+        const auto bytes = job.bytes_from_leader([&] { return prodeb::prodebnet::read_model_file(*init, prodeb_cli::resource_limits().model); });
+        trainer.initialise_from(bytes, *init, prodeb_cli::resource_limits().model);
+        if (leader) std::cerr << "  initialised from " << *init << "\n";
     }
     const bool resume = args.flag("resume");
     bool log_has_header = false;
     if (resume) {
-        trainer.load_checkpoint_file(ckpt);
-        std::cerr << "  resumed from " << ckpt << " at step " << trainer.step() << "\n";
-        log_has_header = trim_log(log_path, trainer.step());
-    } else {
+        trainer.load_checkpoint(job.bytes_from_leader([&] { return trainer.read_checkpoint_file(ckpt); }), ckpt);
+        if (leader) {
+            std::cerr << "  resumed from " << ckpt << " at step " << trainer.step() << "\n";
+            log_has_header = trim_log(log_path, trainer.step());
+        }
+    } else if (leader) {
         // Step 0 is a checkpoint too: a run stopped at any moment after its set-up can be resumed.
         trainer.save_checkpoint(ckpt);
         save_model(trainer.network(), out);
     }
-    if (trainer.step() >= stop_after)
+    if (leader && trainer.step() >= stop_after)
         std::cerr << "  already at step " << trainer.step() << " of " << steps
                   << (stop_after < steps ? " (--stop-after " + std::to_string(stop_after) + ")" : std::string()) << "\n";
-    std::ofstream log(log_path, resume ? std::ios::app : std::ios::trunc);
-    if (!log) throw std::runtime_error("cannot write the training log " + log_path);
-    if (!log_has_header)
+    std::ofstream log;  // process 0's
+    if (leader) log.open(log_path, resume ? std::ios::app : std::ios::trunc);
+    if (leader && !log) throw std::runtime_error("cannot write the training log " + log_path);
+    if (leader && !log_has_header)
         log << "step,loss,projection_ssim,grad_norm,val_psnr,val_ssim,val_psnr_uncompensated,val_ssim_uncompensated,seconds" << std::endl;
 
     std::signal(SIGINT, on_signal);
@@ -184,12 +233,17 @@ int train(const prodeb_cli::Args& args) {
     };
     StepResult last{};
     while (trainer.step() < stop_after) {
-        last = trainer.train_step(source);
+        last = job.step(trainer, source);
         ema_loss = trainer.step() == start + 1 ? last.loss : 0.95 * ema_loss + 0.05 * last.loss;
         const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         const double done = double(trainer.step() - start);
         const double ips = done * double(to.batch) / elapsed;
         const double eta = elapsed / done * double(stop_after - trainer.step());
+        const int sig = job.signal_anywhere(g_signal.load());
+        if (!leader) {  // the others only compute their shares, and stop at the same step
+            if (sig) return 130;
+            continue;
+        }
         std::fprintf(stderr, "\r  [%llu/%llu] loss %.4f (avg %.4f) F(P) SSIM %.4f | %.1f img/s | ETA %s   ",
                      static_cast<unsigned long long>(trainer.step()), static_cast<unsigned long long>(steps), last.loss, ema_loss,
                      last.projection_ssim, ips, hms(eta).c_str());
@@ -197,7 +251,6 @@ int train(const prodeb_cli::Args& args) {
         else {
             log << trainer.step() << "," << last.loss << "," << last.projection_ssim << "," << last.grad_norm << ",,,,," << elapsed << "\n";
         }
-        const int sig = g_signal.load();
         if (trainer.step() % ckpt_every == 0 || trainer.step() == stop_after || sig) {
             log.flush();  // the log holds every step up to the checkpoint before the checkpoint exists
             if (!log) throw std::runtime_error("cannot write the training log " + log_path);
@@ -210,6 +263,7 @@ int train(const prodeb_cli::Args& args) {
             return 130;
         }
     }
+    if (!leader) return 0;
     if (trainer.step() == start) {  // nothing to do: still write the model
         save_model(trainer.network(), out);
     }
@@ -297,5 +351,5 @@ const std::string usage =
     "  --resume                 continue from MODEL.ckpt\n" +
     prodeb_cli::threads_option_help(27);
 
-const prodeb_cli::Registrar reg({"train", "train ProDebNet on simulated scenes from image and depth folders", usage, run});
+const prodeb_cli::Registrar reg({"train", "train ProDebNet on simulated scenes from image and depth folders", usage, run, true});
 }  // namespace cmd_train

@@ -228,7 +228,19 @@ struct Command {
     std::string summary;  // one line for `prodeb --help`
     std::string usage;    // full text for `prodeb <name> --help`
     std::function<int(const std::vector<std::string>&)> run;
+    bool runs_under_mpi = false;  // whether `mpirun -np N prodeb <name>` with N > 1 is meaningful (PRODEB_WITH_MPI builds)
 };
+
+/// The processes of the job: under mpirun in a PRODEB_WITH_MPI build, this process's rank and
+/// their number (set by main); otherwise process 0 of 1.
+struct Processes {
+    std::size_t rank = 0, count = 1;
+    bool leader() const noexcept { return rank == 0; }  // the one that reads shared inputs and writes outputs
+};
+inline Processes& processes() {
+    static Processes p;
+    return p;
+}
 
 inline std::map<std::string, Command>& registry() {
     static std::map<std::string, Command> r;

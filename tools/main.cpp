@@ -8,6 +8,11 @@
 
 #include <exception>
 #include <iostream>
+#include <memory>
+
+#if defined(PRODEB_WITH_MPI)
+#include <prodeb/interop/mpi.hpp>
+#endif
 
 namespace {
 void print_help(std::ostream& os) {
@@ -41,7 +46,7 @@ void print_version(std::ostream& os) {
 }
 }  // namespace
 
-int main(int argc, char** argv) {
+static int run_command_line(int argc, char** argv) {
     std::vector<std::string> args(argv + 1, argv + argc);
     if (args.empty()) {
         print_help(std::cerr);
@@ -65,6 +70,12 @@ int main(int argc, char** argv) {
         std::cerr << "prodeb: unknown command '" << args[0] << "' (see prodeb --help)\n";
         return 2;
     }
+    if (prodeb_cli::processes().count > 1 && !it->second.runs_under_mpi) {
+        if (prodeb_cli::processes().leader())
+            std::cerr << "prodeb " << args[0] << ": runs as one process; under mpirun with more than one (here "
+                      << prodeb_cli::processes().count << ") only train and eval do\n";
+        return 2;
+    }
     std::vector<std::string> rest(args.begin() + 1, args.end());
     for (const auto& a : rest)
         if (a == "--help" || a == "-h") {
@@ -80,4 +91,24 @@ int main(int argc, char** argv) {
         std::cerr << "prodeb " << args[0] << ": error: " << e.what() << "\n";
         return 1;
     }
+}
+
+int main(int argc, char** argv) {
+#if defined(PRODEB_WITH_MPI)
+    // Under mpirun: MPI for the whole run; an error on one process ends all of them (the others
+    // would wait for it forever).
+    std::unique_ptr<prodeb::mpi::MpiSession> mpi;
+    try {
+        mpi = std::make_unique<prodeb::mpi::MpiSession>();
+    } catch (const std::exception& e) {
+        std::cerr << "prodeb: error: " << e.what() << "\n";
+        return 1;
+    }
+    prodeb_cli::processes() = {mpi->rank(), mpi->size()};
+    const int rc = run_command_line(argc, argv);
+    if (rc == 1 && mpi->size() > 1) mpi->abort(rc);  // (exit codes 2 and 130 come from every process alike)
+    return rc;
+#else
+    return run_command_line(argc, argv);
+#endif
 }

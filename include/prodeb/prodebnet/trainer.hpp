@@ -330,16 +330,19 @@ public:
         }
         net_.prepare();
     }
-    void load_checkpoint_file(const std::string& path) {
-        // A bound on this trainer's checkpoint: 16 bytes per value (the value and Adam's two
-        // moments take 12) plus room for the records' headers; a larger file is refused unread.
+    /// A checkpoint file's bytes, for load_checkpoint (which checks them): read whole, but refused
+    /// unread when larger than a checkpoint of this trainer can be — 16 bytes per value (the value
+    /// and Adam's two moments take 12) plus room for the records' headers.
+    std::vector<unsigned char> read_checkpoint_file(const std::string& path) {
         std::uint64_t values = 0;
         for (const auto& p : parameter_table(net_)) values += p.values.size();
         if (gan())
             for (const auto& p : parameter_table(disc_)) values += p.values.size();
-        const auto b = io_detail::read_file_bytes(path, 16 * values + (std::uint64_t(1) << 20), "a checkpoint of this network");
-        load_checkpoint(b, path);
+        net_.prepare();  // taking the tables marked the packed weights stale
+        if (gan()) disc_.prepare();
+        return io_detail::read_file_bytes(path, 16 * values + (std::uint64_t(1) << 20), "a checkpoint of this network");
     }
+    void load_checkpoint_file(const std::string& path) { load_checkpoint(read_checkpoint_file(path), path); }
 
     /// Fine-tuning: starts from a model file's weights (checked, test vector included: load_model);
     /// the training-only T̂ head keeps its He initialisation. Only before the first step

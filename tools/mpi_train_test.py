@@ -1,0 +1,69 @@
+#!/usr/bin/env python3
+"""mpi_train_test.py PRODEB DATA WORK MPIEXEC [NP...]: `mpirun -np N prodeb train` (issue 13,
+docs/benchmarks.md) ends with the one-process run's model and checkpoint byte for byte, for each N
+given (default 2 3), also when a run of one N is resumed by another; its log has the same rows
+(but the timing column); a command that does not run under MPI is refused with exit code 2."""
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+
+prodeb, data, work, mpiexec = sys.argv[1:5]
+counts = [int(n) for n in sys.argv[5:]] or [2, 3]
+shutil.rmtree(work, ignore_errors=True)
+os.makedirs(work)
+# Root in a container: Open MPI wants to be told; no ptrace there for its shared-memory single copy.
+env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", OMPI_MCA_btl_vader_single_copy_mechanism="none")
+common = ["train", "--images", data, "--depths", data, "--width", "8", "--steps", "4", "--crop", "32", "--batch", "5",
+          "--procedural", "0.5", "--validation-every", "0", "--validation-samples", "0", "--checkpoint-every", "100",
+          "--threads", "1", "--seed", "7"]
+failures = []
+
+
+def run(np_, out, *extra):
+    launcher = [mpiexec, "--oversubscribe", "-np", str(np_)] if np_ else []
+    cmd = launcher + [prodeb] + common + ["--out", os.path.join(work, out)] + list(extra)
+    r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
+    if r.returncode != 0:
+        sys.exit(f"FAIL: {' '.join(cmd)} exited {r.returncode}:\n{r.stderr[-3000:]}")
+    return r.stderr
+
+
+def digest(name):
+    with open(os.path.join(work, name), "rb") as f:
+        return hashlib.sha256(f.read()).hexdigest()
+
+
+def rows(name):  # the log without its timing column
+    with open(os.path.join(work, name)) as f:
+        return [line.rsplit(",", 1)[0] for line in f]
+
+
+run(0, "single.pdnm")
+for n in counts:
+    err = run(n, f"np{n}.pdnm")
+    if f"in each of {n} processes (MPI)" not in err:
+        failures.append(f"N={n}: the run does not say it ran on {n} processes:\n{err}")
+    for suffix in ("", ".ckpt"):
+        if digest(f"np{n}.pdnm{suffix}") != digest(f"single.pdnm{suffix}"):
+            failures.append(f"N={n}: {'checkpoint' if suffix else 'model'} differs from the one-process run's")
+    if rows(f"np{n}.pdnm.log.csv") != rows("single.pdnm.log.csv"):
+        failures.append(f"N={n}: the log's rows differ from the one-process run's")
+# Stopped after 2 steps on the first N, resumed on the last (or on one process).
+first, last = counts[0], counts[-1] if len(counts) > 1 else 0
+run(first, "joined.pdnm", "--stop-after", "2")
+if digest("joined.pdnm") == digest("single.pdnm"):
+    failures.append("the model after 2 of 4 steps equals the finished one: the test cannot tell them apart")
+run(last, "joined.pdnm", "--resume")
+if digest("joined.pdnm") != digest("single.pdnm"):
+    failures.append(f"stopped on {first} processes and resumed on {last}: the model differs from the one-process run's")
+# A command that does not run under MPI.
+r = subprocess.run([mpiexec, "--oversubscribe", "-np", "2", prodeb, "selfcheck", "--size", "16"], env=env, capture_output=True,
+                   text=True, timeout=300)
+if r.returncode != 2 or "only train and eval do" not in r.stderr:
+    failures.append(f"selfcheck under mpirun -np 2: exit {r.returncode}, {r.stderr[-500:]!r}")
+for f in failures:
+    print("FAIL:", f)
+print(f"mpi train: N = {counts} and resume {first} -> {last}: {'FAILED' if failures else 'bit-identical to one process'}")
+sys.exit(1 if failures else 0)
