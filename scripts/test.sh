@@ -14,7 +14,7 @@
 #   clang ThreadSanitizer -march=native   the concurrency tests (one model, many threads)
 #   gcc   -march=x86-64 (SSE2 kernels)    the suites whose code differs per instruction set
 #   gcc   scalar fallback                 the same suites, PRODEB_FORCE_SCALAR
-#   gcc   Open MPI (PRODEB_WITH_MPI)      the tool's train under mpirun -np 2 and 3 against one process
+#   gcc   Open MPI (PRODEB_WITH_MPI)      the tool's train and eval under mpirun -np 2 and 3 against one process
 # Compile time decides the run's length (the library is header-only and template-heavy): the gcc
 # suites are unity builds (they halve gcc's build), the clang sanitizer builds are not (clang with
 # ASan takes superlinear time on a unity batch: 1866 s against 1289 s of CPU for the files one by
@@ -133,8 +133,8 @@ run_config build-test-x86-64 prodeb_tests_core '^unit_core$' -DCMAKE_CXX_COMPILE
 run_config build-test-scalar prodeb_tests_core '^unit_core$' -DCMAKE_CXX_COMPILER=g++ -DPRODEB_MARCH=x86-64 \
   -DPRODEB_FORCE_SCALAR=ON "${core_flags[@]}"
 # Data-parallel training over MPI (issue 13): only the commands its test runs are compiled.
-run_config build-test-mpi prodeb_cli '^cli_mpi_train$' -DCMAKE_CXX_COMPILER=g++ -DCMAKE_BUILD_TYPE=Release \
-  "-DCMAKE_CXX_FLAGS_RELEASE=-O2 -DNDEBUG" -DPRODEB_MARCH=native -DPRODEB_WITH_MPI=ON -DPRODEB_CLI_COMMANDS=train,selfcheck \
+run_config build-test-mpi prodeb_cli '^cli_mpi$' -DCMAKE_CXX_COMPILER=g++ -DCMAKE_BUILD_TYPE=Release \
+  "-DCMAKE_CXX_FLAGS_RELEASE=-O2 -DNDEBUG" -DPRODEB_MARCH=native -DPRODEB_WITH_MPI=ON -DPRODEB_CLI_COMMANDS=train,eval,selfcheck \
   -DPRODEB_BUILD_BENCHMARKS=OFF -DPRODEB_BUILD_EXAMPLES=OFF -DPRODEB_OPENCV=OFF
 finish_overlapped
 echo "all test configurations passed (${SECONDS} s)" >&2

@@ -655,3 +655,57 @@ TEST_CASE("eval: calibration time on a scene large enough for the dot pattern") 
     CHECK(n.calibration_failures == 0);
 }
 }  // namespace test_eval
+
+namespace test_eval {
+TEST_CASE("eval: scenes measured in ranges and joined (through bytes, as between processes) give the whole run's numbers") {
+    Image depth(32, 32);
+    for (std::size_t y = 0; y < 32; ++y)
+        for (std::size_t x = 0; x < 32; ++x) depth(y, x) = static_cast<float>(255.0 * static_cast<double>(x + y) / 62.0);
+    const SceneSet set = make_scene_set({{"t1", synthetic_target(32, 1)}, {"t2", synthetic_target(32, 2)}, {"t3", synthetic_target(32, 3)}},
+                                        {{"ramp", depth}}, FocusChoice::fixed_values({0.0, 128.0}));
+    REQUIRE(set.scenes.size() == 6);
+    std::vector<NetworkModel> nets(1);
+    nets[0].name = "clip-net";
+    nets[0].width = 8;
+    nets[0].run = [](const Image&, const Image& r) {
+        Image p(r.extent());
+        for (std::size_t i = 0; i < r.size(); ++i) p[i] = std::min(1.0f, std::max(0.0f, r[i]));
+        return p;
+    };
+    const auto methods = parse_method_list("none,zhang-nayar:3,wiener,prodebnet+zn:2", nets);
+    EvalOptions o;
+    o.threads = {1, 2};
+    o.repeats = 1;
+    o.seed = 9;
+    o.sweeps = true;
+    o.zhang_nayar_sweep = {1, 3};
+    o.wiener_sweep = {1e-2};
+    o.wiener_tile = 16;
+    const EvalResult whole = evaluate(set, methods, nets, o);
+    for (const std::vector<std::size_t>& cuts : std::vector<std::vector<std::size_t>>{{0, 6}, {0, 2, 6}, {0, 1, 3, 3, 6}}) {
+        CAPTURE(cuts.size());
+        EvalSamples joined = measure_scenes(set, methods, nets, o, cuts[0], cuts[1]);
+        for (std::size_t k = 1; k + 1 < cuts.size(); ++k) joined.append(from_bytes(to_bytes(measure_scenes(set, methods, nets, o, cuts[k], cuts[k + 1]))));
+        const EvalResult r = summarise_evaluation(set, methods, nets, o, joined);
+        REQUIRE(r.methods.size() == whole.methods.size());
+        for (std::size_t m = 0; m < r.methods.size(); ++m) {  // quality: bit for bit; times: measured again
+            CHECK(r.methods[m].psnr == whole.methods[m].psnr);
+            CHECK(r.methods[m].ssim == whole.methods[m].ssim);
+            CHECK(r.methods[m].psnr_noisy == whole.methods[m].psnr_noisy);
+            CHECK(r.methods[m].ssim_noisy == whole.methods[m].ssim_noisy);
+            CHECK(r.methods[m].scenes == 6);
+            CHECK(r.methods[m].ms.size() == 2);
+        }
+        REQUIRE(r.series.size() == whole.series.size());
+        for (std::size_t s = 0; s < r.series.size(); ++s)
+            for (std::size_t k = 0; k < r.series[s].points.size(); ++k) CHECK(r.series[s].points[k].psnr == whole.series[s].points[k].psnr);
+        CHECK(r.calibration_failures == whole.calibration_failures);
+        CHECK(r.notes.size() == whole.notes.size());
+    }
+    CHECK_THROWS_AS(measure_scenes(set, methods, nets, o, 4, 7), std::invalid_argument);
+    CHECK_THROWS_AS(summarise_evaluation(set, methods, nets, o, measure_scenes(set, methods, nets, o, 0, 5)), std::invalid_argument);
+    auto bytes = to_bytes(measure_scenes(set, methods, nets, o, 0, 1));
+    bytes.pop_back();
+    CHECK_THROWS_AS(from_bytes(bytes), std::runtime_error);
+}
+}  // namespace test_eval

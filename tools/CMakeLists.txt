@@ -142,10 +142,10 @@ if(PRODEB_BUILD_TESTS)
     ${CMAKE_CURRENT_BINARY_DIR}/cli_limits_full_disk)
   add_test(NAME cli_train_sigkill COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/train_kill_test.py ${PRODEB_CLI_RUN} ${_sample}
     ${CMAKE_CURRENT_BINARY_DIR}/cli_train_sigkill --trials 10)
-  if(PRODEB_WITH_MPI)  # N processes give the one-process model bit for bit (mpiexec from FindMPI)
-    add_test(NAME cli_mpi_train COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/mpi_train_test.py ${PRODEB_CLI_RUN} ${_sample}
-      ${CMAKE_CURRENT_BINARY_DIR}/cli_mpi_train ${MPIEXEC_EXECUTABLE} 2 3)
-    list(APPEND _mpi_tests cli_mpi_train=train,selfcheck)
+  if(PRODEB_WITH_MPI)  # N processes give the one-process model and table (mpiexec from FindMPI)
+    add_test(NAME cli_mpi COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/mpi_cli_test.py ${PRODEB_CLI_RUN} ${_sample}
+      ${CMAKE_CURRENT_BINARY_DIR}/cli_mpi ${MPIEXEC_EXECUTABLE} 2 3)
+    list(APPEND _mpi_tests cli_mpi=train,eval,selfcheck)
   endif()
   add_test(NAME cli_train_gan_crop COMMAND ${CMAKE_COMMAND} -DEXE=${PRODEB_CLI_RUN} -DEXPECT_RC=2
     "-DEXPECT_TEXT=--gan needs --crop to be a multiple of 8"

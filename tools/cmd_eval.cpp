@@ -16,6 +16,10 @@
 #include <string>
 #include <vector>
 
+#if defined(PRODEB_WITH_MPI)
+#include <prodeb/interop/mpi.hpp>
+#endif
+
 namespace cmd_eval {  // named, not anonymous: the tool is built as a unity build
 using namespace prodeb;
 namespace ev = prodeb::eval;
@@ -95,6 +99,12 @@ const std::string usage_text =
     "                       the time ratio. Gaussian blur, no noise, one thread count; not with --plot,\n"
     "                       --noise, --blur, --no-calibration or several --threads-list entries\n" +
     prodeb_cli::colour_setup_help(23) +
+    "\nUnder mpirun (a build with -DPRODEB_WITH_MPI=ON): `mpirun -np N prodeb eval ...` shares the scenes\n"
+    "among the N processes in contiguous runs; process 0 gathers their measurements and prints and writes\n"
+    "what one process would (the quality numbers bit for bit). Each process times its own scenes on its\n"
+    "own cores (give each its own machine or socket, and --threads-list what it has); the medians are over\n"
+    "all timed runs of all scenes, as in one process. The colour evaluation runs on process 0 alone.\n"
+    "Every process reads the images, depth maps and models itself.\n"
     "\nProgress goes to stderr. Exit codes: 0 success, 1 runtime error (unreadable folder or file, no image\n"
     "in a folder), 2 usage error (unknown method or option, bad value).\n";
 
@@ -132,7 +142,28 @@ ev::NetworkModel load_network(const prodeb_cli::ModelBytes& m, const std::string
     return nm;
 }
 
+/// evaluate(), with the scenes shared among the processes of an MPI job (see the usage text): the
+/// full result on process 0, an empty one on the others.
+ev::EvalResult evaluate_shared(const ev::SceneSet& set, const std::vector<ev::MethodSpec>& methods, const std::vector<ev::NetworkModel>& networks,
+                               const ev::EvalOptions& eo) {
+    const prodeb_cli::Processes procs = prodeb_cli::processes();
+    if (procs.count == 1) return ev::evaluate(set, methods, networks, eo);
+#if defined(PRODEB_WITH_MPI)
+    // Contiguous runs of scenes, in rank order (the split of a training batch).
+    const auto share = prodeb::prodebnet::batch_share(set.scenes.size(), procs.rank, procs.count);
+    const auto parts = prodeb::mpi::gather_bytes(ev::to_bytes(ev::measure_scenes(set, methods, networks, eo, share.begin, share.end)));
+    if (!procs.leader()) return {};
+    ev::EvalSamples all = ev::from_bytes(parts.at(0));
+    for (std::size_t p = 1; p < parts.size(); ++p) all.append(ev::from_bytes(parts[p]));
+    return ev::summarise_evaluation(set, methods, networks, eo, all);
+#else
+    throw std::logic_error("prodeb eval: several processes without MPI");
+#endif
+}
+
 int run_eval(const std::vector<std::string>& argv) {
+    const prodeb_cli::Processes procs = prodeb_cli::processes();
+    const bool leader = procs.leader();
     const prodeb_cli::Args args(argv,
                                 {"images", "depths", "methods", "csv", "plot", "crop", "max-images", "max-depths", "focus-values", "procedural", "noise",
                                  "seed", "threads-list", "repeats", "models", "target-scale", "blur-gain", "atten-gain", "split", "validation-every",
@@ -212,8 +243,8 @@ int run_eval(const std::vector<std::string>& argv) {
     }
 
     // ---- runtime (exit 1) ----
-    if (csv_path) check_output_folder(*csv_path, "csv");
-    if (plot_path) check_output_folder(*plot_path, "plot");
+    if (leader && csv_path) check_output_folder(*csv_path, "csv");
+    if (leader && plot_path) check_output_folder(*plot_path, "plot");
     std::vector<ev::NetworkModel> networks;
     if (prodeb_default_model_size > 0) networks.push_back(load_network(prodeb_cli::model_bytes_from(std::nullopt), "built-in"));
     for (const std::string& f : model_files)
@@ -226,23 +257,29 @@ int run_eval(const std::vector<std::string>& argv) {
             throw std::runtime_error(std::string(e.what()) + " (no ProDebNet model is available; pass --models FILE)");
         }
     }();
+    if (!leader) notes.clear();
     for (const std::string& n : notes) std::fprintf(stderr, "prodeb eval: note: %s\n", n.c_str());
-    if (!model_files.empty() && method_text.find("prodebnet") == std::string::npos)
+    if (leader && !model_files.empty() && method_text.find("prodebnet") == std::string::npos)
         std::fprintf(stderr, "prodeb eval: note: --models given but prodebnet is not in --methods: the models are not evaluated\n");
 
     const auto t0 = std::chrono::steady_clock::now();
     const ev::SceneSet set = ev::load_scene_set(image_dir, procedural_only ? std::string() : depth_arg, so);
-    std::fprintf(stderr, "prodeb eval: %zu scenes (%zu images x %zu depth maps x focus values), %zu methods, threads", set.scenes.size(),
-                 set.targets.size(), set.depths.size(), methods.size());
-    for (std::size_t t : eo.threads) std::fprintf(stderr, " %zu", t);
-    std::fprintf(stderr, ", %d repeats%s\n", eo.repeats, eo.sweeps ? ", with the plot's sweeps" : "");
-    eo.progress = [](const ev::ProgressEvent& e) {
+    if (leader) {
+        std::fprintf(stderr, "prodeb eval: %zu scenes (%zu images x %zu depth maps x focus values), %zu methods, threads", set.scenes.size(),
+                     set.targets.size(), set.depths.size(), methods.size());
+        for (std::size_t t : eo.threads) std::fprintf(stderr, " %zu", t);
+        std::fprintf(stderr, ", %d repeats%s\n", eo.repeats, eo.sweeps ? ", with the plot's sweeps" : "");
+        if (procs.count > 1 && !colour_eval)
+            std::fprintf(stderr, "prodeb eval: scenes shared among %zu processes (MPI); the progress shown is process 0's\n", procs.count);
+    }
+    if (leader) eo.progress = [](const ev::ProgressEvent& e) {
         if (e.scene_done) std::fprintf(stderr, " (%.1f s)\n", e.scene_seconds);
         else if (e.step.empty()) std::fprintf(stderr, "prodeb eval: scene %zu/%zu %s:", e.scene + 1, e.scenes, e.scene_name.c_str());
         else std::fprintf(stderr, " %s;", e.step.c_str());
         std::fflush(stderr);
     };
     if (colour_eval) {
+        if (!leader) return 0;  // the colour evaluation is process 0's alone
         ev::ColourEvalOptions co;
         co.modes = colour_modes;
         co.setup = colour_setup;
@@ -264,8 +301,9 @@ int run_eval(const std::vector<std::string>& argv) {
         const BlurFamily family = blur.families[fi];
         eo.blur = blur.model(family);
         eo.blur_name = std::string(to_string(family));
-        if (blur.families.size() > 1) std::fprintf(stderr, "prodeb eval: blur family %s\n", eo.blur_name.c_str());
-        const ev::EvalResult result = ev::evaluate(set, methods, networks, eo);
+        if (leader && blur.families.size() > 1) std::fprintf(stderr, "prodeb eval: blur family %s\n", eo.blur_name.c_str());
+        const ev::EvalResult result = evaluate_shared(set, methods, networks, eo);
+        if (!leader) continue;
         for (const std::string& n : result.notes) std::fprintf(stderr, "prodeb eval: note: %s\n", n.c_str());
         csv += ev::format_csv(result, fi == 0);
         if (plot_path) {
@@ -280,6 +318,7 @@ int run_eval(const std::vector<std::string>& argv) {
         std::fputs(ev::format_eval_table(result).c_str(), stdout);
         std::fflush(stdout);
     }
+    if (!leader) return 0;
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (csv_path) ev::write_text_file(*csv_path, csv);
     std::fprintf(stderr, "prodeb eval: done in %.1f s%s%s%s%s\n", seconds, csv_path ? "; wrote " : "", csv_path ? csv_path->c_str() : "",
@@ -287,5 +326,5 @@ int run_eval(const std::vector<std::string>& argv) {
     return 0;
 }
 
-const prodeb_cli::Registrar reg({"eval", "compare the compensation methods on many scenes (table, CSV, SVG plot)", usage_text, run_eval});
+const prodeb_cli::Registrar reg({"eval", "compare the compensation methods on many scenes (table, CSV, SVG plot)", usage_text, run_eval, true});
 }  // namespace cmd_eval

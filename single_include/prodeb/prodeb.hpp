@@ -13717,6 +13717,193 @@ PRODEB_END_NAMESPACE
 //                      Zhang–Nayar curve comes within 0.5 dB of the upper limit's PSNR.
 // Everything except the times is deterministic for a given seed.
 
+// ---- begin prodeb/eval/eval_samples.hpp ----
+// prodeb — what the evaluation (evaluate.hpp) measures before it summarises: every per-scene value
+// and every timed run, in scene order.
+//
+// The measurements of consecutive ranges of scenes, joined in order (EvalSamples::append), are
+// those of the whole range, so the summary — means over scenes, medians over runs — is the same
+// wherever the scenes were measured: `prodeb eval` under mpirun shares the scenes among its
+// processes and process 0 joins their samples (to_bytes / from_bytes carry them between the
+// processes of one job: native byte order, not a file format).
+
+
+#include <algorithm>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+namespace eval {
+namespace detail {
+
+/// One method's values over the scenes.
+struct MethodSamples {
+    std::vector<double> psnr, ssim, psnr_noisy, ssim_noisy;
+    std::vector<std::vector<double>> ms;  // per thread count: every timed run
+    double max_thread_difference = 0.0;
+};
+
+/// One point of a plot's sweep over the scenes.
+struct PointSamples {
+    std::vector<double> ms, psnr, ssim;
+};
+
+}  // namespace detail
+
+struct EvalSamples {
+    std::vector<detail::MethodSamples> methods;      // per method of the list
+    std::vector<detail::PointSamples> zhang_nayar;  // per sweep point (with the plot's sweeps)
+    std::vector<detail::PointSamples> wiener;
+    std::vector<std::vector<detail::PointSamples>> refined;  // per swept network, per sweep point
+    std::vector<double> calibration_ms;
+    std::size_t calibration_failures = 0;
+    std::vector<std::string> notes;
+
+    /// Appends the samples of the scenes after these (same methods, options and sweeps).
+    void append(const EvalSamples& later) {
+        if (later.methods.size() != methods.size() || later.zhang_nayar.size() != zhang_nayar.size() || later.wiener.size() != wiener.size() ||
+            later.refined.size() != refined.size())
+            throw std::invalid_argument("prodeb: evaluation: samples of another method list or sweep");
+        auto join = [](std::vector<double>& a, const std::vector<double>& b) { a.insert(a.end(), b.begin(), b.end()); };
+        for (std::size_t m = 0; m < methods.size(); ++m) {
+            detail::MethodSamples& a = methods[m];
+            const detail::MethodSamples& b = later.methods[m];
+            if (a.ms.size() != b.ms.size()) throw std::invalid_argument("prodeb: evaluation: samples of another thread list");
+            join(a.psnr, b.psnr);
+            join(a.ssim, b.ssim);
+            join(a.psnr_noisy, b.psnr_noisy);
+            join(a.ssim_noisy, b.ssim_noisy);
+            for (std::size_t t = 0; t < a.ms.size(); ++t) join(a.ms[t], b.ms[t]);
+            a.max_thread_difference = std::max(a.max_thread_difference, b.max_thread_difference);
+        }
+        auto join_points = [&](std::vector<detail::PointSamples>& a, const std::vector<detail::PointSamples>& b) {
+            if (a.size() != b.size()) throw std::invalid_argument("prodeb: evaluation: samples of another sweep");
+            for (std::size_t k = 0; k < a.size(); ++k) {
+                join(a[k].ms, b[k].ms);
+                join(a[k].psnr, b[k].psnr);
+                join(a[k].ssim, b[k].ssim);
+            }
+        };
+        join_points(zhang_nayar, later.zhang_nayar);
+        join_points(wiener, later.wiener);
+        for (std::size_t n = 0; n < refined.size(); ++n) join_points(refined[n], later.refined[n]);
+        join(calibration_ms, later.calibration_ms);
+        calibration_failures += later.calibration_failures;
+        notes.insert(notes.end(), later.notes.begin(), later.notes.end());
+    }
+};
+
+namespace detail {
+/// Visits every field of `s` in one fixed order: what to_bytes writes and from_bytes reads.
+template <class S, class Vec, class Size, class Text>
+void visit_samples(S& s, Vec&& vec, Size&& size, Text&& text) {
+    auto points = [&](auto& p) {
+        std::uint64_t n = p.size();
+        size(n);
+        p.resize(n);
+        for (auto& q : p) {
+            vec(q.ms);
+            vec(q.psnr);
+            vec(q.ssim);
+        }
+    };
+    std::uint64_t n = s.methods.size();
+    size(n);
+    s.methods.resize(n);
+    for (auto& m : s.methods) {
+        vec(m.psnr);
+        vec(m.ssim);
+        vec(m.psnr_noisy);
+        vec(m.ssim_noisy);
+        std::uint64_t threads = m.ms.size();
+        size(threads);
+        m.ms.resize(threads);
+        for (auto& t : m.ms) vec(t);
+        std::vector<double> d{m.max_thread_difference};
+        vec(d);
+        m.max_thread_difference = d.at(0);
+    }
+    points(s.zhang_nayar);
+    points(s.wiener);
+    n = s.refined.size();
+    size(n);
+    s.refined.resize(n);
+    for (auto& r : s.refined) points(r);
+    vec(s.calibration_ms);
+    std::uint64_t failures = s.calibration_failures;
+    size(failures);
+    s.calibration_failures = static_cast<std::size_t>(failures);
+    n = s.notes.size();
+    size(n);
+    s.notes.resize(n);
+    for (auto& t : s.notes) text(t);
+}
+}  // namespace detail
+
+/// The samples as bytes, for another process of the same job (native byte order).
+inline std::vector<unsigned char> to_bytes(EvalSamples s) {
+    std::vector<unsigned char> out;
+    auto raw = [&](const void* p, std::size_t n) {
+        const auto* b = static_cast<const unsigned char*>(p);
+        out.insert(out.end(), b, b + n);
+    };
+    auto size = [&](std::uint64_t& n) { raw(&n, sizeof n); };
+    detail::visit_samples(
+        s,
+        [&](std::vector<double>& v) {
+            std::uint64_t n = v.size();
+            size(n);
+            raw(v.data(), v.size() * sizeof(double));
+        },
+        size,
+        [&](std::string& t) {
+            std::uint64_t n = t.size();
+            size(n);
+            raw(t.data(), t.size());
+        });
+    return out;
+}
+
+/// The samples to_bytes wrote; std::runtime_error if the bytes end early or run on.
+inline EvalSamples from_bytes(std::span<const unsigned char> b) {
+    std::size_t pos = 0;
+    auto raw = [&](void* p, std::size_t n) {
+        if (n > b.size() - pos) throw std::runtime_error("prodeb: evaluation: truncated samples from another process");
+        std::memcpy(p, b.data() + pos, n);
+        pos += n;
+    };
+    auto count = [&](std::uint64_t& n, std::size_t unit) {
+        raw(&n, sizeof n);
+        if (unit && n > (b.size() - pos) / unit) throw std::runtime_error("prodeb: evaluation: corrupt samples from another process");
+    };
+    EvalSamples s;
+    detail::visit_samples(
+        s,
+        [&](std::vector<double>& v) {
+            std::uint64_t n = 0;
+            count(n, sizeof(double));
+            v.resize(static_cast<std::size_t>(n));
+            raw(v.data(), v.size() * sizeof(double));
+        },
+        [&](std::uint64_t& n) { count(n, 0); },
+        [&](std::string& t) {
+            std::uint64_t n = 0;
+            count(n, 1);
+            t.resize(static_cast<std::size_t>(n));
+            raw(t.data(), t.size());
+        });
+    if (pos != b.size()) throw std::runtime_error("prodeb: evaluation: trailing bytes after samples from another process");
+    return s;
+}
+
+}  // namespace eval
+PRODEB_END_NAMESPACE
+// ---- end prodeb/eval/eval_samples.hpp ----
 
 #include <algorithm>
 #include <chrono>
@@ -13795,16 +13982,6 @@ inline double max_abs_difference(const Image& a, const Image& b) {
 }
 
 /// Per-method accumulators over the scenes.
-struct MethodSamples {
-    std::vector<double> psnr, ssim, psnr_noisy, ssim_noisy;
-    std::vector<std::vector<double>> ms;  // per thread count: every timed run
-    double max_thread_difference = 0.0;
-};
-
-struct PointSamples {
-    std::vector<double> ms, psnr, ssim;
-};
-
 inline PlotPoint summarise(const PointSamples& s, std::string label) {
     PlotPoint p;
     p.ms = median(s.ms);
@@ -13823,38 +14000,53 @@ struct ThreadCountGuard {
 
 /// Runs the evaluation (see the file comment). `networks` are the models that MethodKind::network
 /// specs index.
-inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& methods, const std::vector<NetworkModel>& networks,
-                           const EvalOptions& o) {
+namespace detail {
+inline bool is_network(const MethodSpec& m) { return m.kind == MethodKind::network || m.kind == MethodKind::network_refined; }
+
+/// The networks whose refinement curves the plot gets: those listed with prodebnet+zn, in order of
+/// first use (each costs as much as the Zhang–Nayar sweep, which a plot without refinement should
+/// not pay); none without the sweeps.
+inline std::vector<std::size_t> swept_networks(const std::vector<MethodSpec>& methods, const EvalOptions& o) {
+    std::vector<std::size_t> swept;
+    for (const MethodSpec& m : methods)
+        if (m.kind == MethodKind::network_refined && std::find(swept.begin(), swept.end(), m.network) == swept.end()) swept.push_back(m.network);
+    if (!o.sweeps) swept.clear();
+    return swept;
+}
+
+inline void check_inputs(const SceneSet& set, const std::vector<MethodSpec>& methods, const EvalOptions& o) {
     validate(o);
     if (set.scenes.empty()) throw std::invalid_argument("prodeb: evaluation: no scenes");
     if (methods.empty()) throw std::invalid_argument("prodeb: evaluation: no methods");
+}
+}  // namespace detail
+
+/// Measures scenes [first, last) of `set` (see the file comment); progress events name the
+/// scenes by their index in the whole set, and every seed derives from that index, so the
+/// samples of a range are those the whole evaluation takes of it.
+inline EvalSamples measure_scenes(const SceneSet& set, const std::vector<MethodSpec>& methods, const std::vector<NetworkModel>& networks,
+                                  const EvalOptions& o, std::size_t first, std::size_t last) {
+    detail::check_inputs(set, methods, o);
+    if (first > last || last > set.scenes.size())
+        throw std::invalid_argument("prodeb: evaluation: scene range [" + std::to_string(first) + ", " + std::to_string(last) + ") of " +
+                                    std::to_string(set.scenes.size()) + " scenes");
     const detail::ThreadCountGuard guard;
     const std::size_t n_threads = o.threads.size();
-    auto is_network = [](const MethodSpec& m) { return m.kind == MethodKind::network || m.kind == MethodKind::network_refined; };
+    using detail::is_network;
     const bool any_network = std::any_of(methods.begin(), methods.end(), is_network);
-    // Refinement curves only for the networks listed with prodebnet+zn (in order of first use): each
-    // costs as much as the Zhang–Nayar sweep, which a plot without refinement should not pay.
-    std::vector<std::size_t> swept_networks;
-    for (const MethodSpec& m : methods)
-        if (m.kind == MethodKind::network_refined && std::find(swept_networks.begin(), swept_networks.end(), m.network) == swept_networks.end())
-            swept_networks.push_back(m.network);
-    if (!o.sweeps) swept_networks.clear();
+    const std::vector<std::size_t> swept_networks = detail::swept_networks(methods, o);
     const bool any_classical = std::any_of(methods.begin(), methods.end(), [](const MethodSpec& m) { return m.needs_calibration(); });
 
-    std::vector<detail::MethodSamples> samples(methods.size());
-    for (auto& s : samples) s.ms.assign(n_threads, {});
-    std::vector<detail::PointSamples> zn_points(o.sweeps ? o.zhang_nayar_sweep.size() : 0), wiener_points(o.sweeps ? o.wiener_sweep.size() : 0);
-    std::vector<std::vector<detail::PointSamples>> refined_points(swept_networks.size(), std::vector<detail::PointSamples>(o.zhang_nayar_sweep.size()));
-    std::vector<double> calibration_ms;
-    EvalResult res;
-    res.scenes = set.scenes.size();
-    res.height = set.targets.front().image.height();
-    res.width = set.targets.front().image.width();
-    res.threads = o.threads;
-    res.noise_sigma = o.noise_sigma;
-    res.target_scale = o.params.target_scale;
-    res.plot_threads = o.threads.front();
-    res.blur = o.blur_name;
+    EvalSamples out;
+    out.methods.resize(methods.size());
+    for (auto& s : out.methods) s.ms.assign(n_threads, {});
+    out.zhang_nayar.resize(o.sweeps ? o.zhang_nayar_sweep.size() : 0);
+    out.wiener.resize(o.sweeps ? o.wiener_sweep.size() : 0);
+    out.refined.assign(swept_networks.size(), std::vector<detail::PointSamples>(o.zhang_nayar_sweep.size()));
+    std::vector<detail::MethodSamples>& samples = out.methods;
+    std::vector<detail::PointSamples>& zn_points = out.zhang_nayar;
+    std::vector<detail::PointSamples>& wiener_points = out.wiener;
+    std::vector<std::vector<detail::PointSamples>>& refined_points = out.refined;
 
     auto tell = [&](std::size_t si, const std::string& name, const std::string& step, bool done, double secs) {
         if (!o.progress) return;
@@ -13868,7 +14060,7 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
         o.progress(e);
     };
 
-    for (std::size_t si = 0; si < set.scenes.size(); ++si) {
+    for (std::size_t si = first; si < last; ++si) {
         const auto scene_t0 = std::chrono::steady_clock::now();
         const SceneRef& sc = set.scenes[si];
         const std::string scene_name = set.describe(sc);
@@ -13910,10 +14102,10 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
             co.allow_partial = true;
             try {
                 const CalibrationResult cr = calibrate_sigma_map(F, co);
-                calibration_ms.push_back(1000.0 * (cr.times.fit + cr.times.interpolate));
+                out.calibration_ms.push_back(1000.0 * (cr.times.fit + cr.times.interpolate));
             } catch (const std::exception& e) {  // too many unusable dots, or an image too small for the pattern
-                ++res.calibration_failures;
-                res.notes.push_back("calibration failed on scene " + std::to_string(si + 1) + " (" + scene_name + "): " + e.what());
+                ++out.calibration_failures;
+                out.notes.push_back("calibration failed on scene " + std::to_string(si + 1) + " (" + scene_name + "): " + e.what());
             }
         }
 
@@ -13975,6 +14167,34 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
         }
         tell(si, scene_name, "", true, detail::ms_since(scene_t0) / 1000.0);
     }
+    return out;
+}
+
+/// The table's and the plot's numbers from the samples of every scene of `set`, joined in scene
+/// order (measure_scenes, EvalSamples::append).
+inline EvalResult summarise_evaluation(const SceneSet& set, const std::vector<MethodSpec>& methods, const std::vector<NetworkModel>& networks,
+                                       const EvalOptions& o, const EvalSamples& all) {
+    detail::check_inputs(set, methods, o);
+    const std::size_t n_threads = o.threads.size();
+    const std::vector<std::size_t> swept_networks = detail::swept_networks(methods, o);
+    if (all.methods.size() != methods.size()) throw std::invalid_argument("prodeb: evaluation: samples of another method list");
+    for (const auto& m : all.methods)
+        if (m.psnr.size() != set.scenes.size()) throw std::invalid_argument("prodeb: evaluation: samples of another scene set");
+    const std::vector<detail::MethodSamples>& samples = all.methods;
+    const std::vector<detail::PointSamples>& zn_points = all.zhang_nayar;
+    const std::vector<detail::PointSamples>& wiener_points = all.wiener;
+    const std::vector<std::vector<detail::PointSamples>>& refined_points = all.refined;
+    EvalResult res;
+    res.scenes = set.scenes.size();
+    res.height = set.targets.front().image.height();
+    res.width = set.targets.front().image.width();
+    res.threads = o.threads;
+    res.noise_sigma = o.noise_sigma;
+    res.target_scale = o.params.target_scale;
+    res.plot_threads = o.threads.front();
+    res.blur = o.blur_name;
+    res.calibration_failures = all.calibration_failures;
+    res.notes = all.notes;
 
     for (std::size_t mi = 0; mi < methods.size(); ++mi) {
         const detail::MethodSamples& s = samples[mi];
@@ -14001,7 +14221,7 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
         }
         res.methods.push_back(std::move(ms));
     }
-    if (!calibration_ms.empty()) res.calibration_ms = median(calibration_ms);
+    if (!all.calibration_ms.empty()) res.calibration_ms = median(all.calibration_ms);
 
     // The plot: sweeps, networks by width, single points.
     if (o.sweeps) {
@@ -14062,6 +14282,13 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
         }
     }
     return res;
+}
+
+/// Every method on every scene of `set` (the file comment).
+inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& methods, const std::vector<NetworkModel>& networks,
+                           const EvalOptions& o) {
+    detail::check_inputs(set, methods, o);
+    return summarise_evaluation(set, methods, networks, o, measure_scenes(set, methods, networks, o, 0, set.scenes.size()));
 }
 
 }  // namespace eval

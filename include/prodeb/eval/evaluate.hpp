@@ -31,6 +31,7 @@
 
 #include "prodeb/calibration/calibrate.hpp"
 #include "prodeb/config.hpp"
+#include "prodeb/eval/eval_samples.hpp"
 #include "prodeb/eval/methods.hpp"
 #include "prodeb/eval/results.hpp"
 #include "prodeb/eval/scene_list.hpp"
@@ -120,16 +121,6 @@ inline double max_abs_difference(const Image& a, const Image& b) {
 }
 
 /// Per-method accumulators over the scenes.
-struct MethodSamples {
-    std::vector<double> psnr, ssim, psnr_noisy, ssim_noisy;
-    std::vector<std::vector<double>> ms;  // per thread count: every timed run
-    double max_thread_difference = 0.0;
-};
-
-struct PointSamples {
-    std::vector<double> ms, psnr, ssim;
-};
-
 inline PlotPoint summarise(const PointSamples& s, std::string label) {
     PlotPoint p;
     p.ms = median(s.ms);
@@ -148,38 +139,53 @@ struct ThreadCountGuard {
 
 /// Runs the evaluation (see the file comment). `networks` are the models that MethodKind::network
 /// specs index.
-inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& methods, const std::vector<NetworkModel>& networks,
-                           const EvalOptions& o) {
+namespace detail {
+inline bool is_network(const MethodSpec& m) { return m.kind == MethodKind::network || m.kind == MethodKind::network_refined; }
+
+/// The networks whose refinement curves the plot gets: those listed with prodebnet+zn, in order of
+/// first use (each costs as much as the Zhang–Nayar sweep, which a plot without refinement should
+/// not pay); none without the sweeps.
+inline std::vector<std::size_t> swept_networks(const std::vector<MethodSpec>& methods, const EvalOptions& o) {
+    std::vector<std::size_t> swept;
+    for (const MethodSpec& m : methods)
+        if (m.kind == MethodKind::network_refined && std::find(swept.begin(), swept.end(), m.network) == swept.end()) swept.push_back(m.network);
+    if (!o.sweeps) swept.clear();
+    return swept;
+}
+
+inline void check_inputs(const SceneSet& set, const std::vector<MethodSpec>& methods, const EvalOptions& o) {
     validate(o);
     if (set.scenes.empty()) throw std::invalid_argument("prodeb: evaluation: no scenes");
     if (methods.empty()) throw std::invalid_argument("prodeb: evaluation: no methods");
+}
+}  // namespace detail
+
+/// Measures scenes [first, last) of `set` (see the file comment); progress events name the
+/// scenes by their index in the whole set, and every seed derives from that index, so the
+/// samples of a range are those the whole evaluation takes of it.
+inline EvalSamples measure_scenes(const SceneSet& set, const std::vector<MethodSpec>& methods, const std::vector<NetworkModel>& networks,
+                                  const EvalOptions& o, std::size_t first, std::size_t last) {
+    detail::check_inputs(set, methods, o);
+    if (first > last || last > set.scenes.size())
+        throw std::invalid_argument("prodeb: evaluation: scene range [" + std::to_string(first) + ", " + std::to_string(last) + ") of " +
+                                    std::to_string(set.scenes.size()) + " scenes");
     const detail::ThreadCountGuard guard;
     const std::size_t n_threads = o.threads.size();
-    auto is_network = [](const MethodSpec& m) { return m.kind == MethodKind::network || m.kind == MethodKind::network_refined; };
+    using detail::is_network;
     const bool any_network = std::any_of(methods.begin(), methods.end(), is_network);
-    // Refinement curves only for the networks listed with prodebnet+zn (in order of first use): each
-    // costs as much as the Zhang–Nayar sweep, which a plot without refinement should not pay.
-    std::vector<std::size_t> swept_networks;
-    for (const MethodSpec& m : methods)
-        if (m.kind == MethodKind::network_refined && std::find(swept_networks.begin(), swept_networks.end(), m.network) == swept_networks.end())
-            swept_networks.push_back(m.network);
-    if (!o.sweeps) swept_networks.clear();
+    const std::vector<std::size_t> swept_networks = detail::swept_networks(methods, o);
     const bool any_classical = std::any_of(methods.begin(), methods.end(), [](const MethodSpec& m) { return m.needs_calibration(); });
 
-    std::vector<detail::MethodSamples> samples(methods.size());
-    for (auto& s : samples) s.ms.assign(n_threads, {});
-    std::vector<detail::PointSamples> zn_points(o.sweeps ? o.zhang_nayar_sweep.size() : 0), wiener_points(o.sweeps ? o.wiener_sweep.size() : 0);
-    std::vector<std::vector<detail::PointSamples>> refined_points(swept_networks.size(), std::vector<detail::PointSamples>(o.zhang_nayar_sweep.size()));
-    std::vector<double> calibration_ms;
-    EvalResult res;
-    res.scenes = set.scenes.size();
-    res.height = set.targets.front().image.height();
-    res.width = set.targets.front().image.width();
-    res.threads = o.threads;
-    res.noise_sigma = o.noise_sigma;
-    res.target_scale = o.params.target_scale;
-    res.plot_threads = o.threads.front();
-    res.blur = o.blur_name;
+    EvalSamples out;
+    out.methods.resize(methods.size());
+    for (auto& s : out.methods) s.ms.assign(n_threads, {});
+    out.zhang_nayar.resize(o.sweeps ? o.zhang_nayar_sweep.size() : 0);
+    out.wiener.resize(o.sweeps ? o.wiener_sweep.size() : 0);
+    out.refined.assign(swept_networks.size(), std::vector<detail::PointSamples>(o.zhang_nayar_sweep.size()));
+    std::vector<detail::MethodSamples>& samples = out.methods;
+    std::vector<detail::PointSamples>& zn_points = out.zhang_nayar;
+    std::vector<detail::PointSamples>& wiener_points = out.wiener;
+    std::vector<std::vector<detail::PointSamples>>& refined_points = out.refined;
 
     auto tell = [&](std::size_t si, const std::string& name, const std::string& step, bool done, double secs) {
         if (!o.progress) return;
@@ -193,7 +199,7 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
         o.progress(e);
     };
 
-    for (std::size_t si = 0; si < set.scenes.size(); ++si) {
+    for (std::size_t si = first; si < last; ++si) {
         const auto scene_t0 = std::chrono::steady_clock::now();
         const SceneRef& sc = set.scenes[si];
         const std::string scene_name = set.describe(sc);
@@ -235,10 +241,10 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
             co.allow_partial = true;
             try {
                 const CalibrationResult cr = calibrate_sigma_map(F, co);
-                calibration_ms.push_back(1000.0 * (cr.times.fit + cr.times.interpolate));
+                out.calibration_ms.push_back(1000.0 * (cr.times.fit + cr.times.interpolate));
             } catch (const std::exception& e) {  // too many unusable dots, or an image too small for the pattern
-                ++res.calibration_failures;
-                res.notes.push_back("calibration failed on scene " + std::to_string(si + 1) + " (" + scene_name + "): " + e.what());
+                ++out.calibration_failures;
+                out.notes.push_back("calibration failed on scene " + std::to_string(si + 1) + " (" + scene_name + "): " + e.what());
             }
         }
 
@@ -300,6 +306,34 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
         }
         tell(si, scene_name, "", true, detail::ms_since(scene_t0) / 1000.0);
     }
+    return out;
+}
+
+/// The table's and the plot's numbers from the samples of every scene of `set`, joined in scene
+/// order (measure_scenes, EvalSamples::append).
+inline EvalResult summarise_evaluation(const SceneSet& set, const std::vector<MethodSpec>& methods, const std::vector<NetworkModel>& networks,
+                                       const EvalOptions& o, const EvalSamples& all) {
+    detail::check_inputs(set, methods, o);
+    const std::size_t n_threads = o.threads.size();
+    const std::vector<std::size_t> swept_networks = detail::swept_networks(methods, o);
+    if (all.methods.size() != methods.size()) throw std::invalid_argument("prodeb: evaluation: samples of another method list");
+    for (const auto& m : all.methods)
+        if (m.psnr.size() != set.scenes.size()) throw std::invalid_argument("prodeb: evaluation: samples of another scene set");
+    const std::vector<detail::MethodSamples>& samples = all.methods;
+    const std::vector<detail::PointSamples>& zn_points = all.zhang_nayar;
+    const std::vector<detail::PointSamples>& wiener_points = all.wiener;
+    const std::vector<std::vector<detail::PointSamples>>& refined_points = all.refined;
+    EvalResult res;
+    res.scenes = set.scenes.size();
+    res.height = set.targets.front().image.height();
+    res.width = set.targets.front().image.width();
+    res.threads = o.threads;
+    res.noise_sigma = o.noise_sigma;
+    res.target_scale = o.params.target_scale;
+    res.plot_threads = o.threads.front();
+    res.blur = o.blur_name;
+    res.calibration_failures = all.calibration_failures;
+    res.notes = all.notes;
 
     for (std::size_t mi = 0; mi < methods.size(); ++mi) {
         const detail::MethodSamples& s = samples[mi];
@@ -326,7 +360,7 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
         }
         res.methods.push_back(std::move(ms));
     }
-    if (!calibration_ms.empty()) res.calibration_ms = median(calibration_ms);
+    if (!all.calibration_ms.empty()) res.calibration_ms = median(all.calibration_ms);
 
     // The plot: sweeps, networks by width, single points.
     if (o.sweeps) {
@@ -387,6 +421,13 @@ inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& m
         }
     }
     return res;
+}
+
+/// Every method on every scene of `set` (the file comment).
+inline EvalResult evaluate(const SceneSet& set, const std::vector<MethodSpec>& methods, const std::vector<NetworkModel>& networks,
+                           const EvalOptions& o) {
+    detail::check_inputs(set, methods, o);
+    return summarise_evaluation(set, methods, networks, o, measure_scenes(set, methods, networks, o, 0, set.scenes.size()));
 }
 
 }  // namespace eval

@@ -11,8 +11,9 @@
 //    pass over the gradient plus (N − 1) chunk latencies rather than N passes. The last process
 //    then broadcasts the total (MPI_Bcast). Only the thread that called MpiSession's constructor
 //    calls MPI (MPI_THREAD_FUNNELED): the trainer's worker threads never do.
-//  - broadcast_bytes / any_process: what the tool needs besides (rank 0 reads files, a signal on
-//    one process stops all of them at the same step).
+//  - broadcast_bytes / gather_bytes / max_over_processes: what the tool needs besides (process 0
+//    reads the files of a resumed run, gathers an evaluation's samples; a signal on one process
+//    stops all of them at the same step).
 #pragma once
 
 #include "prodeb/config.hpp"
@@ -98,6 +99,31 @@ inline void broadcast_bytes(std::vector<unsigned char>& bytes, int root = 0, MPI
         check(MPI_Bcast(bytes.data() + done, part, MPI_UNSIGNED_CHAR, root, comm), "MPI_Bcast (bytes)");
         done += std::uint64_t(part);
     }
+}
+
+/// Every process's `mine`, in rank order, on process `root` (empty elsewhere). Each part must be
+/// under 2 GiB, and so must all of them together.
+inline std::vector<std::vector<unsigned char>> gather_bytes(const std::vector<unsigned char>& mine, int root = 0, MPI_Comm comm = MPI_COMM_WORLD) {
+    int rank = 0, size = 1;
+    check(MPI_Comm_rank(comm, &rank), "MPI_Comm_rank");
+    check(MPI_Comm_size(comm, &size), "MPI_Comm_size");
+    if (mine.size() > std::size_t(INT_MAX)) throw std::runtime_error("prodeb: MPI: gather_bytes: a part of 2 GiB or more");
+    const int n = static_cast<int>(mine.size());
+    std::vector<int> counts(rank == root ? std::size_t(size) : 0), offsets(counts.size());
+    check(MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, root, comm), "MPI_Gather (sizes)");
+    std::uint64_t total = 0;
+    for (std::size_t p = 0; p < counts.size(); ++p) {
+        offsets[p] = static_cast<int>(std::min<std::uint64_t>(total, INT_MAX));
+        total += std::uint64_t(counts[p]);
+    }
+    if (total > std::uint64_t(INT_MAX)) throw std::runtime_error("prodeb: MPI: gather_bytes: 2 GiB or more in all");
+    std::vector<unsigned char> all(static_cast<std::size_t>(total));
+    check(MPI_Gatherv(mine.data(), n, MPI_UNSIGNED_CHAR, all.data(), counts.data(), offsets.data(), MPI_UNSIGNED_CHAR, root, comm),
+          "MPI_Gatherv (bytes)");
+    std::vector<std::vector<unsigned char>> parts;
+    for (std::size_t p = 0; p < counts.size(); ++p)
+        parts.emplace_back(all.begin() + offsets[p], all.begin() + offsets[p] + counts[p]);
+    return parts;
 }
 
 /// The largest `value` of all processes (e.g. a signal number, 0 for none), on every process.

@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
-"""mpi_train_test.py PRODEB DATA WORK MPIEXEC [NP...]: `mpirun -np N prodeb train` (issue 13,
-docs/benchmarks.md) ends with the one-process run's model and checkpoint byte for byte, for each N
-given (default 2 3), also when a run of one N is resumed by another; its log has the same rows
-(but the timing column); a command that does not run under MPI is refused with exit code 2."""
+"""mpi_cli_test.py PRODEB DATA WORK MPIEXEC [NP...]: the tool under mpirun (issue 13,
+docs/benchmarks.md). `mpirun -np N prodeb train` ends with the one-process run's model and
+checkpoint byte for byte, for each N given (default 2 3), also when a run of one N is resumed by
+another, and its log has the same rows (but the timing column); `mpirun -np N prodeb eval` prints
+the one-process table and writes its CSV, but for the times; a command that does not run under MPI
+is refused with exit code 2."""
 import hashlib
 import os
 import shutil
@@ -21,13 +23,17 @@ common = ["train", "--images", data, "--depths", data, "--width", "8", "--steps"
 failures = []
 
 
-def run(np_, out, *extra):
+def launch(np_, args):
     launcher = [mpiexec, "--oversubscribe", "-np", str(np_)] if np_ else []
-    cmd = launcher + [prodeb] + common + ["--out", os.path.join(work, out)] + list(extra)
+    cmd = launcher + [prodeb] + args
     r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
     if r.returncode != 0:
         sys.exit(f"FAIL: {' '.join(cmd)} exited {r.returncode}:\n{r.stderr[-3000:]}")
-    return r.stderr
+    return r
+
+
+def run(np_, out, *extra):
+    return launch(np_, common + ["--out", os.path.join(work, out)] + list(extra)).stderr
 
 
 def digest(name):
@@ -58,6 +64,32 @@ if digest("joined.pdnm") == digest("single.pdnm"):
 run(last, "joined.pdnm", "--resume")
 if digest("joined.pdnm") != digest("single.pdnm"):
     failures.append(f"stopped on {first} processes and resumed on {last}: the model differs from the one-process run's")
+# eval: the same table and CSV, the times (columns of milliseconds) aside.
+evaluation = ["eval", "--images", data, "--depths", "procedural", "--crop", "32", "--methods", "none,zhang-nayar:3,wiener,prodebnet",
+              "--threads-list", "1", "--repeats", "1"]
+
+
+def without_times(text, sep):
+    """The table's or CSV's rows without the columns whose header names milliseconds."""
+    out, drop = [], None
+    for line in text.splitlines():
+        cells = [c.strip() for c in line.split(sep)]
+        if drop is None and any(c.startswith("ms") or c.endswith("ms") or "_ms" in c or c.startswith("ms_") for c in cells):
+            drop = {i for i, c in enumerate(cells) if c.startswith("ms") or c.endswith("ms") or "_ms" in c}
+        out.append([c for i, c in enumerate(cells) if not (drop and i in drop)] if len(cells) > 1 else cells)
+    return out
+
+
+one = launch(0, evaluation + ["--csv", os.path.join(work, "single.csv")])
+for n in counts:
+    many = launch(n, evaluation + ["--csv", os.path.join(work, f"np{n}.csv")])
+    if f"shared among {n} processes" not in many.stderr:
+        failures.append(f"eval N={n}: does not say the scenes were shared:\n{many.stderr[-1000:]}")
+    if without_times(many.stdout, "|") != without_times(one.stdout, "|") or "zhang-nayar" not in many.stdout:
+        failures.append(f"eval N={n}: the table differs from the one-process one:\n{many.stdout}\n---\n{one.stdout}")
+    with open(os.path.join(work, "single.csv")) as a, open(os.path.join(work, f"np{n}.csv")) as b:
+        if without_times(a.read(), ",") != without_times(b.read(), ","):
+            failures.append(f"eval N={n}: the CSV differs from the one-process one")
 # A command that does not run under MPI.
 r = subprocess.run([mpiexec, "--oversubscribe", "-np", "2", prodeb, "selfcheck", "--size", "16"], env=env, capture_output=True,
                    text=True, timeout=300)
@@ -65,5 +97,5 @@ if r.returncode != 2 or "only train and eval do" not in r.stderr:
     failures.append(f"selfcheck under mpirun -np 2: exit {r.returncode}, {r.stderr[-500:]!r}")
 for f in failures:
     print("FAIL:", f)
-print(f"mpi train: N = {counts} and resume {first} -> {last}: {'FAILED' if failures else 'bit-identical to one process'}")
+print(f"mpi train and eval: N = {counts}, resume {first} -> {last}: {'FAILED' if failures else 'as one process'}")
 sys.exit(1 if failures else 0)
