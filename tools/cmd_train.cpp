@@ -80,8 +80,12 @@ std::string hms(double seconds) {
 struct Job {
     prodeb_cli::Processes processes = prodeb_cli::processes();
 #if defined(PRODEB_WITH_MPI)
-    std::unique_ptr<prodeb::mpi::MpiGradientExchange> exchange =
-        processes.count > 1 ? std::make_unique<prodeb::mpi::MpiGradientExchange>() : nullptr;
+    std::unique_ptr<prodeb::mpi::MpiGradientExchange> exchange;
+    explicit Job(bool overlap)
+        : exchange(processes.count > 1 ? std::make_unique<prodeb::mpi::MpiGradientExchange>(MPI_COMM_WORLD, std::size_t(1) << 16, overlap)
+                                       : nullptr) {}
+#else
+    explicit Job(bool) {}
 #endif
     bool leader() const { return processes.leader(); }
     /// `read()`'s bytes on process 0, sent to every process.
@@ -112,7 +116,7 @@ struct Job {
 
 template <std::size_t C>
 int train(const prodeb_cli::Args& args) {
-    const Job job;
+    const Job job(!args.flag("no-overlap"));
     const bool leader = job.leader();
     const std::string out = args.required("out");
     const std::string ckpt = out + ".ckpt";
@@ -281,7 +285,7 @@ int run(const std::vector<std::string>& argv) {
                                "checkpoint-every", "validate-every", "validation-samples", "validation-every", "log", "noise-max", "procedural",
                                "blur-gain", "atten-gain", "blur", "blur-gain-max", "synthetic", "gamma-max", "contrast-min", "init", "plot", "gan", "gan-lr",
                                "stop-after"})),
-                          {"resume", "rotate"});
+                          {"resume", "rotate", "no-overlap"});
     prodeb_cli::apply_threads_option(args);
     const auto width = static_cast<std::size_t>(args.integer("width", 16, 1, 1024));
     bool known = false;
@@ -302,7 +306,7 @@ const std::string usage =
         "                    [--noise-max 0.02] [--procedural 0.5] [--blur-gain 3] [--atten-gain 0.15]\n"
         "                    [--blur F[,F...]|random] [--blur-gain-max G2] [--synthetic P] [--rotate] [--gamma-max G]\n"
         "                    [--contrast-min C] [--init MODEL] [--plot F.svg] [--gan W] [--gan-lr X] [--target-scale S]\n"
-        "                    [--threads N]\n\n"
+        "                    [--threads N] [--no-overlap]\n\n"
         "Draws (target crop, depth map, focus, noise) scenes reproducibly from --seed; every --validation-every-th\n"
         "file (by name) is held out for validation. Progress goes to stderr, the log (default MODEL.log.csv) gets\n"
         "one row per step with validation PSNR/SSIM of F(P) against T' every --validate-every steps. The model and\n"
@@ -348,7 +352,13 @@ const std::string usage =
     "  --log F.csv              the training log (default MODEL.log.csv; appended to with --resume)\n"
     "  --checkpoint-every N     write model and checkpoint every N steps (default 100)\n"
     "  --validate-every N       score the validation scenes every N steps (default 250)\n"
-    "  --resume                 continue from MODEL.ckpt\n" +
+    "  --resume                 continue from MODEL.ckpt\n"
+    "data-parallel (mpirun -np N prodeb train ..., a build with -DPRODEB_WITH_MPI=ON; docs/benchmarks.md):\n"
+    "  each process computes its contiguous share of every batch (--threads per process); the gradients are\n"
+    "  summed in sample order, so the weights are the one-process run's bit for bit, for any N; process 0 reads\n"
+    "  --resume's checkpoint and --init's model and writes every output; every process reads the data folders\n"
+    "  --no-overlap             sum the gradients after the backward of a process's last sample, not during it\n"
+    "                           (for measuring the overlap; the result is the same)\n" +
     prodeb_cli::threads_option_help(27);
 
 const prodeb_cli::Registrar reg({"train", "train ProDebNet on simulated scenes from image and depth folders", usage, run, true});

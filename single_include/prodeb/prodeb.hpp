@@ -1374,6 +1374,7 @@ PRODEB_END_NAMESPACE
 
 #include <cstddef>
 #include <cstring>
+#include <functional>
 #include <memory>
 #include <utility>
 #include <vector>
@@ -1484,6 +1485,14 @@ public:
         std::memset(s->buf.data(), 0, map_elements<C, T>(e) * sizeof(T));
         s->zero_halo_of = Shape{C, e.h, e.w};
         return Map<C>{Lease(s), TensorView<C, T>(s->buf.data(), e)};
+    }
+
+    /// Called by a layer's backward as soon as one of its parameter gradients (given by its first
+    /// element) is final for this pass, while the backward goes on: data-parallel training starts
+    /// combining it with other processes' then (Trainer, gradient_exchange.hpp). Empty: nothing.
+    std::function<void(const T* gradient)> on_gradient_ready;
+    void gradient_ready(const T* gradient) const {
+        if (on_gradient_ready) on_gradient_ready(gradient);
     }
 
     /// Elements held by the pool (free or in use).
@@ -2690,6 +2699,8 @@ public:
         if constexpr (!std::is_same_v<Act, act::Identity>) activation_gradient<Act, Out, T>(y, dy, dy);
         const ConstView<Out, T> dz = dy;
         kernels::conv3x3_weight_grad(kernels::Planes<const T>::of(x), kernels::Planes<const T>::of(dz), gw_.data(), gb_.data());
+        ctx.gradient_ready(gw_.data());  // before the input gradient: that much more to overlap with
+        ctx.gradient_ready(gb_.data());
         if (!dx.empty())
             convolve<act::Identity>(packs_[1], true, kernels::Planes<const T>::of(dz), kernels::Planes<T>::of(dx), nullptr,
                                     mode == GradMode::accumulate, ctx);
@@ -2797,6 +2808,8 @@ public:
         kernels::split_phases(kernels::Planes<const T>::of(ConstView<Out, T>(dy)), kernels::Planes<T>::of(phases.view));
         const auto ph = kernels::Planes<const T>::of(ConstView<4 * Out, T>(phases.view));
         kernels::upconv2_weight_grad(kernels::Planes<const T>::of(x), ph, gw_.data(), gb_.data());
+        ctx.gradient_ready(gw_.data());
+        ctx.gradient_ready(gb_.data());
         if (!dx.empty()) {
             require_extent(dx, x.extent(), "UpConv2 input gradient");
             kernels::upconv2_input_grad(ph, kernels::Planes<T>::of(dx), w_.data(), mode == GradMode::accumulate);
@@ -16045,9 +16058,24 @@ public:
     /// sample order; writes the whole batch's sum in sample order (the file comment) to `total`
     /// (n floats) on every process.
     virtual void sum_in_sample_order(std::span<const float> local, std::size_t n, std::span<float> total) = 0;
+    /// The same sum, fed while this process's last sample's backward runs, so that it can overlap
+    /// the backward: begin_sum before that backward (the other samples' gradients are in `local`
+    /// already), gradient_final(offset, count) as floats [offset, offset + count) of the last
+    /// sample's gradient are final in `local` (each float reported once), finish_sum after it,
+    /// which leaves the sum in `total`. By default everything happens in finish_sum.
+    virtual void begin_sum(std::span<const float> local, std::size_t n, std::span<float> total) { pending_ = {local, n, total}; }
+    virtual void gradient_final(std::size_t /*offset*/, std::size_t /*count*/) {}
+    virtual void finish_sum() { sum_in_sample_order(pending_.local, pending_.n, pending_.total); }
     /// `local`: sample_statistics doubles per sample of this process's share; writes the whole
     /// batch's, in sample order, to `all` on every process.
     virtual void gather_statistics(std::span<const double> local, std::span<double> all) = 0;
+
+protected:
+    struct PendingSum {
+        std::span<const float> local;
+        std::size_t n = 0;
+        std::span<float> total;
+    } pending_;
 };
 
 }  // namespace prodebnet
@@ -16199,15 +16227,47 @@ public:
             for (const auto& p : disc_total) gradient_floats_ += gan() ? p.grads.size() : 0;
         }
         local_gradients_.resize(share.size() * gradient_floats_);
+        std::vector<float> sum(gradient_floats_);
+        const std::span<const float> local(local_gradients_.data(), share.size() * gradient_floats_);
         const std::size_t lanes = std::min(num_threads(), share.size());
         try {
             if (lanes <= 1) {
                 net_.prepare();  // taking its table marked the packed weights stale
                 sync_discriminator(main_lane_, disc_total);
+                if (share.size() == 0) exchange.begin_sum(local, gradient_floats_, sum);
                 for (std::size_t i = 0; i < share.size(); ++i) {
                     net_.zero_grad();
+                    const bool last = i + 1 == share.size();
+                    // The last sample's backward hands each parameter's gradient to the exchange as
+                    // soon as its layer has it: the sum overlaps the rest of the backward.
+                    std::vector<bool> reported(generator.size(), false);
+                    auto report = [&](std::size_t t) {
+                        if (reported[t]) return;
+                        reported[t] = true;
+                        std::size_t offset = 0;
+                        for (std::size_t u = 0; u < t; ++u) offset += generator[u].grads.size();
+                        std::copy(generator[t].grads.begin(), generator[t].grads.end(), local_gradients_.begin() + std::ptrdiff_t(i * gradient_floats_ + offset));
+                        exchange.gradient_final(offset, generator[t].grads.size());
+                    };
+                    if (last) {
+                        exchange.begin_sum(local, gradient_floats_, sum);
+                        main_lane_.ctx.on_gradient_ready = [&](const float* g) {
+                            for (std::size_t t = 0; t < generator.size(); ++t)
+                                if (generator[t].grads.data() == g) report(t);
+                        };
+                    }
+                    struct Unhook {
+                        nn::Context<float>& ctx;
+                        ~Unhook() { ctx.on_gradient_ready = nullptr; }
+                    } unhook{main_lane_.ctx};
                     const auto lv = accumulate(net_, main_lane_, source.sample(first + i));
                     keep(i, generator, main_lane_, lv);
+                    if (last) {
+                        for (std::size_t t = 0; t < generator.size(); ++t) report(t);  // any the backward did not hand over
+                        std::size_t generator_floats = 0;
+                        for (const auto& p : generator) generator_floats += p.grads.size();
+                        if (gradient_floats_ > generator_floats) exchange.gradient_final(generator_floats, gradient_floats_ - generator_floats);  // D's
+                    }
                 }
             } else {
                 prepare_replicas(lanes, generator, disc_total);
@@ -16217,13 +16277,14 @@ public:
                     keep(i, r.parameters, r.lane, accumulate(r.net, r.lane, source.sample(first + i)));
                     return true;
                 });
+                exchange.begin_sum(local, gradient_floats_, sum);  // (the exchange is called from this thread only)
+                exchange.gradient_final(0, gradient_floats_);
             }
         } catch (...) {
             net_.prepare();
             throw;
         }
-        std::vector<float> sum(gradient_floats_);
-        exchange.sum_in_sample_order(std::span<const float>(local_gradients_.data(), share.size() * gradient_floats_), gradient_floats_, sum);
+        exchange.finish_sum();
         const float* in = sum.data();
         auto take = [&](const std::vector<nn::ParameterRef<float>>& table) {
             for (const auto& p : table) {

@@ -762,6 +762,7 @@ PRODEB_END_NAMESPACE
 
 #include <cstddef>
 #include <cstring>
+#include <functional>
 #include <memory>
 #include <utility>
 #include <vector>
@@ -872,6 +873,14 @@ public:
         std::memset(s->buf.data(), 0, map_elements<C, T>(e) * sizeof(T));
         s->zero_halo_of = Shape{C, e.h, e.w};
         return Map<C>{Lease(s), TensorView<C, T>(s->buf.data(), e)};
+    }
+
+    /// Called by a layer's backward as soon as one of its parameter gradients (given by its first
+    /// element) is final for this pass, while the backward goes on: data-parallel training starts
+    /// combining it with other processes' then (Trainer, gradient_exchange.hpp). Empty: nothing.
+    std::function<void(const T* gradient)> on_gradient_ready;
+    void gradient_ready(const T* gradient) const {
+        if (on_gradient_ready) on_gradient_ready(gradient);
     }
 
     /// Elements held by the pool (free or in use).
@@ -2251,6 +2260,8 @@ public:
         if constexpr (!std::is_same_v<Act, act::Identity>) activation_gradient<Act, Out, T>(y, dy, dy);
         const ConstView<Out, T> dz = dy;
         kernels::conv3x3_weight_grad(kernels::Planes<const T>::of(x), kernels::Planes<const T>::of(dz), gw_.data(), gb_.data());
+        ctx.gradient_ready(gw_.data());  // before the input gradient: that much more to overlap with
+        ctx.gradient_ready(gb_.data());
         if (!dx.empty())
             convolve<act::Identity>(packs_[1], true, kernels::Planes<const T>::of(dz), kernels::Planes<T>::of(dx), nullptr,
                                     mode == GradMode::accumulate, ctx);
@@ -3299,6 +3310,8 @@ public:
         kernels::split_phases(kernels::Planes<const T>::of(ConstView<Out, T>(dy)), kernels::Planes<T>::of(phases.view));
         const auto ph = kernels::Planes<const T>::of(ConstView<4 * Out, T>(phases.view));
         kernels::upconv2_weight_grad(kernels::Planes<const T>::of(x), ph, gw_.data(), gb_.data());
+        ctx.gradient_ready(gw_.data());
+        ctx.gradient_ready(gb_.data());
         if (!dx.empty()) {
             require_extent(dx, x.extent(), "UpConv2 input gradient");
             kernels::upconv2_input_grad(ph, kernels::Planes<T>::of(dx), w_.data(), mode == GradMode::accumulate);

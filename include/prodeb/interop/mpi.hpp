@@ -6,10 +6,12 @@
 //    PMIx); without a launcher nothing is initialised and the run is one process.
 //  - MpiGradientExchange: prodebnet::GradientExchange over a communicator. The sum in sample order
 //    (prodebnet/gradient_exchange.hpp) runs as a pipelined chain: the flat gradient is cut into
-//    chunks; process p receives chunk c of the prefix sum from p − 1, adds its samples' chunk c in
-//    order, and sends it on to p + 1 while it works on chunk c + 1, so the chain costs about one
-//    pass over the gradient plus (N − 1) chunk latencies rather than N passes. The last process
-//    then broadcasts the total (MPI_Bcast). Only the thread that called MpiSession's constructor
+//    chunks; process p receives chunk c of the prefix sum from p − 1 (MPI_Irecv, posted before the
+//    backward), adds its samples' chunk c in order, and sends it on to p + 1 (MPI_Isend), chunk by
+//    chunk, so the chain costs about one pass over the gradient plus (N − 1) chunk latencies rather
+//    than N passes. With overlap (the default) a chunk goes as soon as the last sample's backward
+//    has finished its floats and its prefix is there, while the backward goes on with the earlier
+//    layers. The last process then broadcasts the total (MPI_Bcast). Only the thread that called MpiSession's constructor
 //    calls MPI (MPI_THREAD_FUNNELED): the trainer's worker threads never do.
 //  - broadcast_bytes / gather_bytes / max_over_processes: what the tool needs besides (process 0
 //    reads the files of a resumed run, gathers an evaluation's samples; a signal on one process
@@ -29,6 +31,7 @@
 #include <span>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 PRODEB_BEGIN_NAMESPACE
@@ -135,8 +138,10 @@ inline int max_over_processes(int value, MPI_Comm comm = MPI_COMM_WORLD) {
 
 class MpiGradientExchange final : public prodebnet::GradientExchange {
 public:
-    /// `chunk_floats`: the pipeline's unit (default 64 Ki floats = 256 KiB).
-    explicit MpiGradientExchange(MPI_Comm comm = MPI_COMM_WORLD, std::size_t chunk_floats = std::size_t(1) << 16) : comm_(comm), chunk_(chunk_floats) {
+    /// `chunk_floats`: the pipeline's unit (default 64 Ki floats = 256 KiB); `overlap`: combine
+    /// chunks as the last sample's backward finishes them (false: only after it, for measuring).
+    explicit MpiGradientExchange(MPI_Comm comm = MPI_COMM_WORLD, std::size_t chunk_floats = std::size_t(1) << 16, bool overlap = true)
+        : comm_(comm), chunk_(chunk_floats), overlap_(overlap) {
         if (chunk_ == 0 || chunk_ > std::size_t(INT_MAX)) throw std::invalid_argument("prodeb: MpiGradientExchange: bad chunk size");
         int r = 0, n = 1;
         check(MPI_Comm_rank(comm_, &r), "MPI_Comm_rank");
@@ -148,32 +153,48 @@ public:
     std::size_t processes() const override { return size_; }
 
     void sum_in_sample_order(std::span<const float> local, std::size_t n, std::span<float> total) override {
+        begin_sum(local, n, total);
+        gradient_final(0, n);
+        finish_sum();
+    }
+
+    /// Posts the receives of every chunk of the predecessor's prefix sum (tag: the chunk).
+    void begin_sum(std::span<const float> local, std::size_t n, std::span<float> total) override {
         if (total.size() != n || (n == 0 ? !local.empty() : local.size() % n != 0))
             throw std::invalid_argument("prodeb: MpiGradientExchange: gradient buffers of inconsistent sizes");
-        const std::size_t samples = n == 0 ? 0 : local.size() / n, chunks = (n + chunk_ - 1) / chunk_;
-        const int r = int(rank_), last = int(size_) - 1;
-        std::vector<MPI_Request> received(chunks, MPI_REQUEST_NULL), sent(chunks, MPI_REQUEST_NULL);
-        auto chunk = [&](std::size_t c) { return std::make_pair(c * chunk_, std::min(n, (c + 1) * chunk_)); };
-        if (r > 0)  // the predecessor's prefix sums, chunk by chunk, straight into `total`
-            for (std::size_t c = 0; c < chunks; ++c) {
-                const auto [b, e] = chunk(c);
-                check(MPI_Irecv(total.data() + b, int(e - b), MPI_FLOAT, r - 1, tag_, comm_, &received[c]), "MPI_Irecv");
-            }
+        pending_ = {local, n, total};
+        samples_ = n == 0 ? 0 : local.size() / n;
+        chunk_used_ = std::max(chunk_, (n + max_chunks - 1) / max_chunks);  // tags stay below MPI's guaranteed bound
+        const std::size_t chunks = (n + chunk_used_ - 1) / chunk_used_;
+        received_.assign(chunks, MPI_REQUEST_NULL);
+        sent_.assign(chunks, MPI_REQUEST_NULL);
+        missing_.assign(chunks, 0);
+        done_.assign(chunks, false);
         for (std::size_t c = 0; c < chunks; ++c) {
             const auto [b, e] = chunk(c);
-            if (r > 0) check(MPI_Wait(&received[c], MPI_STATUS_IGNORE), "MPI_Wait (receive)");
-            else std::fill(total.begin() + std::ptrdiff_t(b), total.begin() + std::ptrdiff_t(e), 0.0f);
-            for (std::size_t s = 0; s < samples; ++s) {  // in sample order: the single process's additions
-                const float* g = local.data() + s * n;
-                for (std::size_t j = b; j < e; ++j) total[j] += g[j];
-            }
-            if (r < last) check(MPI_Isend(total.data() + b, int(e - b), MPI_FLOAT, r + 1, tag_, comm_, &sent[c]), "MPI_Isend");
+            if (samples_ > 0) missing_[c] = e - b;  // the last sample's floats not yet final
+            if (rank_ > 0)
+                check(MPI_Irecv(total.data() + b, int(e - b), MPI_FLOAT, int(rank_) - 1, int(c), comm_, &received_[c]), "MPI_Irecv");
         }
-        if (r < last) check(MPI_Waitall(int(chunks), sent.data(), MPI_STATUSES_IGNORE), "MPI_Waitall (send)");
-        for (std::size_t c = 0; c < chunks; ++c) {  // the total, from the end of the chain
+    }
+    void gradient_final(std::size_t offset, std::size_t count) override {
+        if (pending_.n == 0 || samples_ == 0) return;
+        for (std::size_t c = offset / chunk_used_; c < missing_.size() && c * chunk_used_ < offset + count; ++c) {
             const auto [b, e] = chunk(c);
-            check(MPI_Bcast(total.data() + b, int(e - b), MPI_FLOAT, last, comm_), "MPI_Bcast (gradient)");
+            missing_[c] -= std::min(e, offset + count) - std::max(b, offset);
         }
+        if (overlap_) advance(false);
+    }
+    void finish_sum() override {
+        advance(true);
+        if (std::find(done_.begin(), done_.end(), false) != done_.end())
+            throw std::logic_error("prodeb: MpiGradientExchange: part of the last sample's gradient was never reported final");
+        if (rank_ + 1 < size_) check(MPI_Waitall(int(sent_.size()), sent_.data(), MPI_STATUSES_IGNORE), "MPI_Waitall (send)");
+        for (std::size_t c = 0; c < done_.size(); ++c) {  // the total, from the end of the chain
+            const auto [b, e] = chunk(c);
+            check(MPI_Bcast(pending_.total.data() + b, int(e - b), MPI_FLOAT, int(size_) - 1, comm_), "MPI_Bcast (gradient)");
+        }
+        pending_ = {};
     }
 
     void gather_statistics(std::span<const double> local, std::span<double> all) override {
@@ -190,9 +211,41 @@ public:
     }
 
 private:
+    static constexpr std::size_t max_chunks = 32767;  // MPI_TAG_UB is at least this
+
+    std::pair<std::size_t, std::size_t> chunk(std::size_t c) const {
+        return {c * chunk_used_, std::min(pending_.n, (c + 1) * chunk_used_)};
+    }
+    /// Combines every chunk whose floats are all final and whose prefix has arrived (waiting for
+    /// the prefix when `wait`): prefix + this process's samples in order, sent on to the successor.
+    void advance(bool wait) {
+        for (std::size_t c = 0; c < done_.size(); ++c) {
+            if (done_[c] || missing_[c] != 0) continue;
+            if (rank_ > 0) {
+                int arrived = 1;
+                if (wait) check(MPI_Wait(&received_[c], MPI_STATUS_IGNORE), "MPI_Wait (receive)");
+                else check(MPI_Test(&received_[c], &arrived, MPI_STATUS_IGNORE), "MPI_Test (receive)");
+                if (!arrived) continue;
+            }
+            const auto [b, e] = chunk(c);
+            float* total = pending_.total.data();
+            if (rank_ == 0) std::fill(total + b, total + e, 0.0f);
+            for (std::size_t s = 0; s < samples_; ++s) {  // in sample order: the single process's additions
+                const float* g = pending_.local.data() + s * pending_.n;
+                for (std::size_t j = b; j < e; ++j) total[j] += g[j];
+            }
+            if (rank_ + 1 < size_) check(MPI_Isend(total + b, int(e - b), MPI_FLOAT, int(rank_) + 1, int(c), comm_, &sent_[c]), "MPI_Isend");
+            done_[c] = true;
+        }
+    }
+
     MPI_Comm comm_;
     std::size_t chunk_, rank_ = 0, size_ = 1;
-    static constexpr int tag_ = 0x5052;  // messages of one pair and tag arrive in order: chunk c is the c-th
+    bool overlap_;
+    std::size_t samples_ = 0, chunk_used_ = 1;
+    std::vector<MPI_Request> received_, sent_;
+    std::vector<std::size_t> missing_;
+    std::vector<bool> done_;
 };
 
 }  // namespace mpi

@@ -26,6 +26,7 @@
 
 #include <cstddef>
 #include <cstring>
+#include <functional>
 #include <memory>
 #include <utility>
 #include <vector>
@@ -136,6 +137,14 @@ public:
         std::memset(s->buf.data(), 0, map_elements<C, T>(e) * sizeof(T));
         s->zero_halo_of = Shape{C, e.h, e.w};
         return Map<C>{Lease(s), TensorView<C, T>(s->buf.data(), e)};
+    }
+
+    /// Called by a layer's backward as soon as one of its parameter gradients (given by its first
+    /// element) is final for this pass, while the backward goes on: data-parallel training starts
+    /// combining it with other processes' then (Trainer, gradient_exchange.hpp). Empty: nothing.
+    std::function<void(const T* gradient)> on_gradient_ready;
+    void gradient_ready(const T* gradient) const {
+        if (on_gradient_ready) on_gradient_ready(gradient);
     }
 
     /// Elements held by the pool (free or in use).

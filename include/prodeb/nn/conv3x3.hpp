@@ -80,6 +80,8 @@ public:
         if constexpr (!std::is_same_v<Act, act::Identity>) activation_gradient<Act, Out, T>(y, dy, dy);
         const ConstView<Out, T> dz = dy;
         kernels::conv3x3_weight_grad(kernels::Planes<const T>::of(x), kernels::Planes<const T>::of(dz), gw_.data(), gb_.data());
+        ctx.gradient_ready(gw_.data());  // before the input gradient: that much more to overlap with
+        ctx.gradient_ready(gb_.data());
         if (!dx.empty())
             convolve<act::Identity>(packs_[1], true, kernels::Planes<const T>::of(dz), kernels::Planes<T>::of(dx), nullptr,
                                     mode == GradMode::accumulate, ctx);

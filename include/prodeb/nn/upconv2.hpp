@@ -55,6 +55,8 @@ public:
         kernels::split_phases(kernels::Planes<const T>::of(ConstView<Out, T>(dy)), kernels::Planes<T>::of(phases.view));
         const auto ph = kernels::Planes<const T>::of(ConstView<4 * Out, T>(phases.view));
         kernels::upconv2_weight_grad(kernels::Planes<const T>::of(x), ph, gw_.data(), gb_.data());
+        ctx.gradient_ready(gw_.data());
+        ctx.gradient_ready(gb_.data());
         if (!dx.empty()) {
             require_extent(dx, x.extent(), "UpConv2 input gradient");
             kernels::upconv2_input_grad(ph, kernels::Planes<T>::of(dx), w_.data(), mode == GradMode::accumulate);

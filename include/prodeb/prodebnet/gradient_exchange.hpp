@@ -55,9 +55,24 @@ public:
     /// sample order; writes the whole batch's sum in sample order (the file comment) to `total`
     /// (n floats) on every process.
     virtual void sum_in_sample_order(std::span<const float> local, std::size_t n, std::span<float> total) = 0;
+    /// The same sum, fed while this process's last sample's backward runs, so that it can overlap
+    /// the backward: begin_sum before that backward (the other samples' gradients are in `local`
+    /// already), gradient_final(offset, count) as floats [offset, offset + count) of the last
+    /// sample's gradient are final in `local` (each float reported once), finish_sum after it,
+    /// which leaves the sum in `total`. By default everything happens in finish_sum.
+    virtual void begin_sum(std::span<const float> local, std::size_t n, std::span<float> total) { pending_ = {local, n, total}; }
+    virtual void gradient_final(std::size_t /*offset*/, std::size_t /*count*/) {}
+    virtual void finish_sum() { sum_in_sample_order(pending_.local, pending_.n, pending_.total); }
     /// `local`: sample_statistics doubles per sample of this process's share; writes the whole
     /// batch's, in sample order, to `all` on every process.
     virtual void gather_statistics(std::span<const double> local, std::span<double> all) = 0;
+
+protected:
+    struct PendingSum {
+        std::span<const float> local;
+        std::size_t n = 0;
+        std::span<float> total;
+    } pending_;
 };
 
 }  // namespace prodebnet

@@ -193,15 +193,47 @@ public:
             for (const auto& p : disc_total) gradient_floats_ += gan() ? p.grads.size() : 0;
         }
         local_gradients_.resize(share.size() * gradient_floats_);
+        std::vector<float> sum(gradient_floats_);
+        const std::span<const float> local(local_gradients_.data(), share.size() * gradient_floats_);
         const std::size_t lanes = std::min(num_threads(), share.size());
         try {
             if (lanes <= 1) {
                 net_.prepare();  // taking its table marked the packed weights stale
                 sync_discriminator(main_lane_, disc_total);
+                if (share.size() == 0) exchange.begin_sum(local, gradient_floats_, sum);
                 for (std::size_t i = 0; i < share.size(); ++i) {
                     net_.zero_grad();
+                    const bool last = i + 1 == share.size();
+                    // The last sample's backward hands each parameter's gradient to the exchange as
+                    // soon as its layer has it: the sum overlaps the rest of the backward.
+                    std::vector<bool> reported(generator.size(), false);
+                    auto report = [&](std::size_t t) {
+                        if (reported[t]) return;
+                        reported[t] = true;
+                        std::size_t offset = 0;
+                        for (std::size_t u = 0; u < t; ++u) offset += generator[u].grads.size();
+                        std::copy(generator[t].grads.begin(), generator[t].grads.end(), local_gradients_.begin() + std::ptrdiff_t(i * gradient_floats_ + offset));
+                        exchange.gradient_final(offset, generator[t].grads.size());
+                    };
+                    if (last) {
+                        exchange.begin_sum(local, gradient_floats_, sum);
+                        main_lane_.ctx.on_gradient_ready = [&](const float* g) {
+                            for (std::size_t t = 0; t < generator.size(); ++t)
+                                if (generator[t].grads.data() == g) report(t);
+                        };
+                    }
+                    struct Unhook {
+                        nn::Context<float>& ctx;
+                        ~Unhook() { ctx.on_gradient_ready = nullptr; }
+                    } unhook{main_lane_.ctx};
                     const auto lv = accumulate(net_, main_lane_, source.sample(first + i));
                     keep(i, generator, main_lane_, lv);
+                    if (last) {
+                        for (std::size_t t = 0; t < generator.size(); ++t) report(t);  // any the backward did not hand over
+                        std::size_t generator_floats = 0;
+                        for (const auto& p : generator) generator_floats += p.grads.size();
+                        if (gradient_floats_ > generator_floats) exchange.gradient_final(generator_floats, gradient_floats_ - generator_floats);  // D's
+                    }
                 }
             } else {
                 prepare_replicas(lanes, generator, disc_total);
@@ -211,13 +243,14 @@ public:
                     keep(i, r.parameters, r.lane, accumulate(r.net, r.lane, source.sample(first + i)));
                     return true;
                 });
+                exchange.begin_sum(local, gradient_floats_, sum);  // (the exchange is called from this thread only)
+                exchange.gradient_final(0, gradient_floats_);
             }
         } catch (...) {
             net_.prepare();
             throw;
         }
-        std::vector<float> sum(gradient_floats_);
-        exchange.sum_in_sample_order(std::span<const float>(local_gradients_.data(), share.size() * gradient_floats_), gradient_floats_, sum);
+        exchange.finish_sum();
         const float* in = sum.data();
         auto take = [&](const std::vector<nn::ParameterRef<float>>& table) {
             for (const auto& p : table) {
