@@ -105,6 +105,15 @@ struct Job {
 #endif
         return own;
     }
+    /// Process 0's time in the gradient exchange, per step (MPI runs).
+    void report([[maybe_unused]] std::uint64_t steps, [[maybe_unused]] double seconds) const {
+#if defined(PRODEB_WITH_MPI)
+        if (!exchange || steps == 0) return;
+        const double n = double(steps);
+        std::fprintf(stderr, "  %.1f ms per step, of which %.1f ms in the gradient exchange after the backward and %.1f ms during it (process 0)\n",
+                     1000.0 * seconds / n, 1000.0 * exchange->waiting_seconds() / n, 1000.0 * exchange->overlapped_seconds() / n);
+#endif
+    }
     template <class Trainer, class Source>
     StepResult step(Trainer& trainer, const Source& source) const {
 #if defined(PRODEB_WITH_MPI)
@@ -272,6 +281,7 @@ int train(const prodeb_cli::Args& args) {
         save_model(trainer.network(), out);
     }
     std::fprintf(stderr, "\n  wrote %s (and checkpoint %s)\n", out.c_str(), ckpt.c_str());
+    job.report(trainer.step() - start, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     if (trainer.step() < steps)
         std::fprintf(stderr, "  stopped at step %llu of %llu (--stop-after); continue with --resume\n",
                      static_cast<unsigned long long>(trainer.step()), static_cast<unsigned long long>(steps));

@@ -179,6 +179,7 @@ public:
     }
     void gradient_final(std::size_t offset, std::size_t count) override {
         if (pending_.n == 0 || samples_ == 0) return;
+        const Timer timer(overlapped_seconds_);
         for (std::size_t c = offset / chunk_used_; c < missing_.size() && c * chunk_used_ < offset + count; ++c) {
             const auto [b, e] = chunk(c);
             missing_[c] -= std::min(e, offset + count) - std::max(b, offset);
@@ -186,6 +187,7 @@ public:
         if (overlap_) advance(false);
     }
     void finish_sum() override {
+        const Timer timer(waiting_seconds_);
         advance(true);
         if (std::find(done_.begin(), done_.end(), false) != done_.end())
             throw std::logic_error("prodeb: MpiGradientExchange: part of the last sample's gradient was never reported final");
@@ -197,7 +199,13 @@ public:
         pending_ = {};
     }
 
+    /// Seconds this process spent in the exchange after its backward (waiting for the chain and
+    /// the broadcast, adding, gathering statistics), and during it (the overlapped part).
+    double waiting_seconds() const noexcept { return waiting_seconds_; }
+    double overlapped_seconds() const noexcept { return overlapped_seconds_; }
+
     void gather_statistics(std::span<const double> local, std::span<double> all) override {
+        const Timer timer(waiting_seconds_);
         const std::size_t batch = all.size() / prodebnet::sample_statistics;
         std::vector<int> counts(size_), offsets(size_);
         for (std::size_t p = 0; p < size_; ++p) {
@@ -212,6 +220,12 @@ public:
 
 private:
     static constexpr std::size_t max_chunks = 32767;  // MPI_TAG_UB is at least this
+    struct Timer {  // adds the seconds of its lifetime to `total`
+        double& total;
+        double start = MPI_Wtime();
+        explicit Timer(double& t) : total(t) {}
+        ~Timer() { total += MPI_Wtime() - start; }
+    };
 
     std::pair<std::size_t, std::size_t> chunk(std::size_t c) const {
         return {c * chunk_used_, std::min(pending_.n, (c + 1) * chunk_used_)};
@@ -242,6 +256,7 @@ private:
     MPI_Comm comm_;
     std::size_t chunk_, rank_ = 0, size_ = 1;
     bool overlap_;
+    double waiting_seconds_ = 0, overlapped_seconds_ = 0;
     std::size_t samples_ = 0, chunk_used_ = 1;
     std::vector<MPI_Request> received_, sent_;
     std::vector<std::size_t> missing_;
