@@ -8020,16 +8020,19 @@ inline void* stb_malloc(std::size_t n) {
     if (p && stb_live_allocations()) stb_live_allocations()->push_back(p);
     return p;
 }
+/// Where `p` is in the live list (its size when it is not there, or no scope is open).
+inline std::size_t stb_live_slot(const std::vector<void*>* live, const void* p) {
+    if (!live) return 0;
+    return static_cast<std::size_t>(std::find(live->begin(), live->end(), p) - live->begin());
+}
 inline void stb_forget(void* p) {
-    if (std::vector<void*>* live = stb_live_allocations()) {
-        const auto it = std::find(live->begin(), live->end(), p);
-        if (it != live->end()) live->erase(it);
-    }
+    std::vector<void*>* live = stb_live_allocations();
+    const std::size_t slot = stb_live_slot(live, p);
+    if (live && slot < live->size()) live->erase(live->begin() + std::ptrdiff_t(slot));
 }
 inline void* stb_realloc(void* p, std::size_t n) {
     std::vector<void*>* live = stb_live_allocations();
-    std::size_t slot = live ? live->size() : 0;  // p's entry (found before realloc: p is invalid after)
-    if (live && p) slot = static_cast<std::size_t>(std::find(live->begin(), live->end(), p) - live->begin());
+    const std::size_t slot = p ? stb_live_slot(live, p) : (live ? live->size() : 0);  // before realloc: p is invalid after
     void* q = std::realloc(p, n);
     if (q && live) {
         if (slot < live->size()) (*live)[slot] = q;
