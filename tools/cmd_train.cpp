@@ -260,7 +260,7 @@ int train(const prodeb_cli::Args& args) {
         std::fprintf(stderr, "\r  [%llu/%llu] loss %.4f (avg %.4f) F(P) SSIM %.4f | %.1f img/s | ETA %s   ",
                      static_cast<unsigned long long>(trainer.step()), static_cast<unsigned long long>(steps), last.loss, ema_loss,
                      last.projection_ssim, ips, hms(eta).c_str());
-        if (trainer.step() % val_every == 0 || trainer.step() == steps) validate_and_log(last, elapsed);
+        if (!validation.empty() && (trainer.step() % val_every == 0 || trainer.step() == steps)) validate_and_log(last, elapsed);
         else {
             log << trainer.step() << "," << last.loss << "," << last.projection_ssim << "," << last.grad_norm << ",,,,," << elapsed << "\n";
         }
