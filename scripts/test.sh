@@ -132,9 +132,10 @@ run_config build-test-tsan prodeb_tests_concurrency '^unit_concurrency$' -DCMAKE
 run_config build-test-x86-64 prodeb_tests_core '^unit_core$' -DCMAKE_CXX_COMPILER=g++ -DPRODEB_MARCH=x86-64 "${core_flags[@]}"
 run_config build-test-scalar prodeb_tests_core '^unit_core$' -DCMAKE_CXX_COMPILER=g++ -DPRODEB_MARCH=x86-64 \
   -DPRODEB_FORCE_SCALAR=ON "${core_flags[@]}"
-# Data-parallel training over MPI (issue 13): only the commands its test runs are compiled.
-run_config build-test-mpi prodeb_cli '^cli_mpi$' -DCMAKE_CXX_COMPILER=g++ -DCMAKE_BUILD_TYPE=Release \
+# Data-parallel training over MPI (issue 13): only the commands its test runs are compiled, and the
+# exchange benchmark (which no test runs: compiled only).
+run_config build-test-mpi "prodeb_cli bench_gradient_exchange" '^cli_mpi$' -DCMAKE_CXX_COMPILER=g++ -DCMAKE_BUILD_TYPE=Release \
   "-DCMAKE_CXX_FLAGS_RELEASE=-O2 -DNDEBUG" -DPRODEB_MARCH=native -DPRODEB_WITH_MPI=ON -DPRODEB_CLI_COMMANDS=train,eval,selfcheck \
-  -DPRODEB_BUILD_BENCHMARKS=OFF -DPRODEB_BUILD_EXAMPLES=OFF -DPRODEB_OPENCV=OFF
+  -DPRODEB_BENCHMARKS_IN_ALL=OFF -DPRODEB_BUILD_EXAMPLES=OFF -DPRODEB_OPENCV=OFF
 finish_overlapped
 echo "all test configurations passed (${SECONDS} s)" >&2
