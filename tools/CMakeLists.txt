@@ -144,7 +144,7 @@ if(PRODEB_BUILD_TESTS)
     ${CMAKE_CURRENT_BINARY_DIR}/cli_train_sigkill --trials 10)
   if(PRODEB_WITH_MPI)  # N processes give the one-process model and table (mpiexec from FindMPI)
     add_test(NAME cli_mpi COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/mpi_cli_test.py ${PRODEB_CLI_RUN} ${_sample}
-      ${CMAKE_CURRENT_BINARY_DIR}/cli_mpi ${MPIEXEC_EXECUTABLE} 2 3)
+      ${CMAKE_CURRENT_BINARY_DIR}/cli_mpi ${MPIEXEC_EXECUTABLE} 1 2 3)
     list(APPEND _mpi_tests cli_mpi=train,eval,selfcheck)
   endif()
   add_test(NAME cli_train_gan_crop COMMAND ${CMAKE_COMMAND} -DEXE=${PRODEB_CLI_RUN} -DEXPECT_RC=2

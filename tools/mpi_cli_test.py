@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """mpi_cli_test.py PRODEB DATA WORK MPIEXEC [NP...]: the tool under mpirun (issue 13,
 docs/benchmarks.md). `mpirun -np N prodeb train` ends with the one-process run's model and
-checkpoint byte for byte, for each N given (default 2 3), also when a run of one N is resumed by
+checkpoint byte for byte, for each N given (default 2 3; 1 is `mpirun -np 1`), also when a run of one N is resumed by
 another, and its log has the same rows (but the timing column); `mpirun -np N prodeb eval` prints
 the one-process table and writes its CSV, but for the times; a command that does not run under MPI
 is refused with exit code 2."""
@@ -49,7 +49,7 @@ def rows(name):  # the log without its timing column
 run(0, "single.pdnm")
 for n in counts:
     err = run(n, f"np{n}.pdnm")
-    if f"in each of {n} processes (MPI)" not in err:
+    if n > 1 and f"in each of {n} processes (MPI)" not in err:
         failures.append(f"N={n}: the run does not say it ran on {n} processes:\n{err}")
     for suffix in ("", ".ckpt"):
         if digest(f"np{n}.pdnm{suffix}") != digest(f"single.pdnm{suffix}"):
@@ -57,7 +57,8 @@ for n in counts:
     if rows(f"np{n}.pdnm.log.csv") != rows("single.pdnm.log.csv"):
         failures.append(f"N={n}: the log's rows differ from the one-process run's")
 # Stopped after 2 steps on the first N, resumed on the last (or on one process).
-first, last = counts[0], counts[-1] if len(counts) > 1 else 0
+first = next((n for n in counts if n > 1), counts[0])
+last = counts[-1] if counts[-1] != first else 0
 run(first, "joined.pdnm", "--stop-after", "2")
 if digest("joined.pdnm") == digest("single.pdnm"):
     failures.append("the model after 2 of 4 steps equals the finished one: the test cannot tell them apart")
@@ -83,7 +84,7 @@ def without_times(text, sep):
 one = launch(0, evaluation + ["--csv", os.path.join(work, "single.csv")])
 for n in counts:
     many = launch(n, evaluation + ["--csv", os.path.join(work, f"np{n}.csv")])
-    if f"shared among {n} processes" not in many.stderr:
+    if n > 1 and f"shared among {n} processes" not in many.stderr:
         failures.append(f"eval N={n}: does not say the scenes were shared:\n{many.stderr[-1000:]}")
     if without_times(many.stdout, "|") != without_times(one.stdout, "|") or "zhang-nayar" not in many.stdout:
         failures.append(f"eval N={n}: the table differs from the one-process one:\n{many.stdout}\n---\n{one.stdout}")
