@@ -156,6 +156,7 @@ inline EvalSamples from_bytes(std::span<const unsigned char> b) {
     std::size_t pos = 0;
     auto raw = [&](void* p, std::size_t n) {
         if (n > b.size() - pos) throw std::runtime_error("prodeb: evaluation: truncated samples from another process");
+        if (n == 0) return;  // (an empty vector's data() may be null, which memcpy may not be given)
         std::memcpy(p, b.data() + pos, n);
         pos += n;
     };
