@@ -16226,8 +16226,10 @@ public:
             std::copy(stats, stats + sample_statistics, local_stats.begin() + std::ptrdiff_t(i * sample_statistics));
         };
         const auto generator = parameter_table(net_);  // its spans stay valid through prepare()
+        std::vector<std::size_t> offsets(generator.size() + 1, 0);  // each tensor's start in a sample's slot; back(): D's
+        for (std::size_t t = 0; t < generator.size(); ++t) offsets[t + 1] = offsets[t] + generator[t].grads.size();
         if (gradient_floats_ == 0) {
-            for (const auto& p : generator) gradient_floats_ += p.grads.size();
+            gradient_floats_ = offsets.back();
             for (const auto& p : disc_total) gradient_floats_ += gan() ? p.grads.size() : 0;
         }
         local_gradients_.resize(share.size() * gradient_floats_);
@@ -16248,10 +16250,9 @@ public:
                     auto report = [&](std::size_t t) {
                         if (reported[t]) return;
                         reported[t] = true;
-                        std::size_t offset = 0;
-                        for (std::size_t u = 0; u < t; ++u) offset += generator[u].grads.size();
-                        std::copy(generator[t].grads.begin(), generator[t].grads.end(), local_gradients_.begin() + std::ptrdiff_t(i * gradient_floats_ + offset));
-                        exchange.gradient_final(offset, generator[t].grads.size());
+                        std::copy(generator[t].grads.begin(), generator[t].grads.end(),
+                                  local_gradients_.begin() + std::ptrdiff_t(i * gradient_floats_ + offsets[t]));
+                        exchange.gradient_final(offsets[t], generator[t].grads.size());
                     };
                     if (last) {
                         exchange.begin_sum(local, gradient_floats_, sum);
@@ -16268,9 +16269,7 @@ public:
                     keep(i, generator, main_lane_, lv);
                     if (last) {
                         for (std::size_t t = 0; t < generator.size(); ++t) report(t);  // any the backward did not hand over
-                        std::size_t generator_floats = 0;
-                        for (const auto& p : generator) generator_floats += p.grads.size();
-                        if (gradient_floats_ > generator_floats) exchange.gradient_final(generator_floats, gradient_floats_ - generator_floats);  // D's
+                        if (gradient_floats_ > offsets.back()) exchange.gradient_final(offsets.back(), gradient_floats_ - offsets.back());  // D's
                     }
                 }
             } else {
