@@ -24,7 +24,7 @@
 # `scripts/test.sh quick` runs only the first.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-scripts/install_deps.sh test
+scripts/install_deps.sh test  # and scripts/check_programs.sh test: every program the run calls, from its package
 jobs=$(nproc 2>/dev/null || echo 2)
 python3 scripts/amalgamate.py --check
 
