@@ -1,5 +1,6 @@
 // The 3×3 convolution algorithms side by side: direct and Winograd F(2×1), F(4×1), F(6×1)
-// (kernels/conv3x3_winograd.hpp), forward ms on 1 and 2 threads and max |error| against a
+// (kernels/conv3x3_winograd.hpp), and int8 (kernels/conv3x3_int8.hpp: the layer in an int8 context,
+// its range and quantisation passes included, and the kernel alone on a quantised input), forward ms on 1 and 2 threads and max |error| against a
 // double-precision direct reference, on the layer shapes of ProDebNet at C = 16 and 256×256
 // (the error is taken at 64×64, where the reference is quick; it does not depend on the size).
 // Inputs in [0, 1), He-initialised weights, ReLU as in the network.
@@ -85,6 +86,63 @@ void measure_algorithm(const char* name, const std::vector<float>& w, const std:
     std::fflush(stdout);
 }
 
+/// The int8 layer (range, quantisation, kernel) and the kernel alone: ms on 1 and 2 threads, error.
+template <std::size_t I, std::size_t O>
+void measure_int8(const Conv3x3<I, O, act::ReLU>& conv, std::size_t hw, int reps) {
+    if (!kernels::int8_supported()) {
+        std::printf(" (no VNNI) |");
+        return;
+    }
+    Context<float> ctx;
+    ctx.precision = Precision::int8;
+    double layer_ms[2], kernel_ms[2];
+    {
+        Tensor<I> x(hw, hw);
+        fill_input(x, 1);
+        Tensor<O> y(hw, hw);
+        // The kernel alone: the input quantised once, the weights packed once.
+        const auto in = kernels::Planes<const float>::of(x.cview());
+        std::vector<kernels::ValueRange> ranges(I);
+        std::vector<float> s_in(I);
+        std::vector<std::uint8_t> q(kernels::QuantisedPlanes::bytes(x.extent(), I));
+        const auto qp = kernels::QuantisedPlanes::over(q.data(), x.extent(), I);
+        kernels::measure_and_quantise(in, ranges.data(), s_in.data(), qp);
+        const auto w = conv.weights();
+        std::vector<float> scale(O);
+        kernels::conv3x3_int8_weight_scales(w.data(), O, I, s_in.data(), scale.data());
+        std::vector<std::int32_t> packed(kernels::packed_conv3x3_int8_size(O, I));
+        kernels::pack_conv3x3_int8(w.data(), O, I, s_in.data(), scale.data(), packed.data());
+        for (std::size_t t = 1; t <= 2; ++t) {
+            set_num_threads(t);
+            layer_ms[t - 1] = 1e3 * bench::median_seconds([&] { conv.forward(x.cview(), y.view(), ctx); }, reps);
+            kernel_ms[t - 1] = 1e3 * bench::median_seconds(
+                                         [&] {
+                                             kernels::conv3x3_int8_forward<act::ReLU>(qp, kernels::Planes<float>::of(y.view()), packed.data(),
+                                                                                      scale.data(), conv.bias().data());
+                                         },
+                                         reps);
+        }
+    }
+    const Extent e{64, 64};
+    Tensor<I> x(e);
+    fill_input(x, 2);
+    Tensor<O> y(e);
+    conv.forward(x.cview(), y.view(), ctx);
+    Tensor<I, double> xd(e);
+    Tensor<O, double> yd(e);
+    for (std::size_t c = 0; c < I; ++c)
+        for (std::size_t r = 0; r < e.h; ++r)
+            for (std::size_t q = 0; q < e.w; ++q) xd(c, r, q) = x(c, r, q);
+    const auto cw = conv.weights();
+    const auto cb = conv.bias();
+    const std::vector<double> wd(cw.begin(), cw.end()), bd(cb.begin(), cb.end());
+    kernels::conv3x3_forward_reference<double, act::ReLU>(kernels::Planes<const double>::of(xd.cview()), kernels::Planes<double>::of(yd.view()),
+                                                          wd.data(), bd.data());
+    std::printf(" int8 %7.2f %7.2f %9.2e | kernel %7.2f %7.2f |", layer_ms[0], layer_ms[1], max_abs_diff(y.cview(), yd.cview()), kernel_ms[0],
+                kernel_ms[1]);
+    std::fflush(stdout);
+}
+
 template <std::size_t I, std::size_t O>
 void measure(std::size_t hw, const char* used_by, int reps) {
     Conv3x3<I, O, act::ReLU> conv;
@@ -97,6 +155,9 @@ void measure(std::size_t hw, const char* used_by, int reps) {
     measure_algorithm<2, I, O>("F2", w, b, hw, reps);
     measure_algorithm<4, I, O>("F4", w, b, hw, reps);
     measure_algorithm<6, I, O>("F6", w, b, hw, reps);
+    conv.prepare();
+    if constexpr (I >= 4) measure_int8<I, O>(conv, hw, reps);
+    else std::printf(" (fp32 only) | |");
     std::printf("\n");
 }
 
@@ -107,8 +168,8 @@ int main(int argc, char** argv) {
     const int reps = quick ? 3 : 9;
     std::printf("prodeb conv3x3 algorithms (%s kernels); per algorithm: 1-thread ms, 2-thread ms, max |error| vs double\n\n",
                 PRODEB_ISA_NAME);
-    std::printf("| layer (ProDebNet C=16) | direct 1T 2T err | F(2x1) 1T 2T err | F(4x1) 1T 2T err | F(6x1) 1T 2T err |\n");
-    std::printf("|---|---|---|---|---|\n");
+    std::printf("| layer (ProDebNet C=16) | direct 1T 2T err | F(2x1) 1T 2T err | F(4x1) 1T 2T err | F(6x1) 1T 2T err | int8 layer 1T 2T err | int8 kernel 1T 2T |\n");
+    std::printf("|---|---|---|---|---|---|---|\n");
     measure<2, 16>(256, "m1", reps);
     measure<16, 16>(256, "s2 s12", reps);
     measure<32, 16>(256, "s11 m2 m12", reps);

@@ -1,8 +1,8 @@
 // ProDebNet inference latency (256x256, 512x512, 608x864 — a projector frame) for each
 // width on 1 and 2 threads, and training throughput (images/s) at batch 8.
 //
-//   build/benchmarks/bench_prodebnet [--quick] [--algorithm automatic|direct|winograd]
-// --algorithm forces the 3×3 convolution algorithm (nn::set_conv3x3_algorithm; default: the
+//   build/benchmarks/bench_prodebnet [--quick] [--algorithm automatic|direct|winograd] [--precision fp32|int8]
+// --precision sets the inference contexts' arithmetic (nn/precision.hpp; training is fp32). --algorithm forces the 3×3 convolution algorithm (nn::set_conv3x3_algorithm; default: the
 // per-layer rule), so that two runs compare the paths on one machine. The 1- and 2-thread
 // runs alternate (bench::median_seconds_interleaved), so their ratio survives a changing load.
 // Training runs the samples of a batch in parallel (prodebnet/trainer.hpp).
@@ -20,7 +20,7 @@ using namespace prodeb::prodebnet;
 
 namespace {
 template <std::size_t C>
-void latency(bool quick) {
+void latency(bool quick, nn::Precision precision) {
     ProDebNet<C> net;
     nn::he_initialise(net, 1);
     const Extent sizes[] = {{256, 256}, {512, 512}, {608, 864}};
@@ -34,6 +34,7 @@ void latency(bool quick) {
             }
         Tensor<1> p(e);
         nn::Context<float> ctx;  // one per thread, reused: no allocation after the first call
+        ctx.precision = precision;
         const ProDebNet<C>& cnet = net;
         const auto on = [&](std::size_t threads) {
             return [&, threads] {
@@ -79,11 +80,20 @@ void throughput(std::size_t crop, bool quick) {
 int main(int argc, char** argv) {
     bool quick = false;
     const char* algorithm = "automatic";
+    nn::Precision precision = nn::Precision::fp32;
     for (int i = 1; i < argc; ++i) {
         if (std::strcmp(argv[i], "--quick") == 0) quick = true;
+        else if (std::strcmp(argv[i], "--precision") == 0 && i + 1 < argc) {
+            try {
+                precision = nn::resolve(nn::parse_precision(argv[++i]));
+            } catch (const std::exception& e) {
+                std::fprintf(stderr, "bench_prodebnet: %s\n", e.what());
+                return 2;
+            }
+        }
         else if (std::strcmp(argv[i], "--algorithm") == 0 && i + 1 < argc) algorithm = argv[++i];
         else {
-            std::fprintf(stderr, "usage: bench_prodebnet [--quick] [--algorithm automatic|direct|winograd]\n");
+            std::fprintf(stderr, "usage: bench_prodebnet [--quick] [--algorithm automatic|direct|winograd] [--precision fp32|int8|auto]\n");
             return 2;
         }
     }
@@ -99,12 +109,13 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "bench_prodebnet: unknown --algorithm '%s' (automatic, direct or winograd)\n", algorithm);
         return 2;
     }
-    std::printf("ProDebNet benchmark (%s kernels, conv3x3 algorithm: %s)\n\n", isa_name, algorithm);
+    std::printf("ProDebNet benchmark (%s kernels, conv3x3 algorithm: %s, inference precision: %s)\n\n", isa_name, algorithm,
+                nn::to_string(precision));
     std::printf("| width C | size | 1 thread ms | 2 threads ms | speed-up | 2-thread GFLOP/s (nominal) |\n|---:|---|---:|---:|---:|---:|\n");
-    latency<8>(quick);
-    latency<16>(quick);
-    latency<32>(quick);
-    if (!quick) latency<64>(quick);
+    latency<8>(quick, precision);
+    latency<16>(quick, precision);
+    latency<32>(quick, precision);
+    if (!quick) latency<64>(quick, precision);
     std::printf("\n| width C | crop | batch | train images/s 1 thread | train images/s 2 threads |\n|---:|---|---:|---:|---:|\n");
     throughput<8>(128, quick);
     throughput<16>(128, quick);

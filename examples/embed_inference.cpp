@@ -72,6 +72,14 @@ int main() {
     }
     std::printf("compensated %zux%zu in %.1f ms: P in [%.3f, %.3f]\n", w, h, ms, lo, hi);
 
+    // The fastest precision this CPU has (int8 inner convolutions with AVX-512 VNNI, else fp32).
+    const nn::Precision fastest = nn::resolve(nn::PrecisionRequest::automatic);
+    const Image p8 = model.compensate(target, observed, ctx, fastest);
+    float diff = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) diff = std::max(diff, std::abs(p8[i] - p[i]));
+    std::printf("in %s: max |P - P_fp32| = %.4f\n", nn::to_string(fastest), diff);
+    if (!(diff <= 0.1f)) return 1;
+
 #if defined(PRODEB_NO_THREADS)
     // Without threads every loop runs on this thread, asking for more is an error, and a second
     // call gives the same P.

@@ -122,6 +122,16 @@ if(PRODEB_BUILD_TESTS)
   add_test(NAME cli_compensate_scene_needs_refine COMMAND ${CMAKE_COMMAND} -DEXE=${PRODEB_CLI_RUN} -DEXPECT_RC=2
     "-DEXPECT_TEXT=--depth goes with --refine N"
     -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake compensate --target x.png --observed y.png --depth d.png --out p.png)
+  # --precision: auto runs everywhere (int8 where the CPU has VNNI, else fp32) and says which; unknown names are usage errors.
+  add_test(NAME cli_compensate_precision COMMAND prodeb_cli compensate --target ${_sample}/sample_image.png --observed ${_sample}/sample_image.png
+    --precision auto --out ${CMAKE_CURRENT_BINARY_DIR}/cli_compensate_precision.pfm)
+  set_tests_properties(cli_compensate_precision PROPERTIES PASS_REGULAR_EXPRESSION "(int8|fp32) in [0-9.]+ ms")
+  add_test(NAME cli_eval_precision_list COMMAND prodeb_cli eval --images ${_sample} --depths procedural --crop 32 --methods prodebnet
+    --precision-list fp32,auto --threads-list 1 --repeats 1 --no-calibration)
+  set_tests_properties(cli_eval_precision_list PROPERTIES PASS_REGULAR_EXPRESSION "prodebnet-C16-fp32 \\(built-in\\)")
+  add_test(NAME cli_precision_unknown COMMAND ${CMAKE_COMMAND} -DEXE=${PRODEB_CLI_RUN} -DEXPECT_RC=2
+    "-DEXPECT_TEXT=option --precision: unknown precision 'bf17' (expected fp32, int8 or auto)"
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake compensate --target x.png --observed y.png --precision bf17 --out p.png)
   # --stop-after + --resume: the same model, byte for byte, as one uninterrupted run.
   add_test(NAME cli_train_stop_resume COMMAND ${CMAKE_COMMAND} -DEXE=${PRODEB_CLI_RUN} -DDATA=${_sample}
     -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_train_stop_resume -P ${CMAKE_CURRENT_SOURCE_DIR}/train_stop_resume.cmake)

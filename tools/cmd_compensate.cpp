@@ -14,11 +14,13 @@ namespace cmd_compensate {  // named, not anonymous: the tool is built as a unit
 int run(const std::vector<std::string>& argv) {
     prodeb_cli::Args args(argv,
                           prodeb_cli::with_colour_options(prodeb_cli::with_target_scale_option(
-                              prodeb_cli::with_scene_options(prodeb_cli::with_threads_option({"target", "observed", "model", "out", "refine"})))),
+                              prodeb_cli::with_scene_options(prodeb_cli::with_precision_option(
+                              prodeb_cli::with_threads_option({"target", "observed", "model", "out", "refine"}))))),
                           {});
     const std::string target_path = args.required("target"), observed_path = args.required("observed"), out = args.required("out");
     prodeb_cli::require_picture_extension(out, "out");
     prodeb_cli::apply_threads_option(args);
+    const prodeb::nn::PrecisionRequest precision_request = prodeb_cli::parse_precision_option(args);
     const prodeb_cli::ColourChoice colour_choice = prodeb_cli::parse_colour_choice(args);
     if (args.has("channel-blur") && !args.has("refine"))
         throw prodeb_cli::UsageError("option --channel-blur goes with --refine N (the network alone does not use the blur)");
@@ -33,6 +35,7 @@ int run(const std::vector<std::string>& argv) {
         for (const std::string& n : prodeb_cli::with_target_scale_option(prodeb_cli::scene_option_names()))
             if (args.has(n)) throw prodeb_cli::UsageError("option --" + n + " goes with --refine N (the network alone needs no scene)");
     }
+    const prodeb::nn::Precision precision = prodeb::nn::resolve(precision_request);
     const prodeb::prodebnet::Model model = prodeb_cli::load_model(prodeb_cli::model_bytes_from(args.get("model")));
     const prodeb::ImagePlanes target = prodeb::read_image_planes(target_path, prodeb_cli::resource_limits().read);
     const prodeb::ImagePlanes observed = prodeb::read_image_planes(observed_path, prodeb_cli::resource_limits().read);
@@ -59,7 +62,7 @@ int run(const std::vector<std::string>& argv) {
     int iterations = 0;
     auto method = [&](const prodeb::Image& t, const prodeb::Image* r, double blur_scale) {
         const auto t0 = std::chrono::steady_clock::now();
-        prodeb::Image p = model.compensate(t, *r, ctx);
+        prodeb::Image p = model.compensate(t, *r, ctx, precision);
         ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
         if (models) {
             const prodeb::ForwardModel& F = models->at(blur_scale);
@@ -86,7 +89,7 @@ int run(const std::vector<std::string>& argv) {
         refined = buf;
     }
     prodeb_cli::write_picture(out, result.projector, colour);
-    std::cerr << "prodeb compensate: " << prodeb::to_string(extent) << " " << prodeb::to_string(mode) << " in " << ms << " ms" << refined;
+    std::cerr << "prodeb compensate: " << prodeb::to_string(extent) << " " << prodeb::to_string(mode) << " " << prodeb::nn::to_string(precision) << " in " << ms << " ms" << refined;
     std::cerr << " -> " << out << "\n";
     for (const std::string& n : prodeb_cli::colour_result_notes(result.clamped, result.out_of_gamut)) std::cerr << "prodeb compensate: note: " << n << "\n";
     return 0;
@@ -94,7 +97,7 @@ int run(const std::vector<std::string>& argv) {
 
 const prodeb_cli::Registrar reg({"compensate", "ProDebNet: compute P from the target and its observed projection",
                                  std::string("usage: prodeb compensate --target T --observed R [--model FILE] [--threads N] --out P\n"
-                                             "                         [--colour MODE] [--colour-mixing M] [--channel-blur R,G,B]\n"
+                                             "                         [--precision fp32|int8|auto] [--colour MODE] [--colour-mixing M] [--channel-blur R,G,B]\n"
                                              "                         [--refine N (--depth D [--focus H] ... | --sigma-map S --atten-map A)]\n\n"
                                              "T is the target, R = F(T) + n the captured projection of the unscaled target (any size >= 4x4,\n"
                                              "same size as T). Writes the compensation image P. What a viewer then sees is\n"
@@ -108,7 +111,7 @@ const prodeb_cli::Registrar reg({"compensate", "ProDebNet: compute P from the ta
                                              "  --refine N     network + refinement: N >= 1 Zhang-Nayar iterations warm-started from the\n"
                                              "                 network's P, against T' = S*T with the scene's F (needs the scene options\n"
                                              "                 below; without --refine they are refused)\n") +
-                                     prodeb_cli::threads_option_help(17) + prodeb_cli::colour_options_help(17) +
+                                     prodeb_cli::threads_option_help(17) + prodeb_cli::precision_option_help(17) + prodeb_cli::colour_options_help(17) +
                                      "                 (--channel-blur matters with --refine: it scales each channel's sigma)\n" +
                                      prodeb_cli::target_scale_help(17) + "\n" + prodeb_cli::scene_options_help(),
                                  run});

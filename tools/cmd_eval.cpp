@@ -28,7 +28,7 @@ const std::string usage_text =
     std::string("usage: prodeb eval --images DIR (--depths DIR | --depths procedural | --procedural N) [--methods LIST]\n"
     "                   [--csv F] [--plot F.svg] [--crop 256] [--random-crop] [--max-images N] [--max-depths N]\n"
     "                   [--focus-values auto|median|LIST] [--procedural N] [--noise S] [--seed N]\n"
-    "                   [--threads-list 1,2] [--repeats 3] [--models FILE[,FILE...]] [--no-calibration]\n"
+    "                   [--threads-list 1,2] [--precision-list fp32] [--repeats 3] [--models FILE[,FILE...]] [--no-calibration]\n"
     "                   [--target-scale S] [--blur-gain G] [--atten-gain L] [--blur F[,F...]]\n"
     "                   [--split all|training|validation] [--validation-every 10]\n"
     "                   [--colour MODES [--colour-mixing M] [--channel-blur R,G,B]]\n\n"
@@ -81,6 +81,8 @@ const std::string usage_text =
     "  --seed N             seeds noise, procedural depth maps and random crops (default 0): all\n"
     "                       numbers except the times are reproducible\n"
     "  --threads-list L     thread counts to time P on (default 1,2)\n"
+    "  --precision-list L   the networks' arithmetic, one row per entry: fp32, int8, auto (default fp32;\n"
+    "                       int8 needs AVX-512 VNNI; the precision is in the row's name unless L is fp32)\n"
     "  --repeats N          timed runs per scene and thread count (default 3; a run over 1 s is not repeated)\n\n"
     "output:\n"
     "  --csv F              the table and the plot's points as CSV (written atomically)\n"
@@ -130,16 +132,22 @@ void check_output_folder(const std::string& path, const char* option) {
 
 // A loaded model as an evaluation method: the network is loaded once; the evaluation calls it
 // from one thread at a time, so one context serves every call.
-ev::NetworkModel load_network(const prodeb_cli::ModelBytes& m, const std::string& label) {
+/// One network row per precision; with `named` the precision is in the row's name.
+std::vector<ev::NetworkModel> load_network(const prodeb_cli::ModelBytes& m, const std::string& label,
+                                           const std::vector<prodeb::nn::Precision>& precisions, bool named) {
     const auto model = std::make_shared<prodeb::prodebnet::Model>(prodeb_cli::load_model(m));
     const std::size_t width = model->width();
-    ev::NetworkModel nm;
-    nm.width = width;
-    nm.name = "prodebnet-C" + std::to_string(width) + " (" + label + ")";
-    nm.run = [model, ctx = std::make_shared<prodeb::prodebnet::Model::Context>()](const Image& t, const Image& r) {
-        return model->compensate(t, r, *ctx);
-    };
-    return nm;
+    std::vector<ev::NetworkModel> out;
+    for (const prodeb::nn::Precision p : precisions) {
+        ev::NetworkModel nm;
+        nm.width = width;
+        nm.name = "prodebnet-C" + std::to_string(width) + (named ? std::string("-") + prodeb::nn::to_string(p) : "") + " (" + label + ")";
+        nm.run = [model, p, ctx = std::make_shared<prodeb::prodebnet::Model::Context>()](const Image& t, const Image& r) {
+            return model->compensate(t, r, *ctx, p);
+        };
+        out.push_back(std::move(nm));
+    }
+    return out;
 }
 
 /// evaluate(), with the scenes shared among the processes of an MPI job (see the usage text): the
@@ -166,7 +174,7 @@ int run_eval(const std::vector<std::string>& argv) {
     const bool leader = procs.leader();
     const prodeb_cli::Args args(argv,
                                 {"images", "depths", "methods", "csv", "plot", "crop", "max-images", "max-depths", "focus-values", "procedural", "noise",
-                                 "seed", "threads-list", "repeats", "models", "target-scale", "blur-gain", "atten-gain", "split", "validation-every",
+                                 "seed", "threads-list", "precision-list", "repeats", "models", "target-scale", "blur-gain", "atten-gain", "split", "validation-every",
                                  "blur", "blur-aspect", "blur-angle", "pillbox-share", "subsurface-fraction", "colour", "colour-mixing", "channel-blur"},
                                 {"random-crop", "no-calibration"});
     // ---- usage checks (exit 2), before anything is read ----
@@ -204,6 +212,9 @@ int run_eval(const std::vector<std::string>& argv) {
     eo.noise_sigma = args.number("noise", 0.01, 0.0, 1e6);
     eo.repeats = static_cast<int>(args.integer("repeats", 3, 1, 1000000));
     eo.threads = parse_threads(args.get("threads-list").value_or("1,2"));
+    std::vector<prodeb::nn::PrecisionRequest> precision_requests;
+    for (const std::string& p : prodeb_cli::split_list(args.get("precision-list").value_or("fp32"), "precision-list"))
+        precision_requests.push_back(prodeb_cli::parse_precision_name(p, "precision-list"));
     eo.calibration = !args.flag("no-calibration");
     eo.params.target_scale = prodeb_cli::parse_target_scale(args);
     eo.params.blur_gain = prodeb_cli::parse_blur_gain(args);
@@ -245,10 +256,19 @@ int run_eval(const std::vector<std::string>& argv) {
     // ---- runtime (exit 1) ----
     if (leader && csv_path) check_output_folder(*csv_path, "csv");
     if (leader && plot_path) check_output_folder(*plot_path, "plot");
+    // The precision is in the row names unless the list is fp32 alone (auto and int8 may give the same).
+    const bool named = precision_requests.size() > 1 || precision_requests.front() != prodeb::nn::PrecisionRequest::fp32;
+    std::vector<prodeb::nn::Precision> precisions;
+    for (const prodeb::nn::PrecisionRequest r : precision_requests) {
+        const prodeb::nn::Precision p = prodeb::nn::resolve(r);
+        if (std::find(precisions.begin(), precisions.end(), p) == precisions.end()) precisions.push_back(p);
+    }
     std::vector<ev::NetworkModel> networks;
-    if (prodeb_default_model_size > 0) networks.push_back(load_network(prodeb_cli::model_bytes_from(std::nullopt), "built-in"));
-    for (const std::string& f : model_files)
-        networks.push_back(load_network(prodeb_cli::model_bytes_from(f), std::filesystem::path(f).filename().string()));
+    auto add_network = [&](const prodeb_cli::ModelBytes& m, const std::string& label) {
+        for (ev::NetworkModel& nm : load_network(m, label, precisions, named)) networks.push_back(std::move(nm));
+    };
+    if (prodeb_default_model_size > 0) add_network(prodeb_cli::model_bytes_from(std::nullopt), "built-in");
+    for (const std::string& f : model_files) add_network(prodeb_cli::model_bytes_from(f), std::filesystem::path(f).filename().string());
     std::vector<std::string> notes;
     const std::vector<ev::MethodSpec> methods = [&] {
         try {

@@ -28,7 +28,8 @@ using namespace prodeb;
 const std::string usage =
     std::string("usage: prodeb stream (--frames DIR --out DIR | --size WxH [--pix-fmt gray|rgb24])\n"
                 "                     (--observed-frames DIR | --depth D [--focus H] ... | --sigma-map S --atten-map A)\n"
-                "                     [--model FILE] [--threads N] [--colour MODE] [--colour-mixing M] [--channel-blur R,G,B]\n\n"
+                "                     [--model FILE] [--threads N] [--precision fp32|int8|auto] [--colour MODE] [--colour-mixing M]\n"
+                "                     [--channel-blur R,G,B]\n\n"
                 "Compensates a sequence of frames with ProDebNet: the model is loaded once, and reading, compensating\n"
                 "and writing run on their own threads (frame i+1 is decoded and frame i-1 encoded while frame i is\n"
                 "compensated). Frames are targets T; each needs its observation R:\n"
@@ -45,7 +46,7 @@ const std::string usage =
                 "                     ffmpeg -f rawvideo -pix_fmt rgb24 -s 640x360 -i - out.mp4\n"
                 "  --pix-fmt F      raw mode: gray (default) or rgb24\n"
                 "  --model FILE     a ProDebNet model file (default: the built-in model)\n") +
-    prodeb_cli::threads_option_help(19) + prodeb_cli::colour_options_help(19) +
+    prodeb_cli::threads_option_help(19) + prodeb_cli::precision_option_help(19) + prodeb_cli::colour_options_help(19) +
     "\nProgress (frames/s) and a final summary (frames, frames/s, mean and 95th-percentile milliseconds of\n"
     "compensating a frame) go to stderr.\n\n" + prodeb_cli::scene_options_help() +
     "\nExit codes: 0 success, 1 runtime error (unreadable or mismatched frame, stdin ending inside a\n"
@@ -78,8 +79,8 @@ std::pair<std::size_t, std::size_t> parse_size(const std::string& text) {
 
 int run(const std::vector<std::string>& argv) {
     const prodeb_cli::Args args(argv,
-                                prodeb_cli::with_colour_options(prodeb_cli::with_scene_options(prodeb_cli::with_threads_option(
-                                    {"frames", "out", "observed-frames", "size", "pix-fmt", "model"}))),
+                                prodeb_cli::with_colour_options(prodeb_cli::with_scene_options(prodeb_cli::with_precision_option(prodeb_cli::with_threads_option(
+                                    {"frames", "out", "observed-frames", "size", "pix-fmt", "model"})))),
                                 {});
     const bool folder = args.has("frames");
     if (folder == args.has("size")) throw prodeb_cli::UsageError("give either --frames DIR --out DIR (folder mode) or --size WxH (raw mode)");
@@ -107,6 +108,7 @@ int run(const std::vector<std::string>& argv) {
         throw prodeb_cli::UsageError("option --channel-blur goes with a scene (it scales the simulated observations' blur)");
     const std::optional<prodeb_cli::SceneOptions> scene = has_scene ? std::optional(prodeb_cli::parse_scene_options(args)) : std::nullopt;
     prodeb_cli::apply_threads_option(args);
+    const nn::PrecisionRequest precision_request = prodeb_cli::parse_precision_option(args);
     const prodeb_cli::ColourChoice colour_choice = prodeb_cli::parse_colour_choice(args);
     if (!folder && !rgb24 && colour_choice.resolve(false) != ColourMode::grey)
         throw prodeb_cli::UsageError("--pix-fmt gray frames are grey: colour modes, --colour-mixing and --channel-blur need --pix-fmt rgb24");
@@ -114,6 +116,7 @@ int run(const std::vector<std::string>& argv) {
     using prodeb_cli::wxh;
 
     // ---- runtime: the model and the static scene, once ----
+    const nn::Precision precision = nn::resolve(precision_request);
     const prodebnet::Model model = prodeb_cli::load_model(prodeb_cli::model_bytes_from(args.get("model")));
     std::vector<std::filesystem::path> files;
     std::string out_dir, observed_dir;
@@ -193,7 +196,7 @@ int run(const std::vector<std::string>& argv) {
         if (!f.observed) f.observed = colour ? project_colour(f.target, colour_choice.setup, project) : grey_to_rgb(project(luma_of(f.target), 1.0));
         const auto t0 = std::chrono::steady_clock::now();
         ColourResult r = compensate_colour(mode, f.target, &*f.observed, colour_choice.setup, target_scale,
-                                           [&](const Image& t, const Image* o, double) { return model.compensate(t, *o, ctx); });
+                                           [&](const Image& t, const Image* o, double) { return model.compensate(t, *o, ctx, precision); });
         compensate_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
         clamped += r.clamped;
         out_of_gamut += r.out_of_gamut;

@@ -13,6 +13,7 @@
 // declares, and sets resource_limits() from them; Registrar appends their help to every usage text.
 #pragma once
 
+#include <prodeb/nn/precision.hpp>
 #include <prodeb/io/image_io.hpp>
 #include <prodeb/prodebnet/model_limits.hpp>
 #include <prodeb/thread_pool.hpp>
@@ -296,6 +297,30 @@ inline std::size_t parse_threads_option(const Args& args) {
 inline std::size_t apply_threads_option(const Args& args) {
     prodeb::set_num_threads(parse_threads_option(args));
     return prodeb::num_threads();
+}
+
+/// Adds --precision to a set of option names.
+inline std::set<std::string> with_precision_option(std::set<std::string> own) {
+    own.insert("precision");
+    return own;
+}
+
+/// The usage lines of --precision, their text starting at `column`.
+inline std::string precision_option_help(std::size_t column) {
+    return option_line("--precision P", "the network's arithmetic: fp32, int8 or auto (default fp32; int8 runs its inner", column) +
+           option_line("", "convolutions in int8 and needs AVX-512 VNNI; auto: int8 where the CPU has it)", column);
+}
+
+/// A --precision name (fp32, int8, auto); UsageError otherwise. Only reads it.
+inline prodeb::nn::PrecisionRequest parse_precision_name(const std::string& name, const std::string& option) {
+    try {
+        return prodeb::nn::parse_precision(name);
+    } catch (const std::invalid_argument& e) {
+        throw UsageError("option --" + option + ": " + e.what());
+    }
+}
+inline prodeb::nn::PrecisionRequest parse_precision_option(const Args& args) {
+    return parse_precision_name(args.get("precision").value_or("fp32"), "precision");
 }
 
 /// `path`'s extension, lower-cased, must be one write_image writes for a grey image (.png, .pgm,

@@ -10,6 +10,8 @@
 #include "prodeb/nn/kernels/conv3x3.hpp"
 #include "prodeb/nn/kernels/winograd_matrices.hpp"
 #include "prodeb/nn/kernels/conv3x3_winograd.hpp"
+#include "prodeb/nn/kernels/conv3x3_int8.hpp"
+#include "prodeb/nn/precision.hpp"
 #include "prodeb/nn/kernels/upconv2.hpp"
 #include "prodeb/nn/conv3x3.hpp"
 #include "prodeb/nn/upconv2.hpp"

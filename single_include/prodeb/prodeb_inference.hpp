@@ -759,393 +759,41 @@ PRODEB_END_NAMESPACE
 // (its const forward only reads parameters). Contexts are cheap to create; an empty one owns
 // no memory.
 
-
-#include <cstddef>
-#include <cstring>
-#include <functional>
-#include <memory>
-#include <utility>
-#include <vector>
-
-PRODEB_BEGIN_NAMESPACE
-namespace nn {
-
-/// Zeroes the halo (border rows and pad columns) of every plane of v.
-template <std::size_t C, class T>
-void zero_halo(const TensorView<C, T>& v) {
-    using L = Layout<T>;
-    const std::size_t s = v.stride(), h = v.height(), w = v.width();
-    for (std::size_t c = 0; c < C; ++c) {
-        T* p = v.plane(c);
-        std::memset(p, 0, s * sizeof(T));
-        std::memset(p + (h + 1) * s, 0, s * sizeof(T));
-        for (std::size_t y = 1; y <= h; ++y) {
-            std::memset(p + y * s, 0, L::pad * sizeof(T));
-            std::memset(p + y * s + L::pad + w, 0, (s - L::pad - w) * sizeof(T));
-        }
-    }
-}
-
-/// Elements of a C-channel map of extent e in the halo layout, rounded to whole cache lines.
-template <std::size_t C, class T>
-constexpr std::size_t map_elements(Extent e) {
-    const std::size_t n = C * Layout<T>::plane_stride(e);
-    const std::size_t per_line = alignment / sizeof(T);
-    return (n + per_line - 1) / per_line * per_line;
-}
-
-template <class T>
-class Context {
-    /// The map shape whose halo a buffer holds as zeros (c == 0: none known).
-    struct Shape {
-        std::size_t c = 0, h = 0, w = 0;
-        bool operator==(const Shape&) const = default;
-    };
-    struct Slot {
-        AlignedBuffer<T> buf;
-        bool in_use = false;
-        Shape zero_halo_of;
-    };
-
-public:
-    /// A buffer borrowed from the pool; returned when the handle is destroyed or reset.
-    class Lease {
-    public:
-        Lease() = default;
-        Lease(const Lease&) = delete;
-        Lease& operator=(const Lease&) = delete;
-        Lease(Lease&& o) noexcept : slot_(std::exchange(o.slot_, nullptr)) {}
-        Lease& operator=(Lease&& o) noexcept {
-            if (this != &o) { reset(); slot_ = std::exchange(o.slot_, nullptr); }
-            return *this;
-        }
-        ~Lease() { reset(); }
-        void reset() noexcept {
-            if (slot_) slot_->in_use = false;
-            slot_ = nullptr;
-        }
-        T* data() const noexcept { return slot_ ? slot_->buf.data() : nullptr; }
-        std::size_t size() const noexcept { return slot_ ? slot_->buf.size() : 0; }
-
-    private:
-        friend class Context;
-        explicit Lease(Slot* s) : slot_(s) {}
-        Slot* slot_ = nullptr;
-    };
-
-    /// A C-channel feature map of extent e whose halo is zero (the interior is whatever the
-    /// buffer held before: kernels overwrite it).
-    template <std::size_t C>
-    struct Map {
-        Lease lease;
-        TensorView<C, T> view;
-    };
-
-    Context() = default;
-    Context(const Context&) = delete;
-    Context& operator=(const Context&) = delete;
-    Context(Context&&) noexcept = default;
-    Context& operator=(Context&&) noexcept = default;
-
-    /// Borrows a buffer of at least n elements (contents unspecified).
-    Lease acquire(std::size_t n) {
-        Slot* s = take(n);
-        s->zero_halo_of = Shape{};
-        return Lease(s);
-    }
-
-    /// Borrows a C-channel map of extent e with a zero halo.
-    template <std::size_t C>
-    Map<C> map(Extent e) {
-        Slot* s = take(map_elements<C, T>(e));
-        Map<C> m{Lease(s), TensorView<C, T>(s->buf.data(), e)};
-        const Shape shape{C, e.h, e.w};
-        if (!(s->zero_halo_of == shape)) {
-            zero_halo(m.view);
-            s->zero_halo_of = shape;
-        }
-        return m;
-    }
-    /// The same, with the interior zeroed as well (gradient accumulators).
-    template <std::size_t C>
-    Map<C> zeroed_map(Extent e) {
-        Slot* s = take(map_elements<C, T>(e));
-        std::memset(s->buf.data(), 0, map_elements<C, T>(e) * sizeof(T));
-        s->zero_halo_of = Shape{C, e.h, e.w};
-        return Map<C>{Lease(s), TensorView<C, T>(s->buf.data(), e)};
-    }
-
-    /// Called by a layer's backward as soon as one of its parameter gradients (given by its first
-    /// element) is final for this pass, while the backward goes on: data-parallel training starts
-    /// combining it with other processes' then (Trainer, gradient_exchange.hpp). Empty: nothing.
-    std::function<void(const T* gradient)> on_gradient_ready;
-    void gradient_ready(const T* gradient) const {
-        if (on_gradient_ready) on_gradient_ready(gradient);
-    }
-
-    /// Elements held by the pool (free or in use).
-    std::size_t held_elements() const {
-        std::size_t n = 0;
-        for (const auto& s : slots_) n += s->buf.size();
-        return n;
-    }
-    /// Releases every free buffer (buffers in use stay valid).
-    void shrink() {
-        std::erase_if(slots_, [](const std::unique_ptr<Slot>& s) { return !s->in_use; });
-    }
-
-private:
-    /// The smallest free buffer that fits; otherwise a new one (a too-small free buffer is kept:
-    /// a later request of its size reuses it, so the pool is stable from the first call).
-    Slot* take(std::size_t n) {
-        Slot* best = nullptr;
-        for (auto& s : slots_)
-            if (!s->in_use && s->buf.size() >= n && (!best || s->buf.size() < best->buf.size())) best = s.get();
-        if (!best) {
-            slots_.push_back(std::make_unique<Slot>());
-            // Not zeroed: maps get their halo zeroed below and kernels overwrite interiors, so a
-            // memset here would only touch every page twice (a one-shot call paid for it).
-            slots_.back()->buf = AlignedBuffer<T>(n, uninitialised);
-            best = slots_.back().get();
-        }
-        best->in_use = true;
-        return best;
-    }
-
-    std::vector<std::unique_ptr<Slot>> slots_;
-};
-
-}  // namespace nn
-PRODEB_END_NAMESPACE
-// ---- end prodeb/nn/context.hpp ----
-
-#include <concepts>
-#include <numeric>
-#include <cstddef>
-#include <span>
-#include <stdexcept>
-#include <string>
-#include <tuple>
-#include <utility>
-
-PRODEB_BEGIN_NAMESPACE
-namespace nn {
-
-/// One parameter tensor of a layer: values, their accumulated gradient, and a shape for
-/// serialisation (up to 4 dimensions, unused ones are 1).
-template <class T>
-struct ParameterRef {
-    std::string name;
-    std::span<T> values;
-    std::span<T> grads;
-    std::size_t shape[4] = {1, 1, 1, 1};
-    /// Fan-in for He initialisation (inputs feeding one output).
-    std::size_t fan_in = 1;
-    bool is_bias = false;
-};
-
-/// Layers with nothing to keep beyond x and y use this cache.
-struct NoCache {};
-
-/// Whether backward overwrites the input gradient or adds into it.
-enum class GradMode { overwrite, accumulate };
-
-template <class T>
-using ParameterFn = void (*)(ParameterRef<T>);
-
-template <class L>
-concept Layer = requires {
-    typename L::scalar;
-    typename L::Cache;
-    requires std::floating_point<typename L::scalar>;
-    { L::in_channels } -> std::convertible_to<std::size_t>;
-    { L::out_channels } -> std::convertible_to<std::size_t>;
-    { L::backward_needs_input } -> std::convertible_to<bool>;
-    { L::backward_needs_output } -> std::convertible_to<bool>;
-    { L::input_multiple } -> std::convertible_to<std::size_t>;
-    { L::out_extent(Extent{}) } -> std::same_as<Extent>;
-} && requires(L& l, const L& cl, typename L::Cache& cache, Context<typename L::scalar>& ctx,
-              ConstView<L::in_channels, typename L::scalar> x, TensorView<L::out_channels, typename L::scalar> y,
-              ConstView<L::out_channels, typename L::scalar> cy, TensorView<L::out_channels, typename L::scalar> dy,
-              TensorView<L::in_channels, typename L::scalar> dx, ParameterFn<typename L::scalar> f) {
-    cl.forward(x, y, ctx);
-    l.forward_train(x, y, cache, ctx);
-    l.backward(x, cy, dy, dx, cache, ctx, GradMode::overwrite);
-    l.for_each_parameter(f);
-    l.zero_grad();
-    l.prepare();
-};
-
-/// A channel-generic layer (ReLU, MaxPool2, ...) is a template that becomes a Layer once
-/// its input channel count and scalar type are known: `L::bind<C, T>`.
-template <class L>
-concept ChannelGeneric = requires { typename L::template bind<1, float>; };
-
-namespace detail {
-template <std::size_t Expected, std::size_t Got>
-struct channel_check {
-    static_assert(Expected == Got,
-                  "prodeb: channel mismatch in a composed network: a layer's in_channels (Got) differs from the "
-                  "previous layer's out_channels (Expected); see the template arguments of channel_check");
-    static constexpr bool ok = Expected == Got;
-};
-template <class A, class B>
-struct scalar_check {
-    static_assert(std::is_same_v<A, B>, "prodeb: all layers of a composed network must use the same scalar type");
-    static constexpr bool ok = std::is_same_v<A, B>;
-};
-/// Smallest m such that an input extent multiple of m is valid for every layer (tracks the
-/// rational scale p/q of each layer's input relative to the network input).
-template <class Tuple, std::size_t... I>
-constexpr std::size_t chain_input_multiple(std::index_sequence<I...>) {
-    std::size_t m = 1, p = 1, q = 1;
-    auto step = [&]<class L>() {
-        const std::size_t mq = L::input_multiple * q;
-        m = std::lcm(m, mq / std::gcd(mq, p));
-        const std::size_t probe = L::input_multiple * 64;
-        const Extent out = L::out_extent(Extent{probe, probe});
-        p *= out.h;
-        q *= probe;
-        const std::size_t g = std::gcd(p, q);
-        p /= g;
-        q /= g;
-    };
-    (step.template operator()<std::tuple_element_t<I, Tuple>>(), ...);
-    return m;
-}
-}  // namespace detail
-
-/// The concrete layer that L becomes when fed Cin channels of T.
-template <class L, std::size_t Cin, class T>
-struct bind_layer {
-    static_assert(Layer<L>, "prodeb: not a layer (it does not satisfy prodeb::nn::Layer)");
-    static_assert(detail::channel_check<Cin, L::in_channels>::ok);
-    static_assert(detail::scalar_check<T, typename L::scalar>::ok);
-    using type = L;
-};
-template <ChannelGeneric L, std::size_t Cin, class T>
-struct bind_layer<L, Cin, T> {
-    using type = typename L::template bind<Cin, T>;
-};
-template <class L, std::size_t Cin, class T>
-using bind_layer_t = typename bind_layer<L, Cin, T>::type;
-
-/// A layer template whose scalar type is left open until composition:
-/// `Typed<Conv3x3, 4, 8, act::ReLU>` becomes Conv3x3<4, 8, act::ReLU, T> when fed 4 channels of
-/// T, and stops the build with channel_check's message when fed any other count.
-template <class L, std::size_t Cin>
-struct ChannelChecked : L {
-    static_assert(detail::channel_check<Cin, L::in_channels>::ok);
-};
-template <template <std::size_t, std::size_t, class, class> class L, std::size_t In, std::size_t Out, class Act>
-struct Typed {
-    // Checked only when the bound type is used, so naming it (the ChannelGeneric probe) is free.
-    template <std::size_t Cin, class T>
-    using bind = ChannelChecked<L<In, Out, Act, T>, Cin>;
-};
-
-/// Throws a clear error when x's extent is not a multiple of what layer L needs.
-template <class L>
-void require_input_multiple(Extent e, const char* layer_name) {
-    if (e.h % L::input_multiple != 0 || e.w % L::input_multiple != 0)
-        throw std::invalid_argument(std::string("prodeb: ") + layer_name + " needs height and width that are multiples of " +
-                                    std::to_string(L::input_multiple) + ", got " + to_string(e) +
-                                    " (prodeb::nn::run_padded pads any size >= 4x4)");
-}
-
-template <std::size_t C, class T>
-void require_extent(const TensorView<C, T>& v, Extent expected, const char* what) {
-    if (!(v.extent() == expected))
-        throw std::invalid_argument(std::string("prodeb: ") + what + " has extent " + to_string(v.extent()) + ", expected " +
-                                    to_string(expected));
-}
-
-}  // namespace nn
-PRODEB_END_NAMESPACE
-// ---- end prodeb/nn/layer.hpp ----
-
-#include <cstddef>
-#include <cstring>
-#include <stdexcept>
-
-PRODEB_BEGIN_NAMESPACE
-namespace nn {
-
-/// Index into [0, n) by mirror reflection: ..., 2, 1, 0, 1, 2, ..., n-1, n-2, ...
-inline std::size_t reflect_index(std::ptrdiff_t i, std::size_t n) {
-    if (n == 1) return 0;
-    const std::ptrdiff_t period = 2 * static_cast<std::ptrdiff_t>(n) - 2;
-    std::ptrdiff_t k = i % period;
-    if (k < 0) k += period;
-    return static_cast<std::size_t>(k < static_cast<std::ptrdiff_t>(n) ? k : period - k);
-}
-
-/// Copies src into the top-left of dst and fills the rest of dst by reflection.
-template <std::size_t C, class T>
-void reflect_pad(ConstView<C, T> src, TensorView<C, T> dst) {
-    for (std::size_t c = 0; c < C; ++c)
-        for (std::size_t y = 0; y < dst.height(); ++y) {
-            const T* s = src.row(c, static_cast<std::ptrdiff_t>(reflect_index(static_cast<std::ptrdiff_t>(y), src.height())));
-            T* d = dst.row(c, static_cast<std::ptrdiff_t>(y));
-            for (std::size_t x = 0; x < dst.width(); ++x) d[x] = s[reflect_index(static_cast<std::ptrdiff_t>(x), src.width())];
-        }
-}
-
-inline std::size_t round_up_to(std::size_t v, std::size_t m) { return (v + m - 1) / m * m; }
-
-/// y = net(x) for any x of at least 4x4 (output extent = net's output for x's extent when
-/// that is defined, i.e. for size-preserving networks the input's extent). The padded copy
-/// and the uncropped output are borrowed from ctx; only the returned tensor is allocated.
-template <Layer Net>
-Tensor<Net::out_channels, typename Net::scalar> run_padded(const Net& net, ConstView<Net::in_channels, typename Net::scalar> x,
-                                                            Context<typename Net::scalar>& ctx) {
-    using T = typename Net::scalar;
-    const Extent e = x.extent();
-    if (e.h < 4 || e.w < 4) throw std::invalid_argument("prodeb: network input must be at least 4x4, got " + to_string(e));
-    check_finite(x, "network input");
-    constexpr std::size_t m = Net::input_multiple;
-    const Extent padded{round_up_to(e.h, m), round_up_to(e.w, m)};
-    const Extent out_padded = Net::out_extent(padded);
-    // Output size for the unpadded input, by the network's scale (exact for size-preserving nets).
-    const Extent out{out_padded.h * e.h / padded.h, out_padded.w * e.w / padded.w};
-    Tensor<Net::out_channels, T> result(out);
-    if (padded == e) {
-        net.forward(x, result.view(), ctx);
-        return result;
-    }
-    auto xp = ctx.template map<Net::in_channels>(padded);
-    reflect_pad<Net::in_channels, T>(x, xp.view);
-    auto y = ctx.template map<Net::out_channels>(out_padded);
-    net.forward(ConstView<Net::in_channels, T>(xp.view), y.view, ctx);
-    for (std::size_t c = 0; c < Net::out_channels; ++c)
-        for (std::size_t r = 0; r < out.h; ++r)
-            std::memcpy(result.view().row(c, static_cast<std::ptrdiff_t>(r)), y.view.row(c, static_cast<std::ptrdiff_t>(r)), out.w * sizeof(T));
-    return result;
-}
-
-/// One-shot form with a context of its own (it allocates every feature map afresh).
-template <Layer Net>
-Tensor<Net::out_channels, typename Net::scalar> run_padded(const Net& net, ConstView<Net::in_channels, typename Net::scalar> x) {
-    Context<typename Net::scalar> ctx;
-    return run_padded(net, x, ctx);
-}
-
-}  // namespace nn
-PRODEB_END_NAMESPACE
-// ---- end prodeb/nn/run_padded.hpp ----
-// ---- begin prodeb/prodebnet/network.hpp ----
-// prodeb — ProDebNet (docs/design.md §2): the dual-generator U-Net, as a type.
+// ---- begin prodeb/nn/precision.hpp ----
+// prodeb — the arithmetic of inference: fp32, or int8 where the CPU has it.
 //
-// Two streams run side by side: the main generator M (input R) and the sub generator S
-// (input T). Every M layer reads cat(its own input, S's input to the same layer) (feature
-// injection: nn::Inject), each U-Net level concatenates the up-sampled maps with the maps it
-// kept on each stream (nn::Skip), pooling acts on both streams (nn::Pool). Forward and
-// backward, the copy-free placement of every concatenation, the parameter names
-// (m1 … m12, s1 … s12, p_head, t_head) and the channel checks all follow from the type
-// below; nothing about the topology is written anywhere else.
+// A Context carries the precision its passes use (Context::precision; fp32 by default). In int8,
+// every Conv3x3 whose input is non-negative and that has at least 4 input channels and a ReLU or
+// no activation runs the int8 kernel (kernels/conv3x3_int8.hpp); everything else — the thin first
+// layers, the sigmoid heads, the up-convolutions, pooling — stays fp32, and so does every layer
+// on a CPU without the int8 instructions. Training always runs in fp32.
+
+// ---- begin prodeb/nn/kernels/conv3x3_int8.hpp ----
+// prodeb — int8 3×3 convolution (stride 1, zero padding 1): u8 activations × s8 weights with
+// int32 accumulation (AVX-512 VNNI `vpdpbusd`: 64 multiply-adds per instruction, four times an
+// fp32 FMA's), dequantised, bias and activation fused, fp32 out.
 //
-// The network is an ordinary nn::Layer: input [R | T] (2 channels), output P̂ (ProDebNet) or
-// [P̂ | T̂] (ProDebNetTraining, which adds the sub generator's T̂ head for the loss).
+// Quantisation (docs/design.md §2, "Reduced precision"):
+//   activations  x[c] ≈ s[c] · q, q = clamp(round(x / s[c]), 0, 255) u8, s[c] = max(x[c]) / 255: one
+//                scale per input channel and call (channels' ranges differ widely); only non-negative
+//                inputs qualify (ReLU outputs, their pools and concatenations: every ProDebNet layer
+//                but the first), so no zero point and no compensation term;
+//   weights      the activation scale folded in, w'[o][c] = w[o][c] · s[c], then w' ≈ s_w[o] · k,
+//                k = clamp(round(w' / s_w[o]), −127, 127) s8, s_w[o] = max|w'[o]| / 127 per output
+//                channel: packed per call (O·I·9 values, small beside the convolution);
+//   output       y = Act(s_w[o] · Σ q·k + b[o]) with Σ q·k exact in int32 (|Σ| ≤ 9·In·255·127,
+//                below 2^31 for In ≤ 7 000).
+// Layout of the quantised input: channel quads (channels 4j … 4j+3, missing ones zero) interleaved
+// per pixel, so that one 32-bit lane holds the four bytes vpdpbusd multiplies with one broadcast
+// 32-bit word of four weights; each quad plane has a zero halo (a row above and below, 16 pixels
+// left, at least 16 right), the convolution's zero padding, as in the fp32 layout (tensor.hpp).
+// Register blocking as the fp32 direct kernel: OB output channels × NX vectors of 16 pixels.
+// Every output is computed by the same instructions whatever the thread split: results do not
+// depend on the thread count, and equal the scalar reference below bit for bit.
+//
+// The kernels are compiled with a target attribute and chosen at run time (int8_supported()), so a
+// baseline x86-64 build uses them on a CPU that has VNNI; elsewhere (aarch64, other CPUs, the
+// scalar build) the layer runs in fp32.
 
 // ---- begin prodeb/nn/activation.hpp ----
 // prodeb — activation policies, fusable into a layer's epilogue.
@@ -1419,6 +1067,902 @@ concept Activation = requires(float f) {
 }  // namespace nn
 PRODEB_END_NAMESPACE
 // ---- end prodeb/nn/activation.hpp ----
+// ---- begin prodeb/nn/kernels/planes.hpp ----
+// prodeb — a runtime description of a set of planes in the halo layout, for kernels.
+//
+// Layers know channel counts at compile time; kernels take them as runtime values so one
+// compiled kernel serves every layer shape.
+
+
+#include <type_traits>
+
+PRODEB_BEGIN_NAMESPACE
+namespace nn::kernels {
+
+template <class T>
+struct Planes {
+    T* base = nullptr;
+    std::size_t channels = 0;
+    std::size_t plane = 0;   // elements between channel planes
+    std::size_t stride = 0;  // elements between rows
+    Extent extent{};
+
+    template <std::size_t C, class U>
+    static Planes of(const TensorView<C, U>& v) {
+        return {v.planes(), C, v.plane_stride(), v.stride(), v.extent()};
+    }
+    bool empty() const { return base == nullptr; }
+    /// Interior row y of channel c (y = -1 and y = H are the zero halo rows).
+    T* row(std::size_t c, std::ptrdiff_t y) const {
+        return base + c * plane + static_cast<std::size_t>(y + 1) * stride + Layout<std::remove_const_t<T>>::pad;
+    }
+};
+
+}  // namespace nn::kernels
+PRODEB_END_NAMESPACE
+// ---- end prodeb/nn/kernels/planes.hpp ----
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <stdexcept>
+#include <type_traits>
+#include <vector>
+
+#if (defined(__x86_64__) || defined(_M_X64)) && defined(__GNUC__) && !defined(PRODEB_FORCE_SCALAR)
+#define PRODEB_INT8_X86 1
+#include <immintrin.h>
+#define PRODEB_TARGET_VNNI __attribute__((target("avx512f,avx512bw,avx512vnni")))
+#else
+#define PRODEB_INT8_X86 0
+#endif
+
+PRODEB_BEGIN_NAMESPACE
+namespace nn::kernels {
+
+/// Whether this CPU runs the int8 kernels (x86-64 with AVX-512 F, BW and VNNI), asked of the CPU.
+inline bool int8_supported() {
+#if PRODEB_INT8_X86
+    static const bool s = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vnni");
+    return s;
+#else
+    return false;
+#endif
+}
+
+/// Register blocking of the int8 kernel (32 vector registers: 24 accumulators).
+struct Int8Blocking {
+    static constexpr std::size_t OB = 6;
+    static constexpr std::size_t NX = 4;
+    static constexpr std::size_t lanes = 16;  // pixels per vector (32-bit lanes of a 512-bit register)
+};
+
+/// Quantised activations: u8, channel quads interleaved per pixel, zero halo.
+struct QuantisedPlanes {
+    static constexpr std::size_t pad = 16;  // pixels left of the interior (64 bytes)
+    std::uint8_t* base = nullptr;
+    std::size_t quads = 0;
+    std::size_t stride = 0;  // pixels between rows
+    Extent extent{};
+
+    static constexpr std::size_t stride_for(std::size_t w) { return (w + pad - 1) / pad * pad + 2 * pad; }
+    static constexpr std::size_t quads_for(std::size_t channels) { return (channels + 3) / 4; }
+    static constexpr std::size_t plane_bytes(Extent e) { return (e.h + 2) * stride_for(e.w) * 4; }
+    static constexpr std::size_t bytes(Extent e, std::size_t channels) { return quads_for(channels) * plane_bytes(e); }
+    static QuantisedPlanes over(std::uint8_t* p, Extent e, std::size_t channels) { return {p, quads_for(channels), stride_for(e.w), e}; }
+    /// Interior row y (−1 and H: the zero halo rows) of quad j: 4 bytes per pixel.
+    std::uint8_t* row(std::size_t j, std::ptrdiff_t y) const {
+        return base + j * plane_bytes(extent) + (static_cast<std::size_t>(y + 1) * stride + pad) * 4;
+    }
+};
+
+/// Smallest and largest value of a plane's interior (both NaN if any value is NaN), and its mean.
+struct ValueRange {
+    float min = 0, max = 0;
+    double mean = 0;
+};
+
+/// A thread's memory for the int8 path (one layer at a time): grown to the largest layer, reused.
+struct Int8Scratch {
+    std::vector<ValueRange> ranges;
+    std::vector<float> in_scale, w_scale, bias;
+    std::vector<std::int32_t> words;
+    std::vector<std::uint8_t> quantised;
+};
+
+/// The scale for activations in [0, max]: max / 255 (0 for an all-zero channel, whose folded weights
+/// are then zero and do not inflate the output channel's weight scale).
+inline float activation_scale(float max) { return max > 0 ? max / 255.0f : 0.0f; }
+
+/// q = clamp(round(x · inv), 0, 255), rounding half to even (as the vector conversion does).
+inline std::uint8_t quantise_activation(float x, float inv) {
+    const float r = std::nearbyint(x * inv);
+    return static_cast<std::uint8_t>(r <= 0 ? 0 : r >= 255 ? 255 : r);
+}
+
+/// Elements of the packed int8 weights (32-bit words of four s8): blocks × quads × 9 × OB.
+constexpr std::size_t packed_conv3x3_int8_size(std::size_t out_c, std::size_t in_c) {
+    constexpr std::size_t OB = Int8Blocking::OB;
+    return (out_c + OB - 1) / OB * QuantisedPlanes::quads_for(in_c) * 9 * OB;
+}
+
+/// w[o][c][tap] with input channel c's activation scale folded in.
+inline float folded_weight(float w, float in_scale) { return w * in_scale; }
+
+/// The s8 weight of a folded weight for an output channel with scale s_w, given inv_s = inverse_scale(s_w).
+inline std::int8_t quantise_weight(float w, float inv_s) {
+    const float r = std::nearbyint(w * inv_s);
+    return static_cast<std::int8_t>(r < -127 ? -127 : r > 127 ? 127 : r);
+}
+
+/// 1 / s, or 0 for s = 0 (an all-zero channel: its values quantise to 0).
+inline float inverse_scale(float s) { return s > 0 ? 1.0f / s : 0.0f; }
+
+/// Per-output-channel scales s_w[o] = max_{i,tap} |w'[o][i][tap]| / 127 of the weights folded with
+/// the input channels' scales, written to w_scale[0..out_c).
+inline void conv3x3_int8_weight_scales(const float* w, std::size_t out_c, std::size_t in_c, const float* in_scale, float* w_scale) {
+    for (std::size_t o = 0; o < out_c; ++o) {
+        float m = 0;
+        for (std::size_t i = 0; i < in_c; ++i)
+            for (std::size_t t = 0; t < 9; ++t) m = std::max(m, std::fabs(folded_weight(w[(o * in_c + i) * 9 + t], in_scale[i])));
+        w_scale[o] = m / 127.0f;
+    }
+}
+
+/// Packs weights w[o][i][ky][kx] (OIHW), folded with in_scale, as s8 with the scales of
+/// conv3x3_int8_weight_scales: packed[block][quad][tap][OB] 32-bit words, byte k of a word = input
+/// channel 4·quad + k (zero past the last input or output channel). With `ranges` it also writes the
+/// corrected bias to out_bias (bias may be null):
+///   bias correction (after Nagel et al., "Data-free quantization", 2019): the rounding of the weights
+///   shifts each output by Σ_c Σ_tap Δw[o][c][tap]·x[c], whose expectation, Σ_c mean(x[c])·Σ_tap Δw,
+///   is taken off the bias: out_bias[o] = bias[o] − Σ_c mean[c]·Σ_tap (s_w[o]·k/s[c] − w). Without it
+///   the shipped model's int8 P loses about 0.4 dB of PSNR to fp32 (a mean shift SSIM hardly sees);
+///   with it, under 0.1 dB. Channels with scale 0 (all zero) contribute nothing.
+inline void pack_conv3x3_int8(const float* w, std::size_t out_c, std::size_t in_c, const float* in_scale, const float* w_scale,
+                              std::int32_t* p, const ValueRange* ranges = nullptr, const float* bias = nullptr, float* out_bias = nullptr) {
+    constexpr std::size_t OB = Int8Blocking::OB;
+    const std::size_t quads = QuantisedPlanes::quads_for(in_c);
+    std::fill(p, p + packed_conv3x3_int8_size(out_c, in_c), 0);
+    for (std::size_t o = 0; o < out_c; ++o) {
+        const float inv = inverse_scale(w_scale[o]);
+        const std::size_t b = o / OB, ob = o % OB;
+        double shift = 0;
+        for (std::size_t i = 0; i < in_c; ++i) {
+            std::int32_t ksum = 0;
+            double wsum = 0;
+            for (std::size_t t = 0; t < 9; ++t) {
+                const float wv = w[(o * in_c + i) * 9 + t];
+                const std::int8_t k = quantise_weight(folded_weight(wv, in_scale[i]), inv);
+                std::int32_t& word = p[((b * quads + i / 4) * 9 + t) * OB + ob];
+                word = static_cast<std::int32_t>(static_cast<std::uint32_t>(word) | std::uint32_t(std::uint8_t(k)) << (8 * (i % 4)));
+                ksum += k;
+                wsum += double(wv);
+            }
+            if (ranges && in_scale[i] > 0) shift += (double(w_scale[o]) * double(ksum) / double(in_scale[i]) - wsum) * ranges[i].mean;
+        }
+        if (ranges && out_bias) out_bias[o] = static_cast<float>(double(bias ? bias[o] : 0.0f) - shift);
+    }
+}
+
+#if PRODEB_INT8_X86
+// GCC 12 warns inside its own AVX-512 intrinsics (their _mm512_undefined_* placeholders, GCC bug
+// 105593, fixed in GCC 13) when they are inlined into target-attribute functions of a build
+// without -mavx512f: a false positive, silenced for these kernels only.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#endif
+namespace detail {
+
+PRODEB_TARGET_VNNI inline void value_range_rows(Planes<const float> in, std::size_t c, ValueRange& r) {
+    const std::size_t w = in.extent.w, full = w / 16 * 16;
+    __m512 lo = _mm512_set1_ps(r.min), hi = _mm512_set1_ps(r.max);
+    __mmask16 nan = 0;  // vminps/vmaxps drop a NaN operand: it is tracked apart
+    double sum = 0;
+    for (std::size_t y = 0; y < in.extent.h; ++y) {
+        const float* p = in.row(c, static_cast<std::ptrdiff_t>(y));
+        __m512 row_sum = _mm512_setzero_ps();
+        std::size_t x = 0;
+        for (; x < full; x += 16) {
+            const __m512 v = _mm512_loadu_ps(p + x);
+            nan |= _mm512_cmp_ps_mask(v, v, _CMP_UNORD_Q);
+            lo = _mm512_min_ps(lo, v);
+            hi = _mm512_max_ps(hi, v);
+            row_sum = _mm512_add_ps(row_sum, v);
+        }
+        if (x < w) {
+            const __mmask16 m = static_cast<__mmask16>((1u << (w - x)) - 1);
+            const __m512 v = _mm512_maskz_loadu_ps(m, p + x);
+            nan |= _mm512_cmp_ps_mask(v, v, _CMP_UNORD_Q);
+            lo = _mm512_mask_min_ps(lo, m, lo, v);
+            hi = _mm512_mask_max_ps(hi, m, hi, v);
+            row_sum = _mm512_add_ps(row_sum, v);  // zeros past the row's end
+        }
+        sum += double(_mm512_reduce_add_ps(row_sum));
+    }
+    r.mean = sum / double(in.extent.h * in.extent.w);
+    r.min = nan ? std::nanf("") : _mm512_reduce_min_ps(lo);
+    r.max = nan ? std::nanf("") : _mm512_reduce_max_ps(hi);
+}
+
+// One row of one quad: 16 pixels per step, four channels (zero where c ≥ channels) clamped to
+// [0, 255] and shifted into the bytes of a 32-bit lane; the halo columns are written as zeros.
+PRODEB_TARGET_VNNI inline void quantise_row(Planes<const float> in, std::size_t quad, std::ptrdiff_t y, const float* inv, QuantisedPlanes out) {
+    std::uint8_t* dst = out.row(quad, y) - QuantisedPlanes::pad * 4;
+    const std::size_t w = in.extent.w;
+    if (y < 0 || y >= static_cast<std::ptrdiff_t>(out.extent.h)) {
+        std::memset(dst, 0, out.stride * 4);
+        return;
+    }
+    std::memset(dst, 0, QuantisedPlanes::pad * 4);
+    const __m512i zero = _mm512_setzero_si512(), top = _mm512_set1_epi32(255);
+    const std::size_t interior = out.stride - QuantisedPlanes::pad;  // whole vectors up to the row's end
+    const float* src[4];
+    __m512 vinv[4];
+    for (std::size_t k = 0; k < 4; ++k) {
+        const std::size_t c = 4 * quad + k;
+        src[k] = c < in.channels ? in.row(c, y) : nullptr;
+        vinv[k] = _mm512_set1_ps(c < in.channels ? inv[c] : 0.0f);
+    }
+    for (std::size_t x = 0; x < interior; x += 16) {
+        const __mmask16 m = x >= w ? 0 : w - x >= 16 ? __mmask16(0xFFFF) : static_cast<__mmask16>((1u << (w - x)) - 1);
+        __m512i word = zero;
+        for (std::size_t k = 0; k < 4; ++k) {
+            if (!src[k]) continue;
+            const __m512 v = _mm512_mul_ps(_mm512_maskz_loadu_ps(m, src[k] + x), vinv[k]);
+            __m512i q = _mm512_cvtps_epi32(v);  // round to nearest even
+            q = _mm512_min_epi32(_mm512_max_epi32(q, zero), top);
+            word = _mm512_or_si512(word, _mm512_slli_epi32(q, static_cast<unsigned>(8 * k)));
+        }
+        _mm512_storeu_si512(dst + (QuantisedPlanes::pad + x) * 4, word);
+    }
+}
+
+template <class Act>
+PRODEB_TARGET_VNNI inline __m512 int8_activation(__m512 v) {
+    if constexpr (std::is_same_v<Act, act::ReLU>) return _mm512_max_ps(v, _mm512_setzero_ps());
+    else return v;
+}
+
+template <std::size_t NOC, std::size_t NX, class Act>
+PRODEB_TARGET_VNNI inline void int8_block(const std::uint8_t* in_base, std::size_t plane_bytes, std::size_t row_bytes, std::size_t quads,
+                                          const std::int32_t* wblk, const float* scale, const float* bias, float* out_base,
+                                          std::size_t out_plane) {
+    constexpr std::size_t OB = Int8Blocking::OB;
+    __m512i acc[NOC][NX];
+    PRODEB_UNROLL for (std::size_t o = 0; o < NOC; ++o)
+        PRODEB_UNROLL for (std::size_t j = 0; j < NX; ++j) acc[o][j] = _mm512_setzero_si512();
+    const std::int32_t* wp = wblk;
+    for (std::size_t q = 0; q < quads; ++q) {
+        const std::uint8_t* p = in_base + q * plane_bytes;
+        PRODEB_UNROLL for (std::size_t ky = 0; ky < 3; ++ky)
+            PRODEB_UNROLL for (std::size_t kx = 0; kx < 3; ++kx) {
+                const std::uint8_t* s = p + ky * row_bytes + kx * 4;
+                __m512i a[NX];
+                PRODEB_UNROLL for (std::size_t j = 0; j < NX; ++j) a[j] = _mm512_loadu_si512(s + j * 64);
+                PRODEB_UNROLL for (std::size_t o = 0; o < NOC; ++o) {
+                    const __m512i wv = _mm512_set1_epi32(wp[o]);
+                    PRODEB_UNROLL for (std::size_t j = 0; j < NX; ++j) acc[o][j] = _mm512_dpbusd_epi32(acc[o][j], a[j], wv);
+                }
+                wp += OB;
+            }
+    }
+    PRODEB_UNROLL for (std::size_t o = 0; o < NOC; ++o) {
+        const __m512 s = _mm512_set1_ps(scale[o]), b = _mm512_set1_ps(bias ? bias[o] : 0.0f);
+        PRODEB_UNROLL for (std::size_t j = 0; j < NX; ++j)
+            _mm512_storeu_ps(out_base + o * out_plane + j * 16, int8_activation<Act>(_mm512_fmadd_ps(_mm512_cvtepi32_ps(acc[o][j]), s, b)));
+    }
+}
+
+template <std::size_t NOC, class Act>
+PRODEB_TARGET_VNNI inline void int8_row(const std::uint8_t* in_base, std::size_t plane_bytes, std::size_t row_bytes, std::size_t quads,
+                                        const std::int32_t* wblk, const float* scale, const float* bias, float* out_base,
+                                        std::size_t out_plane, std::size_t vectors) {
+    constexpr std::size_t NX = Int8Blocking::NX;
+    std::size_t v = 0;
+    for (; v + NX <= vectors; v += NX)
+        int8_block<NOC, NX, Act>(in_base + v * 64, plane_bytes, row_bytes, quads, wblk, scale, bias, out_base + v * 16, out_plane);
+    const std::size_t rest = vectors - v;
+    const std::uint8_t* ib = in_base + v * 64;
+    float* ob = out_base + v * 16;
+    if (rest == 1) int8_block<NOC, 1, Act>(ib, plane_bytes, row_bytes, quads, wblk, scale, bias, ob, out_plane);
+    else if (rest == 2) int8_block<NOC, 2, Act>(ib, plane_bytes, row_bytes, quads, wblk, scale, bias, ob, out_plane);
+    else if (rest == 3) int8_block<NOC, 3, Act>(ib, plane_bytes, row_bytes, quads, wblk, scale, bias, ob, out_plane);
+    static_assert(Int8Blocking::NX == 4, "extend the remainder dispatch");
+}
+
+// One task: output row y, output channels oc0 … oc0 + noc − 1.
+template <class Act>
+PRODEB_TARGET_VNNI void int8_task(const QuantisedPlanes& in, Planes<float> out, const std::int32_t* packed, const float* scale,
+                                  const float* bias, std::size_t y, std::size_t b) {
+    constexpr std::size_t OB = Int8Blocking::OB;
+    const std::size_t oc0 = b * OB, noc = std::min(OB, out.channels - oc0);
+    const std::size_t vectors = (in.extent.w + 15) / 16;
+    // Row y − 1, pixel −1 of quad 0: the top-left tap of output (y, 0).
+    const std::uint8_t* in_base = in.row(0, static_cast<std::ptrdiff_t>(y) - 1) - 4;
+    const std::size_t plane = QuantisedPlanes::plane_bytes(in.extent), row_bytes = in.stride * 4;
+    const std::int32_t* wblk = packed + b * in.quads * 9 * OB;
+    float* out_base = out.row(oc0, static_cast<std::ptrdiff_t>(y));
+    const float* bb = bias ? bias + oc0 : nullptr;
+    switch (noc) {
+        case 1: int8_row<1, Act>(in_base, plane, row_bytes, in.quads, wblk, scale + oc0, bb, out_base, out.plane, vectors); break;
+        case 2: int8_row<2, Act>(in_base, plane, row_bytes, in.quads, wblk, scale + oc0, bb, out_base, out.plane, vectors); break;
+        case 3: int8_row<3, Act>(in_base, plane, row_bytes, in.quads, wblk, scale + oc0, bb, out_base, out.plane, vectors); break;
+        case 4: int8_row<4, Act>(in_base, plane, row_bytes, in.quads, wblk, scale + oc0, bb, out_base, out.plane, vectors); break;
+        case 5: int8_row<5, Act>(in_base, plane, row_bytes, in.quads, wblk, scale + oc0, bb, out_base, out.plane, vectors); break;
+        default: int8_row<6, Act>(in_base, plane, row_bytes, in.quads, wblk, scale + oc0, bb, out_base, out.plane, vectors); break;
+    }
+    static_assert(Int8Blocking::OB == 6, "extend the output-channel dispatch");
+    // The last vector spills into the right halo of the fp32 rows: zero it again.
+    const std::size_t spill = vectors * 16 - in.extent.w;
+    if (spill)
+        for (std::size_t o = 0; o < noc; ++o) std::memset(out_base + o * out.plane + in.extent.w, 0, spill * sizeof(float));
+}
+
+}  // namespace detail
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
+#endif
+
+/// The smallest and largest value of each channel's interior, to per_channel[0..in.channels)
+/// (requires int8_supported()).
+inline void value_ranges(Planes<const float> in, ValueRange* per_channel) {
+#if PRODEB_INT8_X86
+    if (!int8_supported()) throw std::logic_error("prodeb: int8 kernels called on a CPU without AVX-512 VNNI");
+    parallel_for(in.channels, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t c = begin; c < end; ++c) {
+            per_channel[c] = {in.row(c, 0)[0], in.row(c, 0)[0]};
+            detail::value_range_rows(in, c, per_channel[c]);
+        }
+    });
+#else
+    (void)in, (void)per_channel;
+    throw std::logic_error("prodeb: int8 kernels are not compiled for this instruction set");
+#endif
+}
+
+/// Quantises in (every value ≥ 0) with channel c's scale in_scale[c] into out
+/// (QuantisedPlanes::bytes(extent, channels) bytes at out.base, made by QuantisedPlanes::over),
+/// halos included.
+inline void quantise_activations(Planes<const float> in, const float* in_scale, QuantisedPlanes out) {
+#if PRODEB_INT8_X86
+    if (!int8_supported()) throw std::logic_error("prodeb: int8 kernels called on a CPU without AVX-512 VNNI");
+    if (!(in.extent == out.extent) || out.quads != QuantisedPlanes::quads_for(in.channels))
+        throw std::invalid_argument("prodeb: quantise_activations: the quantised planes were made for another shape");
+    const std::size_t rows = in.extent.h + 2;
+    std::vector<float> inv(in.channels);
+    for (std::size_t c = 0; c < in.channels; ++c) inv[c] = inverse_scale(in_scale[c]);
+    parallel_for(out.quads * rows, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t t = begin; t < end; ++t)
+            detail::quantise_row(in, t / rows, static_cast<std::ptrdiff_t>(t % rows) - 1, inv.data(), out);
+    });
+#else
+    (void)in, (void)in_scale, (void)out;
+    throw std::logic_error("prodeb: int8 kernels are not compiled for this instruction set");
+#endif
+}
+
+/// value_ranges, the scales s[c] = activation_scale(max) to in_scale, and quantise_activations in one
+/// pass per channel quad: a quad's four planes are measured and then quantised while they are still
+/// in the cache (one read of the input from memory instead of two). Returns false, the quantised
+/// planes unspecified, if any value is negative or not finite.
+inline bool measure_and_quantise(Planes<const float> in, ValueRange* ranges, float* in_scale, QuantisedPlanes out) {
+#if PRODEB_INT8_X86
+    if (!int8_supported()) throw std::logic_error("prodeb: int8 kernels called on a CPU without AVX-512 VNNI");
+    if (!(in.extent == out.extent) || out.quads != QuantisedPlanes::quads_for(in.channels))
+        throw std::invalid_argument("prodeb: measure_and_quantise: the quantised planes were made for another shape");
+    std::vector<float> inv(in.channels);
+    std::vector<unsigned char> ok(out.quads);
+    parallel_for(out.quads, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t j = begin; j < end; ++j) {
+            bool fine = true;
+            for (std::size_t c = 4 * j; c < std::min(in.channels, 4 * j + 4); ++c) {
+                ranges[c] = {in.row(c, 0)[0], in.row(c, 0)[0]};
+                detail::value_range_rows(in, c, ranges[c]);
+                fine = fine && ranges[c].min >= 0 && std::isfinite(ranges[c].max);
+                in_scale[c] = fine ? activation_scale(ranges[c].max) : 0.0f;
+                inv[c] = inverse_scale(in_scale[c]);
+            }
+            ok[j] = fine;
+            if (!fine) continue;
+            for (std::ptrdiff_t y = -1; y <= static_cast<std::ptrdiff_t>(in.extent.h); ++y) detail::quantise_row(in, j, y, inv.data(), out);
+        }
+    });
+    return std::all_of(ok.begin(), ok.end(), [](unsigned char v) { return v != 0; });
+#else
+    (void)in, (void)ranges, (void)in_scale, (void)out;
+    throw std::logic_error("prodeb: int8 kernels are not compiled for this instruction set");
+#endif
+}
+
+/// out = Act(scale[o] · Σ q·k + bias[o]) with q the quantised input, k the weights packed by
+/// pack_conv3x3_int8 and scale[o] = s_w[o] (the activation scales are folded into the weights).
+/// Act: act::Identity or act::ReLU.
+template <class Act>
+void conv3x3_int8_forward(const QuantisedPlanes& in, Planes<float> out, const std::int32_t* packed, const float* scale, const float* bias) {
+    static_assert(std::is_same_v<Act, act::Identity> || std::is_same_v<Act, act::ReLU>, "prodeb: the int8 kernel fuses Identity or ReLU");
+#if PRODEB_INT8_X86
+    if (!int8_supported()) throw std::logic_error("prodeb: int8 kernels called on a CPU without AVX-512 VNNI");
+    if (!(in.extent == out.extent)) throw std::invalid_argument("prodeb: conv3x3 (int8): input and output extents differ");
+    constexpr std::size_t OB = Int8Blocking::OB;
+    const std::size_t blocks = (out.channels + OB - 1) / OB, H = in.extent.h;
+    parallel_for(H * blocks, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t t = begin; t < end; ++t) detail::int8_task<Act>(in, out, packed, scale, bias, t / blocks, t % blocks);
+    });
+#else
+    (void)in, (void)out, (void)packed, (void)scale, (void)bias;
+    throw std::logic_error("prodeb: int8 kernels are not compiled for this instruction set");
+#endif
+}
+
+// ---- plain reference (for tests) -----------------------------------------------------------
+
+/// The int8 convolution in scalar code from unpacked values: q[c][y][x] (u8, c < in_c), k (s8,
+/// OIHW), the same dequantisation (one fma in float) and activation.
+template <class Act>
+void conv3x3_int8_reference(const std::uint8_t* q, std::size_t in_c, Extent e, const std::int8_t* k, std::size_t out_c, const float* scale,
+                            const float* bias, Planes<float> out) {
+    const std::ptrdiff_t H = static_cast<std::ptrdiff_t>(e.h), Wd = static_cast<std::ptrdiff_t>(e.w);
+    for (std::size_t o = 0; o < out_c; ++o)
+        for (std::ptrdiff_t y = 0; y < H; ++y)
+            for (std::ptrdiff_t x = 0; x < Wd; ++x) {
+                std::int32_t s = 0;
+                for (std::size_t i = 0; i < in_c; ++i)
+                    for (std::ptrdiff_t ky = 0; ky < 3; ++ky)
+                        for (std::ptrdiff_t kx = 0; kx < 3; ++kx) {
+                            const std::ptrdiff_t yy = y + ky - 1, xx = x + kx - 1;
+                            if (yy < 0 || xx < 0 || yy >= H || xx >= Wd) continue;
+                            s += std::int32_t(q[(i * e.h + std::size_t(yy)) * e.w + std::size_t(xx)]) *
+                                 std::int32_t(k[((o * in_c + i) * 3 + std::size_t(ky)) * 3 + std::size_t(kx)]);
+                        }
+                const float v = std::fma(static_cast<float>(s), scale[o], bias ? bias[o] : 0.0f);
+                out.row(o, y)[x] = std::is_same_v<Act, act::ReLU> ? (v > 0 ? v : 0.0f) : v;  // as vmaxps(v, 0)
+            }
+}
+
+}  // namespace nn::kernels
+PRODEB_END_NAMESPACE
+// ---- end prodeb/nn/kernels/conv3x3_int8.hpp ----
+
+#include <stdexcept>
+#include <string>
+#include <string_view>
+
+PRODEB_BEGIN_NAMESPACE
+namespace nn {
+
+enum class Precision { fp32, int8 };
+
+/// A requested precision: one of them, or the fastest this CPU has (automatic).
+enum class PrecisionRequest { fp32, int8, automatic };
+
+inline const char* to_string(Precision p) { return p == Precision::int8 ? "int8" : "fp32"; }
+
+/// Whether this CPU runs p's kernels (fp32 everywhere; int8 on x86-64 with AVX-512 VNNI).
+inline bool precision_supported(Precision p) { return p == Precision::fp32 || kernels::int8_supported(); }
+
+/// The precision a request gives on this CPU: automatic is int8 where supported, else fp32; a request
+/// for int8 on a CPU without it is an error naming the instructions it needs.
+inline Precision resolve(PrecisionRequest r) {
+    switch (r) {
+        case PrecisionRequest::fp32: return Precision::fp32;
+        case PrecisionRequest::int8:
+            if (!precision_supported(Precision::int8))
+                throw std::runtime_error("prodeb: int8 precision needs an x86-64 CPU with AVX-512 VNNI (F, BW, VNNI); this one has not: use fp32 or auto");
+            return Precision::int8;
+        case PrecisionRequest::automatic: break;
+    }
+    return precision_supported(Precision::int8) ? Precision::int8 : Precision::fp32;
+}
+
+/// "fp32", "int8" or "auto"; anything else is an error naming the accepted values.
+inline PrecisionRequest parse_precision(std::string_view s) {
+    if (s == "fp32") return PrecisionRequest::fp32;
+    if (s == "int8") return PrecisionRequest::int8;
+    if (s == "auto") return PrecisionRequest::automatic;
+    throw std::invalid_argument("unknown precision '" + std::string(s) + "' (expected fp32, int8 or auto)");
+}
+
+}  // namespace nn
+PRODEB_END_NAMESPACE
+// ---- end prodeb/nn/precision.hpp ----
+
+#include <cstddef>
+#include <cstring>
+#include <functional>
+#include <memory>
+#include <utility>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+namespace nn {
+
+/// Zeroes the halo (border rows and pad columns) of every plane of v.
+template <std::size_t C, class T>
+void zero_halo(const TensorView<C, T>& v) {
+    using L = Layout<T>;
+    const std::size_t s = v.stride(), h = v.height(), w = v.width();
+    for (std::size_t c = 0; c < C; ++c) {
+        T* p = v.plane(c);
+        std::memset(p, 0, s * sizeof(T));
+        std::memset(p + (h + 1) * s, 0, s * sizeof(T));
+        for (std::size_t y = 1; y <= h; ++y) {
+            std::memset(p + y * s, 0, L::pad * sizeof(T));
+            std::memset(p + y * s + L::pad + w, 0, (s - L::pad - w) * sizeof(T));
+        }
+    }
+}
+
+/// Elements of a C-channel map of extent e in the halo layout, rounded to whole cache lines.
+template <std::size_t C, class T>
+constexpr std::size_t map_elements(Extent e) {
+    const std::size_t n = C * Layout<T>::plane_stride(e);
+    const std::size_t per_line = alignment / sizeof(T);
+    return (n + per_line - 1) / per_line * per_line;
+}
+
+template <class T>
+class Context {
+    /// The map shape whose halo a buffer holds as zeros (c == 0: none known).
+    struct Shape {
+        std::size_t c = 0, h = 0, w = 0;
+        bool operator==(const Shape&) const = default;
+    };
+    struct Slot {
+        AlignedBuffer<T> buf;
+        bool in_use = false;
+        Shape zero_halo_of;
+    };
+
+public:
+    /// A buffer borrowed from the pool; returned when the handle is destroyed or reset.
+    class Lease {
+    public:
+        Lease() = default;
+        Lease(const Lease&) = delete;
+        Lease& operator=(const Lease&) = delete;
+        Lease(Lease&& o) noexcept : slot_(std::exchange(o.slot_, nullptr)) {}
+        Lease& operator=(Lease&& o) noexcept {
+            if (this != &o) { reset(); slot_ = std::exchange(o.slot_, nullptr); }
+            return *this;
+        }
+        ~Lease() { reset(); }
+        void reset() noexcept {
+            if (slot_) slot_->in_use = false;
+            slot_ = nullptr;
+        }
+        T* data() const noexcept { return slot_ ? slot_->buf.data() : nullptr; }
+        std::size_t size() const noexcept { return slot_ ? slot_->buf.size() : 0; }
+
+    private:
+        friend class Context;
+        explicit Lease(Slot* s) : slot_(s) {}
+        Slot* slot_ = nullptr;
+    };
+
+    /// A C-channel feature map of extent e whose halo is zero (the interior is whatever the
+    /// buffer held before: kernels overwrite it).
+    template <std::size_t C>
+    struct Map {
+        Lease lease;
+        TensorView<C, T> view;
+    };
+
+    Context() = default;
+    Context(const Context&) = delete;
+    Context& operator=(const Context&) = delete;
+    Context(Context&&) noexcept = default;
+    Context& operator=(Context&&) noexcept = default;
+
+    /// Borrows a buffer of at least n elements (contents unspecified).
+    Lease acquire(std::size_t n) {
+        Slot* s = take(n);
+        s->zero_halo_of = Shape{};
+        return Lease(s);
+    }
+
+    /// Borrows a C-channel map of extent e with a zero halo.
+    template <std::size_t C>
+    Map<C> map(Extent e) {
+        Slot* s = take(map_elements<C, T>(e));
+        Map<C> m{Lease(s), TensorView<C, T>(s->buf.data(), e)};
+        const Shape shape{C, e.h, e.w};
+        if (!(s->zero_halo_of == shape)) {
+            zero_halo(m.view);
+            s->zero_halo_of = shape;
+        }
+        return m;
+    }
+    /// The same, with the interior zeroed as well (gradient accumulators).
+    template <std::size_t C>
+    Map<C> zeroed_map(Extent e) {
+        Slot* s = take(map_elements<C, T>(e));
+        std::memset(s->buf.data(), 0, map_elements<C, T>(e) * sizeof(T));
+        s->zero_halo_of = Shape{C, e.h, e.w};
+        return Map<C>{Lease(s), TensorView<C, T>(s->buf.data(), e)};
+    }
+
+    /// The arithmetic of this context's inference passes (nn/precision.hpp); training passes are fp32.
+    Precision precision = Precision::fp32;
+    /// The int8 path's per-call memory (quantised input, folded weights), reused by every layer.
+    kernels::Int8Scratch int8_scratch;
+
+    /// Called by a layer's backward as soon as one of its parameter gradients (given by its first
+    /// element) is final for this pass, while the backward goes on: data-parallel training starts
+    /// combining it with other processes' then (Trainer, gradient_exchange.hpp). Empty: nothing.
+    std::function<void(const T* gradient)> on_gradient_ready;
+    void gradient_ready(const T* gradient) const {
+        if (on_gradient_ready) on_gradient_ready(gradient);
+    }
+
+    /// Elements held by the pool (free or in use).
+    std::size_t held_elements() const {
+        std::size_t n = 0;
+        for (const auto& s : slots_) n += s->buf.size();
+        return n;
+    }
+    /// Releases every free buffer (buffers in use stay valid).
+    void shrink() {
+        std::erase_if(slots_, [](const std::unique_ptr<Slot>& s) { return !s->in_use; });
+    }
+
+private:
+    /// The smallest free buffer that fits; otherwise a new one (a too-small free buffer is kept:
+    /// a later request of its size reuses it, so the pool is stable from the first call).
+    Slot* take(std::size_t n) {
+        Slot* best = nullptr;
+        for (auto& s : slots_)
+            if (!s->in_use && s->buf.size() >= n && (!best || s->buf.size() < best->buf.size())) best = s.get();
+        if (!best) {
+            slots_.push_back(std::make_unique<Slot>());
+            // Not zeroed: maps get their halo zeroed below and kernels overwrite interiors, so a
+            // memset here would only touch every page twice (a one-shot call paid for it).
+            slots_.back()->buf = AlignedBuffer<T>(n, uninitialised);
+            best = slots_.back().get();
+        }
+        best->in_use = true;
+        return best;
+    }
+
+    std::vector<std::unique_ptr<Slot>> slots_;
+};
+
+}  // namespace nn
+PRODEB_END_NAMESPACE
+// ---- end prodeb/nn/context.hpp ----
+
+#include <concepts>
+#include <numeric>
+#include <cstddef>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <tuple>
+#include <utility>
+
+PRODEB_BEGIN_NAMESPACE
+namespace nn {
+
+/// One parameter tensor of a layer: values, their accumulated gradient, and a shape for
+/// serialisation (up to 4 dimensions, unused ones are 1).
+template <class T>
+struct ParameterRef {
+    std::string name;
+    std::span<T> values;
+    std::span<T> grads;
+    std::size_t shape[4] = {1, 1, 1, 1};
+    /// Fan-in for He initialisation (inputs feeding one output).
+    std::size_t fan_in = 1;
+    bool is_bias = false;
+};
+
+/// Layers with nothing to keep beyond x and y use this cache.
+struct NoCache {};
+
+/// Whether backward overwrites the input gradient or adds into it.
+enum class GradMode { overwrite, accumulate };
+
+template <class T>
+using ParameterFn = void (*)(ParameterRef<T>);
+
+template <class L>
+concept Layer = requires {
+    typename L::scalar;
+    typename L::Cache;
+    requires std::floating_point<typename L::scalar>;
+    { L::in_channels } -> std::convertible_to<std::size_t>;
+    { L::out_channels } -> std::convertible_to<std::size_t>;
+    { L::backward_needs_input } -> std::convertible_to<bool>;
+    { L::backward_needs_output } -> std::convertible_to<bool>;
+    { L::input_multiple } -> std::convertible_to<std::size_t>;
+    { L::out_extent(Extent{}) } -> std::same_as<Extent>;
+} && requires(L& l, const L& cl, typename L::Cache& cache, Context<typename L::scalar>& ctx,
+              ConstView<L::in_channels, typename L::scalar> x, TensorView<L::out_channels, typename L::scalar> y,
+              ConstView<L::out_channels, typename L::scalar> cy, TensorView<L::out_channels, typename L::scalar> dy,
+              TensorView<L::in_channels, typename L::scalar> dx, ParameterFn<typename L::scalar> f) {
+    cl.forward(x, y, ctx);
+    l.forward_train(x, y, cache, ctx);
+    l.backward(x, cy, dy, dx, cache, ctx, GradMode::overwrite);
+    l.for_each_parameter(f);
+    l.zero_grad();
+    l.prepare();
+};
+
+/// A channel-generic layer (ReLU, MaxPool2, ...) is a template that becomes a Layer once
+/// its input channel count and scalar type are known: `L::bind<C, T>`.
+template <class L>
+concept ChannelGeneric = requires { typename L::template bind<1, float>; };
+
+namespace detail {
+template <std::size_t Expected, std::size_t Got>
+struct channel_check {
+    static_assert(Expected == Got,
+                  "prodeb: channel mismatch in a composed network: a layer's in_channels (Got) differs from the "
+                  "previous layer's out_channels (Expected); see the template arguments of channel_check");
+    static constexpr bool ok = Expected == Got;
+};
+template <class A, class B>
+struct scalar_check {
+    static_assert(std::is_same_v<A, B>, "prodeb: all layers of a composed network must use the same scalar type");
+    static constexpr bool ok = std::is_same_v<A, B>;
+};
+/// Smallest m such that an input extent multiple of m is valid for every layer (tracks the
+/// rational scale p/q of each layer's input relative to the network input).
+template <class Tuple, std::size_t... I>
+constexpr std::size_t chain_input_multiple(std::index_sequence<I...>) {
+    std::size_t m = 1, p = 1, q = 1;
+    auto step = [&]<class L>() {
+        const std::size_t mq = L::input_multiple * q;
+        m = std::lcm(m, mq / std::gcd(mq, p));
+        const std::size_t probe = L::input_multiple * 64;
+        const Extent out = L::out_extent(Extent{probe, probe});
+        p *= out.h;
+        q *= probe;
+        const std::size_t g = std::gcd(p, q);
+        p /= g;
+        q /= g;
+    };
+    (step.template operator()<std::tuple_element_t<I, Tuple>>(), ...);
+    return m;
+}
+}  // namespace detail
+
+/// The concrete layer that L becomes when fed Cin channels of T.
+template <class L, std::size_t Cin, class T>
+struct bind_layer {
+    static_assert(Layer<L>, "prodeb: not a layer (it does not satisfy prodeb::nn::Layer)");
+    static_assert(detail::channel_check<Cin, L::in_channels>::ok);
+    static_assert(detail::scalar_check<T, typename L::scalar>::ok);
+    using type = L;
+};
+template <ChannelGeneric L, std::size_t Cin, class T>
+struct bind_layer<L, Cin, T> {
+    using type = typename L::template bind<Cin, T>;
+};
+template <class L, std::size_t Cin, class T>
+using bind_layer_t = typename bind_layer<L, Cin, T>::type;
+
+/// A layer template whose scalar type is left open until composition:
+/// `Typed<Conv3x3, 4, 8, act::ReLU>` becomes Conv3x3<4, 8, act::ReLU, T> when fed 4 channels of
+/// T, and stops the build with channel_check's message when fed any other count.
+template <class L, std::size_t Cin>
+struct ChannelChecked : L {
+    static_assert(detail::channel_check<Cin, L::in_channels>::ok);
+};
+template <template <std::size_t, std::size_t, class, class> class L, std::size_t In, std::size_t Out, class Act>
+struct Typed {
+    // Checked only when the bound type is used, so naming it (the ChannelGeneric probe) is free.
+    template <std::size_t Cin, class T>
+    using bind = ChannelChecked<L<In, Out, Act, T>, Cin>;
+};
+
+/// Throws a clear error when x's extent is not a multiple of what layer L needs.
+template <class L>
+void require_input_multiple(Extent e, const char* layer_name) {
+    if (e.h % L::input_multiple != 0 || e.w % L::input_multiple != 0)
+        throw std::invalid_argument(std::string("prodeb: ") + layer_name + " needs height and width that are multiples of " +
+                                    std::to_string(L::input_multiple) + ", got " + to_string(e) +
+                                    " (prodeb::nn::run_padded pads any size >= 4x4)");
+}
+
+template <std::size_t C, class T>
+void require_extent(const TensorView<C, T>& v, Extent expected, const char* what) {
+    if (!(v.extent() == expected))
+        throw std::invalid_argument(std::string("prodeb: ") + what + " has extent " + to_string(v.extent()) + ", expected " +
+                                    to_string(expected));
+}
+
+}  // namespace nn
+PRODEB_END_NAMESPACE
+// ---- end prodeb/nn/layer.hpp ----
+
+#include <cstddef>
+#include <cstring>
+#include <stdexcept>
+
+PRODEB_BEGIN_NAMESPACE
+namespace nn {
+
+/// Index into [0, n) by mirror reflection: ..., 2, 1, 0, 1, 2, ..., n-1, n-2, ...
+inline std::size_t reflect_index(std::ptrdiff_t i, std::size_t n) {
+    if (n == 1) return 0;
+    const std::ptrdiff_t period = 2 * static_cast<std::ptrdiff_t>(n) - 2;
+    std::ptrdiff_t k = i % period;
+    if (k < 0) k += period;
+    return static_cast<std::size_t>(k < static_cast<std::ptrdiff_t>(n) ? k : period - k);
+}
+
+/// Copies src into the top-left of dst and fills the rest of dst by reflection.
+template <std::size_t C, class T>
+void reflect_pad(ConstView<C, T> src, TensorView<C, T> dst) {
+    for (std::size_t c = 0; c < C; ++c)
+        for (std::size_t y = 0; y < dst.height(); ++y) {
+            const T* s = src.row(c, static_cast<std::ptrdiff_t>(reflect_index(static_cast<std::ptrdiff_t>(y), src.height())));
+            T* d = dst.row(c, static_cast<std::ptrdiff_t>(y));
+            for (std::size_t x = 0; x < dst.width(); ++x) d[x] = s[reflect_index(static_cast<std::ptrdiff_t>(x), src.width())];
+        }
+}
+
+inline std::size_t round_up_to(std::size_t v, std::size_t m) { return (v + m - 1) / m * m; }
+
+/// y = net(x) for any x of at least 4x4 (output extent = net's output for x's extent when
+/// that is defined, i.e. for size-preserving networks the input's extent). The padded copy
+/// and the uncropped output are borrowed from ctx; only the returned tensor is allocated.
+template <Layer Net>
+Tensor<Net::out_channels, typename Net::scalar> run_padded(const Net& net, ConstView<Net::in_channels, typename Net::scalar> x,
+                                                            Context<typename Net::scalar>& ctx) {
+    using T = typename Net::scalar;
+    const Extent e = x.extent();
+    if (e.h < 4 || e.w < 4) throw std::invalid_argument("prodeb: network input must be at least 4x4, got " + to_string(e));
+    check_finite(x, "network input");
+    constexpr std::size_t m = Net::input_multiple;
+    const Extent padded{round_up_to(e.h, m), round_up_to(e.w, m)};
+    const Extent out_padded = Net::out_extent(padded);
+    // Output size for the unpadded input, by the network's scale (exact for size-preserving nets).
+    const Extent out{out_padded.h * e.h / padded.h, out_padded.w * e.w / padded.w};
+    Tensor<Net::out_channels, T> result(out);
+    if (padded == e) {
+        net.forward(x, result.view(), ctx);
+        return result;
+    }
+    auto xp = ctx.template map<Net::in_channels>(padded);
+    reflect_pad<Net::in_channels, T>(x, xp.view);
+    auto y = ctx.template map<Net::out_channels>(out_padded);
+    net.forward(ConstView<Net::in_channels, T>(xp.view), y.view, ctx);
+    for (std::size_t c = 0; c < Net::out_channels; ++c)
+        for (std::size_t r = 0; r < out.h; ++r)
+            std::memcpy(result.view().row(c, static_cast<std::ptrdiff_t>(r)), y.view.row(c, static_cast<std::ptrdiff_t>(r)), out.w * sizeof(T));
+    return result;
+}
+
+/// One-shot form with a context of its own (it allocates every feature map afresh).
+template <Layer Net>
+Tensor<Net::out_channels, typename Net::scalar> run_padded(const Net& net, ConstView<Net::in_channels, typename Net::scalar> x) {
+    Context<typename Net::scalar> ctx;
+    return run_padded(net, x, ctx);
+}
+
+}  // namespace nn
+PRODEB_END_NAMESPACE
+// ---- end prodeb/nn/run_padded.hpp ----
+// ---- begin prodeb/prodebnet/network.hpp ----
+// prodeb — ProDebNet (docs/design.md §2): the dual-generator U-Net, as a type.
+//
+// Two streams run side by side: the main generator M (input R) and the sub generator S
+// (input T). Every M layer reads cat(its own input, S's input to the same layer) (feature
+// injection: nn::Inject), each U-Net level concatenates the up-sampled maps with the maps it
+// kept on each stream (nn::Skip), pooling acts on both streams (nn::Pool). Forward and
+// backward, the copy-free placement of every concatenation, the parameter names
+// (m1 … m12, s1 … s12, p_head, t_head) and the channel checks all follow from the type
+// below; nothing about the topology is written anywhere else.
+//
+// The network is an ordinary nn::Layer: input [R | T] (2 channels), output P̂ (ProDebNet) or
+// [P̂ | T̂] (ProDebNetTraining, which adds the sub generator's T̂ head for the loss).
+
 // ---- begin prodeb/nn/conv3x3.hpp ----
 // prodeb — Conv3x3<In, Out, Act>: 3×3 convolution, stride 1, zero padding 1, bias, with a
 // fused activation (act::Identity, act::ReLU, act::Sigmoid).
@@ -1431,6 +1975,11 @@ PRODEB_END_NAMESPACE
 // the parameters marks the packs stale; a stale pack, or one made for another algorithm, is
 // packed into the Context per call, so results are always those of the current weights and the
 // const forward never writes to the layer (one layer serves many threads).
+// In a Context whose precision is int8 (nn/precision.hpp), a layer with at least 4 input channels
+// and a ReLU or no activation runs the int8 kernel (kernels/conv3x3_int8.hpp) when its input is
+// non-negative and the CPU has the instructions; its s8 weights, which fold in the input channels'
+// scales of the call, are packed per call into the Context (O·I·9 values, small beside the work),
+// and its bias is corrected for the mean shift the weights' rounding causes.
 
 // ---- begin prodeb/nn/activation_gradient.hpp ----
 // prodeb — dz = dy ⊙ act'(y) over a feature map: the one place every layer with a fused or
@@ -1532,40 +2081,6 @@ PRODEB_END_NAMESPACE
 // channels of vector accumulators over all rows, summed in a fixed order (deterministic).
 // The input gradient is the forward kernel run with transposed, flipped weights.
 
-// ---- begin prodeb/nn/kernels/planes.hpp ----
-// prodeb — a runtime description of a set of planes in the halo layout, for kernels.
-//
-// Layers know channel counts at compile time; kernels take them as runtime values so one
-// compiled kernel serves every layer shape.
-
-
-#include <type_traits>
-
-PRODEB_BEGIN_NAMESPACE
-namespace nn::kernels {
-
-template <class T>
-struct Planes {
-    T* base = nullptr;
-    std::size_t channels = 0;
-    std::size_t plane = 0;   // elements between channel planes
-    std::size_t stride = 0;  // elements between rows
-    Extent extent{};
-
-    template <std::size_t C, class U>
-    static Planes of(const TensorView<C, U>& v) {
-        return {v.planes(), C, v.plane_stride(), v.stride(), v.extent()};
-    }
-    bool empty() const { return base == nullptr; }
-    /// Interior row y of channel c (y = -1 and y = H are the zero halo rows).
-    T* row(std::size_t c, std::ptrdiff_t y) const {
-        return base + c * plane + static_cast<std::size_t>(y + 1) * stride + Layout<std::remove_const_t<T>>::pad;
-    }
-};
-
-}  // namespace nn::kernels
-PRODEB_END_NAMESPACE
-// ---- end prodeb/nn/kernels/planes.hpp ----
 
 #include <algorithm>
 #include <cstddef>
@@ -2201,6 +2716,10 @@ PRODEB_END_NAMESPACE
 // ---- end prodeb/nn/leaf_layer.hpp ----
 
 #include <array>
+#include <cmath>
+#include <cstdint>
+#include <type_traits>
+#include <vector>
 
 PRODEB_BEGIN_NAMESPACE
 namespace nn {
@@ -2233,6 +2752,9 @@ public:
                 ParameterRef<T>{"bias", bias(), bias_grad(), {Out, 1, 1, 1}, In * 9, true}};
     }
     void mark_stale() { packs_[0].fresh = packs_[1].fresh = false; }
+    /// Whether a layer of this shape and activation has an int8 kernel.
+    static constexpr bool int8_capable =
+        std::is_same_v<T, float> && In >= 4 && (std::is_same_v<Act, act::ReLU> || std::is_same_v<Act, act::Identity>);
     /// Packs the forward weights for the algorithm this layer's shape uses now (call it again after
     /// nn::set_conv3x3_algorithm: until then the forward packs per call).
     void prepare() {
@@ -2242,6 +2764,13 @@ public:
     bool prepared() const { return packs_[0].fresh; }
 
     void forward(ConstView<In, T> x, TensorView<Out, T> y, Context<T>& ctx) const {
+        require_extent(y, x.extent(), "Conv3x3 output");
+        if constexpr (int8_capable)
+            if (ctx.precision == Precision::int8 && kernels::int8_supported() && forward_int8(x, y, ctx)) return;
+        convolve<Act>(packs_[0], false, kernels::Planes<const T>::of(x), kernels::Planes<T>::of(y), b_.data(), false, ctx);
+    }
+    /// Training's forward: always fp32, whatever the context's precision.
+    void forward_train(ConstView<In, T> x, TensorView<Out, T> y, NoCache&, Context<T>& ctx) {
         require_extent(y, x.extent(), "Conv3x3 output");
         convolve<Act>(packs_[0], false, kernels::Planes<const T>::of(x), kernels::Planes<T>::of(y), b_.data(), false, ctx);
     }
@@ -2309,6 +2838,25 @@ private:
         } else {
             kernels::conv3x3_forward<T, A>(in, out, packed, bias, accumulate);
         }
+    }
+
+    /// The int8 forward; false (nothing written) when the input has negative or non-finite values.
+    bool forward_int8(ConstView<In, T> x, TensorView<Out, T> y, Context<T>& ctx) const {
+        kernels::Int8Scratch& s = ctx.int8_scratch;
+        const kernels::Planes<const T> in = kernels::Planes<const T>::of(x);
+        s.ranges.resize(In);
+        s.in_scale.resize(In);
+        s.quantised.resize(kernels::QuantisedPlanes::bytes(x.extent(), In));
+        const kernels::QuantisedPlanes q = kernels::QuantisedPlanes::over(s.quantised.data(), x.extent(), In);
+        if (!kernels::measure_and_quantise(in, s.ranges.data(), s.in_scale.data(), q)) return false;
+        s.w_scale.resize(Out);
+        kernels::conv3x3_int8_weight_scales(w_.data(), Out, In, s.in_scale.data(), s.w_scale.data());
+        s.words.resize(kernels::packed_conv3x3_int8_size(Out, In));
+        s.bias.resize(Out);
+        kernels::pack_conv3x3_int8(w_.data(), Out, In, s.in_scale.data(), s.w_scale.data(), s.words.data(), s.ranges.data(), b_.data(),
+                                   s.bias.data());
+        kernels::conv3x3_int8_forward<Act>(q, kernels::Planes<T>::of(y), s.words.data(), s.w_scale.data(), s.bias.data());
+        return true;
     }
 
     AlignedBuffer<T> w_, b_, gw_, gb_;
@@ -3096,44 +3644,74 @@ PRODEB_END_NAMESPACE
 PRODEB_BEGIN_NAMESPACE
 namespace nn::kernels {
 
-/// w in PyTorch ConvTranspose2d layout [in][out][2][2].
-template <class T, class Act = act::Identity>
-void upconv2_forward(Planes<const T> in, Planes<T> out, const T* w, const T* bias) {
+namespace detail {
+
+// One register block of the forward: NO output channels × both sub-columns × N row vectors of
+// output sub-row dy, summed over the input channels in order (each input vector loaded once for
+// all NO channels: 2·NO FMAs per load).
+template <class T, class Act, std::size_t NO, std::size_t N>
+inline void upconv2_block(Planes<const T> in, Planes<T> out, const T* w, const T* bias, std::size_t y, std::size_t o0, std::size_t dy,
+                          std::size_t v0) {
     using V = simd::vec<T>;
     constexpr std::size_t W = simd::width<T>;
-    constexpr std::size_t NX = 2;
-    const std::size_t H = in.extent.h, Wd = in.extent.w, I = in.channels, O = out.channels;
-    const std::size_t vectors = (Wd + W - 1) / W;
-    parallel_for(H * O, [&](std::size_t begin, std::size_t end) {
-        for (std::size_t t = begin; t < end; ++t) {
-            const std::size_t y = t / O, o = t % O;
-            for (std::size_t dy = 0; dy < 2; ++dy) {
-                T* orow = out.row(o, static_cast<std::ptrdiff_t>(2 * y + dy));
-                // N vectors of the row in registers (N = NX, and a compile-time tail).
-                auto block = [&]<std::size_t N>(std::size_t v0) {
-                    V a0[N], a1[N];
-                    const V b = simd::broadcast(bias ? bias[o] : T(0));
-                    PRODEB_UNROLL for (std::size_t j = 0; j < N; ++j) { a0[j] = b; a1[j] = b; }
-                    for (std::size_t i = 0; i < I; ++i) {
-                        const T* ir = in.row(i, static_cast<std::ptrdiff_t>(y)) + v0 * W;
-                        const V w0 = simd::broadcast(w[((i * O + o) * 2 + dy) * 2 + 0]);
-                        const V w1 = simd::broadcast(w[((i * O + o) * 2 + dy) * 2 + 1]);
-                        PRODEB_UNROLL for (std::size_t j = 0; j < N; ++j) {
-                            const V xv = simd::load(ir + j * W);
-                            a0[j] = simd::fma(w0, xv, a0[j]);
-                            a1[j] = simd::fma(w1, xv, a1[j]);
-                        }
-                    }
-                    PRODEB_UNROLL for (std::size_t j = 0; j < N; ++j)
-                        simd::store_interleaved(orow + 2 * (v0 + j) * W, Act::apply(a0[j]), Act::apply(a1[j]));
-                };
-                std::size_t v0 = 0;
-                for (; v0 + NX <= vectors; v0 += NX) block.template operator()<NX>(v0);
-                static_assert(NX == 2, "extend the tail below");
-                if (v0 < vectors) block.template operator()<1>(v0);
-                const std::size_t spill = 2 * vectors * W - 2 * Wd;
-                if (spill) std::memset(orow + 2 * Wd, 0, spill * sizeof(T));
+    const std::size_t I = in.channels, O = out.channels;
+    V a0[NO][N], a1[NO][N];
+    PRODEB_UNROLL for (std::size_t k = 0; k < NO; ++k) {
+        const V b = simd::broadcast(bias ? bias[o0 + k] : T(0));
+        PRODEB_UNROLL for (std::size_t j = 0; j < N; ++j) a0[k][j] = a1[k][j] = b;
+    }
+    for (std::size_t i = 0; i < I; ++i) {
+        const T* ir = in.row(i, static_cast<std::ptrdiff_t>(y)) + v0 * W;
+        V xv[N];
+        PRODEB_UNROLL for (std::size_t j = 0; j < N; ++j) xv[j] = simd::load(ir + j * W);
+        const T* wi = w + ((i * O + o0) * 2 + dy) * 2;
+        PRODEB_UNROLL for (std::size_t k = 0; k < NO; ++k) {
+            const V w0 = simd::broadcast(wi[k * 4 + 0]), w1 = simd::broadcast(wi[k * 4 + 1]);
+            PRODEB_UNROLL for (std::size_t j = 0; j < N; ++j) {
+                a0[k][j] = simd::fma(w0, xv[j], a0[k][j]);
+                a1[k][j] = simd::fma(w1, xv[j], a1[k][j]);
             }
+        }
+    }
+    PRODEB_UNROLL for (std::size_t k = 0; k < NO; ++k) {
+        T* orow = out.row(o0 + k, static_cast<std::ptrdiff_t>(2 * y + dy));
+        PRODEB_UNROLL for (std::size_t j = 0; j < N; ++j)
+            simd::store_interleaved(orow + 2 * (v0 + j) * W, Act::apply(a0[k][j]), Act::apply(a1[k][j]));
+    }
+}
+
+template <class T, class Act, std::size_t NO>
+inline void upconv2_rows(Planes<const T> in, Planes<T> out, const T* w, const T* bias, std::size_t y, std::size_t o0) {
+    constexpr std::size_t W = simd::width<T>, NX = 2;
+    const std::size_t vectors = (in.extent.w + W - 1) / W;
+    for (std::size_t dy = 0; dy < 2; ++dy) {
+        std::size_t v0 = 0;
+        for (; v0 + NX <= vectors; v0 += NX) upconv2_block<T, Act, NO, NX>(in, out, w, bias, y, o0, dy, v0);
+        static_assert(NX == 2, "extend the tail below");
+        if (v0 < vectors) upconv2_block<T, Act, NO, 1>(in, out, w, bias, y, o0, dy, v0);
+        const std::size_t spill = 2 * vectors * W - 2 * in.extent.w;
+        if (spill)
+            for (std::size_t k = 0; k < NO; ++k)
+                std::memset(out.row(o0 + k, static_cast<std::ptrdiff_t>(2 * y + dy)) + 2 * in.extent.w, 0, spill * sizeof(T));
+    }
+}
+
+}  // namespace detail
+
+/// w in PyTorch ConvTranspose2d layout [in][out][2][2]. One task: an input row × a block of OB
+/// output channels (each input vector feeds 2·OB FMAs); every output element sums over the input
+/// channels in order, so results do not depend on the blocking or the thread split.
+template <class T, class Act = act::Identity>
+void upconv2_forward(Planes<const T> in, Planes<T> out, const T* w, const T* bias) {
+    constexpr std::size_t OB = simd::registers >= 32 ? 6 : 2;  // 2·OB·2 accumulators
+    const std::size_t H = in.extent.h, O = out.channels;
+    const std::size_t blocks = (O + OB - 1) / OB;
+    parallel_for(H * blocks, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t t = begin; t < end; ++t) {
+            const std::size_t y = t / blocks, o0 = (t % blocks) * OB, no = std::min(OB, O - o0);
+            [&]<std::size_t... K>(std::index_sequence<K...>) {
+                ((no == K + 1 ? detail::upconv2_rows<T, Act, K + 1>(in, out, w, bias, y, o0) : void()), ...);
+            }(std::make_index_sequence<OB>{});
         }
     });
 }
@@ -3981,6 +4559,19 @@ public:
     std::size_t width() const { return impl_->width(); }
     /// P for target T and observation R = F(T) + n (any size >= 4x4). Thread-safe for distinct contexts.
     Image compensate(const Image& target, const Image& observed, Context& ctx) const { return impl_->compensate(target, observed, ctx); }
+    /// The same in a given precision (nn/precision.hpp): int8 runs the convolutions that qualify in
+    /// int8 on a CPU that has it (an error on one that has not: nn::resolve picks what the CPU has).
+    Image compensate(const Image& target, const Image& observed, Context& ctx, nn::Precision precision) const {
+        if (!nn::precision_supported(precision))
+            throw std::runtime_error(std::string("prodeb: ") + nn::to_string(precision) + " precision is not supported on this CPU");
+        struct Restore {
+            Context& ctx;
+            nn::Precision before;
+            ~Restore() { ctx.precision = before; }
+        } restore{ctx, ctx.precision};
+        ctx.precision = precision;
+        return impl_->compensate(target, observed, ctx);
+    }
     /// One-shot form with a fresh context.
     Image compensate(const Image& target, const Image& observed) const {
         Context ctx;

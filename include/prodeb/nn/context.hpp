@@ -22,6 +22,7 @@
 
 #include "prodeb/aligned_buffer.hpp"
 #include "prodeb/config.hpp"
+#include "prodeb/nn/precision.hpp"
 #include "prodeb/tensor.hpp"
 
 #include <cstddef>
@@ -138,6 +139,11 @@ public:
         s->zero_halo_of = Shape{C, e.h, e.w};
         return Map<C>{Lease(s), TensorView<C, T>(s->buf.data(), e)};
     }
+
+    /// The arithmetic of this context's inference passes (nn/precision.hpp); training passes are fp32.
+    Precision precision = Precision::fp32;
+    /// The int8 path's per-call memory (quantised input, folded weights), reused by every layer.
+    kernels::Int8Scratch int8_scratch;
 
     /// Called by a layer's backward as soon as one of its parameter gradients (given by its first
     /// element) is final for this pass, while the backward goes on: data-parallel training starts

@@ -9,6 +9,11 @@
 // the parameters marks the packs stale; a stale pack, or one made for another algorithm, is
 // packed into the Context per call, so results are always those of the current weights and the
 // const forward never writes to the layer (one layer serves many threads).
+// In a Context whose precision is int8 (nn/precision.hpp), a layer with at least 4 input channels
+// and a ReLU or no activation runs the int8 kernel (kernels/conv3x3_int8.hpp) when its input is
+// non-negative and the CPU has the instructions; its s8 weights, which fold in the input channels'
+// scales of the call, are packed per call into the Context (O·I·9 values, small beside the work),
+// and its bias is corrected for the mean shift the weights' rounding causes.
 #pragma once
 
 #include "prodeb/aligned_buffer.hpp"
@@ -17,10 +22,15 @@
 #include "prodeb/nn/activation_gradient.hpp"
 #include "prodeb/nn/conv3x3_algorithm.hpp"
 #include "prodeb/nn/kernels/conv3x3.hpp"
+#include "prodeb/nn/kernels/conv3x3_int8.hpp"
 #include "prodeb/nn/kernels/conv3x3_winograd.hpp"
 #include "prodeb/nn/leaf_layer.hpp"
 
 #include <array>
+#include <cmath>
+#include <cstdint>
+#include <type_traits>
+#include <vector>
 
 PRODEB_BEGIN_NAMESPACE
 namespace nn {
@@ -53,6 +63,9 @@ public:
                 ParameterRef<T>{"bias", bias(), bias_grad(), {Out, 1, 1, 1}, In * 9, true}};
     }
     void mark_stale() { packs_[0].fresh = packs_[1].fresh = false; }
+    /// Whether a layer of this shape and activation has an int8 kernel.
+    static constexpr bool int8_capable =
+        std::is_same_v<T, float> && In >= 4 && (std::is_same_v<Act, act::ReLU> || std::is_same_v<Act, act::Identity>);
     /// Packs the forward weights for the algorithm this layer's shape uses now (call it again after
     /// nn::set_conv3x3_algorithm: until then the forward packs per call).
     void prepare() {
@@ -62,6 +75,13 @@ public:
     bool prepared() const { return packs_[0].fresh; }
 
     void forward(ConstView<In, T> x, TensorView<Out, T> y, Context<T>& ctx) const {
+        require_extent(y, x.extent(), "Conv3x3 output");
+        if constexpr (int8_capable)
+            if (ctx.precision == Precision::int8 && kernels::int8_supported() && forward_int8(x, y, ctx)) return;
+        convolve<Act>(packs_[0], false, kernels::Planes<const T>::of(x), kernels::Planes<T>::of(y), b_.data(), false, ctx);
+    }
+    /// Training's forward: always fp32, whatever the context's precision.
+    void forward_train(ConstView<In, T> x, TensorView<Out, T> y, NoCache&, Context<T>& ctx) {
         require_extent(y, x.extent(), "Conv3x3 output");
         convolve<Act>(packs_[0], false, kernels::Planes<const T>::of(x), kernels::Planes<T>::of(y), b_.data(), false, ctx);
     }
@@ -129,6 +149,25 @@ private:
         } else {
             kernels::conv3x3_forward<T, A>(in, out, packed, bias, accumulate);
         }
+    }
+
+    /// The int8 forward; false (nothing written) when the input has negative or non-finite values.
+    bool forward_int8(ConstView<In, T> x, TensorView<Out, T> y, Context<T>& ctx) const {
+        kernels::Int8Scratch& s = ctx.int8_scratch;
+        const kernels::Planes<const T> in = kernels::Planes<const T>::of(x);
+        s.ranges.resize(In);
+        s.in_scale.resize(In);
+        s.quantised.resize(kernels::QuantisedPlanes::bytes(x.extent(), In));
+        const kernels::QuantisedPlanes q = kernels::QuantisedPlanes::over(s.quantised.data(), x.extent(), In);
+        if (!kernels::measure_and_quantise(in, s.ranges.data(), s.in_scale.data(), q)) return false;
+        s.w_scale.resize(Out);
+        kernels::conv3x3_int8_weight_scales(w_.data(), Out, In, s.in_scale.data(), s.w_scale.data());
+        s.words.resize(kernels::packed_conv3x3_int8_size(Out, In));
+        s.bias.resize(Out);
+        kernels::pack_conv3x3_int8(w_.data(), Out, In, s.in_scale.data(), s.w_scale.data(), s.words.data(), s.ranges.data(), b_.data(),
+                                   s.bias.data());
+        kernels::conv3x3_int8_forward<Act>(q, kernels::Planes<T>::of(y), s.words.data(), s.w_scale.data(), s.bias.data());
+        return true;
     }
 
     AlignedBuffer<T> w_, b_, gw_, gb_;

@@ -93,6 +93,19 @@ public:
     std::size_t width() const { return impl_->width(); }
     /// P for target T and observation R = F(T) + n (any size >= 4x4). Thread-safe for distinct contexts.
     Image compensate(const Image& target, const Image& observed, Context& ctx) const { return impl_->compensate(target, observed, ctx); }
+    /// The same in a given precision (nn/precision.hpp): int8 runs the convolutions that qualify in
+    /// int8 on a CPU that has it (an error on one that has not: nn::resolve picks what the CPU has).
+    Image compensate(const Image& target, const Image& observed, Context& ctx, nn::Precision precision) const {
+        if (!nn::precision_supported(precision))
+            throw std::runtime_error(std::string("prodeb: ") + nn::to_string(precision) + " precision is not supported on this CPU");
+        struct Restore {
+            Context& ctx;
+            nn::Precision before;
+            ~Restore() { ctx.precision = before; }
+        } restore{ctx, ctx.precision};
+        ctx.precision = precision;
+        return impl_->compensate(target, observed, ctx);
+    }
     /// One-shot form with a fresh context.
     Image compensate(const Image& target, const Image& observed) const {
         Context ctx;

@@ -20,44 +20,74 @@
 PRODEB_BEGIN_NAMESPACE
 namespace nn::kernels {
 
-/// w in PyTorch ConvTranspose2d layout [in][out][2][2].
-template <class T, class Act = act::Identity>
-void upconv2_forward(Planes<const T> in, Planes<T> out, const T* w, const T* bias) {
+namespace detail {
+
+// One register block of the forward: NO output channels × both sub-columns × N row vectors of
+// output sub-row dy, summed over the input channels in order (each input vector loaded once for
+// all NO channels: 2·NO FMAs per load).
+template <class T, class Act, std::size_t NO, std::size_t N>
+inline void upconv2_block(Planes<const T> in, Planes<T> out, const T* w, const T* bias, std::size_t y, std::size_t o0, std::size_t dy,
+                          std::size_t v0) {
     using V = simd::vec<T>;
     constexpr std::size_t W = simd::width<T>;
-    constexpr std::size_t NX = 2;
-    const std::size_t H = in.extent.h, Wd = in.extent.w, I = in.channels, O = out.channels;
-    const std::size_t vectors = (Wd + W - 1) / W;
-    parallel_for(H * O, [&](std::size_t begin, std::size_t end) {
-        for (std::size_t t = begin; t < end; ++t) {
-            const std::size_t y = t / O, o = t % O;
-            for (std::size_t dy = 0; dy < 2; ++dy) {
-                T* orow = out.row(o, static_cast<std::ptrdiff_t>(2 * y + dy));
-                // N vectors of the row in registers (N = NX, and a compile-time tail).
-                auto block = [&]<std::size_t N>(std::size_t v0) {
-                    V a0[N], a1[N];
-                    const V b = simd::broadcast(bias ? bias[o] : T(0));
-                    PRODEB_UNROLL for (std::size_t j = 0; j < N; ++j) { a0[j] = b; a1[j] = b; }
-                    for (std::size_t i = 0; i < I; ++i) {
-                        const T* ir = in.row(i, static_cast<std::ptrdiff_t>(y)) + v0 * W;
-                        const V w0 = simd::broadcast(w[((i * O + o) * 2 + dy) * 2 + 0]);
-                        const V w1 = simd::broadcast(w[((i * O + o) * 2 + dy) * 2 + 1]);
-                        PRODEB_UNROLL for (std::size_t j = 0; j < N; ++j) {
-                            const V xv = simd::load(ir + j * W);
-                            a0[j] = simd::fma(w0, xv, a0[j]);
-                            a1[j] = simd::fma(w1, xv, a1[j]);
-                        }
-                    }
-                    PRODEB_UNROLL for (std::size_t j = 0; j < N; ++j)
-                        simd::store_interleaved(orow + 2 * (v0 + j) * W, Act::apply(a0[j]), Act::apply(a1[j]));
-                };
-                std::size_t v0 = 0;
-                for (; v0 + NX <= vectors; v0 += NX) block.template operator()<NX>(v0);
-                static_assert(NX == 2, "extend the tail below");
-                if (v0 < vectors) block.template operator()<1>(v0);
-                const std::size_t spill = 2 * vectors * W - 2 * Wd;
-                if (spill) std::memset(orow + 2 * Wd, 0, spill * sizeof(T));
+    const std::size_t I = in.channels, O = out.channels;
+    V a0[NO][N], a1[NO][N];
+    PRODEB_UNROLL for (std::size_t k = 0; k < NO; ++k) {
+        const V b = simd::broadcast(bias ? bias[o0 + k] : T(0));
+        PRODEB_UNROLL for (std::size_t j = 0; j < N; ++j) a0[k][j] = a1[k][j] = b;
+    }
+    for (std::size_t i = 0; i < I; ++i) {
+        const T* ir = in.row(i, static_cast<std::ptrdiff_t>(y)) + v0 * W;
+        V xv[N];
+        PRODEB_UNROLL for (std::size_t j = 0; j < N; ++j) xv[j] = simd::load(ir + j * W);
+        const T* wi = w + ((i * O + o0) * 2 + dy) * 2;
+        PRODEB_UNROLL for (std::size_t k = 0; k < NO; ++k) {
+            const V w0 = simd::broadcast(wi[k * 4 + 0]), w1 = simd::broadcast(wi[k * 4 + 1]);
+            PRODEB_UNROLL for (std::size_t j = 0; j < N; ++j) {
+                a0[k][j] = simd::fma(w0, xv[j], a0[k][j]);
+                a1[k][j] = simd::fma(w1, xv[j], a1[k][j]);
             }
+        }
+    }
+    PRODEB_UNROLL for (std::size_t k = 0; k < NO; ++k) {
+        T* orow = out.row(o0 + k, static_cast<std::ptrdiff_t>(2 * y + dy));
+        PRODEB_UNROLL for (std::size_t j = 0; j < N; ++j)
+            simd::store_interleaved(orow + 2 * (v0 + j) * W, Act::apply(a0[k][j]), Act::apply(a1[k][j]));
+    }
+}
+
+template <class T, class Act, std::size_t NO>
+inline void upconv2_rows(Planes<const T> in, Planes<T> out, const T* w, const T* bias, std::size_t y, std::size_t o0) {
+    constexpr std::size_t W = simd::width<T>, NX = 2;
+    const std::size_t vectors = (in.extent.w + W - 1) / W;
+    for (std::size_t dy = 0; dy < 2; ++dy) {
+        std::size_t v0 = 0;
+        for (; v0 + NX <= vectors; v0 += NX) upconv2_block<T, Act, NO, NX>(in, out, w, bias, y, o0, dy, v0);
+        static_assert(NX == 2, "extend the tail below");
+        if (v0 < vectors) upconv2_block<T, Act, NO, 1>(in, out, w, bias, y, o0, dy, v0);
+        const std::size_t spill = 2 * vectors * W - 2 * in.extent.w;
+        if (spill)
+            for (std::size_t k = 0; k < NO; ++k)
+                std::memset(out.row(o0 + k, static_cast<std::ptrdiff_t>(2 * y + dy)) + 2 * in.extent.w, 0, spill * sizeof(T));
+    }
+}
+
+}  // namespace detail
+
+/// w in PyTorch ConvTranspose2d layout [in][out][2][2]. One task: an input row × a block of OB
+/// output channels (each input vector feeds 2·OB FMAs); every output element sums over the input
+/// channels in order, so results do not depend on the blocking or the thread split.
+template <class T, class Act = act::Identity>
+void upconv2_forward(Planes<const T> in, Planes<T> out, const T* w, const T* bias) {
+    constexpr std::size_t OB = simd::registers >= 32 ? 6 : 2;  // 2·OB·2 accumulators
+    const std::size_t H = in.extent.h, O = out.channels;
+    const std::size_t blocks = (O + OB - 1) / OB;
+    parallel_for(H * blocks, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t t = begin; t < end; ++t) {
+            const std::size_t y = t / blocks, o0 = (t % blocks) * OB, no = std::min(OB, O - o0);
+            [&]<std::size_t... K>(std::index_sequence<K...>) {
+                ((no == K + 1 ? detail::upconv2_rows<T, Act, K + 1>(in, out, w, bias, y, o0) : void()), ...);
+            }(std::make_index_sequence<OB>{});
         }
     });
 }
