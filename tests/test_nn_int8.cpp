@@ -1,7 +1,8 @@
 // The int8 convolution (kernels/conv3x3_int8.hpp, nn/precision.hpp): quantisation and the VNNI
 // kernel against scalar references bit for bit, the int8 layer against fp32 within the bound the
 // quantisation guarantees, over awkward shapes (channels 1, 3, 5, 17, 33; output blocks 1, 5, 7,
-// 13; sizes 1x1, 3x5, 17x33, 40x70), and the extremes (zero, huge and negative inputs).
+// 13; sizes 1x1, 3x5, 17x33, 40x70), the extremes (zero, huge and negative inputs), and the shipped
+// model in int8 against fp32 and on stiff inputs.
 #include <doctest/doctest.h>
 #include "prodeb/prodeb.hpp"
 #include "tensor_test_helpers.hpp"
@@ -342,6 +343,89 @@ TEST_CASE("int8 training passes stay fp32") {
     NoCache cache;
     conv.forward_train(x.cview(), yt.view(), cache, c8);
     CHECK(max_abs_diff(yt.cview(), y32.cview()) == 0.0);
+}
+
+namespace {
+const prodebnet::Model& shipped_model() {
+    static const prodebnet::Model m = [] {
+        const std::string path = std::string(PRODEB_SOURCE_DIR) + "/models/prodebnet_default.pdnm";
+        return prodebnet::Model::load(prodebnet::read_model_file(path), path);
+    }();
+    return m;
+}
+bool finite_in_unit_range(const Image& p) {
+    for (std::size_t i = 0; i < p.size(); ++i)
+        if (!(p[i] >= 0.0f && p[i] <= 1.0f)) return false;
+    return true;
+}
+}  // namespace
+
+TEST_CASE("the shipped model in int8: the scene's PSNR and SSIM within 0.2 dB and 0.002 of fp32, the same bits on 1 and 2 threads") {
+    const prodebnet::Model& model = shipped_model();
+    // A tilted-plane scene: blur from 0 to 3 px across the image, attenuation 1/1.15² .. 1.
+    const std::size_t h = 96, w = 128;
+    Image t(h, w), sigma(h, w), atten(h, w);
+    for (std::size_t r = 0; r < h; ++r)
+        for (std::size_t q = 0; q < w; ++q) {
+            t(r, q) = 0.5f + 0.45f * float(std::sin(0.37 * double(q)) * std::cos(0.21 * double(r)));
+            sigma(r, q) = 3.0f * float(q) / float(w - 1);
+            const double ri = 1.0 + 0.15 * double(r) / double(h - 1);
+            atten(r, q) = float(1.0 / (ri * ri));
+        }
+    const ForwardModel f(sigma, atten);
+    const Image observed = f.apply(t);
+    Image ts = t;
+    for (std::size_t i = 0; i < ts.size(); ++i) ts[i] *= float(1.0 / (1.15 * 1.15));
+    const Precision p8 = resolve(PrecisionRequest::automatic);
+    prodebnet::Model::Context ctx;
+    const Image p32 = model.compensate(t, observed, ctx, Precision::fp32);
+    const Image p8a = model.compensate(t, observed, ctx, p8);
+    CHECK(ctx.precision == Precision::fp32);  // the call's precision does not stick to the context
+    const std::size_t threads = num_threads();
+    set_num_threads(1);
+    const Image p8b = model.compensate(t, observed, ctx, p8);
+    set_num_threads(threads);
+    bool same = true;
+    for (std::size_t i = 0; i < p8a.size(); ++i) same = same && p8a[i] == p8b[i];
+    CHECK(same);
+    const double psnr32 = psnr(f.apply(p32), ts), psnr8 = psnr(f.apply(p8a), ts);
+    const double ssim32 = ssim(f.apply(p32), ts), ssim8 = ssim(f.apply(p8a), ts);
+    INFO(std::string(to_string(p8)) << ": PSNR " << psnr8 << " against " << psnr32 << ", SSIM " << ssim8 << " against " << ssim32);
+    CHECK(std::abs(psnr8 - psnr32) <= 0.2);
+    CHECK(std::abs(ssim8 - ssim32) <= 0.002);
+    CHECK(finite_in_unit_range(p8a));
+}
+
+TEST_CASE("the shipped model in int8 on stiff inputs: black, white, saturated, maximal blur, 4x4 and odd sizes give P finite in [0, 1]") {
+    const prodebnet::Model& model = shipped_model();
+    const Precision p8 = resolve(PrecisionRequest::automatic);
+    prodebnet::Model::Context ctx;
+    auto check = [&](const Image& t, const Image& r, const char* what) {
+        CAPTURE(what);
+        const Image p = model.compensate(t, r, ctx, p8);
+        CHECK(finite_in_unit_range(p));
+        const Image p32 = model.compensate(t, r, ctx, Precision::fp32);
+        double d = 0;
+        for (std::size_t i = 0; i < p.size(); ++i) d = std::max(d, double(std::abs(p[i] - p32[i])));
+        CHECK(d <= 0.1);  // the same picture, to a tenth of the range at the worst pixel
+    };
+    check(Image(64, 64, 0.0f), Image(64, 64, 0.0f), "black");
+    check(Image(64, 64, 1.0f), Image(64, 64, 0.756f), "white");
+    check(Image(48, 40, 1.0f), Image(48, 40, 3.0f), "saturated observation");
+    check(Image(4, 4, 0.5f), Image(4, 4, 0.4f), "4x4");
+    Image t(33, 17), r(33, 17);
+    for (std::size_t i = 0; i < t.size(); ++i) {
+        t[i] = float(i % 7) / 6.0f;
+        r[i] = 0.6f * t[i] + 0.05f;
+    }
+    check(t, r, "33x17 odd");
+    // Maximal blur: the observation is the target's mean everywhere (nothing of its detail left).
+    Image tb(40, 56), rb(40, 56);
+    double mean = 0;
+    for (std::size_t i = 0; i < tb.size(); ++i) mean += tb[i] = float((i * 37) % 101) / 100.0f;
+    mean /= double(tb.size());
+    for (std::size_t i = 0; i < rb.size(); ++i) rb[i] = float(0.8 * mean);
+    check(tb, rb, "maximal blur");
 }
 
 }  // namespace test_nn_int8
