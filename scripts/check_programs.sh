@@ -25,10 +25,7 @@ while read -r pkg set programs _; do
     problem "package $pkg is listed as minbase but its priority is not 'required': list it under build or test"
   fi
   [ "$programs" = - ] && continue
-  # The package and what it depends on, recursively: a program may be an alternative or a link
-  # into a dependency (g++ -> g++-12, awk -> mawk, pkg-config -> pkgconf-bin).
-  closure=" $(apt-cache depends --recurse --installed --no-recommends --no-suggests --no-conflicts \
-    --no-breaks --no-replaces --no-enhances "$pkg" | grep -v '^ ' | sed 's/:.*//' | tr '\n' ' ') "
+  closure=""  # the package's dependencies, recursively: worked out only when a program needs them
   IFS=, read -r -a names <<<"$programs"
   for name in "${names[@]}"; do
     # Looked up in the system's folders, not PATH: on a fresh machine nothing else is there.
@@ -43,7 +40,13 @@ while read -r pkg set programs _; do
       owner=$(dpkg-query -S "$file" 2>/dev/null | head -n1 | sed 's/[:,].*//' || true)
       [ -n "$owner" ] && break
     done
-    if [ -z "$owner" ] || [[ "$closure" != *" $owner "* ]]; then
+    # A program may be an alternative or a link into a dependency (g++ -> g++-12, awk -> mawk,
+    # pkg-config -> pkgconf-bin).
+    if [ -n "$owner" ] && [ "$owner" != "$pkg" ] && [ -z "$closure" ]; then
+      closure=" $(apt-cache depends --recurse --installed --no-recommends --no-suggests --no-conflicts \
+        --no-breaks --no-replaces --no-enhances "$pkg" | grep -v '^ ' | sed 's/:.*//' | tr '\n' ' ') "
+    fi
+    if [ -z "$owner" ] || { [ "$owner" != "$pkg" ] && [[ "$closure" != *" $owner "* ]]; }; then
       problem "program '$name' is $real, ${owner:+from package $owner, }not from $pkg or its dependencies: fix scripts/packages.tsv"
     fi
   done

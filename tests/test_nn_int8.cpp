@@ -42,8 +42,10 @@ void check_kernel_against_reference(Extent e, std::uint64_t seed) {
             for (std::size_t xx = 0; xx < e.w; ++xx) x(c, y, xx) *= c == 1 ? 0.0f : float(c + 1) / float(I);  // channel 1 dead
     const auto in = kernels::Planes<const float>::of(x.cview());
     std::vector<kernels::ValueRange> ranges(I);
-    kernels::value_ranges(in, ranges.data());
     std::vector<float> s_in(I);
+    std::vector<std::uint8_t> qbuf(kernels::QuantisedPlanes::bytes(e, I), 0xAB);  // garbage: every byte must be written
+    const auto qp = kernels::QuantisedPlanes::over(qbuf.data(), e, I);
+    REQUIRE(kernels::measure_and_quantise(in, ranges.data(), s_in.data(), qp));
     bool ranges_match = true;
     for (std::size_t c = 0; c < I; ++c) {
         float lo = x(c, 0, 0), hi = lo;
@@ -53,13 +55,10 @@ void check_kernel_against_reference(Extent e, std::uint64_t seed) {
         for (std::size_t y = 0; y < e.h; ++y)
             for (std::size_t xx = 0; xx < e.w; ++xx) sum += x(c, y, xx);
         const double mean = sum / double(e.h * e.w);
-        ranges_match = ranges_match && ranges[c].min == lo && ranges[c].max == hi && std::abs(ranges[c].mean - mean) <= 1e-6 * (1 + mean);
-        s_in[c] = kernels::activation_scale(ranges[c].max);
+        ranges_match = ranges_match && ranges[c].min == lo && ranges[c].max == hi && std::abs(ranges[c].mean - mean) <= 1e-6 * (1 + mean) &&
+                       s_in[c] == kernels::activation_scale(hi);
     }
     CHECK(ranges_match);
-    std::vector<std::uint8_t> qbuf(kernels::QuantisedPlanes::bytes(e, I), 0xAB);  // garbage: every byte must be written
-    const auto qp = kernels::QuantisedPlanes::over(qbuf.data(), e, I);
-    kernels::quantise_activations(in, s_in.data(), qp);
     // Quantised values, and zeros everywhere else in each quad plane (halo, missing channels).
     std::vector<std::uint8_t> q(I * e.h * e.w);
     bool halo_zero = true, values_match = true;
@@ -83,13 +82,6 @@ void check_kernel_against_reference(Extent e, std::uint64_t seed) {
         }
     CHECK(halo_zero);
     CHECK(values_match);
-    // The fused pass (measure, then quantise each quad while it is in the cache) gives the same bytes.
-    std::vector<kernels::ValueRange> fused_ranges(I);
-    std::vector<float> fused_scale(I);
-    std::vector<std::uint8_t> fused(qbuf.size(), 0xCD);
-    REQUIRE(kernels::measure_and_quantise(in, fused_ranges.data(), fused_scale.data(), kernels::QuantisedPlanes::over(fused.data(), e, I)));
-    CHECK(fused == qbuf);
-    CHECK(fused_scale == s_in);
     // Weights: scales, the packed words' bytes and the reference's s8 values.
     std::vector<float> ws(O);
     kernels::conv3x3_int8_weight_scales(w.data(), O, I, s_in.data(), ws.data());
@@ -217,7 +209,11 @@ TEST_CASE("int8 conv3x3: quantisation and the VNNI kernel equal the scalar refer
         // Without the instructions the kernels refuse to run (the layer never calls them: below).
         Tensor<4> x(Extent{4, 4});
         kernels::ValueRange r[4];
-        CHECK_THROWS_AS(kernels::value_ranges(kernels::Planes<const float>::of(x.cview()), r), std::logic_error);
+        float scales[4];
+        std::vector<std::uint8_t> q(kernels::QuantisedPlanes::bytes(x.extent(), 4));
+        CHECK_THROWS_AS(kernels::measure_and_quantise(kernels::Planes<const float>::of(x.cview()), r, scales,
+                                                      kernels::QuantisedPlanes::over(q.data(), x.extent(), 4)),
+                        std::logic_error);
         return;
     }
     check_kernel_against_reference<1, 1, act::Identity>({1, 1}, 1);

@@ -1476,7 +1476,6 @@ inline bool int8_supported() {
 struct Int8Blocking {
     static constexpr std::size_t OB = 6;
     static constexpr std::size_t NX = 4;
-    static constexpr std::size_t lanes = 16;  // pixels per vector (32-bit lanes of a 512-bit register)
 };
 
 /// Quantised activations: u8, channel quads interleaved per pixel, zero halo.
@@ -1630,6 +1629,7 @@ PRODEB_TARGET_VNNI inline void value_range_rows(Planes<const float> in, std::siz
 
 // One row of one quad: 16 pixels per step, four channels (zero where c ≥ channels) clamped to
 // [0, 255] and shifted into the bytes of a 32-bit lane; the halo columns are written as zeros.
+// inv[k]: the inverse scale of the quad's channel k.
 PRODEB_TARGET_VNNI inline void quantise_row(Planes<const float> in, std::size_t quad, std::ptrdiff_t y, const float* inv, QuantisedPlanes out) {
     std::uint8_t* dst = out.row(quad, y) - QuantisedPlanes::pad * 4;
     const std::size_t w = in.extent.w;
@@ -1645,7 +1645,7 @@ PRODEB_TARGET_VNNI inline void quantise_row(Planes<const float> in, std::size_t 
     for (std::size_t k = 0; k < 4; ++k) {
         const std::size_t c = 4 * quad + k;
         src[k] = c < in.channels ? in.row(c, y) : nullptr;
-        vinv[k] = _mm512_set1_ps(c < in.channels ? inv[c] : 0.0f);
+        vinv[k] = _mm512_set1_ps(c < in.channels ? inv[k] : 0.0f);
     }
     for (std::size_t x = 0; x < interior; x += 16) {
         const __mmask16 m = x >= w ? 0 : w - x >= 16 ? __mmask16(0xFFFF) : static_cast<__mmask16>((1u << (w - x)) - 1);
@@ -1748,71 +1748,37 @@ PRODEB_TARGET_VNNI void int8_task(const QuantisedPlanes& in, Planes<float> out, 
 #endif
 #endif
 
-/// The smallest and largest value of each channel's interior, to per_channel[0..in.channels)
-/// (requires int8_supported()).
-inline void value_ranges(Planes<const float> in, ValueRange* per_channel) {
-#if PRODEB_INT8_X86
-    if (!int8_supported()) throw std::logic_error("prodeb: int8 kernels called on a CPU without AVX-512 VNNI");
-    parallel_for(in.channels, [&](std::size_t begin, std::size_t end) {
-        for (std::size_t c = begin; c < end; ++c) {
-            per_channel[c] = {in.row(c, 0)[0], in.row(c, 0)[0]};
-            detail::value_range_rows(in, c, per_channel[c]);
-        }
-    });
-#else
-    (void)in, (void)per_channel;
-    throw std::logic_error("prodeb: int8 kernels are not compiled for this instruction set");
-#endif
-}
-
-/// Quantises in (every value ≥ 0) with channel c's scale in_scale[c] into out
+/// Measures each channel's interior (min, max, mean) to ranges[c], its scale s[c] =
+/// activation_scale(max) to in_scale[c], and quantises in (every value ≥ 0) with them into out
 /// (QuantisedPlanes::bytes(extent, channels) bytes at out.base, made by QuantisedPlanes::over),
-/// halos included.
-inline void quantise_activations(Planes<const float> in, const float* in_scale, QuantisedPlanes out) {
-#if PRODEB_INT8_X86
-    if (!int8_supported()) throw std::logic_error("prodeb: int8 kernels called on a CPU without AVX-512 VNNI");
-    if (!(in.extent == out.extent) || out.quads != QuantisedPlanes::quads_for(in.channels))
-        throw std::invalid_argument("prodeb: quantise_activations: the quantised planes were made for another shape");
-    const std::size_t rows = in.extent.h + 2;
-    std::vector<float> inv(in.channels);
-    for (std::size_t c = 0; c < in.channels; ++c) inv[c] = inverse_scale(in_scale[c]);
-    parallel_for(out.quads * rows, [&](std::size_t begin, std::size_t end) {
-        for (std::size_t t = begin; t < end; ++t)
-            detail::quantise_row(in, t / rows, static_cast<std::ptrdiff_t>(t % rows) - 1, inv.data(), out);
-    });
-#else
-    (void)in, (void)in_scale, (void)out;
-    throw std::logic_error("prodeb: int8 kernels are not compiled for this instruction set");
-#endif
-}
-
-/// value_ranges, the scales s[c] = activation_scale(max) to in_scale, and quantise_activations in one
-/// pass per channel quad: a quad's four planes are measured and then quantised while they are still
-/// in the cache (one read of the input from memory instead of two). Returns false, the quantised
-/// planes unspecified, if any value is negative or not finite.
+/// halos included, in one pass per channel quad: a quad's four planes are measured and then
+/// quantised while they are still in the cache (one read of the input from memory, not two).
+/// Returns false, the quantised planes unspecified, if any value is negative or not finite.
+/// Allocates nothing (a reused Context's pass allocates nothing after its first call).
 inline bool measure_and_quantise(Planes<const float> in, ValueRange* ranges, float* in_scale, QuantisedPlanes out) {
 #if PRODEB_INT8_X86
     if (!int8_supported()) throw std::logic_error("prodeb: int8 kernels called on a CPU without AVX-512 VNNI");
     if (!(in.extent == out.extent) || out.quads != QuantisedPlanes::quads_for(in.channels))
         throw std::invalid_argument("prodeb: measure_and_quantise: the quantised planes were made for another shape");
-    std::vector<float> inv(in.channels);
-    std::vector<unsigned char> ok(out.quads);
+    auto usable = [&](std::size_t c) { return ranges[c].min >= 0 && std::isfinite(ranges[c].max); };  // false for NaN
     parallel_for(out.quads, [&](std::size_t begin, std::size_t end) {
         for (std::size_t j = begin; j < end; ++j) {
             bool fine = true;
+            float inv[4] = {0, 0, 0, 0};
             for (std::size_t c = 4 * j; c < std::min(in.channels, 4 * j + 4); ++c) {
                 ranges[c] = {in.row(c, 0)[0], in.row(c, 0)[0]};
                 detail::value_range_rows(in, c, ranges[c]);
-                fine = fine && ranges[c].min >= 0 && std::isfinite(ranges[c].max);
+                fine = fine && usable(c);
                 in_scale[c] = fine ? activation_scale(ranges[c].max) : 0.0f;
-                inv[c] = inverse_scale(in_scale[c]);
+                inv[c - 4 * j] = inverse_scale(in_scale[c]);
             }
-            ok[j] = fine;
             if (!fine) continue;
-            for (std::ptrdiff_t y = -1; y <= static_cast<std::ptrdiff_t>(in.extent.h); ++y) detail::quantise_row(in, j, y, inv.data(), out);
+            for (std::ptrdiff_t y = -1; y <= static_cast<std::ptrdiff_t>(in.extent.h); ++y) detail::quantise_row(in, j, y, inv, out);
         }
     });
-    return std::all_of(ok.begin(), ok.end(), [](unsigned char v) { return v != 0; });
+    for (std::size_t c = 0; c < in.channels; ++c)
+        if (!usable(c)) return false;
+    return true;
 #else
     (void)in, (void)ranges, (void)in_scale, (void)out;
     throw std::logic_error("prodeb: int8 kernels are not compiled for this instruction set");
@@ -3233,16 +3199,15 @@ public:
     bool prepared() const { return packs_[0].fresh; }
 
     void forward(ConstView<In, T> x, TensorView<Out, T> y, Context<T>& ctx) const {
-        require_extent(y, x.extent(), "Conv3x3 output");
         if constexpr (int8_capable)
-            if (ctx.precision == Precision::int8 && kernels::int8_supported() && forward_int8(x, y, ctx)) return;
-        convolve<Act>(packs_[0], false, kernels::Planes<const T>::of(x), kernels::Planes<T>::of(y), b_.data(), false, ctx);
+            if (ctx.precision == Precision::int8 && kernels::int8_supported()) {
+                require_extent(y, x.extent(), "Conv3x3 output");
+                if (forward_int8(x, y, ctx)) return;
+            }
+        forward_fp32(x, y, ctx);
     }
     /// Training's forward: always fp32, whatever the context's precision.
-    void forward_train(ConstView<In, T> x, TensorView<Out, T> y, NoCache&, Context<T>& ctx) {
-        require_extent(y, x.extent(), "Conv3x3 output");
-        convolve<Act>(packs_[0], false, kernels::Planes<const T>::of(x), kernels::Planes<T>::of(y), b_.data(), false, ctx);
-    }
+    void forward_train(ConstView<In, T> x, TensorView<Out, T> y, NoCache&, Context<T>& ctx) { forward_fp32(x, y, ctx); }
 
     void backward(ConstView<In, T> x, ConstView<Out, T> y, TensorView<Out, T> dy, TensorView<In, T> dx, NoCache&, Context<T>& ctx,
                   GradMode mode) {
@@ -3307,6 +3272,11 @@ private:
         } else {
             kernels::conv3x3_forward<T, A>(in, out, packed, bias, accumulate);
         }
+    }
+
+    void forward_fp32(ConstView<In, T> x, TensorView<Out, T> y, Context<T>& ctx) const {
+        require_extent(y, x.extent(), "Conv3x3 output");
+        convolve<Act>(packs_[0], false, kernels::Planes<const T>::of(x), kernels::Planes<T>::of(y), b_.data(), false, ctx);
     }
 
     /// The int8 forward; false (nothing written) when the input has negative or non-finite values.

@@ -75,16 +75,15 @@ public:
     bool prepared() const { return packs_[0].fresh; }
 
     void forward(ConstView<In, T> x, TensorView<Out, T> y, Context<T>& ctx) const {
-        require_extent(y, x.extent(), "Conv3x3 output");
         if constexpr (int8_capable)
-            if (ctx.precision == Precision::int8 && kernels::int8_supported() && forward_int8(x, y, ctx)) return;
-        convolve<Act>(packs_[0], false, kernels::Planes<const T>::of(x), kernels::Planes<T>::of(y), b_.data(), false, ctx);
+            if (ctx.precision == Precision::int8 && kernels::int8_supported()) {
+                require_extent(y, x.extent(), "Conv3x3 output");
+                if (forward_int8(x, y, ctx)) return;
+            }
+        forward_fp32(x, y, ctx);
     }
     /// Training's forward: always fp32, whatever the context's precision.
-    void forward_train(ConstView<In, T> x, TensorView<Out, T> y, NoCache&, Context<T>& ctx) {
-        require_extent(y, x.extent(), "Conv3x3 output");
-        convolve<Act>(packs_[0], false, kernels::Planes<const T>::of(x), kernels::Planes<T>::of(y), b_.data(), false, ctx);
-    }
+    void forward_train(ConstView<In, T> x, TensorView<Out, T> y, NoCache&, Context<T>& ctx) { forward_fp32(x, y, ctx); }
 
     void backward(ConstView<In, T> x, ConstView<Out, T> y, TensorView<Out, T> dy, TensorView<In, T> dx, NoCache&, Context<T>& ctx,
                   GradMode mode) {
@@ -149,6 +148,11 @@ private:
         } else {
             kernels::conv3x3_forward<T, A>(in, out, packed, bias, accumulate);
         }
+    }
+
+    void forward_fp32(ConstView<In, T> x, TensorView<Out, T> y, Context<T>& ctx) const {
+        require_extent(y, x.extent(), "Conv3x3 output");
+        convolve<Act>(packs_[0], false, kernels::Planes<const T>::of(x), kernels::Planes<T>::of(y), b_.data(), false, ctx);
     }
 
     /// The int8 forward; false (nothing written) when the input has negative or non-finite values.
