@@ -106,7 +106,10 @@ void measure_int8(const Conv3x3<I, O, act::ReLU>& conv, std::size_t hw, int reps
         std::vector<float> s_in(I);
         std::vector<std::uint8_t> q(kernels::QuantisedPlanes::bytes(x.extent(), I));
         const auto qp = kernels::QuantisedPlanes::over(q.data(), x.extent(), I);
-        kernels::measure_and_quantise(in, ranges.data(), s_in.data(), qp);
+        kernels::measure_activations(in, ranges.data(), s_in.data());
+        std::vector<float> inv(I);
+        for (std::size_t c = 0; c < I; ++c) inv[c] = kernels::inverse_scale(s_in[c]);
+        kernels::quantise(in, inv.data(), qp);
         const auto w = conv.weights();
         std::vector<float> scale(O);
         kernels::conv3x3_int8_weight_scales(w.data(), O, I, s_in.data(), scale.data());

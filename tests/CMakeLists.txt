@@ -60,7 +60,7 @@ add_test(NAME install_and_consume COMMAND ${CMAKE_COMMAND}
 #                     pipeline's threads, e.g. under ThreadSanitizer.
 if(PRODEB_BUILD_EXTRA_TESTS)
   add_executable(prodeb_tests_core main.cpp test_tensor.cpp test_nn_kernels.cpp test_nn_layers.cpp test_metrics.cpp
-    test_nn_accumulate.cpp test_winograd.cpp test_nn_int8.cpp)
+    test_nn_accumulate.cpp test_winograd.cpp test_nn_int8.cpp test_int8_calibration.cpp)
   add_executable(prodeb_tests_concurrency main.cpp test_prodebnet.cpp test_trainer.cpp test_frame_pipeline.cpp test_data_parallel.cpp)
   foreach(t prodeb_tests_core prodeb_tests_concurrency)
     target_link_libraries(${t} PRIVATE prodeb::prodeb prodeb_build_flags doctest::doctest)

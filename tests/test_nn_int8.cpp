@@ -45,7 +45,10 @@ void check_kernel_against_reference(Extent e, std::uint64_t seed) {
     std::vector<float> s_in(I);
     std::vector<std::uint8_t> qbuf(kernels::QuantisedPlanes::bytes(e, I), 0xAB);  // garbage: every byte must be written
     const auto qp = kernels::QuantisedPlanes::over(qbuf.data(), e, I);
-    REQUIRE(kernels::measure_and_quantise(in, ranges.data(), s_in.data(), qp));
+    REQUIRE(kernels::measure_activations(in, ranges.data(), s_in.data()));
+    std::vector<float> inv(I);
+    for (std::size_t c = 0; c < I; ++c) inv[c] = kernels::inverse_scale(s_in[c]);
+    REQUIRE(kernels::quantise(in, inv.data(), qp));
     bool ranges_match = true;
     for (std::size_t c = 0; c < I; ++c) {
         float lo = x(c, 0, 0), hi = lo;
@@ -98,6 +101,24 @@ void check_kernel_against_reference(Extent e, std::uint64_t seed) {
     kernels::conv3x3_int8_reference<Act>(q.data(), I, e, k.data(), O, ws.data(), b.data(), kernels::Planes<float>::of(yr.view()));
     CHECK(max_abs_diff(y.cview(), yr.cview()) == 0.0);
     CHECK(halo_is_zero(y));
+    // Quantised band by band, fused with the convolution: the same bits for bands of every height
+    // (band edges at every row offset, one band, many) and any thread count.
+    bool banded_match = true, banded_halo = true;
+    const std::size_t threads_before = num_threads();
+    for (std::size_t threads : {1, 2, 3})
+        for (std::size_t rows : {std::size_t(0), std::size_t(1), std::size_t(2), std::size_t(3), std::size_t(5), e.h}) {
+            const kernels::Int8Bands bands = rows == 0 ? kernels::Int8Bands(e, I, threads) : kernels::Int8Bands(e, I, threads, rows);
+            std::vector<std::uint8_t> scratch(bands.scratch_bytes(), 0xAB);
+            Tensor<O> yb(e);
+            set_num_threads(threads);
+            REQUIRE(kernels::conv3x3_int8_forward_banded<Act>(in, inv.data(), kernels::Planes<float>::of(yb.view()), packed.data(), ws.data(),
+                                                              b.data(), bands, scratch.data()));
+            banded_match = banded_match && max_abs_diff(yb.cview(), y.cview()) == 0.0;
+            banded_halo = banded_halo && halo_is_zero(yb);
+        }
+    set_num_threads(threads_before);
+    CHECK(banded_match);
+    CHECK(banded_halo);
 }
 
 // The bound of the quantisation: with q = x/s[c] + e_q and k = w·s[c]/s_w + e_k (|e_q|, |e_k| ≤ ½),
@@ -211,8 +232,8 @@ TEST_CASE("int8 conv3x3: quantisation and the VNNI kernel equal the scalar refer
         kernels::ValueRange r[4];
         float scales[4];
         std::vector<std::uint8_t> q(kernels::QuantisedPlanes::bytes(x.extent(), 4));
-        CHECK_THROWS_AS(kernels::measure_and_quantise(kernels::Planes<const float>::of(x.cview()), r, scales,
-                                                      kernels::QuantisedPlanes::over(q.data(), x.extent(), 4)),
+        CHECK_THROWS_AS(kernels::measure_activations(kernels::Planes<const float>::of(x.cview()), r, scales), std::logic_error);
+        CHECK_THROWS_AS(kernels::quantise(kernels::Planes<const float>::of(x.cview()), scales, kernels::QuantisedPlanes::over(q.data(), x.extent(), 4)),
                         std::logic_error);
         return;
     }

@@ -385,10 +385,11 @@ TEST_CASE("model limits: a file claiming 2^40 parameters is refused naming the l
     std::remove(path.c_str());
 }
 
-TEST_CASE("the shipped model is of the current format and passes its test vector") {
+TEST_CASE("the shipped model is of a current format and passes its test vector") {
     const std::string path = std::string(PRODEB_SOURCE_DIR) + "/models/prodebnet_default.pdnm";
     const auto bytes = read_model_file(path);
-    CHECK(parse_model(bytes, path).version == model_version);
+    // Version 2, or 3 with an int8 calibration (the shipped model has none: its int8 scales are measured per call).
+    CHECK(parse_model(bytes, path).version >= 2);
     const Model model = Model::load(bytes, path);  // throws on a test-vector mismatch
     CHECK(model.width() == 16);
 }

@@ -132,6 +132,16 @@ if(PRODEB_BUILD_TESTS)
   add_test(NAME cli_precision_unknown COMMAND ${CMAKE_COMMAND} -DEXE=${PRODEB_CLI_RUN} -DEXPECT_RC=2
     "-DEXPECT_TEXT=option --precision: unknown precision 'bf17' (expected fp32, int8 or auto)"
     -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake compensate --target x.png --observed y.png --precision bf17 --out p.png)
+  # quantise: an int8 calibration added to the built-in model (format version 3), then used by compensate.
+  add_test(NAME cli_quantise COMMAND prodeb_cli quantise --images ${_sample} --depths ${_sample} --scenes 2 --crop 32
+    --out ${CMAKE_CURRENT_BINARY_DIR}/cli_quantise.pdnm)
+  set_tests_properties(cli_quantise PROPERTIES PASS_REGULAR_EXPRESSION "18 int8 layers calibrated on 2 training scenes" FIXTURES_SETUP quantised_model)
+  add_test(NAME cli_quantise_compensate COMMAND prodeb_cli compensate --model ${CMAKE_CURRENT_BINARY_DIR}/cli_quantise.pdnm
+    --target ${_sample}/sample_image.png --observed ${_sample}/sample_image.png --precision auto --out ${CMAKE_CURRENT_BINARY_DIR}/cli_quantise_p.pfm)
+  set_tests_properties(cli_quantise_compensate PROPERTIES PASS_REGULAR_EXPRESSION "(int8|fp32) in [0-9.]+ ms" FIXTURES_REQUIRED quantised_model)
+  add_test(NAME cli_quantise_bad_out COMMAND ${CMAKE_COMMAND} -DEXE=${PRODEB_CLI_RUN} -DEXPECT_RC=2
+    "-DEXPECT_TEXT=must end in .pdnm"
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake quantise --images x --depths y --out m.bin)
   # --stop-after + --resume: the same model, byte for byte, as one uninterrupted run.
   add_test(NAME cli_train_stop_resume COMMAND ${CMAKE_COMMAND} -DEXE=${PRODEB_CLI_RUN} -DDATA=${_sample}
     -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_train_stop_resume -P ${CMAKE_CURRENT_SOURCE_DIR}/train_stop_resume.cmake)
@@ -170,7 +180,8 @@ if(PRODEB_BUILD_TESTS)
     cli_eval_blur=eval cli_blur_unknown=project cli_blur_stray_parameter=project cli_compensate_refine=compensate
     cli_compensate_scene_needs_refine=compensate cli_train_stop_resume=train cli_colour=all cli_stream=stream
     cli_matches_reference=project,compensate cli_limits_full_disk=project,compensate,train cli_train_sigkill=train
-    cli_train_gan_crop=train cli_train_blur_list_only=train ${_mpi_tests})
+    cli_train_gan_crop=train cli_train_blur_list_only=train cli_compensate_precision=compensate cli_eval_precision_list=eval
+    cli_precision_unknown=compensate cli_quantise=quantise cli_quantise_compensate=quantise,compensate cli_quantise_bad_out=quantise ${_mpi_tests})
   foreach(_entry ${_test_commands})
     string(REPLACE "=" ";" _entry ${_entry})
     list(GET _entry 0 _test)

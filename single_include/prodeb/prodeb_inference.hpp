@@ -1103,6 +1103,7 @@ PRODEB_END_NAMESPACE
 // ---- end prodeb/nn/kernels/planes.hpp ----
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -1166,9 +1167,9 @@ struct ValueRange {
 /// A thread's memory for the int8 path (one layer at a time): grown to the largest layer, reused.
 struct Int8Scratch {
     std::vector<ValueRange> ranges;
-    std::vector<float> in_scale, w_scale, bias;
+    std::vector<float> in_scale, inv_scale, w_scale, bias;
     std::vector<std::int32_t> words;
-    std::vector<std::uint8_t> quantised;
+    std::vector<std::uint8_t> quantised;  // the bands' slots (Int8Bands)
 };
 
 /// The scale for activations in [0, max]: max / 255 (0 for an all-zero channel, whose folded weights
@@ -1289,17 +1290,20 @@ PRODEB_TARGET_VNNI inline void value_range_rows(Planes<const float> in, std::siz
 
 // One row of one quad: 16 pixels per step, four channels (zero where c ≥ channels) clamped to
 // [0, 255] and shifted into the bytes of a 32-bit lane; the halo columns are written as zeros.
-// inv[k]: the inverse scale of the quad's channel k.
-PRODEB_TARGET_VNNI inline void quantise_row(Planes<const float> in, std::size_t quad, std::ptrdiff_t y, const float* inv, QuantisedPlanes out) {
-    std::uint8_t* dst = out.row(quad, y) - QuantisedPlanes::pad * 4;
+// inv[k]: the inverse scale of the quad's channel k. Returns false if a value of the row is
+// negative or NaN (an unordered or less-than-zero compare, one per vector: nearly free).
+// dst: the quantised row's interior (out.row(quad, ·)); y: the source row (−1 or H: a halo row, zeros).
+PRODEB_TARGET_VNNI inline bool quantise_row(Planes<const float> in, std::size_t quad, std::ptrdiff_t y, const float* inv, std::uint8_t* dst_row,
+                                            std::size_t stride) {
+    std::uint8_t* dst = dst_row - QuantisedPlanes::pad * 4;
     const std::size_t w = in.extent.w;
-    if (y < 0 || y >= static_cast<std::ptrdiff_t>(out.extent.h)) {
-        std::memset(dst, 0, out.stride * 4);
-        return;
+    if (y < 0 || y >= static_cast<std::ptrdiff_t>(in.extent.h)) {
+        std::memset(dst, 0, stride * 4);
+        return true;
     }
     std::memset(dst, 0, QuantisedPlanes::pad * 4);
     const __m512i zero = _mm512_setzero_si512(), top = _mm512_set1_epi32(255);
-    const std::size_t interior = out.stride - QuantisedPlanes::pad;  // whole vectors up to the row's end
+    const std::size_t interior = stride - QuantisedPlanes::pad;  // whole vectors up to the row's end
     const float* src[4];
     __m512 vinv[4];
     for (std::size_t k = 0; k < 4; ++k) {
@@ -1307,17 +1311,29 @@ PRODEB_TARGET_VNNI inline void quantise_row(Planes<const float> in, std::size_t 
         src[k] = c < in.channels ? in.row(c, y) : nullptr;
         vinv[k] = _mm512_set1_ps(c < in.channels ? inv[k] : 0.0f);
     }
+    const __m512 fzero = _mm512_setzero_ps();
+    __mmask16 bad = 0;
     for (std::size_t x = 0; x < interior; x += 16) {
         const __mmask16 m = x >= w ? 0 : w - x >= 16 ? __mmask16(0xFFFF) : static_cast<__mmask16>((1u << (w - x)) - 1);
         __m512i word = zero;
         for (std::size_t k = 0; k < 4; ++k) {
             if (!src[k]) continue;
-            const __m512 v = _mm512_mul_ps(_mm512_maskz_loadu_ps(m, src[k] + x), vinv[k]);
-            __m512i q = _mm512_cvtps_epi32(v);  // round to nearest even
+            const __m512 x_k = _mm512_maskz_loadu_ps(m, src[k] + x);
+            bad |= _mm512_cmp_ps_mask(x_k, fzero, _CMP_NGE_UQ);  // x < 0 or NaN
+            __m512i q = _mm512_cvtps_epi32(_mm512_mul_ps(x_k, vinv[k]));  // round to nearest even
             q = _mm512_min_epi32(_mm512_max_epi32(q, zero), top);
             word = _mm512_or_si512(word, _mm512_slli_epi32(q, static_cast<unsigned>(8 * k)));
         }
         _mm512_storeu_si512(dst + (QuantisedPlanes::pad + x) * 4, word);
+    }
+    return bad == 0;
+}
+
+// Row y of every channel of `in`, into L2.
+inline void prefetch_row(Planes<const float> in, std::size_t y) {
+    for (std::size_t c = 0; c < in.channels; ++c) {
+        const char* p = reinterpret_cast<const char*>(in.row(c, static_cast<std::ptrdiff_t>(y)));
+        for (std::size_t x = 0; x < in.extent.w * sizeof(float); x += 64) _mm_prefetch(p + x, _MM_HINT_T1);
     }
 }
 
@@ -1374,15 +1390,16 @@ PRODEB_TARGET_VNNI inline void int8_row(const std::uint8_t* in_base, std::size_t
     static_assert(Int8Blocking::NX == 4, "extend the remainder dispatch");
 }
 
-// One task: output row y, output channels oc0 … oc0 + noc − 1.
+// One task: output row y (input row y_in of `in`: a band's planes may start lower), output
+// channels oc0 … oc0 + noc − 1.
 template <class Act>
 PRODEB_TARGET_VNNI void int8_task(const QuantisedPlanes& in, Planes<float> out, const std::int32_t* packed, const float* scale,
-                                  const float* bias, std::size_t y, std::size_t b) {
+                                  const float* bias, std::size_t y, std::size_t b, std::size_t y_in) {
     constexpr std::size_t OB = Int8Blocking::OB;
     const std::size_t oc0 = b * OB, noc = std::min(OB, out.channels - oc0);
     const std::size_t vectors = (in.extent.w + 15) / 16;
     // Row y − 1, pixel −1 of quad 0: the top-left tap of output (y, 0).
-    const std::uint8_t* in_base = in.row(0, static_cast<std::ptrdiff_t>(y) - 1) - 4;
+    const std::uint8_t* in_base = in.row(0, static_cast<std::ptrdiff_t>(y_in) - 1) - 4;
     const std::size_t plane = QuantisedPlanes::plane_bytes(in.extent), row_bytes = in.stride * 4;
     const std::int32_t* wblk = packed + b * in.quads * 9 * OB;
     float* out_base = out.row(oc0, static_cast<std::ptrdiff_t>(y));
@@ -1408,39 +1425,56 @@ PRODEB_TARGET_VNNI void int8_task(const QuantisedPlanes& in, Planes<float> out, 
 #endif
 #endif
 
-/// Measures each channel's interior (min, max, mean) to ranges[c], its scale s[c] =
-/// activation_scale(max) to in_scale[c], and quantises in (every value ≥ 0) with them into out
-/// (QuantisedPlanes::bytes(extent, channels) bytes at out.base, made by QuantisedPlanes::over),
-/// halos included, in one pass per channel quad: a quad's four planes are measured and then
-/// quantised while they are still in the cache (one read of the input from memory, not two).
-/// Returns false, the quantised planes unspecified, if any value is negative or not finite.
-/// Allocates nothing (a reused Context's pass allocates nothing after its first call).
-inline bool measure_and_quantise(Planes<const float> in, ValueRange* ranges, float* in_scale, QuantisedPlanes out) {
+/// Measures each channel's interior (min, max, mean) to ranges[c] and its scale s[c] =
+/// activation_scale(max) to in_scale[c] (the per-call scales of an uncalibrated layer), one task
+/// per channel. Returns false if any value is negative or not finite. Allocates nothing.
+inline bool measure_activations(Planes<const float> in, ValueRange* ranges, float* in_scale) {
 #if PRODEB_INT8_X86
     if (!int8_supported()) throw std::logic_error("prodeb: int8 kernels called on a CPU without AVX-512 VNNI");
-    if (!(in.extent == out.extent) || out.quads != QuantisedPlanes::quads_for(in.channels))
-        throw std::invalid_argument("prodeb: measure_and_quantise: the quantised planes were made for another shape");
     auto usable = [&](std::size_t c) { return ranges[c].min >= 0 && std::isfinite(ranges[c].max); };  // false for NaN
-    parallel_for(out.quads, [&](std::size_t begin, std::size_t end) {
-        for (std::size_t j = begin; j < end; ++j) {
-            bool fine = true;
-            float inv[4] = {0, 0, 0, 0};
-            for (std::size_t c = 4 * j; c < std::min(in.channels, 4 * j + 4); ++c) {
-                ranges[c] = {in.row(c, 0)[0], in.row(c, 0)[0]};
-                detail::value_range_rows(in, c, ranges[c]);
-                fine = fine && usable(c);
-                in_scale[c] = fine ? activation_scale(ranges[c].max) : 0.0f;
-                inv[c - 4 * j] = inverse_scale(in_scale[c]);
-            }
-            if (!fine) continue;
-            for (std::ptrdiff_t y = -1; y <= static_cast<std::ptrdiff_t>(in.extent.h); ++y) detail::quantise_row(in, j, y, inv, out);
+    parallel_for(in.channels, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t c = begin; c < end; ++c) {
+            ranges[c] = {in.row(c, 0)[0], in.row(c, 0)[0]};
+            detail::value_range_rows(in, c, ranges[c]);
+            in_scale[c] = usable(c) ? activation_scale(ranges[c].max) : 0.0f;
         }
     });
     for (std::size_t c = 0; c < in.channels; ++c)
         if (!usable(c)) return false;
     return true;
 #else
-    (void)in, (void)ranges, (void)in_scale, (void)out;
+    (void)in, (void)ranges, (void)in_scale;
+    throw std::logic_error("prodeb: int8 kernels are not compiled for this instruction set");
+#endif
+}
+
+/// Quantises in with fixed per-channel inverse scales inv_scale[c] (1 / s[c], calibrated ahead:
+/// values above 255·s[c] saturate at 255) into out, halos included, one task per channel quad and
+/// row band. Returns false, the quantised planes unspecified, if any value is negative or NaN (+inf
+/// saturates like any large value). Allocates nothing.
+inline bool quantise(Planes<const float> in, const float* inv_scale, QuantisedPlanes out) {
+#if PRODEB_INT8_X86
+    if (!int8_supported()) throw std::logic_error("prodeb: int8 kernels called on a CPU without AVX-512 VNNI");
+    if (!(in.extent == out.extent) || out.quads != QuantisedPlanes::quads_for(in.channels))
+        throw std::invalid_argument("prodeb: quantise: the quantised planes were made for another shape");
+    // Rows −1 … H (the halo rows included) in bands: enough tasks for every thread even with one quad.
+    constexpr std::size_t band = 16;
+    const std::size_t rows = in.extent.h + 2, bands = (rows + band - 1) / band;
+    std::atomic<bool> fine{true};
+    parallel_for(out.quads * bands, [&](std::size_t begin, std::size_t end) {
+        bool ok = true;
+        for (std::size_t t = begin; t < end; ++t) {
+            const std::size_t j = t / bands, r0 = (t % bands) * band;
+            float inv[4] = {0, 0, 0, 0};
+            for (std::size_t c = 4 * j; c < std::min(in.channels, 4 * j + 4); ++c) inv[c - 4 * j] = inv_scale[c];
+            for (std::size_t r = r0; r < std::min(rows, r0 + band); ++r)
+                ok = detail::quantise_row(in, j, static_cast<std::ptrdiff_t>(r) - 1, inv, out.row(j, static_cast<std::ptrdiff_t>(r) - 1), out.stride) && ok;
+        }
+        if (!ok) fine.store(false, std::memory_order_relaxed);
+    });
+    return fine.load();
+#else
+    (void)in, (void)inv_scale, (void)out;
     throw std::logic_error("prodeb: int8 kernels are not compiled for this instruction set");
 #endif
 }
@@ -1457,10 +1491,88 @@ void conv3x3_int8_forward(const QuantisedPlanes& in, Planes<float> out, const st
     constexpr std::size_t OB = Int8Blocking::OB;
     const std::size_t blocks = (out.channels + OB - 1) / OB, H = in.extent.h;
     parallel_for(H * blocks, [&](std::size_t begin, std::size_t end) {
-        for (std::size_t t = begin; t < end; ++t) detail::int8_task<Act>(in, out, packed, scale, bias, t / blocks, t % blocks);
+        for (std::size_t t = begin; t < end; ++t) detail::int8_task<Act>(in, out, packed, scale, bias, t / blocks, t % blocks, t / blocks);
     });
 #else
     (void)in, (void)out, (void)packed, (void)scale, (void)bias;
+    throw std::logic_error("prodeb: int8 kernels are not compiled for this instruction set");
+#endif
+}
+
+/// Row bands of the fused int8 convolution (conv3x3_int8_forward_banded): each worker quantises
+/// the input rows of a band (its rows and one above and below, every channel quad) into its own
+/// slot, small enough to stay in its core's L2, and convolves them at once, so the fp32 input is
+/// read from memory once, while the VNNI work goes on, instead of in a pass of its own.
+struct Int8Bands {
+    static constexpr std::size_t slot_budget = 256 * 1024;  // bytes of quantised rows per worker
+    std::size_t rows = 1;        // output rows per band
+    std::size_t count = 1;       // bands
+    std::size_t workers = 1;     // slots
+    std::size_t slot_bytes = 0;  // per worker
+
+    /// Bands for `threads` workers: at most 16 rows (1/8 re-quantised for the halo rows), at least
+    /// 2, fewer where a slot would pass its budget or there would be under 4 bands per thread.
+    Int8Bands(Extent e, std::size_t channels, std::size_t threads) : Int8Bands(e, channels, threads, default_rows(e, channels, threads)) {}
+    /// Bands of a given height (≥ 1).
+    Int8Bands(Extent e, std::size_t channels, std::size_t threads, std::size_t band_rows) {
+        if (band_rows == 0 || threads == 0) throw std::invalid_argument("prodeb: Int8Bands: bands and threads must be at least 1");
+        rows = std::min(band_rows, std::max<std::size_t>(e.h, 1));
+        count = (e.h + rows - 1) / rows;
+        workers = std::max<std::size_t>(1, std::min(threads, count));
+        slot_bytes = QuantisedPlanes::bytes({rows, e.w}, channels);
+    }
+    static std::size_t default_rows(Extent e, std::size_t channels, std::size_t threads) {
+        const std::size_t row_bytes = QuantisedPlanes::quads_for(channels) * QuantisedPlanes::stride_for(e.w) * 4;
+        const std::size_t fit = slot_budget / row_bytes;  // quantised rows a slot holds
+        const std::size_t even = (e.h + 4 * threads - 1) / (4 * std::max<std::size_t>(threads, 1));
+        return std::clamp<std::size_t>(std::min(fit > 2 ? fit - 2 : 1, even), 2, 16);
+    }
+    std::size_t scratch_bytes() const { return workers * slot_bytes; }
+};
+
+/// The int8 convolution of an fp32 input, quantised band by band with per-channel inverse scales
+/// inv_scale[c] (values above 255·s[c] saturate), into out = Act(scale[o] · Σ q·k + bias[o]):
+/// the same values as quantise followed by conv3x3_int8_forward, bit for bit, whatever the
+/// bands and threads. scratch: bands.scratch_bytes() bytes, bands = Int8Bands(extent, channels,
+/// num_threads()). Returns false, out unspecified, if any input value is negative or NaN.
+template <class Act>
+bool conv3x3_int8_forward_banded(Planes<const float> in, const float* inv_scale, Planes<float> out, const std::int32_t* packed,
+                                 const float* scale, const float* bias, const Int8Bands& bands, std::uint8_t* scratch) {
+    static_assert(std::is_same_v<Act, act::Identity> || std::is_same_v<Act, act::ReLU>, "prodeb: the int8 kernel fuses Identity or ReLU");
+#if PRODEB_INT8_X86
+    if (!int8_supported()) throw std::logic_error("prodeb: int8 kernels called on a CPU without AVX-512 VNNI");
+    if (!(in.extent == out.extent)) throw std::invalid_argument("prodeb: conv3x3 (int8): input and output extents differ");
+    constexpr std::size_t OB = Int8Blocking::OB;
+    const std::size_t blocks = (out.channels + OB - 1) / OB, H = in.extent.h, quads = QuantisedPlanes::quads_for(in.channels);
+    std::atomic<bool> fine{true};
+    parallel_for(bands.workers, [&](std::size_t wbegin, std::size_t wend) {
+        bool ok = true;
+        for (std::size_t w = wbegin; w < wend; ++w) {
+            const std::size_t first = w * bands.count / bands.workers, last = (w + 1) * bands.count / bands.workers;
+            for (std::size_t band = first; band < last; ++band) {
+                const std::size_t y0 = band * bands.rows, n = std::min(bands.rows, H - y0);
+                const QuantisedPlanes local = QuantisedPlanes::over(scratch + w * bands.slot_bytes, {n, in.extent.w}, in.channels);
+                for (std::size_t j = 0; j < quads; ++j) {
+                    float inv[4] = {0, 0, 0, 0};
+                    for (std::size_t c = 4 * j; c < std::min(in.channels, 4 * j + 4); ++c) inv[c - 4 * j] = inv_scale[c];
+                    for (std::ptrdiff_t r = -1; r <= static_cast<std::ptrdiff_t>(n); ++r)
+                        ok = detail::quantise_row(in, j, static_cast<std::ptrdiff_t>(y0) + r, inv, local.row(j, r), local.stride) && ok;
+                }
+                const bool next = band + 1 < last;
+                for (std::size_t r = 0; r < n; ++r) {
+                    // While row r is convolved, the next band's r-th new input row is brought into L2
+                    // (quantising a band otherwise waits on memory: a third of an int8 pass).
+                    const std::size_t yp = y0 + n + 1 + r;
+                    if (next && yp < H) detail::prefetch_row(in, yp);
+                    for (std::size_t b = 0; b < blocks; ++b) detail::int8_task<Act>(local, out, packed, scale, bias, y0 + r, b, r);
+                }
+            }
+        }
+        if (!ok) fine.store(false, std::memory_order_relaxed);
+    });
+    return fine.load();
+#else
+    (void)in, (void)inv_scale, (void)out, (void)packed, (void)scale, (void)bias, (void)bands, (void)scratch;
     throw std::logic_error("prodeb: int8 kernels are not compiled for this instruction set");
 #endif
 }
@@ -1546,6 +1658,9 @@ PRODEB_END_NAMESPACE
 
 PRODEB_BEGIN_NAMESPACE
 namespace nn {
+
+class Int8Plan;      // nn/int8_calibration.hpp
+class Int8Recorder;  // nn/int8_calibration.hpp
 
 /// Zeroes the halo (border rows and pad columns) of every plane of v.
 template <std::size_t C, class T>
@@ -1656,6 +1771,11 @@ public:
     Precision precision = Precision::fp32;
     /// The int8 path's per-call memory (quantised input, folded weights), reused by every layer.
     kernels::Int8Scratch int8_scratch;
+    /// Calibrated int8 layers (nn/int8_calibration.hpp): a layer the plan holds runs with its fixed
+    /// scales and weights packed once; one it does not hold measures its input per call. Not owned.
+    const Int8Plan* int8_plan = nullptr;
+    /// When set, every int8-capable layer of an fp32 forward adds its input's statistics to it. Not owned.
+    Int8Recorder* int8_recorder = nullptr;
 
     /// Called by a layer's backward as soon as one of its parameter gradients (given by its first
     /// element) is final for this pass, while the backward goes on: data-parallel training starts
@@ -1943,9 +2063,11 @@ PRODEB_END_NAMESPACE
 // const forward never writes to the layer (one layer serves many threads).
 // In a Context whose precision is int8 (nn/precision.hpp), a layer with at least 4 input channels
 // and a ReLU or no activation runs the int8 kernel (kernels/conv3x3_int8.hpp) when its input is
-// non-negative and the CPU has the instructions; its s8 weights, which fold in the input channels'
-// scales of the call, are packed per call into the Context (O·I·9 values, small beside the work),
-// and its bias is corrected for the mean shift the weights' rounding causes.
+// non-negative and the CPU has the instructions. Calibrated (the Context's Int8Plan holds the
+// layer, nn/int8_calibration.hpp), its activation scales are fixed and its s8 weights packed once;
+// otherwise the scales are measured per call and the s8 weights, which fold them in, packed per
+// call into the Context (O·I·9 values, small beside the work). Either way its bias is corrected
+// for the mean shift the weights' rounding causes.
 
 // ---- begin prodeb/nn/activation_gradient.hpp ----
 // prodeb — dz = dy ⊙ act'(y) over a feature map: the one place every layer with a fused or
@@ -2034,6 +2156,213 @@ inline Conv3x3Algorithm conv3x3_algorithm_for(std::size_t in, std::size_t out) {
 }  // namespace nn
 PRODEB_END_NAMESPACE
 // ---- end prodeb/nn/conv3x3_algorithm.hpp ----
+// ---- begin prodeb/nn/int8_calibration.hpp ----
+// prodeb — static int8 calibration: activation scales fixed ahead of time, weights packed once.
+//
+// Measured per call (the fallback), the int8 path reads every input map twice — once for its
+// channels' ranges, once to quantise — and packs the weights for the scales it found. Calibrated,
+// each int8 layer's input channel c has a fixed range [0, max[c]] and a mean (for the bias
+// correction), so its s8 weights, their scales and the corrected bias are computed once (Int8Plan)
+// and a call only quantises its input, band by band inside the convolution.
+//
+// The range's top, max[c], is the typical largest value of a calibration pass — the mean over
+// passes of each pass's maximum, weighted by its pixels — not the largest value ever seen: a
+// channel's peak varies from scene to scene, and the overall maximum, set by the rarest scene,
+// coarsens every other scene's steps. Values above it saturate at 255. On the validation split
+// (docs/benchmarks.md) the typical maximum of 32 training scenes keeps the shipped model's PSNR at
+// fp32's (34.34 against 34.33 dB; the overall maximum: 34.17), and the per-call scales' 34.28.
+//
+//   Int8Recorder      attached to a Context (Context::int8_recorder), every int8-capable Conv3x3 in
+//                     an fp32 forward adds its input's per-channel max and sum to it;
+//   Int8Calibration   the result per layer, by parameter name ("m2"): what a model file stores;
+//   Int8Plan          calibration + the network's weights → the packed layers, found by a layer's
+//                     weight pointer (Context::int8_plan; immutable, shared by threads).
+// A plan captures the weights as they were when it was made: make it again after changing them.
+
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <map>
+#include <mutex>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+PRODEB_BEGIN_NAMESPACE
+namespace nn {
+
+/// One layer's calibrated input: per input channel, the top of its range (values above saturate) and its mean.
+struct Int8Calibration {
+    std::vector<float> max, mean;
+};
+/// A network's calibration, by layer name (a parameter name without ".weight").
+using Int8CalibrationTable = std::map<std::string, Int8Calibration>;
+
+/// Collects the per-channel input statistics of the int8-capable layers during fp32 forwards (each
+/// forward of a layer is one pass). Several contexts may share one recorder (observations are serialised).
+class Int8Recorder {
+public:
+    /// Adds an input (channels ≥ 0 expected; anything else makes the layer uncalibratable).
+    void observe(const float* layer_weights, kernels::Planes<const float> in) {
+        std::vector<float> mx(in.channels, 0.0f);
+        std::vector<double> sum(in.channels, 0.0);
+        bool valid = true;
+        for (std::size_t c = 0; c < in.channels; ++c)
+            for (std::size_t y = 0; y < in.extent.h; ++y) {
+                const float* row = in.row(c, static_cast<std::ptrdiff_t>(y));
+                for (std::size_t x = 0; x < in.extent.w; ++x) {
+                    valid = valid && row[x] >= 0 && std::isfinite(row[x]);
+                    mx[c] = std::max(mx[c], row[x]);
+                    sum[c] += double(row[x]);
+                }
+            }
+        const std::lock_guard<std::mutex> lock(mutex_);
+        Stats& s = stats_[layer_weights];
+        if (s.max.empty()) {
+            s.max.assign(in.channels, 0.0);
+            s.sum.assign(in.channels, 0.0);
+        }
+        if (s.max.size() != in.channels) throw std::logic_error("prodeb: Int8Recorder: one layer seen with two channel counts");
+        const double pixels = double(in.extent.h * in.extent.w);
+        for (std::size_t c = 0; c < in.channels; ++c) {
+            s.max[c] += double(mx[c]) * pixels;
+            s.sum[c] += sum[c];
+        }
+        s.pixels += in.extent.h * in.extent.w;
+        s.valid = s.valid && valid;
+    }
+    /// The calibration of every layer of `net` that was observed, by name. A layer whose input was
+    /// ever negative or not finite is left out (it runs in fp32). Visiting the parameters marks the
+    /// network's packs stale: call net.prepare() afterwards.
+    template <class Net>
+    Int8CalibrationTable table(Net& net) const {
+        static_assert(std::is_same_v<typename Net::scalar, float>, "prodeb: int8 calibration is for float networks");
+        const std::lock_guard<std::mutex> lock(mutex_);
+        Int8CalibrationTable t;
+        net.for_each_parameter([&](ParameterRef<float> p) {
+            const auto it = stats_.find(p.values.data());
+            const std::string suffix = ".weight";
+            if (it == stats_.end() || !it->second.valid || p.name.size() <= suffix.size() ||
+                p.name.compare(p.name.size() - suffix.size(), suffix.size(), suffix) != 0)
+                return;
+            Int8Calibration c;
+            const double pixels = double(it->second.pixels);
+            for (std::size_t k = 0; k < it->second.max.size(); ++k) {
+                // Each pass's mean is at most its maximum, so the pixel-weighted means are ordered too
+                // (the min only absorbs the rounding to float).
+                c.max.push_back(static_cast<float>(it->second.max[k] / pixels));
+                c.mean.push_back(std::min(c.max.back(), static_cast<float>(it->second.sum[k] / pixels)));
+            }
+            t.emplace(p.name.substr(0, p.name.size() - suffix.size()), std::move(c));
+        });
+        return t;
+    }
+    std::size_t layers() const {
+        const std::lock_guard<std::mutex> lock(mutex_);
+        return stats_.size();
+    }
+
+private:
+    struct Stats {
+        std::vector<double> max, sum;  // Σ passes' maximum · pixels, Σ values
+        std::uint64_t pixels = 0;
+        bool valid = true;
+    };
+    mutable std::mutex mutex_;
+    std::map<const float*, Stats> stats_;
+};
+
+/// A calibrated int8 layer, ready to run: inverse activation scales (In), per-output-channel weight
+/// scales and corrected bias (Out), packed s8 weights (kernels::pack_conv3x3_int8).
+struct Int8Layer {
+    std::size_t in = 0, out = 0;
+    std::vector<float> inv_scale, w_scale, bias;
+    std::vector<std::int32_t> words;
+};
+
+/// The checks a layer's calibration must pass (a model file's values included): one value per input
+/// channel, max finite and ≥ 0, mean finite in [0, max]. Returns what is wrong, or "" if nothing.
+inline std::string int8_calibration_problem(const Int8Calibration& c, std::size_t in_channels) {
+    if (c.max.size() != in_channels || c.mean.size() != in_channels)
+        return "has " + std::to_string(c.max.size()) + " maxima and " + std::to_string(c.mean.size()) + " means for " +
+               std::to_string(in_channels) + " input channels";
+    for (std::size_t k = 0; k < in_channels; ++k) {
+        if (!(std::isfinite(c.max[k]) && c.max[k] >= 0)) return "channel " + std::to_string(k) + " has an invalid maximum " + std::to_string(c.max[k]);
+        if (!(std::isfinite(c.mean[k]) && c.mean[k] >= 0 && c.mean[k] <= c.max[k]))
+            return "channel " + std::to_string(k) + " has a mean " + std::to_string(c.mean[k]) + " outside [0, its maximum " +
+                   std::to_string(c.max[k]) + "]";
+    }
+    return "";
+}
+
+/// Packs one layer: weights w (OIHW, out × in × 3 × 3), bias b (out values or null).
+inline Int8Layer make_int8_layer(const float* w, const float* b, std::size_t out, std::size_t in, const Int8Calibration& c) {
+    const std::string problem = int8_calibration_problem(c, in);
+    if (!problem.empty()) throw std::invalid_argument("prodeb: int8 calibration " + problem);
+    Int8Layer l;
+    l.in = in;
+    l.out = out;
+    std::vector<float> scale(in);
+    std::vector<kernels::ValueRange> ranges(in);
+    l.inv_scale.resize(in);
+    for (std::size_t k = 0; k < in; ++k) {
+        scale[k] = kernels::activation_scale(c.max[k]);
+        l.inv_scale[k] = kernels::inverse_scale(scale[k]);
+        ranges[k] = {0.0f, c.max[k], double(c.mean[k])};
+    }
+    l.w_scale.resize(out);
+    kernels::conv3x3_int8_weight_scales(w, out, in, scale.data(), l.w_scale.data());
+    l.words.resize(kernels::packed_conv3x3_int8_size(out, in));
+    l.bias.resize(out);
+    kernels::pack_conv3x3_int8(w, out, in, scale.data(), l.w_scale.data(), l.words.data(), ranges.data(), b, l.bias.data());
+    return l;
+}
+
+/// The packed int8 layers of a network for a calibration table; a layer without calibration keeps
+/// the per-call path. Immutable once made: any number of contexts may point at it.
+class Int8Plan {
+public:
+    Int8Plan() = default;
+    /// Packs every layer of `net` the table names (its weights as they are now). A name that is not
+    /// a 3×3 convolution of the network, or a calibration that does not fit its layer, is an error
+    /// naming it. Visiting the parameters marks the network's packs stale: call net.prepare() afterwards.
+    template <class Net>
+    Int8Plan(Net& net, const Int8CalibrationTable& table) : table_(table) {
+        static_assert(std::is_same_v<typename Net::scalar, float>, "prodeb: int8 plans are for float networks");
+        std::map<std::string, ParameterRef<float>> params;
+        net.for_each_parameter([&](ParameterRef<float> p) { params.emplace(p.name, p); });
+        for (const auto& [name, cal] : table) {
+            const auto w = params.find(name + ".weight");
+            if (w == params.end() || w->second.shape[2] != 3 || w->second.shape[3] != 3)
+                throw std::invalid_argument("prodeb: int8 calibration for '" + name + "', which is not a 3×3 convolution of the network");
+            const auto b = params.find(name + ".bias");
+            const std::size_t out = w->second.shape[0], in = w->second.shape[1];
+            const std::string problem = int8_calibration_problem(cal, in);
+            if (!problem.empty()) throw std::invalid_argument("prodeb: int8 calibration of '" + name + "' " + problem);
+            layers_.emplace_back(w->second.values.data(),
+                                 make_int8_layer(w->second.values.data(), b == params.end() ? nullptr : b->second.values.data(), out, in, cal));
+        }
+    }
+    /// The packed layer whose weights start at w, or null.
+    const Int8Layer* find(const float* w) const {
+        for (const auto& [key, layer] : layers_)
+            if (key == w) return &layer;
+        return nullptr;
+    }
+    std::size_t size() const { return layers_.size(); }
+    bool empty() const { return layers_.empty(); }
+    const Int8CalibrationTable& calibration() const { return table_; }
+
+private:
+    Int8CalibrationTable table_;
+    std::vector<std::pair<const float*, Int8Layer>> layers_;
+};
+
+}  // namespace nn
+PRODEB_END_NAMESPACE
+// ---- end prodeb/nn/int8_calibration.hpp ----
 // ---- begin prodeb/nn/kernels/conv3x3.hpp ----
 // prodeb — direct 3×3 convolution kernels (stride 1, zero padding 1), no im2col.
 //
@@ -2807,26 +3136,36 @@ private:
 
     void forward_fp32(ConstView<In, T> x, TensorView<Out, T> y, Context<T>& ctx) const {
         require_extent(y, x.extent(), "Conv3x3 output");
+        if constexpr (int8_capable)
+            if (ctx.int8_recorder) ctx.int8_recorder->observe(w_.data(), kernels::Planes<const T>::of(x));
         convolve<Act>(packs_[0], false, kernels::Planes<const T>::of(x), kernels::Planes<T>::of(y), b_.data(), false, ctx);
     }
 
-    /// The int8 forward; false (nothing written) when the input has negative or non-finite values.
+    /// The int8 forward (quantising the input band by band into the Context's slots); false, the
+    /// output unspecified, when the input has negative or non-finite values.
     bool forward_int8(ConstView<In, T> x, TensorView<Out, T> y, Context<T>& ctx) const {
         kernels::Int8Scratch& s = ctx.int8_scratch;
         const kernels::Planes<const T> in = kernels::Planes<const T>::of(x);
+        const kernels::Int8Bands bands(x.extent(), In, num_threads());
+        s.quantised.resize(bands.scratch_bytes());
+        if (const Int8Layer* l = ctx.int8_plan ? ctx.int8_plan->find(w_.data()) : nullptr) {
+            if (l->in != In || l->out != Out) throw std::logic_error("prodeb: Conv3x3: the int8 plan's layer has another shape");
+            return kernels::conv3x3_int8_forward_banded<Act>(in, l->inv_scale.data(), kernels::Planes<T>::of(y), l->words.data(),
+                                                             l->w_scale.data(), l->bias.data(), bands, s.quantised.data());
+        }
         s.ranges.resize(In);
         s.in_scale.resize(In);
-        s.quantised.resize(kernels::QuantisedPlanes::bytes(x.extent(), In));
-        const kernels::QuantisedPlanes q = kernels::QuantisedPlanes::over(s.quantised.data(), x.extent(), In);
-        if (!kernels::measure_and_quantise(in, s.ranges.data(), s.in_scale.data(), q)) return false;
+        if (!kernels::measure_activations(in, s.ranges.data(), s.in_scale.data())) return false;
+        s.inv_scale.resize(In);
+        for (std::size_t c = 0; c < In; ++c) s.inv_scale[c] = kernels::inverse_scale(s.in_scale[c]);
         s.w_scale.resize(Out);
         kernels::conv3x3_int8_weight_scales(w_.data(), Out, In, s.in_scale.data(), s.w_scale.data());
         s.words.resize(kernels::packed_conv3x3_int8_size(Out, In));
         s.bias.resize(Out);
         kernels::pack_conv3x3_int8(w_.data(), Out, In, s.in_scale.data(), s.w_scale.data(), s.words.data(), s.ranges.data(), b_.data(),
                                    s.bias.data());
-        kernels::conv3x3_int8_forward<Act>(q, kernels::Planes<T>::of(y), s.words.data(), s.w_scale.data(), s.bias.data());
-        return true;
+        return kernels::conv3x3_int8_forward_banded<Act>(in, s.inv_scale.data(), kernels::Planes<T>::of(y), s.words.data(), s.w_scale.data(),
+                                                         s.bias.data(), bands, s.quantised.data());
     }
 
     AlignedBuffer<T> w_, b_, gw_, gb_;
@@ -3974,7 +4313,7 @@ PRODEB_END_NAMESPACE
 //
 // Little-endian layout:
 //   "PRODEBNM"            8 bytes magic
-//   u32 version           2 (version 1 is read as well)
+//   u32 version           3 (versions 1 and 2 are read as well)
 //   u32 name length, name ("prodebnet")
 //   u32 width C
 //   u32 tensor count
@@ -3984,7 +4323,10 @@ PRODEB_END_NAMESPACE
 //   test vector:          u32 h, u32 w, f32 tolerance, h·w f32 T, h·w f32 R, h·w f32 expected P
 // Version 2 writes the tensors in the network's visiting order (m1, s1, …, m12, s12,
 // p_head); version 1 wrote s1 … s12, m1 … m12, p_head. The byte layout is the same and the
-// reader matches tensors by name, so both load. Loading checks, in order, and names what is
+// reader matches tensors by name, so both load. Version 3 may add, after the parameters, an
+// int8 calibration (nn/int8_calibration.hpp) as two tensors per calibrated layer L:
+// "L.int8_input_max" and "L.int8_input_mean", shape In × 1 × 1 × 1 (a file without them runs
+// int8 with scales measured per call). Loading checks, in order, and names what is
 // wrong: magic, version, name, width, every tensor's name/shape/size (unknown, repeated or
 // missing names included), the checksum, then runs the test vector through the network.
 
@@ -4186,7 +4528,12 @@ PRODEB_BEGIN_NAMESPACE
 namespace prodebnet {
 
 inline constexpr char model_magic[8] = {'P', 'R', 'O', 'D', 'E', 'B', 'N', 'M'};
-inline constexpr std::uint32_t model_version = 2;
+inline constexpr std::uint32_t model_version = 3;
+/// The first version that may hold an int8 calibration.
+inline constexpr std::uint32_t calibrated_model_version = 3;
+/// Tensor-name suffixes of a layer's int8 calibration (version 3).
+inline constexpr const char* int8_max_suffix = ".int8_input_max";
+inline constexpr const char* int8_mean_suffix = ".int8_input_mean";
 inline constexpr std::uint32_t oldest_model_version = 1;
 inline constexpr const char* model_name = "prodebnet";
 inline std::uint64_t fnv1a64(std::span<const unsigned char> bytes) {
@@ -4341,12 +4688,50 @@ inline ModelFileContents parse_model(std::span<const unsigned char> bytes, const
     return m;
 }
 
+namespace detail {
+inline bool ends_with(const std::string& s, const char* suffix) {
+    const std::size_t n = std::strlen(suffix);
+    return s.size() > n && s.compare(s.size() - n, n, suffix) == 0;
+}
+inline bool is_calibration_name(const std::string& name) { return ends_with(name, int8_max_suffix) || ends_with(name, int8_mean_suffix); }
+inline std::vector<float> stored_values(const StoredTensor& t) {
+    std::vector<float> v(t.data.size() / 4);
+    if (!v.empty()) std::memcpy(v.data(), t.data.data(), v.size() * 4);
+    return v;
+}
+}  // namespace detail
+
+/// The int8 calibration a checked file holds (version 3; empty otherwise), by layer name. Each
+/// layer needs both of its tensors, shaped In × 1 × 1 × 1; the values are checked by nn::Int8Plan.
+inline nn::Int8CalibrationTable stored_calibration(const ModelFileContents& m) {
+    nn::Int8CalibrationTable table;
+    if (m.version < calibrated_model_version) return table;
+    for (const auto& [name, t] : m.tensors) {
+        if (!detail::ends_with(name, int8_max_suffix)) continue;
+        const std::string layer = name.substr(0, name.size() - std::strlen(int8_max_suffix));
+        const auto mean = m.tensors.find(layer + int8_mean_suffix);
+        if (mean == m.tensors.end()) m.fail("tensor '" + name + "' has no '" + layer + int8_mean_suffix + "' beside it");
+        for (const StoredTensor* s : {&t, &mean->second})
+            if (s->shape[1] != 1 || s->shape[2] != 1 || s->shape[3] != 1) m.fail("int8 calibration of '" + layer + "' is not shaped In x 1 x 1 x 1");
+        table[layer] = nn::Int8Calibration{detail::stored_values(t), detail::stored_values(mean->second)};
+    }
+    for (const auto& entry : m.tensors)
+        if (detail::ends_with(entry.first, int8_mean_suffix)) {
+            const std::string layer = entry.first.substr(0, entry.first.size() - std::strlen(int8_mean_suffix));
+            if (!table.count(layer)) m.fail("tensor '" + entry.first + "' has no '" + layer + int8_max_suffix + "' beside it");
+        }
+    return table;
+}
+
 /// Fills a deployment network from checked contents (every tensor by name, shapes checked)
-/// and runs the test vector.
+/// and runs the test vector. The int8 calibration tensors of a version-3 file are not parameters
+/// (stored_calibration reads them).
 template <std::size_t C>
 void fill_model(ProDebNet<C>& net, const ModelFileContents& m) {
     if (m.width != C) m.fail("has width " + std::to_string(m.width) + ", expected " + std::to_string(C));
     std::size_t used = 0;
+    if (m.version >= calibrated_model_version)
+        for (const auto& entry : m.tensors) used += detail::is_calibration_name(entry.first) ? 1 : 0;
     net.for_each_parameter([&](nn::ParameterRef<float> p) {
         const auto it = m.tensors.find(p.name);
         if (it == m.tensors.end()) m.fail("tensor '" + p.name + "' is missing");
@@ -4362,7 +4747,7 @@ void fill_model(ProDebNet<C>& net, const ModelFileContents& m) {
     if (used != m.tensors.size())
         for (const auto& entry : m.tensors) {
             const std::string& name = entry.first;
-            bool known = false;
+            bool known = m.version >= calibrated_model_version && detail::is_calibration_name(name);
             net.for_each_parameter([&](nn::ParameterRef<float> p) { known = known || p.name == name; });
             if (!known) m.fail("tensor '" + name + "' is not a parameter of ProDebNet");
         }
@@ -4389,28 +4774,36 @@ std::size_t copy_parameters_by_name(Dst& dst, Src& src) {
     return copied;
 }
 
-/// Serialises a deployment or training network of any scalar type (the T̂ head is not stored).
+/// Serialises a deployment or training network of any scalar type (the T̂ head is not stored),
+/// with an int8 calibration when one is given (nn::Int8Recorder::table; checked against the network).
 template <class Net>
-std::vector<unsigned char> model_bytes(Net& net) {
+std::vector<unsigned char> model_bytes(Net& net, const nn::Int8CalibrationTable& calibration = {}) {
     constexpr std::size_t C = width_of<Net>;
     ProDebNet<C> deploy;
     const std::size_t copied = copy_parameters_by_name(deploy, net);
     std::size_t expected = 0;
     deploy.for_each_parameter([&](nn::ParameterRef<float>) { ++expected; });
     if (copied != expected) throw std::logic_error("prodeb: network parameters do not match ProDebNet");
+    (void)nn::Int8Plan(deploy, calibration);  // every entry names a 3×3 convolution and fits it
     detail::Writer w;
     w.raw(model_magic, 8);
     w.u32(model_version);
     w.str(model_name);
     w.u32(static_cast<std::uint32_t>(C));
-    w.u32(static_cast<std::uint32_t>(expected));
-    deploy.for_each_parameter([&](nn::ParameterRef<float> p) {
-        w.str(p.name);
+    w.u32(static_cast<std::uint32_t>(expected + 2 * calibration.size()));
+    const auto tensor = [&](const std::string& name, const std::size_t* shape, std::span<const float> values) {
+        w.str(name);
         w.u32(4);
-        for (std::size_t s : p.shape) w.u32(static_cast<std::uint32_t>(s));
-        w.u64(p.values.size());
-        for (float v : p.values) w.f32(v);
-    });
+        for (std::size_t d = 0; d < 4; ++d) w.u32(static_cast<std::uint32_t>(shape[d]));
+        w.u64(values.size());
+        for (float v : values) w.f32(v);
+    };
+    deploy.for_each_parameter([&](nn::ParameterRef<float> p) { tensor(p.name, p.shape, p.values); });
+    for (const auto& [layer, c] : calibration) {
+        const std::size_t shape[4] = {c.max.size(), 1, 1, 1};
+        tensor(layer + int8_max_suffix, shape, c.max);
+        tensor(layer + int8_mean_suffix, shape, c.mean);
+    }
     deploy.prepare();
     w.u64(fnv1a64(w.bytes));
     Tensor<1> t, r;
@@ -4442,8 +4835,8 @@ inline std::vector<unsigned char> read_model_file(const std::string& path, const
 }
 
 template <class Net>
-void save_model(Net& net, const std::string& path) {
-    const auto bytes = model_bytes(net);
+void save_model(Net& net, const std::string& path, const nn::Int8CalibrationTable& calibration = {}) {
+    const auto bytes = model_bytes(net, calibration);
     io_detail::write_file_atomic(path, bytes);
 }
 
@@ -4513,20 +4906,32 @@ public:
         const ModelFileContents contents = parse_model(bytes, source, limits);
         return with_width(contents.width, [&](auto c) {
             auto impl = std::make_shared<Impl<decltype(c)::value>>();
+            const nn::Int8CalibrationTable calibration = stored_calibration(contents);
             fill_model(impl->net, contents);
+            try {
+                impl->plan = nn::Int8Plan(impl->net, calibration);
+            } catch (const std::invalid_argument& e) {
+                contents.fail(std::string(e.what()).substr(std::string("prodeb: ").size()));
+            }
+            impl->net.prepare();
             return Model(std::move(impl));
         });
     }
     static Model load_file(const std::string& path, const ModelLimits& limits = {}) { return load(read_model_file(path, limits), path, limits); }
-    /// Wraps an existing deployment network (its parameters are copied).
+    /// Wraps an existing deployment network (its parameters are copied), with an int8 calibration
+    /// for it if one is given (nn::Int8Recorder::table).
     template <std::size_t C>
-    static Model from_network(ProDebNet<C>& net) {
+    static Model from_network(ProDebNet<C>& net, const nn::Int8CalibrationTable& calibration = {}) {
         auto impl = std::make_shared<Impl<C>>();
         copy_parameters_by_name(impl->net, net);
+        impl->plan = nn::Int8Plan(impl->net, calibration);
+        impl->net.prepare();
         return Model(std::move(impl));
     }
 
     std::size_t width() const { return impl_->width(); }
+    /// The int8 calibration the model holds (empty: int8 layers measure their input per call).
+    const nn::Int8CalibrationTable& int8_calibration() const { return impl_->int8_plan().calibration(); }
     /// P for target T and observation R = F(T) + n (any size >= 4x4). Thread-safe for distinct contexts.
     Image compensate(const Image& target, const Image& observed, Context& ctx) const { return impl_->compensate(target, observed, ctx); }
     /// The same in a given precision (nn/precision.hpp): int8 runs the convolutions that qualify in
@@ -4553,12 +4958,23 @@ private:
         virtual ~Base() = default;
         virtual std::size_t width() const = 0;
         virtual Image compensate(const Image&, const Image&, Context&) const = 0;
+        virtual const nn::Int8Plan& int8_plan() const = 0;
     };
     template <std::size_t C>
     struct Impl final : Base {
         ProDebNet<C> net;
+        nn::Int8Plan plan;  // of net's weights
         std::size_t width() const override { return C; }
-        Image compensate(const Image& t, const Image& r, Context& ctx) const override { return prodebnet::compensate(net, t, r, ctx); }
+        const nn::Int8Plan& int8_plan() const override { return plan; }
+        Image compensate(const Image& t, const Image& r, Context& ctx) const override {
+            struct Restore {
+                Context& ctx;
+                const nn::Int8Plan* before;
+                ~Restore() { ctx.int8_plan = before; }
+            } restore{ctx, ctx.int8_plan};
+            ctx.int8_plan = &plan;
+            return prodebnet::compensate(net, t, r, ctx);
+        }
     };
     explicit Model(std::shared_ptr<const Base> impl) : impl_(std::move(impl)) {}
     std::shared_ptr<const Base> impl_;

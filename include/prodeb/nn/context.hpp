@@ -35,6 +35,9 @@
 PRODEB_BEGIN_NAMESPACE
 namespace nn {
 
+class Int8Plan;      // nn/int8_calibration.hpp
+class Int8Recorder;  // nn/int8_calibration.hpp
+
 /// Zeroes the halo (border rows and pad columns) of every plane of v.
 template <std::size_t C, class T>
 void zero_halo(const TensorView<C, T>& v) {
@@ -144,6 +147,11 @@ public:
     Precision precision = Precision::fp32;
     /// The int8 path's per-call memory (quantised input, folded weights), reused by every layer.
     kernels::Int8Scratch int8_scratch;
+    /// Calibrated int8 layers (nn/int8_calibration.hpp): a layer the plan holds runs with its fixed
+    /// scales and weights packed once; one it does not hold measures its input per call. Not owned.
+    const Int8Plan* int8_plan = nullptr;
+    /// When set, every int8-capable layer of an fp32 forward adds its input's statistics to it. Not owned.
+    Int8Recorder* int8_recorder = nullptr;
 
     /// Called by a layer's backward as soon as one of its parameter gradients (given by its first
     /// element) is final for this pass, while the backward goes on: data-parallel training starts

@@ -11,9 +11,11 @@
 // const forward never writes to the layer (one layer serves many threads).
 // In a Context whose precision is int8 (nn/precision.hpp), a layer with at least 4 input channels
 // and a ReLU or no activation runs the int8 kernel (kernels/conv3x3_int8.hpp) when its input is
-// non-negative and the CPU has the instructions; its s8 weights, which fold in the input channels'
-// scales of the call, are packed per call into the Context (O·I·9 values, small beside the work),
-// and its bias is corrected for the mean shift the weights' rounding causes.
+// non-negative and the CPU has the instructions. Calibrated (the Context's Int8Plan holds the
+// layer, nn/int8_calibration.hpp), its activation scales are fixed and its s8 weights packed once;
+// otherwise the scales are measured per call and the s8 weights, which fold them in, packed per
+// call into the Context (O·I·9 values, small beside the work). Either way its bias is corrected
+// for the mean shift the weights' rounding causes.
 #pragma once
 
 #include "prodeb/aligned_buffer.hpp"
@@ -21,6 +23,7 @@
 #include "prodeb/nn/activation.hpp"
 #include "prodeb/nn/activation_gradient.hpp"
 #include "prodeb/nn/conv3x3_algorithm.hpp"
+#include "prodeb/nn/int8_calibration.hpp"
 #include "prodeb/nn/kernels/conv3x3.hpp"
 #include "prodeb/nn/kernels/conv3x3_int8.hpp"
 #include "prodeb/nn/kernels/conv3x3_winograd.hpp"
@@ -152,26 +155,36 @@ private:
 
     void forward_fp32(ConstView<In, T> x, TensorView<Out, T> y, Context<T>& ctx) const {
         require_extent(y, x.extent(), "Conv3x3 output");
+        if constexpr (int8_capable)
+            if (ctx.int8_recorder) ctx.int8_recorder->observe(w_.data(), kernels::Planes<const T>::of(x));
         convolve<Act>(packs_[0], false, kernels::Planes<const T>::of(x), kernels::Planes<T>::of(y), b_.data(), false, ctx);
     }
 
-    /// The int8 forward; false (nothing written) when the input has negative or non-finite values.
+    /// The int8 forward (quantising the input band by band into the Context's slots); false, the
+    /// output unspecified, when the input has negative or non-finite values.
     bool forward_int8(ConstView<In, T> x, TensorView<Out, T> y, Context<T>& ctx) const {
         kernels::Int8Scratch& s = ctx.int8_scratch;
         const kernels::Planes<const T> in = kernels::Planes<const T>::of(x);
+        const kernels::Int8Bands bands(x.extent(), In, num_threads());
+        s.quantised.resize(bands.scratch_bytes());
+        if (const Int8Layer* l = ctx.int8_plan ? ctx.int8_plan->find(w_.data()) : nullptr) {
+            if (l->in != In || l->out != Out) throw std::logic_error("prodeb: Conv3x3: the int8 plan's layer has another shape");
+            return kernels::conv3x3_int8_forward_banded<Act>(in, l->inv_scale.data(), kernels::Planes<T>::of(y), l->words.data(),
+                                                             l->w_scale.data(), l->bias.data(), bands, s.quantised.data());
+        }
         s.ranges.resize(In);
         s.in_scale.resize(In);
-        s.quantised.resize(kernels::QuantisedPlanes::bytes(x.extent(), In));
-        const kernels::QuantisedPlanes q = kernels::QuantisedPlanes::over(s.quantised.data(), x.extent(), In);
-        if (!kernels::measure_and_quantise(in, s.ranges.data(), s.in_scale.data(), q)) return false;
+        if (!kernels::measure_activations(in, s.ranges.data(), s.in_scale.data())) return false;
+        s.inv_scale.resize(In);
+        for (std::size_t c = 0; c < In; ++c) s.inv_scale[c] = kernels::inverse_scale(s.in_scale[c]);
         s.w_scale.resize(Out);
         kernels::conv3x3_int8_weight_scales(w_.data(), Out, In, s.in_scale.data(), s.w_scale.data());
         s.words.resize(kernels::packed_conv3x3_int8_size(Out, In));
         s.bias.resize(Out);
         kernels::pack_conv3x3_int8(w_.data(), Out, In, s.in_scale.data(), s.w_scale.data(), s.words.data(), s.ranges.data(), b_.data(),
                                    s.bias.data());
-        kernels::conv3x3_int8_forward<Act>(q, kernels::Planes<T>::of(y), s.words.data(), s.w_scale.data(), s.bias.data());
-        return true;
+        return kernels::conv3x3_int8_forward_banded<Act>(in, s.inv_scale.data(), kernels::Planes<T>::of(y), s.words.data(), s.w_scale.data(),
+                                                         s.bias.data(), bands, s.quantised.data());
     }
 
     AlignedBuffer<T> w_, b_, gw_, gb_;

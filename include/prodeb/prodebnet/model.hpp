@@ -77,20 +77,32 @@ public:
         const ModelFileContents contents = parse_model(bytes, source, limits);
         return with_width(contents.width, [&](auto c) {
             auto impl = std::make_shared<Impl<decltype(c)::value>>();
+            const nn::Int8CalibrationTable calibration = stored_calibration(contents);
             fill_model(impl->net, contents);
+            try {
+                impl->plan = nn::Int8Plan(impl->net, calibration);
+            } catch (const std::invalid_argument& e) {
+                contents.fail(std::string(e.what()).substr(std::string("prodeb: ").size()));
+            }
+            impl->net.prepare();
             return Model(std::move(impl));
         });
     }
     static Model load_file(const std::string& path, const ModelLimits& limits = {}) { return load(read_model_file(path, limits), path, limits); }
-    /// Wraps an existing deployment network (its parameters are copied).
+    /// Wraps an existing deployment network (its parameters are copied), with an int8 calibration
+    /// for it if one is given (nn::Int8Recorder::table).
     template <std::size_t C>
-    static Model from_network(ProDebNet<C>& net) {
+    static Model from_network(ProDebNet<C>& net, const nn::Int8CalibrationTable& calibration = {}) {
         auto impl = std::make_shared<Impl<C>>();
         copy_parameters_by_name(impl->net, net);
+        impl->plan = nn::Int8Plan(impl->net, calibration);
+        impl->net.prepare();
         return Model(std::move(impl));
     }
 
     std::size_t width() const { return impl_->width(); }
+    /// The int8 calibration the model holds (empty: int8 layers measure their input per call).
+    const nn::Int8CalibrationTable& int8_calibration() const { return impl_->int8_plan().calibration(); }
     /// P for target T and observation R = F(T) + n (any size >= 4x4). Thread-safe for distinct contexts.
     Image compensate(const Image& target, const Image& observed, Context& ctx) const { return impl_->compensate(target, observed, ctx); }
     /// The same in a given precision (nn/precision.hpp): int8 runs the convolutions that qualify in
@@ -117,12 +129,23 @@ private:
         virtual ~Base() = default;
         virtual std::size_t width() const = 0;
         virtual Image compensate(const Image&, const Image&, Context&) const = 0;
+        virtual const nn::Int8Plan& int8_plan() const = 0;
     };
     template <std::size_t C>
     struct Impl final : Base {
         ProDebNet<C> net;
+        nn::Int8Plan plan;  // of net's weights
         std::size_t width() const override { return C; }
-        Image compensate(const Image& t, const Image& r, Context& ctx) const override { return prodebnet::compensate(net, t, r, ctx); }
+        const nn::Int8Plan& int8_plan() const override { return plan; }
+        Image compensate(const Image& t, const Image& r, Context& ctx) const override {
+            struct Restore {
+                Context& ctx;
+                const nn::Int8Plan* before;
+                ~Restore() { ctx.int8_plan = before; }
+            } restore{ctx, ctx.int8_plan};
+            ctx.int8_plan = &plan;
+            return prodebnet::compensate(net, t, r, ctx);
+        }
     };
     explicit Model(std::shared_ptr<const Base> impl) : impl_(std::move(impl)) {}
     std::shared_ptr<const Base> impl_;

@@ -2,7 +2,7 @@
 //
 // Little-endian layout:
 //   "PRODEBNM"            8 bytes magic
-//   u32 version           2 (version 1 is read as well)
+//   u32 version           3 (versions 1 and 2 are read as well)
 //   u32 name length, name ("prodebnet")
 //   u32 width C
 //   u32 tensor count
@@ -12,13 +12,17 @@
 //   test vector:          u32 h, u32 w, f32 tolerance, h·w f32 T, h·w f32 R, h·w f32 expected P
 // Version 2 writes the tensors in the network's visiting order (m1, s1, …, m12, s12,
 // p_head); version 1 wrote s1 … s12, m1 … m12, p_head. The byte layout is the same and the
-// reader matches tensors by name, so both load. Loading checks, in order, and names what is
+// reader matches tensors by name, so both load. Version 3 may add, after the parameters, an
+// int8 calibration (nn/int8_calibration.hpp) as two tensors per calibrated layer L:
+// "L.int8_input_max" and "L.int8_input_mean", shape In × 1 × 1 × 1 (a file without them runs
+// int8 with scales measured per call). Loading checks, in order, and names what is
 // wrong: magic, version, name, width, every tensor's name/shape/size (unknown, repeated or
 // missing names included), the checksum, then runs the test vector through the network.
 #pragma once
 
 #include "prodeb/config.hpp"
 #include "prodeb/io/file_io.hpp"
+#include "prodeb/nn/int8_calibration.hpp"
 #include "prodeb/nn/layer.hpp"
 #include "prodeb/prodebnet/model_limits.hpp"
 #include "prodeb/prodebnet/network.hpp"
@@ -38,7 +42,12 @@ PRODEB_BEGIN_NAMESPACE
 namespace prodebnet {
 
 inline constexpr char model_magic[8] = {'P', 'R', 'O', 'D', 'E', 'B', 'N', 'M'};
-inline constexpr std::uint32_t model_version = 2;
+inline constexpr std::uint32_t model_version = 3;
+/// The first version that may hold an int8 calibration.
+inline constexpr std::uint32_t calibrated_model_version = 3;
+/// Tensor-name suffixes of a layer's int8 calibration (version 3).
+inline constexpr const char* int8_max_suffix = ".int8_input_max";
+inline constexpr const char* int8_mean_suffix = ".int8_input_mean";
 inline constexpr std::uint32_t oldest_model_version = 1;
 inline constexpr const char* model_name = "prodebnet";
 inline std::uint64_t fnv1a64(std::span<const unsigned char> bytes) {
@@ -193,12 +202,50 @@ inline ModelFileContents parse_model(std::span<const unsigned char> bytes, const
     return m;
 }
 
+namespace detail {
+inline bool ends_with(const std::string& s, const char* suffix) {
+    const std::size_t n = std::strlen(suffix);
+    return s.size() > n && s.compare(s.size() - n, n, suffix) == 0;
+}
+inline bool is_calibration_name(const std::string& name) { return ends_with(name, int8_max_suffix) || ends_with(name, int8_mean_suffix); }
+inline std::vector<float> stored_values(const StoredTensor& t) {
+    std::vector<float> v(t.data.size() / 4);
+    if (!v.empty()) std::memcpy(v.data(), t.data.data(), v.size() * 4);
+    return v;
+}
+}  // namespace detail
+
+/// The int8 calibration a checked file holds (version 3; empty otherwise), by layer name. Each
+/// layer needs both of its tensors, shaped In × 1 × 1 × 1; the values are checked by nn::Int8Plan.
+inline nn::Int8CalibrationTable stored_calibration(const ModelFileContents& m) {
+    nn::Int8CalibrationTable table;
+    if (m.version < calibrated_model_version) return table;
+    for (const auto& [name, t] : m.tensors) {
+        if (!detail::ends_with(name, int8_max_suffix)) continue;
+        const std::string layer = name.substr(0, name.size() - std::strlen(int8_max_suffix));
+        const auto mean = m.tensors.find(layer + int8_mean_suffix);
+        if (mean == m.tensors.end()) m.fail("tensor '" + name + "' has no '" + layer + int8_mean_suffix + "' beside it");
+        for (const StoredTensor* s : {&t, &mean->second})
+            if (s->shape[1] != 1 || s->shape[2] != 1 || s->shape[3] != 1) m.fail("int8 calibration of '" + layer + "' is not shaped In x 1 x 1 x 1");
+        table[layer] = nn::Int8Calibration{detail::stored_values(t), detail::stored_values(mean->second)};
+    }
+    for (const auto& entry : m.tensors)
+        if (detail::ends_with(entry.first, int8_mean_suffix)) {
+            const std::string layer = entry.first.substr(0, entry.first.size() - std::strlen(int8_mean_suffix));
+            if (!table.count(layer)) m.fail("tensor '" + entry.first + "' has no '" + layer + int8_max_suffix + "' beside it");
+        }
+    return table;
+}
+
 /// Fills a deployment network from checked contents (every tensor by name, shapes checked)
-/// and runs the test vector.
+/// and runs the test vector. The int8 calibration tensors of a version-3 file are not parameters
+/// (stored_calibration reads them).
 template <std::size_t C>
 void fill_model(ProDebNet<C>& net, const ModelFileContents& m) {
     if (m.width != C) m.fail("has width " + std::to_string(m.width) + ", expected " + std::to_string(C));
     std::size_t used = 0;
+    if (m.version >= calibrated_model_version)
+        for (const auto& entry : m.tensors) used += detail::is_calibration_name(entry.first) ? 1 : 0;
     net.for_each_parameter([&](nn::ParameterRef<float> p) {
         const auto it = m.tensors.find(p.name);
         if (it == m.tensors.end()) m.fail("tensor '" + p.name + "' is missing");
@@ -214,7 +261,7 @@ void fill_model(ProDebNet<C>& net, const ModelFileContents& m) {
     if (used != m.tensors.size())
         for (const auto& entry : m.tensors) {
             const std::string& name = entry.first;
-            bool known = false;
+            bool known = m.version >= calibrated_model_version && detail::is_calibration_name(name);
             net.for_each_parameter([&](nn::ParameterRef<float> p) { known = known || p.name == name; });
             if (!known) m.fail("tensor '" + name + "' is not a parameter of ProDebNet");
         }
@@ -241,28 +288,36 @@ std::size_t copy_parameters_by_name(Dst& dst, Src& src) {
     return copied;
 }
 
-/// Serialises a deployment or training network of any scalar type (the T̂ head is not stored).
+/// Serialises a deployment or training network of any scalar type (the T̂ head is not stored),
+/// with an int8 calibration when one is given (nn::Int8Recorder::table; checked against the network).
 template <class Net>
-std::vector<unsigned char> model_bytes(Net& net) {
+std::vector<unsigned char> model_bytes(Net& net, const nn::Int8CalibrationTable& calibration = {}) {
     constexpr std::size_t C = width_of<Net>;
     ProDebNet<C> deploy;
     const std::size_t copied = copy_parameters_by_name(deploy, net);
     std::size_t expected = 0;
     deploy.for_each_parameter([&](nn::ParameterRef<float>) { ++expected; });
     if (copied != expected) throw std::logic_error("prodeb: network parameters do not match ProDebNet");
+    (void)nn::Int8Plan(deploy, calibration);  // every entry names a 3×3 convolution and fits it
     detail::Writer w;
     w.raw(model_magic, 8);
     w.u32(model_version);
     w.str(model_name);
     w.u32(static_cast<std::uint32_t>(C));
-    w.u32(static_cast<std::uint32_t>(expected));
-    deploy.for_each_parameter([&](nn::ParameterRef<float> p) {
-        w.str(p.name);
+    w.u32(static_cast<std::uint32_t>(expected + 2 * calibration.size()));
+    const auto tensor = [&](const std::string& name, const std::size_t* shape, std::span<const float> values) {
+        w.str(name);
         w.u32(4);
-        for (std::size_t s : p.shape) w.u32(static_cast<std::uint32_t>(s));
-        w.u64(p.values.size());
-        for (float v : p.values) w.f32(v);
-    });
+        for (std::size_t d = 0; d < 4; ++d) w.u32(static_cast<std::uint32_t>(shape[d]));
+        w.u64(values.size());
+        for (float v : values) w.f32(v);
+    };
+    deploy.for_each_parameter([&](nn::ParameterRef<float> p) { tensor(p.name, p.shape, p.values); });
+    for (const auto& [layer, c] : calibration) {
+        const std::size_t shape[4] = {c.max.size(), 1, 1, 1};
+        tensor(layer + int8_max_suffix, shape, c.max);
+        tensor(layer + int8_mean_suffix, shape, c.mean);
+    }
     deploy.prepare();
     w.u64(fnv1a64(w.bytes));
     Tensor<1> t, r;
@@ -294,8 +349,8 @@ inline std::vector<unsigned char> read_model_file(const std::string& path, const
 }
 
 template <class Net>
-void save_model(Net& net, const std::string& path) {
-    const auto bytes = model_bytes(net);
+void save_model(Net& net, const std::string& path, const nn::Int8CalibrationTable& calibration = {}) {
+    const auto bytes = model_bytes(net, calibration);
     io_detail::write_file_atomic(path, bytes);
 }
 

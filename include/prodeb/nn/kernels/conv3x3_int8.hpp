@@ -31,6 +31,7 @@
 #include "prodeb/thread_pool.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -94,9 +95,9 @@ struct ValueRange {
 /// A thread's memory for the int8 path (one layer at a time): grown to the largest layer, reused.
 struct Int8Scratch {
     std::vector<ValueRange> ranges;
-    std::vector<float> in_scale, w_scale, bias;
+    std::vector<float> in_scale, inv_scale, w_scale, bias;
     std::vector<std::int32_t> words;
-    std::vector<std::uint8_t> quantised;
+    std::vector<std::uint8_t> quantised;  // the bands' slots (Int8Bands)
 };
 
 /// The scale for activations in [0, max]: max / 255 (0 for an all-zero channel, whose folded weights
@@ -217,17 +218,20 @@ PRODEB_TARGET_VNNI inline void value_range_rows(Planes<const float> in, std::siz
 
 // One row of one quad: 16 pixels per step, four channels (zero where c ≥ channels) clamped to
 // [0, 255] and shifted into the bytes of a 32-bit lane; the halo columns are written as zeros.
-// inv[k]: the inverse scale of the quad's channel k.
-PRODEB_TARGET_VNNI inline void quantise_row(Planes<const float> in, std::size_t quad, std::ptrdiff_t y, const float* inv, QuantisedPlanes out) {
-    std::uint8_t* dst = out.row(quad, y) - QuantisedPlanes::pad * 4;
+// inv[k]: the inverse scale of the quad's channel k. Returns false if a value of the row is
+// negative or NaN (an unordered or less-than-zero compare, one per vector: nearly free).
+// dst: the quantised row's interior (out.row(quad, ·)); y: the source row (−1 or H: a halo row, zeros).
+PRODEB_TARGET_VNNI inline bool quantise_row(Planes<const float> in, std::size_t quad, std::ptrdiff_t y, const float* inv, std::uint8_t* dst_row,
+                                            std::size_t stride) {
+    std::uint8_t* dst = dst_row - QuantisedPlanes::pad * 4;
     const std::size_t w = in.extent.w;
-    if (y < 0 || y >= static_cast<std::ptrdiff_t>(out.extent.h)) {
-        std::memset(dst, 0, out.stride * 4);
-        return;
+    if (y < 0 || y >= static_cast<std::ptrdiff_t>(in.extent.h)) {
+        std::memset(dst, 0, stride * 4);
+        return true;
     }
     std::memset(dst, 0, QuantisedPlanes::pad * 4);
     const __m512i zero = _mm512_setzero_si512(), top = _mm512_set1_epi32(255);
-    const std::size_t interior = out.stride - QuantisedPlanes::pad;  // whole vectors up to the row's end
+    const std::size_t interior = stride - QuantisedPlanes::pad;  // whole vectors up to the row's end
     const float* src[4];
     __m512 vinv[4];
     for (std::size_t k = 0; k < 4; ++k) {
@@ -235,17 +239,29 @@ PRODEB_TARGET_VNNI inline void quantise_row(Planes<const float> in, std::size_t 
         src[k] = c < in.channels ? in.row(c, y) : nullptr;
         vinv[k] = _mm512_set1_ps(c < in.channels ? inv[k] : 0.0f);
     }
+    const __m512 fzero = _mm512_setzero_ps();
+    __mmask16 bad = 0;
     for (std::size_t x = 0; x < interior; x += 16) {
         const __mmask16 m = x >= w ? 0 : w - x >= 16 ? __mmask16(0xFFFF) : static_cast<__mmask16>((1u << (w - x)) - 1);
         __m512i word = zero;
         for (std::size_t k = 0; k < 4; ++k) {
             if (!src[k]) continue;
-            const __m512 v = _mm512_mul_ps(_mm512_maskz_loadu_ps(m, src[k] + x), vinv[k]);
-            __m512i q = _mm512_cvtps_epi32(v);  // round to nearest even
+            const __m512 x_k = _mm512_maskz_loadu_ps(m, src[k] + x);
+            bad |= _mm512_cmp_ps_mask(x_k, fzero, _CMP_NGE_UQ);  // x < 0 or NaN
+            __m512i q = _mm512_cvtps_epi32(_mm512_mul_ps(x_k, vinv[k]));  // round to nearest even
             q = _mm512_min_epi32(_mm512_max_epi32(q, zero), top);
             word = _mm512_or_si512(word, _mm512_slli_epi32(q, static_cast<unsigned>(8 * k)));
         }
         _mm512_storeu_si512(dst + (QuantisedPlanes::pad + x) * 4, word);
+    }
+    return bad == 0;
+}
+
+// Row y of every channel of `in`, into L2.
+inline void prefetch_row(Planes<const float> in, std::size_t y) {
+    for (std::size_t c = 0; c < in.channels; ++c) {
+        const char* p = reinterpret_cast<const char*>(in.row(c, static_cast<std::ptrdiff_t>(y)));
+        for (std::size_t x = 0; x < in.extent.w * sizeof(float); x += 64) _mm_prefetch(p + x, _MM_HINT_T1);
     }
 }
 
@@ -302,15 +318,16 @@ PRODEB_TARGET_VNNI inline void int8_row(const std::uint8_t* in_base, std::size_t
     static_assert(Int8Blocking::NX == 4, "extend the remainder dispatch");
 }
 
-// One task: output row y, output channels oc0 … oc0 + noc − 1.
+// One task: output row y (input row y_in of `in`: a band's planes may start lower), output
+// channels oc0 … oc0 + noc − 1.
 template <class Act>
 PRODEB_TARGET_VNNI void int8_task(const QuantisedPlanes& in, Planes<float> out, const std::int32_t* packed, const float* scale,
-                                  const float* bias, std::size_t y, std::size_t b) {
+                                  const float* bias, std::size_t y, std::size_t b, std::size_t y_in) {
     constexpr std::size_t OB = Int8Blocking::OB;
     const std::size_t oc0 = b * OB, noc = std::min(OB, out.channels - oc0);
     const std::size_t vectors = (in.extent.w + 15) / 16;
     // Row y − 1, pixel −1 of quad 0: the top-left tap of output (y, 0).
-    const std::uint8_t* in_base = in.row(0, static_cast<std::ptrdiff_t>(y) - 1) - 4;
+    const std::uint8_t* in_base = in.row(0, static_cast<std::ptrdiff_t>(y_in) - 1) - 4;
     const std::size_t plane = QuantisedPlanes::plane_bytes(in.extent), row_bytes = in.stride * 4;
     const std::int32_t* wblk = packed + b * in.quads * 9 * OB;
     float* out_base = out.row(oc0, static_cast<std::ptrdiff_t>(y));
@@ -336,39 +353,56 @@ PRODEB_TARGET_VNNI void int8_task(const QuantisedPlanes& in, Planes<float> out, 
 #endif
 #endif
 
-/// Measures each channel's interior (min, max, mean) to ranges[c], its scale s[c] =
-/// activation_scale(max) to in_scale[c], and quantises in (every value ≥ 0) with them into out
-/// (QuantisedPlanes::bytes(extent, channels) bytes at out.base, made by QuantisedPlanes::over),
-/// halos included, in one pass per channel quad: a quad's four planes are measured and then
-/// quantised while they are still in the cache (one read of the input from memory, not two).
-/// Returns false, the quantised planes unspecified, if any value is negative or not finite.
-/// Allocates nothing (a reused Context's pass allocates nothing after its first call).
-inline bool measure_and_quantise(Planes<const float> in, ValueRange* ranges, float* in_scale, QuantisedPlanes out) {
+/// Measures each channel's interior (min, max, mean) to ranges[c] and its scale s[c] =
+/// activation_scale(max) to in_scale[c] (the per-call scales of an uncalibrated layer), one task
+/// per channel. Returns false if any value is negative or not finite. Allocates nothing.
+inline bool measure_activations(Planes<const float> in, ValueRange* ranges, float* in_scale) {
 #if PRODEB_INT8_X86
     if (!int8_supported()) throw std::logic_error("prodeb: int8 kernels called on a CPU without AVX-512 VNNI");
-    if (!(in.extent == out.extent) || out.quads != QuantisedPlanes::quads_for(in.channels))
-        throw std::invalid_argument("prodeb: measure_and_quantise: the quantised planes were made for another shape");
     auto usable = [&](std::size_t c) { return ranges[c].min >= 0 && std::isfinite(ranges[c].max); };  // false for NaN
-    parallel_for(out.quads, [&](std::size_t begin, std::size_t end) {
-        for (std::size_t j = begin; j < end; ++j) {
-            bool fine = true;
-            float inv[4] = {0, 0, 0, 0};
-            for (std::size_t c = 4 * j; c < std::min(in.channels, 4 * j + 4); ++c) {
-                ranges[c] = {in.row(c, 0)[0], in.row(c, 0)[0]};
-                detail::value_range_rows(in, c, ranges[c]);
-                fine = fine && usable(c);
-                in_scale[c] = fine ? activation_scale(ranges[c].max) : 0.0f;
-                inv[c - 4 * j] = inverse_scale(in_scale[c]);
-            }
-            if (!fine) continue;
-            for (std::ptrdiff_t y = -1; y <= static_cast<std::ptrdiff_t>(in.extent.h); ++y) detail::quantise_row(in, j, y, inv, out);
+    parallel_for(in.channels, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t c = begin; c < end; ++c) {
+            ranges[c] = {in.row(c, 0)[0], in.row(c, 0)[0]};
+            detail::value_range_rows(in, c, ranges[c]);
+            in_scale[c] = usable(c) ? activation_scale(ranges[c].max) : 0.0f;
         }
     });
     for (std::size_t c = 0; c < in.channels; ++c)
         if (!usable(c)) return false;
     return true;
 #else
-    (void)in, (void)ranges, (void)in_scale, (void)out;
+    (void)in, (void)ranges, (void)in_scale;
+    throw std::logic_error("prodeb: int8 kernels are not compiled for this instruction set");
+#endif
+}
+
+/// Quantises in with fixed per-channel inverse scales inv_scale[c] (1 / s[c], calibrated ahead:
+/// values above 255·s[c] saturate at 255) into out, halos included, one task per channel quad and
+/// row band. Returns false, the quantised planes unspecified, if any value is negative or NaN (+inf
+/// saturates like any large value). Allocates nothing.
+inline bool quantise(Planes<const float> in, const float* inv_scale, QuantisedPlanes out) {
+#if PRODEB_INT8_X86
+    if (!int8_supported()) throw std::logic_error("prodeb: int8 kernels called on a CPU without AVX-512 VNNI");
+    if (!(in.extent == out.extent) || out.quads != QuantisedPlanes::quads_for(in.channels))
+        throw std::invalid_argument("prodeb: quantise: the quantised planes were made for another shape");
+    // Rows −1 … H (the halo rows included) in bands: enough tasks for every thread even with one quad.
+    constexpr std::size_t band = 16;
+    const std::size_t rows = in.extent.h + 2, bands = (rows + band - 1) / band;
+    std::atomic<bool> fine{true};
+    parallel_for(out.quads * bands, [&](std::size_t begin, std::size_t end) {
+        bool ok = true;
+        for (std::size_t t = begin; t < end; ++t) {
+            const std::size_t j = t / bands, r0 = (t % bands) * band;
+            float inv[4] = {0, 0, 0, 0};
+            for (std::size_t c = 4 * j; c < std::min(in.channels, 4 * j + 4); ++c) inv[c - 4 * j] = inv_scale[c];
+            for (std::size_t r = r0; r < std::min(rows, r0 + band); ++r)
+                ok = detail::quantise_row(in, j, static_cast<std::ptrdiff_t>(r) - 1, inv, out.row(j, static_cast<std::ptrdiff_t>(r) - 1), out.stride) && ok;
+        }
+        if (!ok) fine.store(false, std::memory_order_relaxed);
+    });
+    return fine.load();
+#else
+    (void)in, (void)inv_scale, (void)out;
     throw std::logic_error("prodeb: int8 kernels are not compiled for this instruction set");
 #endif
 }
@@ -385,10 +419,88 @@ void conv3x3_int8_forward(const QuantisedPlanes& in, Planes<float> out, const st
     constexpr std::size_t OB = Int8Blocking::OB;
     const std::size_t blocks = (out.channels + OB - 1) / OB, H = in.extent.h;
     parallel_for(H * blocks, [&](std::size_t begin, std::size_t end) {
-        for (std::size_t t = begin; t < end; ++t) detail::int8_task<Act>(in, out, packed, scale, bias, t / blocks, t % blocks);
+        for (std::size_t t = begin; t < end; ++t) detail::int8_task<Act>(in, out, packed, scale, bias, t / blocks, t % blocks, t / blocks);
     });
 #else
     (void)in, (void)out, (void)packed, (void)scale, (void)bias;
+    throw std::logic_error("prodeb: int8 kernels are not compiled for this instruction set");
+#endif
+}
+
+/// Row bands of the fused int8 convolution (conv3x3_int8_forward_banded): each worker quantises
+/// the input rows of a band (its rows and one above and below, every channel quad) into its own
+/// slot, small enough to stay in its core's L2, and convolves them at once, so the fp32 input is
+/// read from memory once, while the VNNI work goes on, instead of in a pass of its own.
+struct Int8Bands {
+    static constexpr std::size_t slot_budget = 256 * 1024;  // bytes of quantised rows per worker
+    std::size_t rows = 1;        // output rows per band
+    std::size_t count = 1;       // bands
+    std::size_t workers = 1;     // slots
+    std::size_t slot_bytes = 0;  // per worker
+
+    /// Bands for `threads` workers: at most 16 rows (1/8 re-quantised for the halo rows), at least
+    /// 2, fewer where a slot would pass its budget or there would be under 4 bands per thread.
+    Int8Bands(Extent e, std::size_t channels, std::size_t threads) : Int8Bands(e, channels, threads, default_rows(e, channels, threads)) {}
+    /// Bands of a given height (≥ 1).
+    Int8Bands(Extent e, std::size_t channels, std::size_t threads, std::size_t band_rows) {
+        if (band_rows == 0 || threads == 0) throw std::invalid_argument("prodeb: Int8Bands: bands and threads must be at least 1");
+        rows = std::min(band_rows, std::max<std::size_t>(e.h, 1));
+        count = (e.h + rows - 1) / rows;
+        workers = std::max<std::size_t>(1, std::min(threads, count));
+        slot_bytes = QuantisedPlanes::bytes({rows, e.w}, channels);
+    }
+    static std::size_t default_rows(Extent e, std::size_t channels, std::size_t threads) {
+        const std::size_t row_bytes = QuantisedPlanes::quads_for(channels) * QuantisedPlanes::stride_for(e.w) * 4;
+        const std::size_t fit = slot_budget / row_bytes;  // quantised rows a slot holds
+        const std::size_t even = (e.h + 4 * threads - 1) / (4 * std::max<std::size_t>(threads, 1));
+        return std::clamp<std::size_t>(std::min(fit > 2 ? fit - 2 : 1, even), 2, 16);
+    }
+    std::size_t scratch_bytes() const { return workers * slot_bytes; }
+};
+
+/// The int8 convolution of an fp32 input, quantised band by band with per-channel inverse scales
+/// inv_scale[c] (values above 255·s[c] saturate), into out = Act(scale[o] · Σ q·k + bias[o]):
+/// the same values as quantise followed by conv3x3_int8_forward, bit for bit, whatever the
+/// bands and threads. scratch: bands.scratch_bytes() bytes, bands = Int8Bands(extent, channels,
+/// num_threads()). Returns false, out unspecified, if any input value is negative or NaN.
+template <class Act>
+bool conv3x3_int8_forward_banded(Planes<const float> in, const float* inv_scale, Planes<float> out, const std::int32_t* packed,
+                                 const float* scale, const float* bias, const Int8Bands& bands, std::uint8_t* scratch) {
+    static_assert(std::is_same_v<Act, act::Identity> || std::is_same_v<Act, act::ReLU>, "prodeb: the int8 kernel fuses Identity or ReLU");
+#if PRODEB_INT8_X86
+    if (!int8_supported()) throw std::logic_error("prodeb: int8 kernels called on a CPU without AVX-512 VNNI");
+    if (!(in.extent == out.extent)) throw std::invalid_argument("prodeb: conv3x3 (int8): input and output extents differ");
+    constexpr std::size_t OB = Int8Blocking::OB;
+    const std::size_t blocks = (out.channels + OB - 1) / OB, H = in.extent.h, quads = QuantisedPlanes::quads_for(in.channels);
+    std::atomic<bool> fine{true};
+    parallel_for(bands.workers, [&](std::size_t wbegin, std::size_t wend) {
+        bool ok = true;
+        for (std::size_t w = wbegin; w < wend; ++w) {
+            const std::size_t first = w * bands.count / bands.workers, last = (w + 1) * bands.count / bands.workers;
+            for (std::size_t band = first; band < last; ++band) {
+                const std::size_t y0 = band * bands.rows, n = std::min(bands.rows, H - y0);
+                const QuantisedPlanes local = QuantisedPlanes::over(scratch + w * bands.slot_bytes, {n, in.extent.w}, in.channels);
+                for (std::size_t j = 0; j < quads; ++j) {
+                    float inv[4] = {0, 0, 0, 0};
+                    for (std::size_t c = 4 * j; c < std::min(in.channels, 4 * j + 4); ++c) inv[c - 4 * j] = inv_scale[c];
+                    for (std::ptrdiff_t r = -1; r <= static_cast<std::ptrdiff_t>(n); ++r)
+                        ok = detail::quantise_row(in, j, static_cast<std::ptrdiff_t>(y0) + r, inv, local.row(j, r), local.stride) && ok;
+                }
+                const bool next = band + 1 < last;
+                for (std::size_t r = 0; r < n; ++r) {
+                    // While row r is convolved, the next band's r-th new input row is brought into L2
+                    // (quantising a band otherwise waits on memory: a third of an int8 pass).
+                    const std::size_t yp = y0 + n + 1 + r;
+                    if (next && yp < H) detail::prefetch_row(in, yp);
+                    for (std::size_t b = 0; b < blocks; ++b) detail::int8_task<Act>(local, out, packed, scale, bias, y0 + r, b, r);
+                }
+            }
+        }
+        if (!ok) fine.store(false, std::memory_order_relaxed);
+    });
+    return fine.load();
+#else
+    (void)in, (void)inv_scale, (void)out, (void)packed, (void)scale, (void)bias, (void)bands, (void)scratch;
     throw std::logic_error("prodeb: int8 kernels are not compiled for this instruction set");
 #endif
 }
