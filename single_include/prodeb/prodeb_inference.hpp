@@ -550,6 +550,7 @@ public:
 
 #else
 #include <algorithm>
+#include <atomic>
 #include <condition_variable>
 #include <cstddef>
 #include <exception>
@@ -561,12 +562,28 @@ public:
 
 PRODEB_BEGIN_NAMESPACE
 
+namespace detail {
+/// A hint to the core that this is a spin-wait loop.
+inline void cpu_relax() noexcept {
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#elif defined(__aarch64__)
+    asm volatile("yield");
+#endif
+}
+}  // namespace detail
+
 class ThreadPool {
 public:
     explicit ThreadPool(std::size_t threads = 0) { set_threads(threads); }
     ~ThreadPool() { stop(); }
     ThreadPool(const ThreadPool&) = delete;
     ThreadPool& operator=(const ThreadPool&) = delete;
+
+    /// Spin-wait rounds (cpu_relax each) before a worker, or a caller waiting for its workers, sleeps:
+    /// a network's layers call parallel_for back to back, and waking a sleeping thread (a futex, in a
+    /// virtual machine an inter-processor interrupt) took 50–60 µs here, as long as a small layer.
+    static constexpr std::size_t spin_rounds = 1u << 14;
 
     /// 0 means std::thread::hardware_concurrency().
     void set_threads(std::size_t threads) {
@@ -575,9 +592,10 @@ public:
         if (threads == threads_ && (threads == 1 || !workers_.empty())) return;
         stop();
         threads_ = threads;
-        stopping_ = false;
+        stopping_.store(false);
         // Workers start from the current generation so they do not mistake an old job for a new one.
-        for (std::size_t i = 1; i < threads_; ++i) workers_.emplace_back([this, i, g = generation_] { worker(i, g); });
+        const std::size_t g = generation_.load();
+        for (std::size_t i = 1; i < threads_; ++i) workers_.emplace_back([this, i, g] { worker(i, g); });
     }
     std::size_t threads() const noexcept { return threads_; }
 
@@ -591,18 +609,24 @@ public:
         std::unique_lock<std::mutex> busy(busy_m_, std::try_to_lock);
         if (!busy.owns_lock()) { body(std::size_t(0), n); return; }
         std::function<void(std::size_t, std::size_t)> fn = body;
-        std::unique_lock<std::mutex> lk(m_);
+        // Every worker takes part in every job (those past `parts` with nothing to do), so none can
+        // still be reading this job's fields when the next one writes them.
         job_ = &fn;
         n_ = n;
         parts_ = parts;
-        pending_ = parts - 1;
         error_ = nullptr;
-        ++generation_;
+        pending_.store(workers_.size());
+        {
+            std::lock_guard<std::mutex> g(m_);  // a worker about to sleep sees the new generation or the notify
+            generation_.fetch_add(1, std::memory_order_release);
+        }
         cv_.notify_all();
-        lk.unlock();
         run_part(0);
-        lk.lock();
-        done_cv_.wait(lk, [this] { return pending_ == 0; });
+        for (std::size_t r = 0; r < spin_rounds && pending_.load(std::memory_order_acquire) != 0; ++r) detail::cpu_relax();
+        if (pending_.load(std::memory_order_acquire) != 0) {
+            std::unique_lock<std::mutex> lk(m_);
+            done_cv_.wait(lk, [this] { return pending_.load(std::memory_order_acquire) == 0; });
+        }
         job_ = nullptr;
         if (error_) std::rethrow_exception(error_);
     }
@@ -610,6 +634,7 @@ public:
 private:
     static bool& inside_pool() { thread_local bool inside = false; return inside; }
     void run_part(std::size_t part) {
+        if (part >= parts_) return;
         const std::size_t b = n_ * part / parts_, e = n_ * (part + 1) / parts_;
         bool& inside = inside_pool();
         const bool was = inside;
@@ -624,23 +649,27 @@ private:
     }
     void worker(std::size_t index, std::size_t seen) {
         for (;;) {
-            std::unique_lock<std::mutex> lk(m_);
-            cv_.wait(lk, [&] { return stopping_ || generation_ != seen; });
-            if (stopping_) return;
-            seen = generation_;
-            if (index >= parts_) continue;
-            lk.unlock();
+            const auto fresh = [&] { return stopping_.load(std::memory_order_acquire) || generation_.load(std::memory_order_acquire) != seen; };
+            for (std::size_t r = 0; r < spin_rounds && !fresh(); ++r) detail::cpu_relax();
+            if (!fresh()) {
+                std::unique_lock<std::mutex> lk(m_);
+                cv_.wait(lk, fresh);
+            }
+            if (stopping_.load(std::memory_order_acquire)) return;
+            seen = generation_.load(std::memory_order_acquire);
             run_part(index);
-            lk.lock();
-            if (--pending_ == 0) done_cv_.notify_one();
+            if (pending_.fetch_sub(1, std::memory_order_acq_rel) == 1) {
+                std::lock_guard<std::mutex> g(m_);  // the caller checks pending_ under m_ before it sleeps
+                done_cv_.notify_one();
+            }
         }
     }
     void stop() {
         {
             std::lock_guard<std::mutex> g(m_);
-            stopping_ = true;
-            cv_.notify_all();
+            stopping_.store(true, std::memory_order_release);
         }
+        cv_.notify_all();
         for (auto& t : workers_) t.join();
         workers_.clear();
     }
@@ -649,9 +678,12 @@ private:
     std::size_t threads_ = 0;
     std::mutex m_, err_m_, busy_m_;
     std::condition_variable cv_, done_cv_;
+    // Written by the calling thread before generation_ moves on (release), read by workers after
+    // they see it move (acquire).
     std::function<void(std::size_t, std::size_t)>* job_ = nullptr;
-    std::size_t n_ = 0, parts_ = 0, pending_ = 0, generation_ = 0;
-    bool stopping_ = false;
+    std::size_t n_ = 0, parts_ = 0;
+    std::atomic<std::size_t> pending_{0}, generation_{0};
+    std::atomic<bool> stopping_{false};
     std::exception_ptr error_;
 };
 
@@ -1288,39 +1320,40 @@ PRODEB_TARGET_VNNI inline void value_range_rows(Planes<const float> in, std::siz
     r.max = nan ? std::nanf("") : _mm512_reduce_max_ps(hi);
 }
 
-// One row of one quad: 16 pixels per step, four channels (zero where c ≥ channels) clamped to
-// [0, 255] and shifted into the bytes of a 32-bit lane; the halo columns are written as zeros.
-// inv[k]: the inverse scale of the quad's channel k. Returns false if a value of the row is
-// negative or NaN (an unordered or less-than-zero compare, one per vector: nearly free).
-// dst: the quantised row's interior (out.row(quad, ·)); y: the source row (−1 or H: a halo row, zeros).
+// One row of one quad: 16 pixels per step, four channels clamped to [0, 255] and shifted into the
+// bytes of a 32-bit lane; the halo columns are written as zeros. inv[k]: the inverse scale of the
+// quad's channel k. The fp32 rows are read in whole vectors past the interior into their zero
+// right halo (the layout's invariant, which the fp32 kernels' padding relies on as well), so no
+// load is masked, and a missing channel (c ≥ channels) reads channel 4·quad with scale 0: the loop
+// has no branch (masked loads and a branch per channel ran it at a third of a plain read's speed).
+// dst: the quantised row's interior (out.row(quad, ·)); y: the source row (−1 or H: a halo row,
+// zeros). Returns false if a value of the row is negative or NaN (one compare per vector).
 PRODEB_TARGET_VNNI inline bool quantise_row(Planes<const float> in, std::size_t quad, std::ptrdiff_t y, const float* inv, std::uint8_t* dst_row,
                                             std::size_t stride) {
     std::uint8_t* dst = dst_row - QuantisedPlanes::pad * 4;
-    const std::size_t w = in.extent.w;
     if (y < 0 || y >= static_cast<std::ptrdiff_t>(in.extent.h)) {
         std::memset(dst, 0, stride * 4);
         return true;
     }
     std::memset(dst, 0, QuantisedPlanes::pad * 4);
     const __m512i zero = _mm512_setzero_si512(), top = _mm512_set1_epi32(255);
-    const std::size_t interior = stride - QuantisedPlanes::pad;  // whole vectors up to the row's end
+    const std::size_t interior = stride - QuantisedPlanes::pad;  // whole vectors up to the row's end, within the fp32 halo
     const float* src[4];
     __m512 vinv[4];
     for (std::size_t k = 0; k < 4; ++k) {
         const std::size_t c = 4 * quad + k;
-        src[k] = c < in.channels ? in.row(c, y) : nullptr;
+        src[k] = in.row(c < in.channels ? c : 4 * quad, y);
         vinv[k] = _mm512_set1_ps(c < in.channels ? inv[k] : 0.0f);
     }
     const __m512 fzero = _mm512_setzero_ps();
     __mmask16 bad = 0;
     for (std::size_t x = 0; x < interior; x += 16) {
-        const __mmask16 m = x >= w ? 0 : w - x >= 16 ? __mmask16(0xFFFF) : static_cast<__mmask16>((1u << (w - x)) - 1);
+        __m512 v[4];
+        PRODEB_UNROLL for (std::size_t k = 0; k < 4; ++k) v[k] = _mm512_loadu_ps(src[k] + x);
         __m512i word = zero;
-        for (std::size_t k = 0; k < 4; ++k) {
-            if (!src[k]) continue;
-            const __m512 x_k = _mm512_maskz_loadu_ps(m, src[k] + x);
-            bad |= _mm512_cmp_ps_mask(x_k, fzero, _CMP_NGE_UQ);  // x < 0 or NaN
-            __m512i q = _mm512_cvtps_epi32(_mm512_mul_ps(x_k, vinv[k]));  // round to nearest even
+        PRODEB_UNROLL for (std::size_t k = 0; k < 4; ++k) {
+            bad |= _mm512_cmp_ps_mask(v[k], fzero, _CMP_NGE_UQ);  // x < 0 or NaN
+            __m512i q = _mm512_cvtps_epi32(_mm512_mul_ps(v[k], vinv[k]));  // round to nearest even
             q = _mm512_min_epi32(_mm512_max_epi32(q, zero), top);
             word = _mm512_or_si512(word, _mm512_slli_epi32(q, static_cast<unsigned>(8 * k)));
         }

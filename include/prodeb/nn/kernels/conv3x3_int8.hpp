@@ -216,39 +216,40 @@ PRODEB_TARGET_VNNI inline void value_range_rows(Planes<const float> in, std::siz
     r.max = nan ? std::nanf("") : _mm512_reduce_max_ps(hi);
 }
 
-// One row of one quad: 16 pixels per step, four channels (zero where c ≥ channels) clamped to
-// [0, 255] and shifted into the bytes of a 32-bit lane; the halo columns are written as zeros.
-// inv[k]: the inverse scale of the quad's channel k. Returns false if a value of the row is
-// negative or NaN (an unordered or less-than-zero compare, one per vector: nearly free).
-// dst: the quantised row's interior (out.row(quad, ·)); y: the source row (−1 or H: a halo row, zeros).
+// One row of one quad: 16 pixels per step, four channels clamped to [0, 255] and shifted into the
+// bytes of a 32-bit lane; the halo columns are written as zeros. inv[k]: the inverse scale of the
+// quad's channel k. The fp32 rows are read in whole vectors past the interior into their zero
+// right halo (the layout's invariant, which the fp32 kernels' padding relies on as well), so no
+// load is masked, and a missing channel (c ≥ channels) reads channel 4·quad with scale 0: the loop
+// has no branch (masked loads and a branch per channel ran it at a third of a plain read's speed).
+// dst: the quantised row's interior (out.row(quad, ·)); y: the source row (−1 or H: a halo row,
+// zeros). Returns false if a value of the row is negative or NaN (one compare per vector).
 PRODEB_TARGET_VNNI inline bool quantise_row(Planes<const float> in, std::size_t quad, std::ptrdiff_t y, const float* inv, std::uint8_t* dst_row,
                                             std::size_t stride) {
     std::uint8_t* dst = dst_row - QuantisedPlanes::pad * 4;
-    const std::size_t w = in.extent.w;
     if (y < 0 || y >= static_cast<std::ptrdiff_t>(in.extent.h)) {
         std::memset(dst, 0, stride * 4);
         return true;
     }
     std::memset(dst, 0, QuantisedPlanes::pad * 4);
     const __m512i zero = _mm512_setzero_si512(), top = _mm512_set1_epi32(255);
-    const std::size_t interior = stride - QuantisedPlanes::pad;  // whole vectors up to the row's end
+    const std::size_t interior = stride - QuantisedPlanes::pad;  // whole vectors up to the row's end, within the fp32 halo
     const float* src[4];
     __m512 vinv[4];
     for (std::size_t k = 0; k < 4; ++k) {
         const std::size_t c = 4 * quad + k;
-        src[k] = c < in.channels ? in.row(c, y) : nullptr;
+        src[k] = in.row(c < in.channels ? c : 4 * quad, y);
         vinv[k] = _mm512_set1_ps(c < in.channels ? inv[k] : 0.0f);
     }
     const __m512 fzero = _mm512_setzero_ps();
     __mmask16 bad = 0;
     for (std::size_t x = 0; x < interior; x += 16) {
-        const __mmask16 m = x >= w ? 0 : w - x >= 16 ? __mmask16(0xFFFF) : static_cast<__mmask16>((1u << (w - x)) - 1);
+        __m512 v[4];
+        PRODEB_UNROLL for (std::size_t k = 0; k < 4; ++k) v[k] = _mm512_loadu_ps(src[k] + x);
         __m512i word = zero;
-        for (std::size_t k = 0; k < 4; ++k) {
-            if (!src[k]) continue;
-            const __m512 x_k = _mm512_maskz_loadu_ps(m, src[k] + x);
-            bad |= _mm512_cmp_ps_mask(x_k, fzero, _CMP_NGE_UQ);  // x < 0 or NaN
-            __m512i q = _mm512_cvtps_epi32(_mm512_mul_ps(x_k, vinv[k]));  // round to nearest even
+        PRODEB_UNROLL for (std::size_t k = 0; k < 4; ++k) {
+            bad |= _mm512_cmp_ps_mask(v[k], fzero, _CMP_NGE_UQ);  // x < 0 or NaN
+            __m512i q = _mm512_cvtps_epi32(_mm512_mul_ps(v[k], vinv[k]));  // round to nearest even
             q = _mm512_min_epi32(_mm512_max_epi32(q, zero), top);
             word = _mm512_or_si512(word, _mm512_slli_epi32(q, static_cast<unsigned>(8 * k)));
         }
