@@ -1106,6 +1106,8 @@ PRODEB_END_NAMESPACE
 // compiled kernel serves every layer shape.
 
 
+#include <algorithm>
+#include <cstddef>
 #include <type_traits>
 
 PRODEB_BEGIN_NAMESPACE
@@ -1129,6 +1131,22 @@ struct Planes {
         return base + c * plane + static_cast<std::size_t>(y + 1) * stride + Layout<std::remove_const_t<T>>::pad;
     }
 };
+
+/// Asks for rows [y_begin, y_end) (clipped to the interior) of every channel, columns [x0, x0 + n),
+/// to be brought into the L2 cache. A kernel that walks many planes reads each in short runs
+/// (a row or a band per channel) that the hardware prefetcher does not pick up; prefetching the
+/// next task's rows while the current one computes hides the wait on memory.
+template <class T>
+inline void prefetch_rows(const Planes<T>& p, std::ptrdiff_t y_begin, std::ptrdiff_t y_end, std::ptrdiff_t x0, std::size_t n) {
+    y_begin = std::max<std::ptrdiff_t>(y_begin, 0);
+    y_end = std::min<std::ptrdiff_t>(y_end, static_cast<std::ptrdiff_t>(p.extent.h));
+    constexpr std::size_t line = 64;
+    for (std::size_t c = 0; c < p.channels; ++c)
+        for (std::ptrdiff_t y = y_begin; y < y_end; ++y) {
+            const char* r = reinterpret_cast<const char*>(p.row(c, y) + x0);
+            for (std::size_t b = 0; b < n * sizeof(T); b += line) __builtin_prefetch(r + b, 0, 2);
+        }
+}
 
 }  // namespace nn::kernels
 PRODEB_END_NAMESPACE
@@ -1362,14 +1380,6 @@ PRODEB_TARGET_VNNI inline bool quantise_row(Planes<const float> in, std::size_t 
     return bad == 0;
 }
 
-// Row y of every channel of `in`, into L2.
-inline void prefetch_row(Planes<const float> in, std::size_t y) {
-    for (std::size_t c = 0; c < in.channels; ++c) {
-        const char* p = reinterpret_cast<const char*>(in.row(c, static_cast<std::ptrdiff_t>(y)));
-        for (std::size_t x = 0; x < in.extent.w * sizeof(float); x += 64) _mm_prefetch(p + x, _MM_HINT_T1);
-    }
-}
-
 template <class Act>
 PRODEB_TARGET_VNNI inline __m512 int8_activation(__m512 v) {
     if constexpr (std::is_same_v<Act, act::ReLU>) return _mm512_max_ps(v, _mm512_setzero_ps());
@@ -1595,8 +1605,8 @@ bool conv3x3_int8_forward_banded(Planes<const float> in, const float* inv_scale,
                 for (std::size_t r = 0; r < n; ++r) {
                     // While row r is convolved, the next band's r-th new input row is brought into L2
                     // (quantising a band otherwise waits on memory: a third of an int8 pass).
-                    const std::size_t yp = y0 + n + 1 + r;
-                    if (next && yp < H) detail::prefetch_row(in, yp);
+                    const std::ptrdiff_t yp = static_cast<std::ptrdiff_t>(y0 + n + 1 + r);
+                    if (next) prefetch_rows(in, yp, yp + 1, 0, in.extent.w);
                     for (std::size_t b = 0; b < blocks; ++b) detail::int8_task<Act>(local, out, packed, scale, bias, y0 + r, b, r);
                 }
             }
@@ -2948,6 +2958,10 @@ void conv3x3_winograd_run(Planes<const T> in, Planes<T> out, const T* packed, co
                     }
                     winograd_input_rows<T, M>(rows, V + c * vrow, in_c * vrow, count + 2);
                 }
+                // The next tile row's new input rows, while this one computes (same columns).
+                if (task + 1 < t_end)
+                    prefetch_rows(in, static_cast<std::ptrdiff_t>(y0 + M + 1), static_cast<std::ptrdiff_t>(y0 + 2 * M + 1),
+                                  static_cast<std::ptrdiff_t>(x0) - static_cast<std::ptrdiff_t>(W), (count + 2) * W);
                 const std::size_t rows_here = std::min<std::size_t>(std::size_t(M), H - y0);
                 for (std::size_t b = 0; b < blocks; ++b) {
                     const std::size_t oc0 = b * OB, noc = std::min(OB, out.channels - oc0);

@@ -258,14 +258,6 @@ PRODEB_TARGET_VNNI inline bool quantise_row(Planes<const float> in, std::size_t 
     return bad == 0;
 }
 
-// Row y of every channel of `in`, into L2.
-inline void prefetch_row(Planes<const float> in, std::size_t y) {
-    for (std::size_t c = 0; c < in.channels; ++c) {
-        const char* p = reinterpret_cast<const char*>(in.row(c, static_cast<std::ptrdiff_t>(y)));
-        for (std::size_t x = 0; x < in.extent.w * sizeof(float); x += 64) _mm_prefetch(p + x, _MM_HINT_T1);
-    }
-}
-
 template <class Act>
 PRODEB_TARGET_VNNI inline __m512 int8_activation(__m512 v) {
     if constexpr (std::is_same_v<Act, act::ReLU>) return _mm512_max_ps(v, _mm512_setzero_ps());
@@ -491,8 +483,8 @@ bool conv3x3_int8_forward_banded(Planes<const float> in, const float* inv_scale,
                 for (std::size_t r = 0; r < n; ++r) {
                     // While row r is convolved, the next band's r-th new input row is brought into L2
                     // (quantising a band otherwise waits on memory: a third of an int8 pass).
-                    const std::size_t yp = y0 + n + 1 + r;
-                    if (next && yp < H) detail::prefetch_row(in, yp);
+                    const std::ptrdiff_t yp = static_cast<std::ptrdiff_t>(y0 + n + 1 + r);
+                    if (next) prefetch_rows(in, yp, yp + 1, 0, in.extent.w);
                     for (std::size_t b = 0; b < blocks; ++b) detail::int8_task<Act>(local, out, packed, scale, bias, y0 + r, b, r);
                 }
             }

@@ -193,6 +193,10 @@ void conv3x3_winograd_run(Planes<const T> in, Planes<T> out, const T* packed, co
                     }
                     winograd_input_rows<T, M>(rows, V + c * vrow, in_c * vrow, count + 2);
                 }
+                // The next tile row's new input rows, while this one computes (same columns).
+                if (task + 1 < t_end)
+                    prefetch_rows(in, static_cast<std::ptrdiff_t>(y0 + M + 1), static_cast<std::ptrdiff_t>(y0 + 2 * M + 1),
+                                  static_cast<std::ptrdiff_t>(x0) - static_cast<std::ptrdiff_t>(W), (count + 2) * W);
                 const std::size_t rows_here = std::min<std::size_t>(std::size_t(M), H - y0);
                 for (std::size_t b = 0; b < blocks; ++b) {
                     const std::size_t oc0 = b * OB, noc = std::min(OB, out.channels - oc0);
