@@ -1,7 +1,12 @@
 #include <doctest/doctest.h>
 #include "prodeb/prodeb.hpp"
 
+#include <algorithm>
+#include <chrono>
 #include <cstdint>
+#include <stdexcept>
+#include <thread>
+#include <vector>
 
 namespace test_tensor {  // one namespace per file: the suite is built as a unity build
 
@@ -61,6 +66,30 @@ TEST_CASE("thread pool covers the range exactly once for any thread count") {
         pool.parallel_for(hits.size(), [&](std::size_t b, std::size_t e) { for (std::size_t i = b; i < e; ++i) ++hits[i]; });
         for (int h : hits) CHECK(h == 1);
         CHECK_THROWS_AS(pool.parallel_for(10, [](std::size_t, std::size_t) { throw std::runtime_error("boom"); }), std::runtime_error);
+    }
+}
+
+TEST_CASE("thread pool: thousands of back-to-back jobs, jobs smaller than the pool, failures and sleeping workers") {
+    for (std::size_t threads : {2, 3, 5}) {
+        CAPTURE(threads);
+        ThreadPool pool(threads);
+        std::vector<int> hits(64, 0);
+        bool exact = true;
+        for (std::size_t job = 0; job < 3000; ++job) {
+            const std::size_t n = 1 + job % hits.size();  // from 1 (one part) to 64: some workers idle
+            std::fill(hits.begin(), hits.end(), 0);
+            pool.parallel_for(n, [&](std::size_t b, std::size_t e) { for (std::size_t i = b; i < e; ++i) ++hits[i]; });
+            for (std::size_t i = 0; i < hits.size(); ++i) exact = exact && hits[i] == (i < n ? 1 : 0);
+            if (job % 500 == 7)  // a failing job, then the pool goes on
+                CHECK_THROWS_AS(pool.parallel_for(n + 1, [](std::size_t b, std::size_t) { if (b == 0) throw std::runtime_error("boom"); }),
+                                std::runtime_error);
+            if (job % 1000 == 999) std::this_thread::sleep_for(std::chrono::milliseconds(20));  // workers go to sleep; the next job wakes them
+        }
+        CHECK(exact);
+        pool.set_threads(threads + 1);  // restarted workers start from the current job
+        std::fill(hits.begin(), hits.end(), 0);
+        pool.parallel_for(hits.size(), [&](std::size_t b, std::size_t e) { for (std::size_t i = b; i < e; ++i) ++hits[i]; });
+        for (int h : hits) CHECK(h == 1);
     }
 }
 }  // namespace test_tensor

@@ -51,13 +51,15 @@ public:
 PRODEB_BEGIN_NAMESPACE
 
 namespace detail {
-/// A hint to the core that this is a spin-wait loop.
-inline void cpu_relax() noexcept {
+/// One round of a spin-wait: a hint to the core and, in a pool with more threads than cores (where
+/// the thread a spinner waits for may not be running), every 64th round the rest of the time slice.
+inline void spin_pause(std::size_t round, bool oversubscribed) noexcept {
 #if defined(__x86_64__) || defined(__i386__)
     __builtin_ia32_pause();
 #elif defined(__aarch64__)
     asm volatile("yield");
 #endif
+    if (oversubscribed && round % 64 == 63) std::this_thread::yield();
 }
 }  // namespace detail
 
@@ -68,7 +70,7 @@ public:
     ThreadPool(const ThreadPool&) = delete;
     ThreadPool& operator=(const ThreadPool&) = delete;
 
-    /// Spin-wait rounds (cpu_relax each) before a worker, or a caller waiting for its workers, sleeps:
+    /// Spin-wait rounds (detail::spin_pause) before a worker, or a caller waiting for its workers, sleeps:
     /// a network's layers call parallel_for back to back, and waking a sleeping thread (a futex, in a
     /// virtual machine an inter-processor interrupt) took 50–60 µs here, as long as a small layer.
     static constexpr std::size_t spin_rounds = 1u << 14;
@@ -80,6 +82,7 @@ public:
         if (threads == threads_ && (threads == 1 || !workers_.empty())) return;
         stop();
         threads_ = threads;
+        oversubscribed_ = threads > std::max<std::size_t>(1, std::thread::hardware_concurrency());
         stopping_.store(false);
         // Workers start from the current generation so they do not mistake an old job for a new one.
         const std::size_t g = generation_.load();
@@ -110,7 +113,7 @@ public:
         }
         cv_.notify_all();
         run_part(0);
-        for (std::size_t r = 0; r < spin_rounds && pending_.load(std::memory_order_acquire) != 0; ++r) detail::cpu_relax();
+        for (std::size_t r = 0; r < spin_rounds && pending_.load(std::memory_order_acquire) != 0; ++r) detail::spin_pause(r, oversubscribed_);
         if (pending_.load(std::memory_order_acquire) != 0) {
             std::unique_lock<std::mutex> lk(m_);
             done_cv_.wait(lk, [this] { return pending_.load(std::memory_order_acquire) == 0; });
@@ -138,7 +141,7 @@ private:
     void worker(std::size_t index, std::size_t seen) {
         for (;;) {
             const auto fresh = [&] { return stopping_.load(std::memory_order_acquire) || generation_.load(std::memory_order_acquire) != seen; };
-            for (std::size_t r = 0; r < spin_rounds && !fresh(); ++r) detail::cpu_relax();
+            for (std::size_t r = 0; r < spin_rounds && !fresh(); ++r) detail::spin_pause(r, oversubscribed_);
             if (!fresh()) {
                 std::unique_lock<std::mutex> lk(m_);
                 cv_.wait(lk, fresh);
@@ -164,6 +167,7 @@ private:
 
     std::vector<std::thread> workers_;
     std::size_t threads_ = 0;
+    bool oversubscribed_ = false;  // more threads than cores: spinners yield now and then
     std::mutex m_, err_m_, busy_m_;
     std::condition_variable cv_, done_cv_;
     // Written by the calling thread before generation_ moves on (release), read by workers after
