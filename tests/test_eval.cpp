@@ -426,6 +426,41 @@ TEST_CASE("eval: montage") {
     CHECK_THROWS_AS(montage({}), std::invalid_argument);
 }
 
+TEST_CASE("eval: networks join the plot series they name, each point by width (one series per precision)") {
+    Image depth(24, 24, 128.0f);
+    std::vector<NamedImage> targets{{"t", synthetic_target(24, 1)}};
+    const SceneSet set = make_scene_set(targets, {{"flat", depth}}, FocusChoice::fixed_values({0.0}));
+    std::vector<NetworkModel> nets(4);
+    const auto clip = [](const Image&, const Image& r) {
+        Image p(r.extent());
+        for (std::size_t i = 0; i < r.size(); ++i) p[i] = std::min(1.0f, std::max(0.0f, r[i]));
+        return p;
+    };
+    const char* series[] = {"ProDebNet fp32", "ProDebNet int8", "ProDebNet fp32", "ProDebNet int8"};
+    const std::size_t widths[] = {16, 16, 8, 8};
+    for (std::size_t k = 0; k < nets.size(); ++k) nets[k] = {"net" + std::to_string(k), widths[k], series[k], clip};
+    EvalOptions o;
+    o.threads = {1};
+    o.repeats = 1;
+    o.calibration = false;
+    const EvalResult r = evaluate(set, parse_method_list("prodebnet", nets), nets, o);
+    REQUIRE(r.series.size() == 2);
+    CHECK(r.series[0].name == "ProDebNet fp32");  // in the order the networks are listed
+    CHECK(r.series[1].name == "ProDebNet int8");
+    for (const PlotSeries& s : r.series) {
+        CHECK(s.connected);
+        REQUIRE(s.points.size() == 2);
+        CHECK(s.points[0].label == "C=8");  // by width
+        CHECK(s.points[1].label == "C=16");
+    }
+    // Unnamed, every network joins the one series "ProDebNet".
+    for (NetworkModel& n : nets) n.series = NetworkModel{}.series;
+    const EvalResult one = evaluate(set, parse_method_list("prodebnet", nets), nets, o);
+    REQUIRE(one.series.size() == 1);
+    CHECK(one.series[0].name == "ProDebNet");
+    CHECK(one.series[0].points.size() == 4);
+}
+
 TEST_CASE("eval: a method returning P outside [0, 1] is an error") {
     const Image t = synthetic_target(16, 3);
     const ForwardModel F(Image(16, 16, 1.0f), Image(16, 16, 0.9f));

@@ -82,7 +82,8 @@ const std::string usage_text =
     "                       numbers except the times are reproducible\n"
     "  --threads-list L     thread counts to time P on (default 1,2)\n"
     "  --precision-list L   the networks' arithmetic, one row per entry: fp32, int8, auto (default fp32;\n"
-    "                       int8 needs AVX-512 VNNI; the precision is in the row's name unless L is fp32)\n"
+    "                       int8 needs AVX-512 VNNI; the precision is in the row's name unless L is fp32,\n"
+    "                       and each precision is a series of the plot, its points by width)\n"
     "  --repeats N          timed runs per scene and thread count (default 3; a run over 1 s is not repeated)\n\n"
     "output:\n"
     "  --csv F              the table and the plot's points as CSV (written atomically)\n"
@@ -142,6 +143,7 @@ std::vector<ev::NetworkModel> load_network(const prodeb_cli::ModelBytes& m, cons
         ev::NetworkModel nm;
         nm.width = width;
         nm.name = "prodebnet-C" + std::to_string(width) + (named ? std::string("-") + prodeb::nn::to_string(p) : "") + " (" + label + ")";
+        if (named) nm.series = std::string("ProDebNet ") + prodeb::nn::to_string(p);
         nm.run = [model, p, ctx = std::make_shared<prodeb::prodebnet::Model::Context>()](const Image& t, const Image& r) {
             return model->compensate(t, r, *ctx, p);
         };

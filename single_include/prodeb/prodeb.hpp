@@ -14421,7 +14421,8 @@ enum class MethodKind { none, closed_form, zhang_nayar, upper_limit, wiener, net
 /// A ProDebNet model loaded by the caller: run(T, R) → P.
 struct NetworkModel {
     std::string name;       ///< row label, e.g. "prodebnet-C32"
-    std::size_t width = 0;  ///< base width C (orders the plot's network series)
+    std::size_t width = 0;  ///< base width C (orders the points of its plot series)
+    std::string series = "ProDebNet";  ///< the plot series its point joins (e.g. one per precision)
     std::function<Image(const Image& target, const Image& observed)> run;
 };
 
@@ -15221,9 +15222,18 @@ inline EvalResult summarise_evaluation(const SceneSet& set, const std::vector<Me
     for (std::size_t mi = 0; mi < methods.size(); ++mi)
         if (methods[mi].kind == MethodKind::network) nets.push_back(mi);
     std::stable_sort(nets.begin(), nets.end(), [&](std::size_t a, std::size_t b) { return methods[a].network_width < methods[b].network_width; });
-    if (!nets.empty()) {
-        PlotSeries ns{"ProDebNet", {}, true};
+    // One connected series per NetworkModel::series (in the order the networks are listed), its
+    // points by width.
+    std::vector<std::string> series_names;
+    for (std::size_t mi = 0; mi < methods.size(); ++mi)
+        if (methods[mi].kind == MethodKind::network) {
+            const std::string& name = networks.at(methods[mi].network).series;
+            if (std::find(series_names.begin(), series_names.end(), name) == series_names.end()) series_names.push_back(name);
+        }
+    for (const std::string& name : series_names) {
+        PlotSeries ns{name, {}, true};
         for (std::size_t mi : nets) {
+            if (networks.at(methods[mi].network).series != name) continue;
             const MethodSummary& s = res.methods[mi];
             ns.points.push_back({s.ms.front(), s.psnr, s.ssim, "C=" + std::to_string(methods[mi].network_width)});
         }

@@ -41,7 +41,8 @@ enum class MethodKind { none, closed_form, zhang_nayar, upper_limit, wiener, net
 /// A ProDebNet model loaded by the caller: run(T, R) → P.
 struct NetworkModel {
     std::string name;       ///< row label, e.g. "prodebnet-C32"
-    std::size_t width = 0;  ///< base width C (orders the plot's network series)
+    std::size_t width = 0;  ///< base width C (orders the points of its plot series)
+    std::string series = "ProDebNet";  ///< the plot series its point joins (e.g. one per precision)
     std::function<Image(const Image& target, const Image& observed)> run;
 };
 
