@@ -1,5 +1,6 @@
 // Helpers shared by the image-operator suites (blur, shapes, forward model, scene, baselines):
-// reproducible random images from the raw, standard-specified mt19937 output.
+// reproducible random images from the raw, standard-specified mt19937 output, and a tilted-plane
+// scene for the model tests.
 // Include it after prodeb's header.
 #pragma once
 
@@ -8,6 +9,7 @@
 #include <cstdint>
 #include <limits>
 #include <random>
+#include <utility>
 
 namespace test_helpers {
 
@@ -20,6 +22,29 @@ inline prodeb::Image random_image(std::size_t h, std::size_t w, std::uint32_t se
     prodeb::Image img(h, w);
     for (std::size_t i = 0; i < img.size(); ++i) img[i] = lo + (hi - lo) * uniform01(g);
     return img;
+}
+
+/// A tilted-plane scene for checking a compensation: a textured target T, blur from 0 to 3 px across
+/// the image, attenuation from 1 (top) to 1/1.15² (bottom), the observation R = F(T) and the scaled
+/// target T' = T/1.15² a compensation is scored against.
+struct TiltedPlaneScene {
+    prodeb::Image target, sigma, atten;
+    prodeb::ForwardModel forward;
+    prodeb::Image observed, scaled_target;
+};
+inline TiltedPlaneScene tilted_plane_scene(std::size_t h = 96, std::size_t w = 128) {
+    prodeb::Image t(h, w), sigma(h, w), atten(h, w);
+    for (std::size_t r = 0; r < h; ++r)
+        for (std::size_t q = 0; q < w; ++q) {
+            t(r, q) = 0.5f + 0.45f * float(std::sin(0.37 * double(q)) * std::cos(0.21 * double(r)));
+            sigma(r, q) = 3.0f * float(q) / float(w - 1);
+            const double ri = 1.0 + 0.15 * double(r) / double(h - 1);
+            atten(r, q) = float(1.0 / (ri * ri));
+        }
+    prodeb::ForwardModel f(sigma, atten);
+    prodeb::Image observed = f.apply(t), ts = t;
+    for (std::size_t i = 0; i < ts.size(); ++i) ts[i] *= float(1.0 / (1.15 * 1.15));
+    return {std::move(t), std::move(sigma), std::move(atten), std::move(f), std::move(observed), std::move(ts)};
 }
 
 /// max |a[i] − b[i]| in double over two sequences (images, std::vector<double>); infinity when their

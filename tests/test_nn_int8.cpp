@@ -5,6 +5,7 @@
 // model in int8 against fp32 and on stiff inputs.
 #include <doctest/doctest.h>
 #include "prodeb/prodeb.hpp"
+#include "image_test_helpers.hpp"
 #include "tensor_test_helpers.hpp"
 
 #include <cmath>
@@ -380,19 +381,9 @@ bool finite_in_unit_range(const Image& p) {
 TEST_CASE("the shipped model in int8: the scene's PSNR and SSIM within 0.2 dB and 0.002 of fp32, the same bits on 1 and 2 threads") {
     const prodebnet::Model& model = shipped_model();
     // A tilted-plane scene: blur from 0 to 3 px across the image, attenuation 1/1.15² .. 1.
-    const std::size_t h = 96, w = 128;
-    Image t(h, w), sigma(h, w), atten(h, w);
-    for (std::size_t r = 0; r < h; ++r)
-        for (std::size_t q = 0; q < w; ++q) {
-            t(r, q) = 0.5f + 0.45f * float(std::sin(0.37 * double(q)) * std::cos(0.21 * double(r)));
-            sigma(r, q) = 3.0f * float(q) / float(w - 1);
-            const double ri = 1.0 + 0.15 * double(r) / double(h - 1);
-            atten(r, q) = float(1.0 / (ri * ri));
-        }
-    const ForwardModel f(sigma, atten);
-    const Image observed = f.apply(t);
-    Image ts = t;
-    for (std::size_t i = 0; i < ts.size(); ++i) ts[i] *= float(1.0 / (1.15 * 1.15));
+    const test_helpers::TiltedPlaneScene scene = test_helpers::tilted_plane_scene();
+    const Image &t = scene.target, &observed = scene.observed, &ts = scene.scaled_target;
+    const ForwardModel& f = scene.forward;
     const Precision p8 = resolve(PrecisionRequest::automatic);
     prodebnet::Model::Context ctx;
     const Image p32 = model.compensate(t, observed, ctx, Precision::fp32);

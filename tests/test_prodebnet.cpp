@@ -2,6 +2,7 @@
 // files, the PyTorch golden output and concurrent use of one model.
 #include <doctest/doctest.h>
 #include "prodeb/prodeb.hpp"
+#include "image_test_helpers.hpp"
 #include "prodeb/prodebnet/loss.hpp"
 #include "prodeb/prodebnet/compensate.hpp"
 #include "prodeb/prodebnet/model.hpp"
@@ -419,19 +420,9 @@ TEST_CASE("the shipped model with Winograd convolutions: P-hat and the scene's S
     const std::string path = std::string(PRODEB_SOURCE_DIR) + "/models/prodebnet_default.pdnm";
     const Model model = Model::load(read_model_file(path), path);
     // A tilted-plane scene: blur from 0 to 3 px across the image, attenuation 1/1.15² .. 1.
-    const std::size_t h = 96, w = 128;
-    Image t(h, w), sigma(h, w), atten(h, w);
-    for (std::size_t r = 0; r < h; ++r)
-        for (std::size_t q = 0; q < w; ++q) {
-            t(r, q) = 0.5f + 0.45f * float(std::sin(0.37 * double(q)) * std::cos(0.21 * double(r)));
-            sigma(r, q) = 3.0f * float(q) / float(w - 1);
-            const double ri = 1.0 + 0.15 * double(r) / double(h - 1);
-            atten(r, q) = float(1.0 / (ri * ri));
-        }
-    const ForwardModel f(sigma, atten);
-    const Image observed = f.apply(t);
-    Image ts = t;
-    for (std::size_t i = 0; i < ts.size(); ++i) ts[i] *= float(1.0 / (1.15 * 1.15));
+    const test_helpers::TiltedPlaneScene scene = test_helpers::tilted_plane_scene();
+    const Image &t = scene.target, &observed = scene.observed, &ts = scene.scaled_target;
+    const ForwardModel& f = scene.forward;
     auto run = [&](nn::Conv3x3Algorithm a) {
         nn::set_conv3x3_algorithm(a);
         return model.compensate(t, observed);

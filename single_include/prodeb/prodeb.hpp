@@ -1683,15 +1683,15 @@ PRODEB_TARGET_VNNI inline void value_range_rows(Planes<const float> in, std::siz
 }
 
 // One row of one quad: 16 pixels per step, four channels clamped to [0, 255] and shifted into the
-// bytes of a 32-bit lane; the halo columns are written as zeros. inv[k]: the inverse scale of the
-// quad's channel k. The fp32 rows are read in whole vectors past the interior into their zero
+// bytes of a 32-bit lane; the halo columns are written as zeros. inv_scale[c]: channel c's inverse
+// scale (every channel's, indexed by channel). The fp32 rows are read in whole vectors past the interior into their zero
 // right halo (the layout's invariant, which the fp32 kernels' padding relies on as well), so no
 // load is masked, and a missing channel (c ≥ channels) reads channel 4·quad with scale 0: the loop
 // has no branch (masked loads and a branch per channel ran it at a third of a plain read's speed).
 // dst: the quantised row's interior (out.row(quad, ·)); y: the source row (−1 or H: a halo row,
 // zeros). Returns false if a value of the row is negative or NaN (one compare per vector).
-PRODEB_TARGET_VNNI inline bool quantise_row(Planes<const float> in, std::size_t quad, std::ptrdiff_t y, const float* inv, std::uint8_t* dst_row,
-                                            std::size_t stride) {
+PRODEB_TARGET_VNNI inline bool quantise_row(Planes<const float> in, std::size_t quad, std::ptrdiff_t y, const float* inv_scale,
+                                            std::uint8_t* dst_row, std::size_t stride) {
     std::uint8_t* dst = dst_row - QuantisedPlanes::pad * 4;
     if (y < 0 || y >= static_cast<std::ptrdiff_t>(in.extent.h)) {
         std::memset(dst, 0, stride * 4);
@@ -1705,7 +1705,7 @@ PRODEB_TARGET_VNNI inline bool quantise_row(Planes<const float> in, std::size_t 
     for (std::size_t k = 0; k < 4; ++k) {
         const std::size_t c = 4 * quad + k;
         src[k] = in.row(c < in.channels ? c : 4 * quad, y);
-        vinv[k] = _mm512_set1_ps(c < in.channels ? inv[k] : 0.0f);
+        vinv[k] = _mm512_set1_ps(c < in.channels ? inv_scale[c] : 0.0f);
     }
     const __m512 fzero = _mm512_setzero_ps();
     __mmask16 bad = 0;
@@ -1852,10 +1852,10 @@ inline bool quantise(Planes<const float> in, const float* inv_scale, QuantisedPl
         bool ok = true;
         for (std::size_t t = begin; t < end; ++t) {
             const std::size_t j = t / bands, r0 = (t % bands) * band;
-            float inv[4] = {0, 0, 0, 0};
-            for (std::size_t c = 4 * j; c < std::min(in.channels, 4 * j + 4); ++c) inv[c - 4 * j] = inv_scale[c];
             for (std::size_t r = r0; r < std::min(rows, r0 + band); ++r)
-                ok = detail::quantise_row(in, j, static_cast<std::ptrdiff_t>(r) - 1, inv, out.row(j, static_cast<std::ptrdiff_t>(r) - 1), out.stride) && ok;
+                ok = detail::quantise_row(in, j, static_cast<std::ptrdiff_t>(r) - 1, inv_scale, out.row(j, static_cast<std::ptrdiff_t>(r) - 1),
+                                          out.stride) &&
+                     ok;
         }
         if (!ok) fine.store(false, std::memory_order_relaxed);
     });
@@ -1939,12 +1939,9 @@ bool conv3x3_int8_forward_banded(Planes<const float> in, const float* inv_scale,
             for (std::size_t band = first; band < last; ++band) {
                 const std::size_t y0 = band * bands.rows, n = std::min(bands.rows, H - y0);
                 const QuantisedPlanes local = QuantisedPlanes::over(scratch + w * bands.slot_bytes, {n, in.extent.w}, in.channels);
-                for (std::size_t j = 0; j < quads; ++j) {
-                    float inv[4] = {0, 0, 0, 0};
-                    for (std::size_t c = 4 * j; c < std::min(in.channels, 4 * j + 4); ++c) inv[c - 4 * j] = inv_scale[c];
+                for (std::size_t j = 0; j < quads; ++j)
                     for (std::ptrdiff_t r = -1; r <= static_cast<std::ptrdiff_t>(n); ++r)
-                        ok = detail::quantise_row(in, j, static_cast<std::ptrdiff_t>(y0) + r, inv, local.row(j, r), local.stride) && ok;
-                }
+                        ok = detail::quantise_row(in, j, static_cast<std::ptrdiff_t>(y0) + r, inv_scale, local.row(j, r), local.stride) && ok;
                 const bool next = band + 1 < last;
                 for (std::size_t r = 0; r < n; ++r) {
                     // While row r is convolved, the next band's r-th new input row is brought into L2
@@ -16820,11 +16817,11 @@ public:
             const nn::Int8CalibrationTable calibration = stored_calibration(contents);
             fill_model(impl->net, contents);
             try {
-                impl->plan = nn::Int8Plan(impl->net, calibration);
+                impl->attach_int8_plan(calibration);
             } catch (const std::invalid_argument& e) {
-                contents.fail(std::string(e.what()).substr(std::string("prodeb: ").size()));
+                const std::string what = e.what(), prefix = "prodeb: ";
+                contents.fail(what.rfind(prefix, 0) == 0 ? what.substr(prefix.size()) : what);
             }
-            impl->net.prepare();
             return Model(std::move(impl));
         });
     }
@@ -16835,8 +16832,7 @@ public:
     static Model from_network(ProDebNet<C>& net, const nn::Int8CalibrationTable& calibration = {}) {
         auto impl = std::make_shared<Impl<C>>();
         copy_parameters_by_name(impl->net, net);
-        impl->plan = nn::Int8Plan(impl->net, calibration);
-        impl->net.prepare();
+        impl->attach_int8_plan(calibration);
         return Model(std::move(impl));
     }
 
@@ -16875,6 +16871,13 @@ private:
     struct Impl final : Base {
         ProDebNet<C> net;
         nn::Int8Plan plan;  // of net's weights
+        /// Packs the calibrated layers of net (nothing without a calibration). Making the plan visits
+        /// the parameters, which marks net's packs stale: they are packed again here, and only then.
+        void attach_int8_plan(const nn::Int8CalibrationTable& calibration) {
+            if (calibration.empty()) return;
+            plan = nn::Int8Plan(net, calibration);
+            net.prepare();
+        }
         std::size_t width() const override { return C; }
         const nn::Int8Plan& int8_plan() const override { return plan; }
         Image compensate(const Image& t, const Image& r, Context& ctx) const override {

@@ -80,11 +80,11 @@ public:
             const nn::Int8CalibrationTable calibration = stored_calibration(contents);
             fill_model(impl->net, contents);
             try {
-                impl->plan = nn::Int8Plan(impl->net, calibration);
+                impl->attach_int8_plan(calibration);
             } catch (const std::invalid_argument& e) {
-                contents.fail(std::string(e.what()).substr(std::string("prodeb: ").size()));
+                const std::string what = e.what(), prefix = "prodeb: ";
+                contents.fail(what.rfind(prefix, 0) == 0 ? what.substr(prefix.size()) : what);
             }
-            impl->net.prepare();
             return Model(std::move(impl));
         });
     }
@@ -95,8 +95,7 @@ public:
     static Model from_network(ProDebNet<C>& net, const nn::Int8CalibrationTable& calibration = {}) {
         auto impl = std::make_shared<Impl<C>>();
         copy_parameters_by_name(impl->net, net);
-        impl->plan = nn::Int8Plan(impl->net, calibration);
-        impl->net.prepare();
+        impl->attach_int8_plan(calibration);
         return Model(std::move(impl));
     }
 
@@ -135,6 +134,13 @@ private:
     struct Impl final : Base {
         ProDebNet<C> net;
         nn::Int8Plan plan;  // of net's weights
+        /// Packs the calibrated layers of net (nothing without a calibration). Making the plan visits
+        /// the parameters, which marks net's packs stale: they are packed again here, and only then.
+        void attach_int8_plan(const nn::Int8CalibrationTable& calibration) {
+            if (calibration.empty()) return;
+            plan = nn::Int8Plan(net, calibration);
+            net.prepare();
+        }
         std::size_t width() const override { return C; }
         const nn::Int8Plan& int8_plan() const override { return plan; }
         Image compensate(const Image& t, const Image& r, Context& ctx) const override {
