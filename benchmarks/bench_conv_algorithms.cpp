@@ -1,5 +1,5 @@
-// The 3×3 convolution algorithms side by side: direct and Winograd F(2×1), F(4×1), F(6×1)
-// (kernels/conv3x3_winograd.hpp), and int8 (kernels/conv3x3_int8.hpp: the layer in an int8 context,
+// The 3×3 convolution algorithms side by side: direct, Winograd F(2×1), F(4×1), F(6×1)
+// (kernels/conv3x3_winograd.hpp) and F(4×4) (kernels/conv3x3_winograd2d.hpp), and int8 (kernels/conv3x3_int8.hpp: the layer in an int8 context,
 // its range and quantisation passes included, and the kernel alone on a quantised input), forward ms on 1 and 2 threads and max |error| against a
 // double-precision direct reference, on the layer shapes of ProDebNet at C = 16 and 256×256
 // (the error is taken at 64×64, where the reference is quick; it does not depend on the size).
@@ -27,16 +27,23 @@ void fill_input(Tensor<I>& x, std::uint32_t seed) {
             for (std::size_t q = 0; q < x.width(); ++q) x(c, r, q) = u(g);
 }
 
-/// Runs `algorithm` (0 = direct, else m) on x into y with prepared packs.
+/// The algorithm ids of run() and pack(): 0 = direct, m = F(m×1), f4x4 = F(4×4).
+constexpr int f4x4 = 44;
+
+/// Runs algorithm M on x into y with prepared packs.
 template <int M, std::size_t I, std::size_t O>
-void run(const std::vector<float>& b, const std::vector<float>& packed, const Tensor<I>& x, Tensor<O>& y, std::vector<float>& scratch) {
+void run(const std::vector<float>& b, const std::vector<float>& packed, const Tensor<I>& x, Tensor<O>& y, AlignedBuffer<float>& scratch) {
     const auto in = kernels::Planes<const float>::of(x.cview());
     const auto out = kernels::Planes<float>::of(y.view());
     if constexpr (M == 0) {
         kernels::conv3x3_forward<float, act::ReLU>(in, out, packed.data(), b.data());
+    } else if constexpr (M == f4x4) {
+        const kernels::Winograd2DPlan<float> plan(x.extent(), I, num_threads());
+        scratch.reserve(plan.scratch_size());
+        kernels::conv3x3_winograd2d_forward<float, act::ReLU>(in, out, packed.data(), b.data(), plan, scratch.data());
     } else {
         const kernels::WinogradPlan<float, M> plan(x.extent(), I, num_threads());
-        if (scratch.size() < plan.scratch_size()) scratch.resize(plan.scratch_size());
+        scratch.reserve(plan.scratch_size());
         kernels::conv3x3_winograd_forward<float, M, act::ReLU>(in, out, packed.data(), b.data(), plan, scratch.data());
     }
 }
@@ -46,6 +53,10 @@ std::vector<float> pack(const std::vector<float>& w, std::size_t O, std::size_t 
     if constexpr (M == 0) {
         std::vector<float> p(kernels::packed_conv3x3_size<float>(O, I, false));
         kernels::pack_conv3x3(w.data(), O, I, false, p.data());
+        return p;
+    } else if constexpr (M == f4x4) {
+        std::vector<float> p(kernels::packed_conv3x3_winograd2d_size<float>(O, I, false));
+        kernels::pack_conv3x3_winograd2d<float>(w.data(), O, I, false, p.data());
         return p;
     } else {
         std::vector<float> p(kernels::packed_conv3x3_winograd_size<float, M>(O, I, false));
@@ -57,7 +68,7 @@ std::vector<float> pack(const std::vector<float>& w, std::size_t O, std::size_t 
 template <int M, std::size_t I, std::size_t O>
 void measure_algorithm(const char* name, const std::vector<float>& w, const std::vector<float>& b, std::size_t hw, int reps) {
     const std::vector<float> packed = pack<M>(w, O, I);
-    std::vector<float> scratch;
+    AlignedBuffer<float> scratch;  // 64-byte aligned, as a Context's: the kernels' vectors do not split cache lines
     double ms[2];
     {
         Tensor<I> x(hw, hw);
@@ -158,6 +169,7 @@ void measure(std::size_t hw, const char* used_by, int reps) {
     measure_algorithm<2, I, O>("F2", w, b, hw, reps);
     measure_algorithm<4, I, O>("F4", w, b, hw, reps);
     measure_algorithm<6, I, O>("F6", w, b, hw, reps);
+    measure_algorithm<f4x4, I, O>("F4x4", w, b, hw, reps);
     conv.prepare();
     if constexpr (I >= 4) measure_int8<I, O>(conv, hw, reps);
     else std::printf(" (fp32 only) | |");
@@ -171,8 +183,8 @@ int main(int argc, char** argv) {
     const int reps = quick ? 3 : 9;
     std::printf("prodeb conv3x3 algorithms (%s kernels); per algorithm: 1-thread ms, 2-thread ms, max |error| vs double\n\n",
                 PRODEB_ISA_NAME);
-    std::printf("| layer (ProDebNet C=16) | direct 1T 2T err | F(2x1) 1T 2T err | F(4x1) 1T 2T err | F(6x1) 1T 2T err | int8 layer 1T 2T err | int8 kernel 1T 2T |\n");
-    std::printf("|---|---|---|---|---|---|---|\n");
+    std::printf("| layer (ProDebNet C=16) | direct 1T 2T err | F(2x1) 1T 2T err | F(4x1) 1T 2T err | F(6x1) 1T 2T err | F(4x4) 1T 2T err | int8 layer 1T 2T err | int8 kernel 1T 2T |\n");
+    std::printf("|---|---|---|---|---|---|---|---|\n");
     measure<2, 16>(256, "m1", reps);
     measure<16, 16>(256, "s2 s12", reps);
     measure<32, 16>(256, "s11 m2 m12", reps);

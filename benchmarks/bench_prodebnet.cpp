@@ -1,7 +1,7 @@
 // ProDebNet inference latency (256x256, 512x512, 608x864 — a projector frame) for each
 // width on 1 and 2 threads, and training throughput (images/s) at batch 8.
 //
-//   build/benchmarks/bench_prodebnet [--quick] [--algorithm automatic|direct|winograd] [--precision fp32|int8]
+//   build/benchmarks/bench_prodebnet [--quick] [--algorithm automatic|direct|winograd|winograd2d] [--precision fp32|int8]
 // --precision sets the inference contexts' arithmetic (nn/precision.hpp; training is fp32). --algorithm forces the 3×3 convolution algorithm (nn::set_conv3x3_algorithm; default: the
 // per-layer rule), so that two runs compare the paths on one machine. The 1- and 2-thread
 // runs alternate (bench::median_seconds_interleaved), so their ratio survives a changing load.
@@ -93,12 +93,12 @@ int main(int argc, char** argv) {
         }
         else if (std::strcmp(argv[i], "--algorithm") == 0 && i + 1 < argc) algorithm = argv[++i];
         else {
-            std::fprintf(stderr, "usage: bench_prodebnet [--quick] [--algorithm automatic|direct|winograd] [--precision fp32|int8|auto]\n");
+            std::fprintf(stderr, "usage: bench_prodebnet [--quick] [--algorithm automatic|direct|winograd|winograd2d] [--precision fp32|int8|auto]\n");
             return 2;
         }
     }
     const std::pair<const char*, nn::Conv3x3Algorithm> algorithms[] = {
-        {"automatic", nn::Conv3x3Algorithm::automatic}, {"direct", nn::Conv3x3Algorithm::direct}, {"winograd", nn::Conv3x3Algorithm::winograd}};
+        {"automatic", nn::Conv3x3Algorithm::automatic}, {"direct", nn::Conv3x3Algorithm::direct}, {"winograd", nn::Conv3x3Algorithm::winograd}, {"winograd2d", nn::Conv3x3Algorithm::winograd_2d}};
     bool known = false;
     for (const auto& [name, a] : algorithms)
         if (std::strcmp(name, algorithm) == 0) {
@@ -106,7 +106,7 @@ int main(int argc, char** argv) {
             known = true;
         }
     if (!known) {
-        std::fprintf(stderr, "bench_prodebnet: unknown --algorithm '%s' (automatic, direct or winograd)\n", algorithm);
+        std::fprintf(stderr, "bench_prodebnet: unknown --algorithm '%s' (automatic, direct, winograd or winograd2d)\n", algorithm);
         return 2;
     }
     std::printf("ProDebNet benchmark (%s kernels, conv3x3 algorithm: %s, inference precision: %s)\n\n", isa_name, algorithm,

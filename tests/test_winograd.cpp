@@ -1,4 +1,5 @@
-// Winograd F(m×1, 3×3) convolution (kernels/conv3x3_winograd.hpp): the transforms' identity in
+// Winograd F(m×1, 3×3) and F(4×4, 3×3) convolution (kernels/conv3x3_winograd.hpp,
+// conv3x3_winograd2d.hpp): the transforms' identity in
 // double, and the kernel against a double-precision direct reference over awkward shapes
 // (channel counts that are not multiples of the vector width or of the register block; sizes
 // from 1×1 to 4096 wide, heights that are not multiples of m), with activations, accumulation,
@@ -46,19 +47,42 @@ double transform_identity_error() {
     return worst;
 }
 
-// Float error of F(m×1, 3×3) relative to Σ|w|·|x| (the size of the sum): the transforms grow
-// the rounding error by roughly the size of their coefficients (measured worst cases over
-// this suite: 3.6e-8, 1.4e-7 and 2.0e-7 of the sum's size for m = 2, 4, 6).
+// The kernels under test: F(m×1, 3×3) for m = 2, 4, 6 and F(4×4, 3×3), each with its packing,
+// plan and float error relative to Σ|w|·|x| (the size of the sum). The transforms grow the
+// rounding error by roughly the size of their coefficients (measured worst cases over this
+// suite: 3.6e-8, 1.4e-7 and 2.0e-7 of the sum's size for m = 2, 4, 6; 7.3e-7 for 4×4, whose
+// transforms act in both directions).
 template <int M>
-constexpr double relative_tolerance() {
-    return M == 2 ? 2e-7 : M == 4 ? 5e-7 : 1e-6;
-}
+struct Winograd1D {
+    static constexpr double tolerance = M == 2 ? 2e-7 : M == 4 ? 5e-7 : 1e-6;
+    static std::size_t packed_size(std::size_t o, std::size_t i, bool tf) { return kernels::packed_conv3x3_winograd_size<float, M>(o, i, tf); }
+    static void pack(const float* w, std::size_t o, std::size_t i, bool tf, float* p) { kernels::pack_conv3x3_winograd<float, M>(w, o, i, tf, p); }
+    template <class Act>
+    static void run(kernels::Planes<const float> x, kernels::Planes<float> y, const float* packed, const float* bias, std::size_t threads,
+                    bool accumulate) {
+        const kernels::WinogradPlan<float, M> plan(x.extent, x.channels, threads);
+        std::vector<float> scratch(plan.scratch_size());
+        kernels::conv3x3_winograd_forward<float, M, Act>(x, y, packed, bias, plan, scratch.data(), accumulate);
+    }
+};
+struct Winograd2D {
+    static constexpr double tolerance = 1e-6;
+    static std::size_t packed_size(std::size_t o, std::size_t i, bool tf) { return kernels::packed_conv3x3_winograd2d_size<float>(o, i, tf); }
+    static void pack(const float* w, std::size_t o, std::size_t i, bool tf, float* p) { kernels::pack_conv3x3_winograd2d<float>(w, o, i, tf, p); }
+    template <class Act>
+    static void run(kernels::Planes<const float> x, kernels::Planes<float> y, const float* packed, const float* bias, std::size_t threads,
+                    bool accumulate) {
+        const kernels::Winograd2DPlan<float> plan(x.extent, x.channels, threads);
+        std::vector<float> scratch(plan.scratch_size());
+        kernels::conv3x3_winograd2d_forward<float, Act>(x, y, packed, bias, plan, scratch.data(), accumulate);
+    }
+};
 
-/// Runs the Winograd kernel (and the reference in double) and checks output, halo and the
+/// Runs a Winograd kernel (and the reference in double) and checks output, halo and the
 /// independence of the thread count; `accumulate` adds into a pre-filled output.
-template <int M, std::size_t I, std::size_t O, class Act = act::Identity>
+template <class K, std::size_t I, std::size_t O, class Act = act::Identity>
 void check_winograd(Extent e, bool accumulate = false, bool transpose_flip = false) {
-    CAPTURE(M);
+    CAPTURE(K::tolerance);
     CAPTURE(I);
     CAPTURE(O);
     CAPTURE(e.h);
@@ -91,23 +115,22 @@ void check_winograd(Extent e, bool accumulate = false, bool transpose_flip = fal
                                                               kernels::Planes<double>::of(ref.view()), wref.data(),
                                                               accumulate || transpose_flip ? nullptr : bd.data());
 
-    std::vector<float> packed(kernels::packed_conv3x3_winograd_size<float, M>(wo, wi, transpose_flip));
-    kernels::pack_conv3x3_winograd<float, M>(w.data(), wo, wi, transpose_flip, packed.data());
+    std::vector<float> packed(K::packed_size(wo, wi, transpose_flip));
+    K::pack(w.data(), wo, wi, transpose_flip, packed.data());
     const float* bias = accumulate || transpose_flip ? nullptr : b.data();
 
-    Tensor<O> got[2];
-    for (std::size_t threads = 1; threads <= 2; ++threads) {
+    Tensor<O> got[3];
+    for (std::size_t threads = 1; threads <= 3; ++threads) {
         set_num_threads(threads);
-        const kernels::WinogradPlan<float, M> plan(e, I, threads);
-        std::vector<float> scratch(plan.scratch_size());
         Tensor<O>& y = got[threads - 1];
         y.resize(e);
         copy<O, float>(y0.cview(), y.view());
-        kernels::conv3x3_winograd_forward<float, M, Act>(kernels::Planes<const float>::of(x.cview()), kernels::Planes<float>::of(y.view()),
-                                                         packed.data(), bias, plan, scratch.data(), accumulate);
+        K::template run<Act>(kernels::Planes<const float>::of(x.cview()), kernels::Planes<float>::of(y.view()), packed.data(), bias, threads,
+                             accumulate);
     }
     set_num_threads(0);
     CHECK(max_abs_diff(got[0].cview(), got[1].cview()) == 0.0);
+    CHECK(max_abs_diff(got[0].cview(), got[2].cview()) == 0.0);
     CHECK(halo_is_zero(got[0]));
 
     double worst = 0;
@@ -118,21 +141,22 @@ void check_winograd(Extent e, bool accumulate = false, bool transpose_flip = fal
                 const double expect = Act::apply_scalar(float(ref(o, r, q) + (accumulate ? double(y0(o, r, q)) : 0.0)));
                 worst = std::max(worst, std::abs(double(got[0](o, r, q)) - expect));
             }
-    CHECK(worst <= relative_tolerance<M>() * size);
+    CAPTURE(worst / size);
+    CHECK(worst <= K::tolerance * size);
 }
 
-template <int M>
+template <class K>
 void check_shapes() {
     for (Extent e : {Extent{1, 1}, Extent{4, 4}, Extent{5, 7}, Extent{13, 31}, Extent{64, 48}}) {
-        check_winograd<M, 1, 1>(e);
-        check_winograd<M, 3, 5, act::ReLU>(e);
-        check_winograd<M, 17, 7>(e);
-        check_winograd<M, 8, 13, act::Sigmoid>(e);
+        check_winograd<K, 1, 1>(e);
+        check_winograd<K, 3, 5, act::ReLU>(e);
+        check_winograd<K, 17, 7>(e);
+        check_winograd<K, 8, 13, act::Sigmoid>(e);
     }
-    check_winograd<M, 64, 17, act::ReLU>(Extent{9, 40});
-    check_winograd<M, 64, 7>(Extent{7, 1000});  // several column chunks, the last one partial
-    check_winograd<M, 5, 3>(Extent{3, 4096});
-    check_winograd<M, 3, 5>(Extent{4096, 2});
+    check_winograd<K, 64, 17, act::ReLU>(Extent{9, 40});
+    check_winograd<K, 64, 7>(Extent{7, 1000});  // several column chunks, the last one partial
+    check_winograd<K, 5, 3>(Extent{3, 4096});
+    check_winograd<K, 3, 5>(Extent{4096, 2});
 }
 
 }  // namespace
@@ -143,16 +167,29 @@ TEST_CASE("Winograd F(m,3) transforms reproduce the 3-tap correlation (double pr
     CHECK(transform_identity_error<6>() < 1e-12);
 }
 
-TEST_CASE("Winograd F(2x1,3x3) convolution matches the direct reference over awkward shapes") { check_shapes<2>(); }
-TEST_CASE("Winograd F(4x1,3x3) convolution matches the direct reference over awkward shapes") { check_shapes<4>(); }
-TEST_CASE("Winograd F(6x1,3x3) convolution matches the direct reference over awkward shapes") { check_shapes<6>(); }
+TEST_CASE("Winograd F(2x1,3x3) convolution matches the direct reference over awkward shapes") { check_shapes<Winograd1D<2>>(); }
+TEST_CASE("Winograd F(4x1,3x3) convolution matches the direct reference over awkward shapes") { check_shapes<Winograd1D<4>>(); }
+TEST_CASE("Winograd F(6x1,3x3) convolution matches the direct reference over awkward shapes") { check_shapes<Winograd1D<6>>(); }
+TEST_CASE("Winograd F(4x4,3x3) convolution matches the direct reference over awkward shapes") {
+    check_shapes<Winograd2D>();
+    // Widths around the group (4 vectors of tiles) and the readable row end: every edge case of
+    // the zero-padded copy; heights that leave 1-3 rows of the last tile row.
+    for (std::size_t w : {63, 64, 65, 66, 67, 68, 127, 128, 129, 190, 191, 192, 193, 250, 256})
+        check_winograd<Winograd2D, 6, 7, act::ReLU>(Extent{w % 7 + 5, w});
+    // Many groups per task, tasks that end mid-row, 128 input channels (one or two groups a task).
+    check_winograd<Winograd2D, 16, 16>(Extent{37, 300});
+    check_winograd<Winograd2D, 128, 9, act::ReLU>(Extent{17, 70});
+}
 
 TEST_CASE("Winograd convolution: accumulation and the adjoint packing (input gradient)") {
     for (Extent e : {Extent{5, 7}, Extent{13, 31}}) {
-        check_winograd<4, 17, 7>(e, true);
-        check_winograd<4, 17, 7>(e, false, true);
-        check_winograd<6, 3, 20>(e, true, true);
-        check_winograd<2, 9, 4>(e, true, true);
+        check_winograd<Winograd1D<4>, 17, 7>(e, true);
+        check_winograd<Winograd1D<4>, 17, 7>(e, false, true);
+        check_winograd<Winograd1D<6>, 3, 20>(e, true, true);
+        check_winograd<Winograd1D<2>, 9, 4>(e, true, true);
+        check_winograd<Winograd2D, 17, 7>(e, true);
+        check_winograd<Winograd2D, 17, 7>(e, false, true);
+        check_winograd<Winograd2D, 3, 20>(e, true, true);
     }
 }
 
@@ -179,6 +216,10 @@ TEST_CASE("Conv3x3 layer: the Winograd and direct algorithms agree (forward, inp
     REQUIRE(conv3x3_rule(9, 17) == Conv3x3Algorithm::direct);
     REQUIRE(conv3x3_rule(2, 16) == Conv3x3Algorithm::direct);
     REQUIRE(conv3x3_rule(16, 1) == Conv3x3Algorithm::direct);
+    // 16 → 16 and wider: F(4×4) where its gathers are permutes, else F(4×1).
+    REQUIRE(conv3x3_rule(16, 16) == (simd::fast_interleave4<float> ? Conv3x3Algorithm::winograd_2d : Conv3x3Algorithm::winograd));
+    REQUIRE(conv3x3_rule(128, 64) == conv3x3_rule(16, 16));
+    REQUIRE(conv3x3_rule<double>(16, 16) == Conv3x3Algorithm::winograd);
     // Identity activation: dx then depends on dy only, not on y's rounding (a ReLU mask could
     // differ between the algorithms).
     const Extent e{11, 37};
@@ -213,6 +254,7 @@ TEST_CASE("Conv3x3 layer: the Winograd and direct algorithms agree (forward, inp
     };
     const Result direct = run(Conv3x3Algorithm::direct, true);
     const Result wino = run(Conv3x3Algorithm::winograd, true);
+    const Result wino2d = run(Conv3x3Algorithm::winograd_2d, true);
     const Result automatic = run(Conv3x3Algorithm::automatic, true);
     // Prepared (both packs fresh) for the rule's algorithm, then run with another one: the forward
     // packs per call and the backward remakes the adjoint pack; the same results as direct.
@@ -225,6 +267,8 @@ TEST_CASE("Conv3x3 layer: the Winograd and direct algorithms agree (forward, inp
     const double size_y = 9.0 * 17 * 0.3 + 0.3, size_dx = 9.0 * 9 * 0.3;
     CHECK(max_abs_diff(direct.y.cview(), wino.y.cview()) <= 5e-7 * size_y);
     CHECK(max_abs_diff(direct.dx.cview(), wino.dx.cview()) <= 5e-7 * size_dx);
+    CHECK(max_abs_diff(direct.y.cview(), wino2d.y.cview()) <= 1e-6 * size_y);
+    CHECK(max_abs_diff(direct.dx.cview(), wino2d.dx.cview()) <= 1e-6 * size_dx);
     CHECK(max_abs_diff(wino.y.cview(), automatic.y.cview()) == 0.0);
     CHECK(max_abs_diff(direct.dx.cview(), automatic.dx.cview()) == 0.0);  // the adjoint 9 -> 17 is direct under the rule
     CHECK(max_abs_diff(direct.y.cview(), switched.y.cview()) == 0.0);
@@ -234,6 +278,7 @@ TEST_CASE("Conv3x3 layer: the Winograd and direct algorithms agree (forward, inp
     // The weight gradient does not depend on the algorithm at all (the activation is the identity).
     CHECK(direct.gw == wino.gw);
     CHECK(direct.gw == automatic.gw);
+    CHECK(direct.gw == wino2d.gw);
 }
 
 }  // namespace test_winograd

@@ -134,6 +134,73 @@ inline void store_interleaved(T* p, const vec<T>& a, const vec<T>& b) noexcept {
     }
 }
 
+/// Whether load_deinterleaved4 / store_interleaved4 are permutes in registers (else they go
+/// through memory lane by lane: correct, slow).
+template <class T>
+inline constexpr bool fast_interleave4 =
+#if defined(__AVX512F__)
+    std::is_same_v<T, float> && width<T> == 16;
+#else
+    false;
+#endif
+/// Lanes 1 … width−1 of a, then x: lane t = a[t + 1], the last lane x.
+template <class T>
+inline vec<T> shift_in(const vec<T>& a, T x) noexcept {
+#if defined(__AVX512F__)
+    if constexpr (std::is_same_v<T, float> && width<T> == 16)
+        return _mm512_castsi512_ps(_mm512_alignr_epi32(_mm512_castps_si512(_mm512_set1_ps(x)), _mm512_castps_si512(a), 1));
+#endif
+    alignas(64) T lanes[width<T> + 1];
+    store_aligned(lanes, a);
+    lanes[width<T>] = x;
+    return load(lanes + 1);
+}
+/// d[k] lane t = p[4t + k] (k < 4): reads 4·width consecutive elements.
+template <class T>
+inline void load_deinterleaved4(const T* p, vec<T>* d) noexcept {
+#if defined(__AVX512F__)
+    if constexpr (std::is_same_v<T, float> && width<T> == 16) {
+        const __m512 a0 = _mm512_loadu_ps(p), a1 = _mm512_loadu_ps(p + 16), a2 = _mm512_loadu_ps(p + 32), a3 = _mm512_loadu_ps(p + 48);
+        // Lanes 0-7 get k = 0 (or 2) of t = 0..7 of a pair of vectors, lanes 8-15 k = 1 (or 3).
+        const __m512i i01 = _mm512_setr_epi32(0, 4, 8, 12, 16, 20, 24, 28, 1, 5, 9, 13, 17, 21, 25, 29);
+        const __m512i i23 = _mm512_setr_epi32(2, 6, 10, 14, 18, 22, 26, 30, 3, 7, 11, 15, 19, 23, 27, 31);
+        const __m512 p01 = _mm512_permutex2var_ps(a0, i01, a1), p23 = _mm512_permutex2var_ps(a0, i23, a1);
+        const __m512 q01 = _mm512_permutex2var_ps(a2, i01, a3), q23 = _mm512_permutex2var_ps(a2, i23, a3);
+        d[0] = _mm512_shuffle_f32x4(p01, q01, 0x44);
+        d[1] = _mm512_shuffle_f32x4(p01, q01, 0xEE);
+        d[2] = _mm512_shuffle_f32x4(p23, q23, 0x44);
+        d[3] = _mm512_shuffle_f32x4(p23, q23, 0xEE);
+        return;
+    }
+#endif
+    alignas(64) T lanes[4][width<T>];
+    for (std::size_t t = 0; t < width<T>; ++t)
+        for (std::size_t k = 0; k < 4; ++k) lanes[k][t] = p[4 * t + k];
+    for (std::size_t k = 0; k < 4; ++k) d[k] = load_aligned(lanes[k]);
+}
+/// p[4t + k] = d[k] lane t (k < 4): writes 4·width consecutive elements.
+template <class T>
+inline void store_interleaved4(T* p, const vec<T>* d) noexcept {
+#if defined(__AVX512F__)
+    if constexpr (std::is_same_v<T, float> && width<T> == 16) {
+        const __m512 d0 = d[0], d1 = d[1], d2 = d[2], d3 = d[3];
+        const __m512 p01 = _mm512_shuffle_f32x4(d0, d1, 0x44), q01 = _mm512_shuffle_f32x4(d0, d1, 0xEE);
+        const __m512 p23 = _mm512_shuffle_f32x4(d2, d3, 0x44), q23 = _mm512_shuffle_f32x4(d2, d3, 0xEE);
+        const __m512i lo = _mm512_setr_epi32(0, 8, 16, 24, 1, 9, 17, 25, 2, 10, 18, 26, 3, 11, 19, 27);
+        const __m512i hi = _mm512_setr_epi32(4, 12, 20, 28, 5, 13, 21, 29, 6, 14, 22, 30, 7, 15, 23, 31);
+        _mm512_storeu_ps(p, _mm512_permutex2var_ps(p01, lo, p23));
+        _mm512_storeu_ps(p + 16, _mm512_permutex2var_ps(p01, hi, p23));
+        _mm512_storeu_ps(p + 32, _mm512_permutex2var_ps(q01, lo, q23));
+        _mm512_storeu_ps(p + 48, _mm512_permutex2var_ps(q01, hi, q23));
+        return;
+    }
+#endif
+    alignas(64) T lanes[4][width<T>];
+    for (std::size_t k = 0; k < 4; ++k) store_aligned(lanes[k], d[k]);
+    for (std::size_t t = 0; t < width<T>; ++t)
+        for (std::size_t k = 0; k < 4; ++k) p[4 * t + k] = lanes[k][t];
+}
+
 #else  // scalar fallback: one lane, same interface
 
 template <class T>
@@ -182,6 +249,18 @@ template <class T>
 inline vec<T> keep_where_positive(const vec<T>& m, const vec<T>& a) noexcept { return {m.v > T(0) ? a.v : T(0)}; }
 template <class T>
 inline void store_interleaved(T* p, const vec<T>& a, const vec<T>& b) noexcept { p[0] = a.v; p[1] = b.v; }
+template <class T>
+inline constexpr bool fast_interleave4 = false;
+template <class T>
+inline vec<T> shift_in(const vec<T>&, T x) noexcept { return {x}; }
+template <class T>
+inline void load_deinterleaved4(const T* p, vec<T>* d) noexcept {
+    for (std::size_t k = 0; k < 4; ++k) d[k] = {p[k]};
+}
+template <class T>
+inline void store_interleaved4(T* p, const vec<T>* d) noexcept {
+    for (std::size_t k = 0; k < 4; ++k) p[k] = d[k].v;
+}
 
 #endif
 

@@ -230,6 +230,73 @@ inline void store_interleaved(T* p, const vec<T>& a, const vec<T>& b) noexcept {
     }
 }
 
+/// Whether load_deinterleaved4 / store_interleaved4 are permutes in registers (else they go
+/// through memory lane by lane: correct, slow).
+template <class T>
+inline constexpr bool fast_interleave4 =
+#if defined(__AVX512F__)
+    std::is_same_v<T, float> && width<T> == 16;
+#else
+    false;
+#endif
+/// Lanes 1 … width−1 of a, then x: lane t = a[t + 1], the last lane x.
+template <class T>
+inline vec<T> shift_in(const vec<T>& a, T x) noexcept {
+#if defined(__AVX512F__)
+    if constexpr (std::is_same_v<T, float> && width<T> == 16)
+        return _mm512_castsi512_ps(_mm512_alignr_epi32(_mm512_castps_si512(_mm512_set1_ps(x)), _mm512_castps_si512(a), 1));
+#endif
+    alignas(64) T lanes[width<T> + 1];
+    store_aligned(lanes, a);
+    lanes[width<T>] = x;
+    return load(lanes + 1);
+}
+/// d[k] lane t = p[4t + k] (k < 4): reads 4·width consecutive elements.
+template <class T>
+inline void load_deinterleaved4(const T* p, vec<T>* d) noexcept {
+#if defined(__AVX512F__)
+    if constexpr (std::is_same_v<T, float> && width<T> == 16) {
+        const __m512 a0 = _mm512_loadu_ps(p), a1 = _mm512_loadu_ps(p + 16), a2 = _mm512_loadu_ps(p + 32), a3 = _mm512_loadu_ps(p + 48);
+        // Lanes 0-7 get k = 0 (or 2) of t = 0..7 of a pair of vectors, lanes 8-15 k = 1 (or 3).
+        const __m512i i01 = _mm512_setr_epi32(0, 4, 8, 12, 16, 20, 24, 28, 1, 5, 9, 13, 17, 21, 25, 29);
+        const __m512i i23 = _mm512_setr_epi32(2, 6, 10, 14, 18, 22, 26, 30, 3, 7, 11, 15, 19, 23, 27, 31);
+        const __m512 p01 = _mm512_permutex2var_ps(a0, i01, a1), p23 = _mm512_permutex2var_ps(a0, i23, a1);
+        const __m512 q01 = _mm512_permutex2var_ps(a2, i01, a3), q23 = _mm512_permutex2var_ps(a2, i23, a3);
+        d[0] = _mm512_shuffle_f32x4(p01, q01, 0x44);
+        d[1] = _mm512_shuffle_f32x4(p01, q01, 0xEE);
+        d[2] = _mm512_shuffle_f32x4(p23, q23, 0x44);
+        d[3] = _mm512_shuffle_f32x4(p23, q23, 0xEE);
+        return;
+    }
+#endif
+    alignas(64) T lanes[4][width<T>];
+    for (std::size_t t = 0; t < width<T>; ++t)
+        for (std::size_t k = 0; k < 4; ++k) lanes[k][t] = p[4 * t + k];
+    for (std::size_t k = 0; k < 4; ++k) d[k] = load_aligned(lanes[k]);
+}
+/// p[4t + k] = d[k] lane t (k < 4): writes 4·width consecutive elements.
+template <class T>
+inline void store_interleaved4(T* p, const vec<T>* d) noexcept {
+#if defined(__AVX512F__)
+    if constexpr (std::is_same_v<T, float> && width<T> == 16) {
+        const __m512 d0 = d[0], d1 = d[1], d2 = d[2], d3 = d[3];
+        const __m512 p01 = _mm512_shuffle_f32x4(d0, d1, 0x44), q01 = _mm512_shuffle_f32x4(d0, d1, 0xEE);
+        const __m512 p23 = _mm512_shuffle_f32x4(d2, d3, 0x44), q23 = _mm512_shuffle_f32x4(d2, d3, 0xEE);
+        const __m512i lo = _mm512_setr_epi32(0, 8, 16, 24, 1, 9, 17, 25, 2, 10, 18, 26, 3, 11, 19, 27);
+        const __m512i hi = _mm512_setr_epi32(4, 12, 20, 28, 5, 13, 21, 29, 6, 14, 22, 30, 7, 15, 23, 31);
+        _mm512_storeu_ps(p, _mm512_permutex2var_ps(p01, lo, p23));
+        _mm512_storeu_ps(p + 16, _mm512_permutex2var_ps(p01, hi, p23));
+        _mm512_storeu_ps(p + 32, _mm512_permutex2var_ps(q01, lo, q23));
+        _mm512_storeu_ps(p + 48, _mm512_permutex2var_ps(q01, hi, q23));
+        return;
+    }
+#endif
+    alignas(64) T lanes[4][width<T>];
+    for (std::size_t k = 0; k < 4; ++k) store_aligned(lanes[k], d[k]);
+    for (std::size_t t = 0; t < width<T>; ++t)
+        for (std::size_t k = 0; k < 4; ++k) p[4 * t + k] = lanes[k][t];
+}
+
 #else  // scalar fallback: one lane, same interface
 
 template <class T>
@@ -278,6 +345,18 @@ template <class T>
 inline vec<T> keep_where_positive(const vec<T>& m, const vec<T>& a) noexcept { return {m.v > T(0) ? a.v : T(0)}; }
 template <class T>
 inline void store_interleaved(T* p, const vec<T>& a, const vec<T>& b) noexcept { p[0] = a.v; p[1] = b.v; }
+template <class T>
+inline constexpr bool fast_interleave4 = false;
+template <class T>
+inline vec<T> shift_in(const vec<T>&, T x) noexcept { return {x}; }
+template <class T>
+inline void load_deinterleaved4(const T* p, vec<T>* d) noexcept {
+    for (std::size_t k = 0; k < 4; ++k) d[k] = {p[k]};
+}
+template <class T>
+inline void store_interleaved4(T* p, const vec<T>* d) noexcept {
+    for (std::size_t k = 0; k < 4; ++k) p[k] = d[k].v;
+}
 
 #endif
 
@@ -1470,6 +1549,8 @@ struct Planes {
         return {v.planes(), C, v.plane_stride(), v.stride(), v.extent()};
     }
     bool empty() const { return base == nullptr; }
+    /// Channels [c, c + n).
+    Planes slice(std::size_t c, std::size_t n) const { return {base + c * plane, n, plane, stride, extent}; }
     /// Interior row y of channel c (y = -1 and y = H are the zero halo rows).
     T* row(std::size_t c, std::ptrdiff_t y) const {
         return base + c * plane + static_cast<std::size_t>(y + 1) * stride + Layout<std::remove_const_t<T>>::pad;
@@ -2495,10 +2576,11 @@ void pack_conv3x3(const T* w, std::size_t out_c, std::size_t in_c, bool transpos
 
 namespace detail {
 
-// One register block: NOC output channels × NX row vectors, KY rows × 3 columns of taps per
-// input channel (KY = 3: the 3×3 convolution; KY = 1: the 1×3 row convolution of the
-// Winograd path, kernels/conv3x3_winograd.hpp).
-template <class T, int KY, int NOC, int NX, class Act, bool Accumulate>
+// One register block: NOC output channels × NX row vectors, KY rows × KX columns of taps per
+// input channel (3 × 3: the 3×3 convolution; 1 × 3: the row convolution of Winograd F(m×1),
+// kernels/conv3x3_winograd.hpp; 1 × 1: the per-element products of F(4×4),
+// kernels/conv3x3_winograd2d.hpp).
+template <class T, int KY, int NOC, int NX, class Act, bool Accumulate, int KX = 3>
 inline void taps_block(const T* in_base, std::size_t in_plane, std::size_t in_stride, std::size_t in_c, const T* wblk,
                           const T* bias, T* out_base, std::size_t out_plane) {
     using V = simd::vec<T>;
@@ -2515,7 +2597,7 @@ inline void taps_block(const T* in_base, std::size_t in_plane, std::size_t in_st
     for (std::size_t ic = 0; ic < in_c; ++ic) {
         const T* p = in_base + ic * in_plane;
         PRODEB_UNROLL for (int ky = 0; ky < KY; ++ky) {
-            PRODEB_UNROLL for (int kx = 0; kx < 3; ++kx) {
+            PRODEB_UNROLL for (int kx = 0; kx < KX; ++kx) {
                 const T* q = p + static_cast<std::size_t>(ky) * in_stride + static_cast<std::size_t>(kx);
                 V v[NX];
                 PRODEB_UNROLL for (int j = 0; j < NX; ++j) v[j] = simd::load(q + static_cast<std::size_t>(j) * W);
@@ -2532,19 +2614,19 @@ inline void taps_block(const T* in_base, std::size_t in_plane, std::size_t in_st
             simd::store(out_base + static_cast<std::size_t>(o) * out_plane + static_cast<std::size_t>(j) * W, Act::apply(acc[o][j]));
 }
 
-template <class T, int KY, int NOC, class Act, bool Accumulate>
+template <class T, int KY, int NOC, class Act, bool Accumulate, int KX = 3>
 inline void taps_row_block(const T* in_base, std::size_t in_plane, std::size_t in_stride, std::size_t in_c, const T* wblk,
                               const T* bias, T* out_base, std::size_t out_plane, std::size_t vectors) {
     constexpr std::size_t W = simd::width<T>;
     constexpr int NX = Conv3x3Blocking<T>::NX;
     std::size_t v = 0;
     for (; v + NX <= vectors; v += NX)
-        taps_block<T, KY, NOC, NX, Act, Accumulate>(in_base + v * W, in_plane, in_stride, in_c, wblk, bias, out_base + v * W, out_plane);
+        taps_block<T, KY, NOC, NX, Act, Accumulate, KX>(in_base + v * W, in_plane, in_stride, in_c, wblk, bias, out_base + v * W, out_plane);
     const std::size_t rest = vectors - v;
     if (rest == 0) return;
     // Remainder: dispatch on the number of vectors left (compile-time register blocks).
     auto tail = [&]<int N>() {
-        taps_block<T, KY, NOC, N, Act, Accumulate>(in_base + v * W, in_plane, in_stride, in_c, wblk, bias, out_base + v * W, out_plane);
+        taps_block<T, KY, NOC, N, Act, Accumulate, KX>(in_base + v * W, in_plane, in_stride, in_c, wblk, bias, out_base + v * W, out_plane);
     };
     if constexpr (NX > 1) {
         if (rest == 1) tail.template operator()<1>();
@@ -2558,11 +2640,11 @@ inline void taps_row_block(const T* in_base, std::size_t in_plane, std::size_t i
     }
 }
 
-template <class T, int KY, class Act, bool Accumulate, std::size_t... N>
+template <class T, int KY, class Act, bool Accumulate, int KX = 3, std::size_t... N>
 inline void taps_dispatch_oc(std::size_t noc, std::index_sequence<N...>, const T* in_base, std::size_t in_plane,
                                 std::size_t in_stride, std::size_t in_c, const T* wblk, const T* bias, T* out_base,
                                 std::size_t out_plane, std::size_t vectors) {
-    ((noc == N + 1 ? taps_row_block<T, KY, int(N + 1), Act, Accumulate>(in_base, in_plane, in_stride, in_c, wblk, bias, out_base, out_plane,
+    ((noc == N + 1 ? taps_row_block<T, KY, int(N + 1), Act, Accumulate, KX>(in_base, in_plane, in_stride, in_c, wblk, bias, out_base, out_plane,
                                                                        vectors)
                    : void()),
      ...);
@@ -3256,9 +3338,9 @@ PRODEB_END_NAMESPACE
 // prodeb — Conv3x3<In, Out, Act>: 3×3 convolution, stride 1, zero padding 1, bias, with a
 // fused activation (act::Identity, act::ReLU, act::Sigmoid).
 //
-// Two algorithms compute it (nn/conv3x3_algorithm.hpp picks one per layer shape): the direct
-// kernel (kernels/conv3x3.hpp) and Winograd F(4×1, 3×3) (kernels/conv3x3_winograd.hpp). Both
-// read weights packed for them. prepare() packs the forward weights once for the layer's
+// Three algorithms compute it (nn/conv3x3_algorithm.hpp picks one per layer shape): the direct
+// kernel (kernels/conv3x3.hpp), Winograd F(4×1, 3×3) (kernels/conv3x3_winograd.hpp) and F(4×4,
+// 3×3) (kernels/conv3x3_winograd2d.hpp). Each reads weights packed for it. prepare() packs the forward weights once for the layer's
 // algorithm; the adjoint packs (transposed weights, for the input gradient) are made by the
 // first backward after it, so an inference-only model never holds them. Any mutable access to
 // the parameters marks the packs stale; a stale pack, or one made for another algorithm, is
@@ -3273,17 +3355,20 @@ PRODEB_END_NAMESPACE
 // for the mean shift the weights' rounding causes.
 
 // ---- begin prodeb/nn/conv3x3_algorithm.hpp ----
-// prodeb — which algorithm a Conv3x3 layer uses: the direct kernel or Winograd F(4×1, 3×3).
+// prodeb — which algorithm a Conv3x3 layer uses: the direct kernel, Winograd F(4×1, 3×3) or
+// Winograd F(4×4, 3×3).
 //
 // The automatic rule was measured with benchmarks/bench_conv_algorithms (docs/benchmarks.md):
-// F(4×1) is 1.3–2.6× faster than the direct kernel on the ProDebNet layers with at least 16
-// input channels (C = 16 and 32). F(2×1) saves too little arithmetic to win; F(6×1) is level
-// with F(4×1) within this machine's noise but has the larger error, so F(4×1) is the one
-// used. The direct kernel keeps the thin layers: 1–2 input channels (nothing to transform
-// against), 8 → 8 (C = 8: the transforms cost what they save) and a single output channel fed
-// by fewer than 32.
+// F(4×4) is the fastest wherever at least 16 input channels feed at least 16 output channels
+// (every ProDebNet layer of width C ≥ 16 but the first and the heads), 1.1–1.6× F(4×1), where
+// its 4-way column gathers are permutes in registers (AVX-512); elsewhere they go through
+// memory and F(4×1) keeps those layers. F(4×1) is 1.3–2.6× faster than the direct kernel with
+// at least 16 input channels; F(2×1) saves too little arithmetic to win and F(6×1) is level
+// with F(4×1) with the larger error. The direct kernel keeps the thin layers: 1–2 input
+// channels (nothing to transform against), 8 → 8 (C = 8: the transforms cost what they save)
+// and a single output channel fed by fewer than 32.
 // The process-wide setting exists to compare the paths end to end (benchmarks, tests); results
-// differ between them by rounding only (tests/test_winograd.cpp states the bound).
+// differ between them by rounding only (tests/test_winograd.cpp states the bounds).
 
 
 #include <atomic>
@@ -3292,10 +3377,14 @@ PRODEB_END_NAMESPACE
 PRODEB_BEGIN_NAMESPACE
 namespace nn {
 
-enum class Conv3x3Algorithm { automatic, direct, winograd };
+/// winograd: F(4×1, 3×3) (kernels/conv3x3_winograd.hpp); winograd_2d: F(4×4, 3×3)
+/// (kernels/conv3x3_winograd2d.hpp).
+enum class Conv3x3Algorithm { automatic, direct, winograd, winograd_2d };
 
-/// The measured rule for a layer with `in` input and `out` output channels.
+/// The measured rule for a layer with `in` input and `out` output channels of type T.
+template <class T = float>
 constexpr Conv3x3Algorithm conv3x3_rule(std::size_t in, std::size_t out) {
+    if (in >= 16 && out >= 16 && simd::fast_interleave4<T>) return Conv3x3Algorithm::winograd_2d;
     return in >= 16 && (out >= 8 || in >= 32) ? Conv3x3Algorithm::winograd : Conv3x3Algorithm::direct;
 }
 
@@ -3311,9 +3400,10 @@ inline void set_conv3x3_algorithm(Conv3x3Algorithm a) { detail::conv3x3_algorith
 inline Conv3x3Algorithm conv3x3_algorithm() { return detail::conv3x3_algorithm_setting().load(); }
 
 /// The algorithm a layer of this shape uses now.
+template <class T = float>
 inline Conv3x3Algorithm conv3x3_algorithm_for(std::size_t in, std::size_t out) {
     const Conv3x3Algorithm a = conv3x3_algorithm();
-    return a == Conv3x3Algorithm::automatic ? conv3x3_rule(in, out) : a;
+    return a == Conv3x3Algorithm::automatic ? conv3x3_rule<T>(in, out) : a;
 }
 
 }  // namespace nn
@@ -3526,6 +3616,300 @@ private:
 }  // namespace nn
 PRODEB_END_NAMESPACE
 // ---- end prodeb/nn/int8_calibration.hpp ----
+// ---- begin prodeb/nn/kernels/conv3x3_winograd2d.hpp ----
+// prodeb — 3×3 convolution (stride 1, zero padding 1) by two-dimensional Winograd F(4×4, 3×3).
+//
+// Each 4×4 output tile comes from a 6×6 input tile d: Y = Aᵀ [ (G g Gᵀ) ⊙ (Bᵀ d B) ] A with the
+// F(4, 3) transforms of winograd_matrices.hpp along both axes: 36 multiply-adds per (input,
+// output) channel pair for 16 outputs, against 9·16 direct and 18·4 for F(4×1) — 4× and 2× fewer.
+// The price is the transforms: the input one is 2-D (and ×2.25 the input in size), so it pays
+// where many output channels share each transformed input (kernels/../conv3x3_algorithm.hpp).
+//
+// Vectorised over tiles: a vector holds one transformed value of `width` horizontally adjacent
+// tiles (a "group": 4·width columns of one tile row). Gathering every 4th column is a 4-way
+// deinterleave (simd::load_deinterleaved4: 8 permutes per 4 vectors on AVX-512), and the output
+// the inverse interleave. One task = up to `per_task` groups, in three steps:
+//   1. V[ξη][c][g] = (Bᵀ d B)[ξ][η] of group g's tiles in channel c: along rows first (from the
+//      input rows, every 4th column deinterleaved), then down the columns (through a small
+//      L1 stage); rows below the image read the zero halo row, columns past the readable row
+//      come from a zero-padded copy;
+//   2. M[ξη][o][g] = Σ_c U[ξη][o][c] · V[ξη][c][g]   (taps_block with a single tap: 36 small
+//      matrix products; U = G g Gᵀ packed once by pack_conv3x3_winograd2d);
+//   3. out = Act(Aᵀ M A + b) (+ out when accumulating), interleaved back into rows; only rows
+//      and columns inside the image are stored.
+// Every output element is computed by the same operations whatever the tasks or the thread
+// count. Error: bounded by the transforms' growth in both directions (measured against a
+// double-precision reference in benchmarks/bench_conv_algorithms.cpp, bounded in
+// tests/test_winograd.cpp).
+
+
+#include <algorithm>
+#include <cstddef>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+#include <type_traits>
+#include <utility>
+
+PRODEB_BEGIN_NAMESPACE
+namespace nn::kernels {
+
+/// Elements of the packed, transformed weights: 36 transforms × output blocks × in_c × OB.
+template <class T>
+constexpr std::size_t packed_conv3x3_winograd2d_size(std::size_t out_c, std::size_t in_c, bool transpose_flip) {
+    constexpr std::size_t OB = Conv3x3Blocking<T>::OB;
+    const std::size_t O = transpose_flip ? in_c : out_c, I = transpose_flip ? out_c : in_c;
+    return 36 * ((O + OB - 1) / OB) * I * OB;
+}
+
+/// Transforms and packs weights w[o][i][ky][kx] (OIHW) as U = G·w·Gᵀ, in the order the
+/// products read them: packed[ξ·6 + η][block][i][OB] (computed in double, zero past the last
+/// output channel). `transpose_flip` packs the adjoint convolution (input gradient).
+template <class T>
+void pack_conv3x3_winograd2d(const T* w, std::size_t out_c, std::size_t in_c, bool transpose_flip, T* p) {
+    constexpr std::size_t OB = Conv3x3Blocking<T>::OB;
+    constexpr auto& WF = winograd_f3<4>;
+    const std::size_t O = transpose_flip ? in_c : out_c, I = transpose_flip ? out_c : in_c;
+    const std::size_t blocks = (O + OB - 1) / OB;
+    auto weight = [&](std::size_t o, std::size_t i, std::size_t ky, std::size_t kx) -> double {
+        return transpose_flip ? double(w[((i * in_c + o) * 3 + (2 - ky)) * 3 + (2 - kx)]) : double(w[((o * in_c + i) * 3 + ky) * 3 + kx]);
+    };
+    for (std::size_t xi = 0; xi < 6; ++xi)
+        for (std::size_t eta = 0; eta < 6; ++eta)
+            for (std::size_t b = 0; b < blocks; ++b)
+                for (std::size_t i = 0; i < I; ++i)
+                    for (std::size_t ob = 0; ob < OB; ++ob) {
+                        const std::size_t o = b * OB + ob;
+                        double u = 0;
+                        if (o < O)
+                            for (std::size_t ky = 0; ky < 3; ++ky)
+                                for (std::size_t kx = 0; kx < 3; ++kx) u += WF.G[xi][ky] * WF.G[eta][kx] * weight(o, i, ky, kx);
+                        p[(((xi * 6 + eta) * blocks + b) * I + i) * OB + ob] = T(u);
+                    }
+}
+
+/// How a call is split: groups (`width` tiles of one tile row), tasks (up to per_task groups:
+/// their transformed inputs near 640 KiB, so they stay in L2 while every output block reads
+/// them) and parts (one per thread), with the scratch each part needs.
+template <class T>
+struct Winograd2DPlan {
+    static constexpr std::size_t W = simd::width<T>, group_columns = 4 * W;
+    std::size_t in_c = 0, tile_rows = 0, group_cols = 0, groups = 0, per_task = 0, tasks = 0, parts = 0;
+    std::size_t v_size = 0, m_size = 0, stage_size = 0;
+
+    Winograd2DPlan(Extent e, std::size_t in_channels, std::size_t threads) : in_c(in_channels) {
+        constexpr std::size_t NX = Conv3x3Blocking<T>::NX;
+        if (e.h == 0 || e.w == 0 || in_c == 0)
+            throw std::invalid_argument("prodeb: conv3x3 (Winograd 4x4): empty input (" + to_string(e) + ", " + std::to_string(in_c) +
+                                        " channels)");
+        tile_rows = (e.h + 3) / 4;
+        group_cols = (e.w + group_columns - 1) / group_columns;
+        groups = tile_rows * group_cols;
+        const std::size_t budget = (std::size_t(640) << 10) / sizeof(T);
+        std::size_t g = std::clamp<std::size_t>(budget / (36 * in_c * W), 1, NX);
+        per_task = std::min(g, groups);
+        tasks = (groups + per_task - 1) / per_task;
+        parts = std::max<std::size_t>(1, std::min(threads, tasks));
+        v_size = 36 * v_plane();
+        m_size = 36 * m_plane();
+        // The row-transform stage (36 vectors), six zero-padded input rows (edge groups) and one
+        // output row (edges, accumulation).
+        stage_size = 36 * W + 6 * edge_row + group_columns;
+    }
+    /// One zero-padded input row: columns x0 − 1 … x0 + 4·W of a group, rounded up to vectors.
+    static constexpr std::size_t edge_row = group_columns + W * ((2 + W - 1) / W);
+    /// Elements between two transforms' planes of V and of M: one vector more than their
+    /// contents, so that the 36 planes a tile writes do not all fall into one L1 cache set.
+    std::size_t v_plane() const { return in_c * per_task * W + W; }
+    std::size_t m_plane() const { return Conv3x3Blocking<T>::OB * per_task * W + W; }
+    std::size_t scratch_per_part() const { return v_size + m_size + stage_size; }
+    std::size_t scratch_size() const { return parts * scratch_per_part(); }
+};
+
+namespace detail {
+
+/// t = Bᵀ d for F(4, 3) (the rows of winograd_f3<4>.BT with their common terms shared:
+/// 14 operations instead of 20).
+template <class T>
+PRODEB_ALWAYS_INLINE inline void f43_input_transform(const simd::vec<T>* d, simd::vec<T>* t) {
+    using V = simd::vec<T>;
+    const V four = simd::broadcast(T(4)), two = simd::broadcast(T(2)), five = simd::broadcast(T(5));
+    const V d34 = d[3] + d[4], d12 = d[1] + d[2], d4m3 = d[4] - d[3], d1m2 = d[1] - d[2], d4m2 = d[4] - d[2], d1m3 = d[1] - d[3];
+    t[0] = simd::fma(four, d[0], d[4] - five * d[2]);
+    t[1] = d34 - four * d12;
+    t[2] = simd::fma(four, d1m2, d4m3);
+    t[3] = d4m2 - two * d1m3;
+    t[4] = simd::fma(two, d1m3, d4m2);
+    t[5] = simd::fma(four, d[1], d[5] - five * d[3]);
+}
+
+/// y = Aᵀ m + bias for F(4, 3) (winograd_f3<4>.AT with common terms shared).
+template <class T>
+PRODEB_ALWAYS_INLINE inline void f43_output_transform(const simd::vec<T>* m, simd::vec<T> bias, simd::vec<T>* y) {
+    using V = simd::vec<T>;
+    const V a = m[1] + m[2], b = m[1] - m[2], c = m[3] + m[4], d = m[3] - m[4];
+    y[0] = (m[0] + bias) + (a + c);
+    y[1] = simd::fma(simd::broadcast(T(2)), d, b + bias);
+    y[2] = simd::fma(simd::broadcast(T(4)), c, a + bias);
+    y[3] = simd::fma(simd::broadcast(T(8)), d, b + (m[5] + bias));
+}
+
+/// Step 1 for one channel of one group: rows[r] points at column x0 − 1 of input row y0 − 1 + r
+/// (4·W + 2 readable elements); writes V[ξ·6 + η] at dst + (ξ·6 + η)·dst_stride.
+template <class T>
+inline void winograd2d_input_tile(const T* const* rows, T* stage, T* dst, std::size_t dst_stride) {
+    constexpr std::size_t W = simd::width<T>;
+    for (std::size_t r = 0; r < 6; ++r) {
+        simd::vec<T> d[6], t[6];
+        simd::load_deinterleaved4(rows[r], d);  // columns 4t − 1 … 4t + 2 of each tile
+        d[4] = simd::shift_in(d[0], rows[r][4 * W]);  // 4t + 3: the next tile's first column
+        d[5] = simd::shift_in(d[1], rows[r][4 * W + 1]);
+        f43_input_transform<T>(d, t);
+        PRODEB_UNROLL for (std::size_t e = 0; e < 6; ++e) simd::store(stage + (r * 6 + e) * W, t[e]);
+    }
+    for (std::size_t eta = 0; eta < 6; ++eta) {
+        simd::vec<T> e[6], t[6];
+        PRODEB_UNROLL for (std::size_t r = 0; r < 6; ++r) e[r] = simd::load(stage + (r * 6 + eta) * W);
+        f43_input_transform<T>(e, t);
+        PRODEB_UNROLL for (std::size_t xi = 0; xi < 6; ++xi) simd::store(dst + (xi * 6 + eta) * dst_stride, t[xi]);
+    }
+}
+
+/// Step 3 for one output channel of one group: m + (ξ·6 + η)·m_stride holds M[ξη]; out[j] is
+/// output row y0 + j at column x0 (j < rows), `cols` of its 4·W columns inside the image.
+template <class T, class Act, bool Accumulate>
+inline void winograd2d_output_tile(const T* m, std::size_t m_stride, T bias, T* const* out, std::size_t rows, std::size_t cols,
+                                   T* row_tmp) {
+    constexpr std::size_t W = simd::width<T>;
+    // Along η first: Z[ξ][j'] = Σ_η Aᵀ[j'][η]·M[ξ][η], then down ξ for each output row.
+    simd::vec<T> z[4][6];
+    for (std::size_t xi = 0; xi < 6; ++xi) {
+        simd::vec<T> d[6], y[4];
+        PRODEB_UNROLL for (std::size_t eta = 0; eta < 6; ++eta) d[eta] = simd::load(m + (xi * 6 + eta) * m_stride);
+        f43_output_transform<T>(d, simd::broadcast(T(0)), y);
+        PRODEB_UNROLL for (std::size_t j = 0; j < 4; ++j) z[j][xi] = y[j];
+    }
+    simd::vec<T> y[4][4];  // y[jx][j]: column jx of the tiles' output row j
+    PRODEB_UNROLL for (std::size_t jx = 0; jx < 4; ++jx) f43_output_transform<T>(z[jx], simd::broadcast(bias), y[jx]);
+    [&]<std::size_t... J>(std::index_sequence<J...>) PRODEB_ALWAYS_INLINE {
+        auto row = [&]<std::size_t j>() PRODEB_ALWAYS_INLINE {
+            if (j >= rows) return;
+            simd::vec<T> r[4];
+            PRODEB_UNROLL for (std::size_t jx = 0; jx < 4; ++jx) r[jx] = Accumulate ? y[jx][j] : Act::apply(y[jx][j]);
+            if (!Accumulate && cols == 4 * W) {
+                simd::store_interleaved4(out[j], r);
+                return;
+            }
+            simd::store_interleaved4(row_tmp, r);
+            if constexpr (Accumulate)
+                for (std::size_t x = 0; x < cols; ++x) out[j][x] += row_tmp[x];
+            else
+                std::memcpy(out[j], row_tmp, cols * sizeof(T));
+        };
+        (row.template operator()<J>(), ...);
+    }(std::make_index_sequence<4>{});
+}
+
+template <class T, class Act, bool Accumulate>
+void conv3x3_winograd2d_run(Planes<const T> in, Planes<T> out, const T* packed, const T* bias, const Winograd2DPlan<T>& plan,
+                            T* scratch) {
+    constexpr std::size_t W = simd::width<T>, OB = Conv3x3Blocking<T>::OB, GC = Winograd2DPlan<T>::group_columns;
+    constexpr std::size_t edge_row = Winograd2DPlan<T>::edge_row, pad = Layout<std::remove_const_t<T>>::pad;
+    const std::size_t H = in.extent.h, Wd = in.extent.w, in_c = in.channels;
+    const std::size_t blocks = (out.channels + OB - 1) / OB;
+    const std::size_t G = plan.per_task, gw = G * W;  // one V or M row: the task's groups
+    // Columns a row can be read at without leaving it: the left halo, the interior rounded up to
+    // whole vectors and the right halo (all zero past the image).
+    const std::ptrdiff_t readable_end = static_cast<std::ptrdiff_t>((Wd + pad - 1) / pad * pad + pad);
+    parallel_for(plan.parts, [&](std::size_t part_begin, std::size_t part_end) {
+        for (std::size_t part = part_begin; part < part_end; ++part) {
+            T* V = scratch + part * plan.scratch_per_part();
+            T* Mb = V + plan.v_size;
+            T* stage = Mb + plan.m_size;
+            T* edge = stage + 36 * W;
+            T* row_tmp = edge + 6 * edge_row;
+            const std::size_t t_begin = plan.tasks * part / plan.parts, t_end = plan.tasks * (part + 1) / plan.parts;
+            for (std::size_t task = t_begin; task < t_end; ++task) {
+                const std::size_t g0 = task * G, count = std::min(G, plan.groups - g0);
+                // 1. transformed input tiles, V[ξη][c][g]: channel by channel, so that each
+                // channel's rows are read in runs (the groups of a task are consecutive along
+                // the rows), with the next channel's rows prefetched while this one transforms.
+                const std::size_t tr_first = g0 / plan.group_cols, tr_last = (g0 + count - 1) / plan.group_cols;
+                const std::size_t x_first = tr_first == tr_last ? GC * (g0 % plan.group_cols) : 0;
+                const std::size_t x_end = tr_first == tr_last ? GC * ((g0 + count - 1) % plan.group_cols + 1) : GC * plan.group_cols;
+                for (std::size_t c = 0; c < in_c; ++c) {
+                    if (c + 1 < in_c)
+                        prefetch_rows(in.slice(c + 1, 1), static_cast<std::ptrdiff_t>(4 * tr_first) - 1,
+                                      static_cast<std::ptrdiff_t>(4 * tr_last + 5), static_cast<std::ptrdiff_t>(x_first) - 1,
+                                      std::min(x_end, Wd) - x_first + 2);
+                    for (std::size_t g = 0; g < count; ++g) {
+                        const std::size_t tr = (g0 + g) / plan.group_cols, gc = (g0 + g) % plan.group_cols;
+                        const std::size_t y0 = 4 * tr, x0 = GC * gc;
+                        const std::ptrdiff_t first = static_cast<std::ptrdiff_t>(x0) - 1;
+                        const bool at_edge = first + static_cast<std::ptrdiff_t>(GC + 2) > readable_end;
+                        const T* rows[6];
+                        for (std::size_t r = 0; r < 6; ++r) {
+                            const std::ptrdiff_t yy = static_cast<std::ptrdiff_t>(y0 + r) - 1;
+                            rows[r] = in.row(c, yy <= static_cast<std::ptrdiff_t>(H) ? yy : -1) + first;
+                            if (at_edge) {
+                                T* e = edge + r * edge_row;
+                                const std::size_t n = static_cast<std::size_t>(std::max<std::ptrdiff_t>(0, readable_end - first));
+                                std::memcpy(e, rows[r], std::min(n, edge_row) * sizeof(T));
+                                if (n < edge_row) std::memset(e + n, 0, (edge_row - n) * sizeof(T));
+                                rows[r] = e;
+                            }
+                        }
+                        winograd2d_input_tile<T>(rows, stage, V + c * gw + g * W, plan.v_plane());
+                    }
+                }
+                for (std::size_t b = 0; b < blocks; ++b) {
+                    const std::size_t oc0 = b * OB, noc = std::min(OB, out.channels - oc0);
+                    // 2. M[ξη] for this block of output channels: one product per transform.
+                    for (std::size_t k = 0; k < 36; ++k)
+                        taps_dispatch_oc<T, 1, act::Identity, false, 1>(noc, std::make_index_sequence<OB>{}, V + k * plan.v_plane(), gw, 0, in_c,
+                                                                        packed + (k * blocks + b) * in_c * OB, nullptr, Mb + k * plan.m_plane(), gw,
+                                                                        count);
+                    // 3. output tiles.
+                    for (std::size_t o = 0; o < noc; ++o)
+                        for (std::size_t g = 0; g < count; ++g) {
+                            const std::size_t tr = (g0 + g) / plan.group_cols, gc = (g0 + g) % plan.group_cols;
+                            const std::size_t y0 = 4 * tr, x0 = GC * gc;
+                            const std::size_t rows_here = std::min<std::size_t>(4, H - y0), cols = std::min(GC, Wd - x0);
+                            T* dst[4];
+                            for (std::size_t j = 0; j < rows_here; ++j) dst[j] = out.row(oc0 + o, static_cast<std::ptrdiff_t>(y0 + j)) + x0;
+                            winograd2d_output_tile<T, Act, Accumulate>(Mb + o * gw + g * W, plan.m_plane(), bias ? bias[oc0 + o] : T(0), dst,
+                                                                       rows_here, cols, row_tmp);
+                        }
+                }
+            }
+        }
+    });
+}
+
+}  // namespace detail
+
+/// out = Act(conv3x3(in) + bias) (or out += conv3x3(in) + bias with `accumulate`, Act must then be
+/// Identity) with F(4×4, 3×3). `packed` comes from pack_conv3x3_winograd2d<T> for
+/// (out.channels, in.channels); `scratch` holds plan.scratch_size() elements for
+/// plan = Winograd2DPlan<T>(in.extent, in.channels, threads) with the same thread count.
+template <class T, class Act = act::Identity>
+void conv3x3_winograd2d_forward(Planes<const T> in, Planes<T> out, const T* packed, const T* bias, const Winograd2DPlan<T>& plan,
+                                T* scratch, bool accumulate = false) {
+    if (!(in.extent == out.extent)) throw std::invalid_argument("prodeb: conv3x3 (Winograd 4x4): input and output extents differ");
+    if (plan.in_c != in.channels || plan.tile_rows != (in.extent.h + 3) / 4 ||
+        plan.group_cols != (in.extent.w + plan.group_columns - 1) / plan.group_columns)
+        throw std::invalid_argument("prodeb: conv3x3 (Winograd 4x4): the plan was made for another shape");
+    if (accumulate) {
+        if constexpr (std::is_same_v<Act, act::Identity>) detail::conv3x3_winograd2d_run<T, Act, true>(in, out, packed, bias, plan, scratch);
+        else throw std::invalid_argument("prodeb: conv3x3 (Winograd 4x4): accumulation needs the identity activation");
+    } else {
+        detail::conv3x3_winograd2d_run<T, Act, false>(in, out, packed, bias, plan, scratch);
+    }
+}
+
+}  // namespace nn::kernels
+PRODEB_END_NAMESPACE
+// ---- end prodeb/nn/kernels/conv3x3_winograd2d.hpp ----
 
 #include <array>
 #include <cmath>
@@ -3570,7 +3954,7 @@ public:
     /// Packs the forward weights for the algorithm this layer's shape uses now (call it again after
     /// nn::set_conv3x3_algorithm: until then the forward packs per call).
     void prepare() {
-        packs_[0].make(w_.data(), false, conv3x3_algorithm_for(In, Out));
+        packs_[0].make(w_.data(), false, conv3x3_algorithm_for<T>(In, Out));
         packs_[1].fresh = false;
     }
     bool prepared() const { return packs_[0].fresh; }
@@ -3593,7 +3977,7 @@ public:
             require_extent(dx, x.extent(), "Conv3x3 input gradient");
             // The adjoint is an Out → In convolution with its own algorithm and pack, made here
             // before anything is accumulated (a failed allocation leaves the gradients as they were).
-            const Conv3x3Algorithm a = conv3x3_algorithm_for(Out, In);
+            const Conv3x3Algorithm a = conv3x3_algorithm_for<T>(Out, In);
             if (packs_[0].fresh && (!packs_[1].fresh || packs_[1].algorithm != a)) packs_[1].make(w_.data(), true, a);
         }
         // dz = dy ⊙ act'(y), in place (dy is scratch by contract).
@@ -3608,18 +3992,24 @@ public:
     }
 
 private:
-    /// Weights packed for one algorithm (direct or Winograd), forward or adjoint.
+    /// Weights packed for one algorithm, forward or adjoint.
     struct Pack {
         AlignedBuffer<T> data;
         Conv3x3Algorithm algorithm = Conv3x3Algorithm::direct;
         bool fresh = false;
         static std::size_t size(Conv3x3Algorithm a, bool adjoint) {
-            return a == Conv3x3Algorithm::winograd ? kernels::packed_conv3x3_winograd_size<T, 4>(Out, In, adjoint)
-                                                   : kernels::packed_conv3x3_size<T>(Out, In, adjoint);
+            switch (a) {
+                case Conv3x3Algorithm::winograd: return kernels::packed_conv3x3_winograd_size<T, 4>(Out, In, adjoint);
+                case Conv3x3Algorithm::winograd_2d: return kernels::packed_conv3x3_winograd2d_size<T>(Out, In, adjoint);
+                default: return kernels::packed_conv3x3_size<T>(Out, In, adjoint);
+            }
         }
         static void write(const T* w, bool adjoint, Conv3x3Algorithm a, T* p) {
-            if (a == Conv3x3Algorithm::winograd) kernels::pack_conv3x3_winograd<T, 4>(w, Out, In, adjoint, p);
-            else kernels::pack_conv3x3(w, Out, In, adjoint, p);
+            switch (a) {
+                case Conv3x3Algorithm::winograd: kernels::pack_conv3x3_winograd<T, 4>(w, Out, In, adjoint, p); break;
+                case Conv3x3Algorithm::winograd_2d: kernels::pack_conv3x3_winograd2d<T>(w, Out, In, adjoint, p); break;
+                default: kernels::pack_conv3x3(w, Out, In, adjoint, p);
+            }
         }
         void make(const T* w, bool adjoint, Conv3x3Algorithm a) {
             data.reserve(size(a, adjoint));
@@ -3634,7 +4024,7 @@ private:
     template <class A>
     void convolve(const Pack& pack, bool adjoint, kernels::Planes<const T> in, kernels::Planes<T> out, const T* bias, bool accumulate,
                   Context<T>& ctx) const {
-        const Conv3x3Algorithm a = adjoint ? conv3x3_algorithm_for(Out, In) : conv3x3_algorithm_for(In, Out);
+        const Conv3x3Algorithm a = adjoint ? conv3x3_algorithm_for<T>(Out, In) : conv3x3_algorithm_for<T>(In, Out);
         typename Context<T>::Lease tmp;
         const T* packed = pack.data.data();
         if (!pack.fresh || pack.algorithm != a) {
@@ -3646,6 +4036,10 @@ private:
             const kernels::WinogradPlan<T, 4> plan(in.extent, in.channels, num_threads());
             typename Context<T>::Lease scratch = ctx.acquire(plan.scratch_size());
             kernels::conv3x3_winograd_forward<T, 4, A>(in, out, packed, bias, plan, scratch.data(), accumulate);
+        } else if (a == Conv3x3Algorithm::winograd_2d) {
+            const kernels::Winograd2DPlan<T> plan(in.extent, in.channels, num_threads());
+            typename Context<T>::Lease scratch = ctx.acquire(plan.scratch_size());
+            kernels::conv3x3_winograd2d_forward<T, A>(in, out, packed, bias, plan, scratch.data(), accumulate);
         } else {
             kernels::conv3x3_forward<T, A>(in, out, packed, bias, accumulate);
         }

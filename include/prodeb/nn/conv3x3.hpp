@@ -1,9 +1,9 @@
 // prodeb — Conv3x3<In, Out, Act>: 3×3 convolution, stride 1, zero padding 1, bias, with a
 // fused activation (act::Identity, act::ReLU, act::Sigmoid).
 //
-// Two algorithms compute it (nn/conv3x3_algorithm.hpp picks one per layer shape): the direct
-// kernel (kernels/conv3x3.hpp) and Winograd F(4×1, 3×3) (kernels/conv3x3_winograd.hpp). Both
-// read weights packed for them. prepare() packs the forward weights once for the layer's
+// Three algorithms compute it (nn/conv3x3_algorithm.hpp picks one per layer shape): the direct
+// kernel (kernels/conv3x3.hpp), Winograd F(4×1, 3×3) (kernels/conv3x3_winograd.hpp) and F(4×4,
+// 3×3) (kernels/conv3x3_winograd2d.hpp). Each reads weights packed for it. prepare() packs the forward weights once for the layer's
 // algorithm; the adjoint packs (transposed weights, for the input gradient) are made by the
 // first backward after it, so an inference-only model never holds them. Any mutable access to
 // the parameters marks the packs stale; a stale pack, or one made for another algorithm, is
@@ -27,6 +27,7 @@
 #include "prodeb/nn/kernels/conv3x3.hpp"
 #include "prodeb/nn/kernels/conv3x3_int8.hpp"
 #include "prodeb/nn/kernels/conv3x3_winograd.hpp"
+#include "prodeb/nn/kernels/conv3x3_winograd2d.hpp"
 #include "prodeb/nn/leaf_layer.hpp"
 
 #include <array>
@@ -72,7 +73,7 @@ public:
     /// Packs the forward weights for the algorithm this layer's shape uses now (call it again after
     /// nn::set_conv3x3_algorithm: until then the forward packs per call).
     void prepare() {
-        packs_[0].make(w_.data(), false, conv3x3_algorithm_for(In, Out));
+        packs_[0].make(w_.data(), false, conv3x3_algorithm_for<T>(In, Out));
         packs_[1].fresh = false;
     }
     bool prepared() const { return packs_[0].fresh; }
@@ -95,7 +96,7 @@ public:
             require_extent(dx, x.extent(), "Conv3x3 input gradient");
             // The adjoint is an Out → In convolution with its own algorithm and pack, made here
             // before anything is accumulated (a failed allocation leaves the gradients as they were).
-            const Conv3x3Algorithm a = conv3x3_algorithm_for(Out, In);
+            const Conv3x3Algorithm a = conv3x3_algorithm_for<T>(Out, In);
             if (packs_[0].fresh && (!packs_[1].fresh || packs_[1].algorithm != a)) packs_[1].make(w_.data(), true, a);
         }
         // dz = dy ⊙ act'(y), in place (dy is scratch by contract).
@@ -110,18 +111,24 @@ public:
     }
 
 private:
-    /// Weights packed for one algorithm (direct or Winograd), forward or adjoint.
+    /// Weights packed for one algorithm, forward or adjoint.
     struct Pack {
         AlignedBuffer<T> data;
         Conv3x3Algorithm algorithm = Conv3x3Algorithm::direct;
         bool fresh = false;
         static std::size_t size(Conv3x3Algorithm a, bool adjoint) {
-            return a == Conv3x3Algorithm::winograd ? kernels::packed_conv3x3_winograd_size<T, 4>(Out, In, adjoint)
-                                                   : kernels::packed_conv3x3_size<T>(Out, In, adjoint);
+            switch (a) {
+                case Conv3x3Algorithm::winograd: return kernels::packed_conv3x3_winograd_size<T, 4>(Out, In, adjoint);
+                case Conv3x3Algorithm::winograd_2d: return kernels::packed_conv3x3_winograd2d_size<T>(Out, In, adjoint);
+                default: return kernels::packed_conv3x3_size<T>(Out, In, adjoint);
+            }
         }
         static void write(const T* w, bool adjoint, Conv3x3Algorithm a, T* p) {
-            if (a == Conv3x3Algorithm::winograd) kernels::pack_conv3x3_winograd<T, 4>(w, Out, In, adjoint, p);
-            else kernels::pack_conv3x3(w, Out, In, adjoint, p);
+            switch (a) {
+                case Conv3x3Algorithm::winograd: kernels::pack_conv3x3_winograd<T, 4>(w, Out, In, adjoint, p); break;
+                case Conv3x3Algorithm::winograd_2d: kernels::pack_conv3x3_winograd2d<T>(w, Out, In, adjoint, p); break;
+                default: kernels::pack_conv3x3(w, Out, In, adjoint, p);
+            }
         }
         void make(const T* w, bool adjoint, Conv3x3Algorithm a) {
             data.reserve(size(a, adjoint));
@@ -136,7 +143,7 @@ private:
     template <class A>
     void convolve(const Pack& pack, bool adjoint, kernels::Planes<const T> in, kernels::Planes<T> out, const T* bias, bool accumulate,
                   Context<T>& ctx) const {
-        const Conv3x3Algorithm a = adjoint ? conv3x3_algorithm_for(Out, In) : conv3x3_algorithm_for(In, Out);
+        const Conv3x3Algorithm a = adjoint ? conv3x3_algorithm_for<T>(Out, In) : conv3x3_algorithm_for<T>(In, Out);
         typename Context<T>::Lease tmp;
         const T* packed = pack.data.data();
         if (!pack.fresh || pack.algorithm != a) {
@@ -148,6 +155,10 @@ private:
             const kernels::WinogradPlan<T, 4> plan(in.extent, in.channels, num_threads());
             typename Context<T>::Lease scratch = ctx.acquire(plan.scratch_size());
             kernels::conv3x3_winograd_forward<T, 4, A>(in, out, packed, bias, plan, scratch.data(), accumulate);
+        } else if (a == Conv3x3Algorithm::winograd_2d) {
+            const kernels::Winograd2DPlan<T> plan(in.extent, in.channels, num_threads());
+            typename Context<T>::Lease scratch = ctx.acquire(plan.scratch_size());
+            kernels::conv3x3_winograd2d_forward<T, A>(in, out, packed, bias, plan, scratch.data(), accumulate);
         } else {
             kernels::conv3x3_forward<T, A>(in, out, packed, bias, accumulate);
         }

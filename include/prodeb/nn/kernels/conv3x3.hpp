@@ -64,10 +64,11 @@ void pack_conv3x3(const T* w, std::size_t out_c, std::size_t in_c, bool transpos
 
 namespace detail {
 
-// One register block: NOC output channels × NX row vectors, KY rows × 3 columns of taps per
-// input channel (KY = 3: the 3×3 convolution; KY = 1: the 1×3 row convolution of the
-// Winograd path, kernels/conv3x3_winograd.hpp).
-template <class T, int KY, int NOC, int NX, class Act, bool Accumulate>
+// One register block: NOC output channels × NX row vectors, KY rows × KX columns of taps per
+// input channel (3 × 3: the 3×3 convolution; 1 × 3: the row convolution of Winograd F(m×1),
+// kernels/conv3x3_winograd.hpp; 1 × 1: the per-element products of F(4×4),
+// kernels/conv3x3_winograd2d.hpp).
+template <class T, int KY, int NOC, int NX, class Act, bool Accumulate, int KX = 3>
 inline void taps_block(const T* in_base, std::size_t in_plane, std::size_t in_stride, std::size_t in_c, const T* wblk,
                           const T* bias, T* out_base, std::size_t out_plane) {
     using V = simd::vec<T>;
@@ -84,7 +85,7 @@ inline void taps_block(const T* in_base, std::size_t in_plane, std::size_t in_st
     for (std::size_t ic = 0; ic < in_c; ++ic) {
         const T* p = in_base + ic * in_plane;
         PRODEB_UNROLL for (int ky = 0; ky < KY; ++ky) {
-            PRODEB_UNROLL for (int kx = 0; kx < 3; ++kx) {
+            PRODEB_UNROLL for (int kx = 0; kx < KX; ++kx) {
                 const T* q = p + static_cast<std::size_t>(ky) * in_stride + static_cast<std::size_t>(kx);
                 V v[NX];
                 PRODEB_UNROLL for (int j = 0; j < NX; ++j) v[j] = simd::load(q + static_cast<std::size_t>(j) * W);
@@ -101,19 +102,19 @@ inline void taps_block(const T* in_base, std::size_t in_plane, std::size_t in_st
             simd::store(out_base + static_cast<std::size_t>(o) * out_plane + static_cast<std::size_t>(j) * W, Act::apply(acc[o][j]));
 }
 
-template <class T, int KY, int NOC, class Act, bool Accumulate>
+template <class T, int KY, int NOC, class Act, bool Accumulate, int KX = 3>
 inline void taps_row_block(const T* in_base, std::size_t in_plane, std::size_t in_stride, std::size_t in_c, const T* wblk,
                               const T* bias, T* out_base, std::size_t out_plane, std::size_t vectors) {
     constexpr std::size_t W = simd::width<T>;
     constexpr int NX = Conv3x3Blocking<T>::NX;
     std::size_t v = 0;
     for (; v + NX <= vectors; v += NX)
-        taps_block<T, KY, NOC, NX, Act, Accumulate>(in_base + v * W, in_plane, in_stride, in_c, wblk, bias, out_base + v * W, out_plane);
+        taps_block<T, KY, NOC, NX, Act, Accumulate, KX>(in_base + v * W, in_plane, in_stride, in_c, wblk, bias, out_base + v * W, out_plane);
     const std::size_t rest = vectors - v;
     if (rest == 0) return;
     // Remainder: dispatch on the number of vectors left (compile-time register blocks).
     auto tail = [&]<int N>() {
-        taps_block<T, KY, NOC, N, Act, Accumulate>(in_base + v * W, in_plane, in_stride, in_c, wblk, bias, out_base + v * W, out_plane);
+        taps_block<T, KY, NOC, N, Act, Accumulate, KX>(in_base + v * W, in_plane, in_stride, in_c, wblk, bias, out_base + v * W, out_plane);
     };
     if constexpr (NX > 1) {
         if (rest == 1) tail.template operator()<1>();
@@ -127,11 +128,11 @@ inline void taps_row_block(const T* in_base, std::size_t in_plane, std::size_t i
     }
 }
 
-template <class T, int KY, class Act, bool Accumulate, std::size_t... N>
+template <class T, int KY, class Act, bool Accumulate, int KX = 3, std::size_t... N>
 inline void taps_dispatch_oc(std::size_t noc, std::index_sequence<N...>, const T* in_base, std::size_t in_plane,
                                 std::size_t in_stride, std::size_t in_c, const T* wblk, const T* bias, T* out_base,
                                 std::size_t out_plane, std::size_t vectors) {
-    ((noc == N + 1 ? taps_row_block<T, KY, int(N + 1), Act, Accumulate>(in_base, in_plane, in_stride, in_c, wblk, bias, out_base, out_plane,
+    ((noc == N + 1 ? taps_row_block<T, KY, int(N + 1), Act, Accumulate, KX>(in_base, in_plane, in_stride, in_c, wblk, bias, out_base, out_plane,
                                                                        vectors)
                    : void()),
      ...);

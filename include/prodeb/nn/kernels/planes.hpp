@@ -27,6 +27,8 @@ struct Planes {
         return {v.planes(), C, v.plane_stride(), v.stride(), v.extent()};
     }
     bool empty() const { return base == nullptr; }
+    /// Channels [c, c + n).
+    Planes slice(std::size_t c, std::size_t n) const { return {base + c * plane, n, plane, stride, extent}; }
     /// Interior row y of channel c (y = -1 and y = H are the zero halo rows).
     T* row(std::size_t c, std::ptrdiff_t y) const {
         return base + c * plane + static_cast<std::size_t>(y + 1) * stride + Layout<std::remove_const_t<T>>::pad;
