@@ -53,14 +53,14 @@ add_test(NAME install_and_consume COMMAND ${CMAKE_COMMAND}
 
 # Extra configurations of scripts/test.sh build only these (PRODEB_BUILD_EXTRA_TESTS=ON):
 #   unit_core         the suites whose code differs per instruction set (tensors, kernels, layers,
-#                     accumulation, Winograd, int8, metrics), e.g. for SSE2 (where the int8 kernels
+#                     accumulation, Winograd, int8, bands, metrics), e.g. for SSE2 (where the int8 kernels
 #                     still run, chosen at run time) and the scalar fallback (where they do not);
 #   unit_concurrency  the tests that share one model between threads, the sample-parallel
 #                     training step, data-parallel training's simulated processes and the frame
 #                     pipeline's threads, e.g. under ThreadSanitizer.
 if(PRODEB_BUILD_EXTRA_TESTS)
   add_executable(prodeb_tests_core main.cpp test_tensor.cpp test_nn_kernels.cpp test_nn_layers.cpp test_metrics.cpp
-    test_nn_accumulate.cpp test_winograd.cpp test_nn_int8.cpp test_int8_calibration.cpp)
+    test_nn_accumulate.cpp test_winograd.cpp test_nn_int8.cpp test_int8_calibration.cpp test_bands.cpp)
   add_executable(prodeb_tests_concurrency main.cpp test_prodebnet.cpp test_trainer.cpp test_frame_pipeline.cpp test_data_parallel.cpp)
   foreach(t prodeb_tests_core prodeb_tests_concurrency)
     target_link_libraries(${t} PRIVATE prodeb::prodeb prodeb_build_flags doctest::doctest)

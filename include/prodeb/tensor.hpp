@@ -58,6 +58,8 @@ public:
 
     TensorView() = default;
     TensorView(T* planes, Extent e) : base_(planes), e_(e), stride_(L::row_stride(e.w)), plane_(L::plane_stride(e)) {}
+    /// A view with explicit row and plane strides (a band of another view's rows).
+    TensorView(T* planes, Extent e, std::size_t stride, std::size_t plane) : base_(planes), e_(e), stride_(stride), plane_(plane) {}
     /// A const view from a mutable one.
     template <class U>
         requires(std::is_const_v<T> && std::is_same_v<U, value_type>)
@@ -82,7 +84,13 @@ public:
     template <std::size_t B, std::size_t N>
     TensorView<N, T> channels_view() const noexcept {
         static_assert(B + N <= C, "prodeb: channel range out of bounds");
-        return TensorView<N, T>(base_ + B * plane_, e_);
+        return TensorView<N, T>(base_ + B * plane_, e_, stride_, plane_);
+    }
+    /// Rows [y0, y0 + n) as a view of height n (no copy). Its rows −1 and n are the rows next to
+    /// the band — the zero halo only where the band touches the edge — so a 3×3 kernel run on
+    /// the band reads exactly what it reads on the whole view.
+    TensorView rows(std::size_t y0, std::size_t n) const noexcept {
+        return TensorView(base_ + y0 * stride_, Extent{n, e_.w}, stride_, plane_);
     }
 
 private:
@@ -99,8 +107,9 @@ using ConstView = TensorView<C, const T>;
 /// a's in memory; returns nullopt otherwise (the caller then copies).
 template <std::size_t A, std::size_t B, class T>
 std::optional<TensorView<A + B, T>> concat_views(const TensorView<A, T>& a, const TensorView<B, T>& b) {
-    if (a.extent() == b.extent() && a.planes() + A * a.plane_stride() == b.planes())
-        return TensorView<A + B, T>(a.planes(), a.extent());
+    if (a.extent() == b.extent() && a.stride() == b.stride() && a.plane_stride() == b.plane_stride() &&
+        a.planes() + A * a.plane_stride() == b.planes())
+        return TensorView<A + B, T>(a.planes(), a.extent(), a.stride(), a.plane_stride());
     return std::nullopt;
 }
 

@@ -273,6 +273,8 @@ public:
 
     TensorView() = default;
     TensorView(T* planes, Extent e) : base_(planes), e_(e), stride_(L::row_stride(e.w)), plane_(L::plane_stride(e)) {}
+    /// A view with explicit row and plane strides (a band of another view's rows).
+    TensorView(T* planes, Extent e, std::size_t stride, std::size_t plane) : base_(planes), e_(e), stride_(stride), plane_(plane) {}
     /// A const view from a mutable one.
     template <class U>
         requires(std::is_const_v<T> && std::is_same_v<U, value_type>)
@@ -297,7 +299,13 @@ public:
     template <std::size_t B, std::size_t N>
     TensorView<N, T> channels_view() const noexcept {
         static_assert(B + N <= C, "prodeb: channel range out of bounds");
-        return TensorView<N, T>(base_ + B * plane_, e_);
+        return TensorView<N, T>(base_ + B * plane_, e_, stride_, plane_);
+    }
+    /// Rows [y0, y0 + n) as a view of height n (no copy). Its rows −1 and n are the rows next to
+    /// the band — the zero halo only where the band touches the edge — so a 3×3 kernel run on
+    /// the band reads exactly what it reads on the whole view.
+    TensorView rows(std::size_t y0, std::size_t n) const noexcept {
+        return TensorView(base_ + y0 * stride_, Extent{n, e_.w}, stride_, plane_);
     }
 
 private:
@@ -314,8 +322,9 @@ using ConstView = TensorView<C, const T>;
 /// a's in memory; returns nullopt otherwise (the caller then copies).
 template <std::size_t A, std::size_t B, class T>
 std::optional<TensorView<A + B, T>> concat_views(const TensorView<A, T>& a, const TensorView<B, T>& b) {
-    if (a.extent() == b.extent() && a.planes() + A * a.plane_stride() == b.planes())
-        return TensorView<A + B, T>(a.planes(), a.extent());
+    if (a.extent() == b.extent() && a.stride() == b.stride() && a.plane_stride() == b.plane_stride() &&
+        a.planes() + A * a.plane_stride() == b.planes())
+        return TensorView<A + B, T>(a.planes(), a.extent(), a.stride(), a.plane_stride());
     return std::nullopt;
 }
 
@@ -1894,6 +1903,9 @@ public:
 
     /// The arithmetic of this context's inference passes (nn/precision.hpp); training passes are fp32.
     Precision precision = Precision::fp32;
+    /// Rows of the input per band of a network's inference that runs in bands (nn/bands.hpp); 0,
+    /// or at least the input's height: the whole image at once.
+    std::size_t band_rows = 0;
     /// The int8 path's per-call memory (quantised input, folded weights), reused by every layer.
     kernels::Int8Scratch int8_scratch;
     /// Calibrated int8 layers (nn/int8_calibration.hpp): a layer the plan holds runs with its fixed
@@ -2234,6 +2246,72 @@ void activation_gradient(ConstView<C, T> y, ConstView<C, T> dy, TensorView<C, T>
 }  // namespace nn
 PRODEB_END_NAMESPACE
 // ---- end prodeb/nn/activation_gradient.hpp ----
+// ---- begin prodeb/nn/bands.hpp ----
+// prodeb — banded inference: a network's output computed in bands of rows, each layer running
+// only as far down as the next band needs, so that a band's maps are still in the caches when
+// the next layer reads them (whole-image execution streams every map through memory).
+//
+// A layer run on a band of rows of its input and output — TensorView::rows, whose rows −1 and
+// n are the rows next to the band — computes exactly what it computes for those rows on the
+// whole image, provided the band starts and ends where the layer's kernels start a block of
+// rows: Winograd tiles (4 rows) for a 3×3 convolution, output row pairs for an up-convolution.
+// So banded execution is bit-identical to whole-image execution (where the arithmetic is
+// per-row: int8 with per-call activation scales measures them per band instead).
+//
+// A row-banded leaf layer says how its output rows map to its input rows:
+//   band_quantum           output bands start and end on multiples of it (or at the bottom);
+//   band_input(from, to)   the input rows whose band produces output rows [from, to);
+//   band_halo              rows below that band the layer also reads (its neighbours).
+// Stream layers (Inject, Pool, Skip, Chain) derive from their parts:
+//   band_quantum, band_needed(to, in)  the input rows that must be final before output rows
+//                                      [·, to) can be computed,
+//   BandState, advance(x, y, from, to, state, ctx)  computes output rows [from, to).
+
+
+#include <algorithm>
+#include <concepts>
+#include <cstddef>
+#include <numeric>
+
+PRODEB_BEGIN_NAMESPACE
+namespace nn {
+
+/// Rows [begin, end).
+struct RowRange {
+    std::size_t begin = 0, end = 0;
+};
+
+/// A leaf layer that can run on a band of rows.
+template <class L>
+concept RowBanded = requires(std::size_t r) {
+    { L::band_quantum } -> std::convertible_to<std::size_t>;
+    { L::band_halo } -> std::convertible_to<std::size_t>;
+    { L::band_input(r, r) } -> std::same_as<RowRange>;
+};
+
+/// `to` rounded up to a multiple of q, but not past the last row.
+constexpr std::size_t band_align(std::size_t to, std::size_t q, std::size_t height) {
+    return std::min(height, (to + q - 1) / q * q);
+}
+
+/// Input rows a row-banded leaf needs final before producing output rows [·, to).
+template <RowBanded L>
+constexpr std::size_t leaf_band_needed(std::size_t to, Extent in) {
+    return std::min(in.h, L::band_input(0, to).end + L::band_halo);
+}
+
+/// Runs a row-banded leaf on output rows [from, to).
+template <RowBanded L, std::size_t CI, std::size_t CO, class T, class Ctx>
+void leaf_advance(const L& layer, const TensorView<CI, const T>& x, const TensorView<CO, T>& y, std::size_t from, std::size_t to,
+                  Ctx& ctx) {
+    if (from >= to) return;
+    const RowRange in = L::band_input(from, to);
+    layer.forward(x.rows(in.begin, in.end - in.begin), y.rows(from, to - from), ctx);
+}
+
+}  // namespace nn
+PRODEB_END_NAMESPACE
+// ---- end prodeb/nn/bands.hpp ----
 // ---- begin prodeb/nn/conv3x3_algorithm.hpp ----
 // prodeb — which algorithm a Conv3x3 layer uses: the direct kernel, Winograd F(4×1, 3×3) or
 // Winograd F(4×4, 3×3).
@@ -2782,8 +2860,10 @@ PRODEB_END_NAMESPACE
 //
 // One task = one tile row (m output rows) × one column chunk, in three steps:
 //   1. V_ξ[c] = Σ_r Bᵀ[ξ][r] · in[c][m·t − 1 + r]      (the chunk's columns and one vector
-//                                                        either side; rows below the image
-//                                                        read a zero halo row)
+//                                                        either side; rows past the bottom
+//                                                        halo row read it again, so a band
+//                                                        of a taller view — TensorView::rows —
+//                                                        reads nothing outside its halo)
 //   2. M_ξ[o] = Σ_c Σ_kx U_ξ[o][c][kx] · V_ξ[c][x+kx−1]  (taps_block with KY = 1; U_ξ =
 //                                                        Σ_ky G[ξ][ky]·w[o][c][ky][·], packed
 //                                                        once by pack_conv3x3_winograd)
@@ -3045,7 +3125,7 @@ void conv3x3_winograd_run(Planes<const T> in, Planes<T> out, const T* packed, co
                     const T* rows[n];
                     for (std::size_t r = 0; r < n; ++r) {
                         const std::ptrdiff_t yy = static_cast<std::ptrdiff_t>(y0 + r) - 1;
-                        rows[r] = in.row(c, yy <= static_cast<std::ptrdiff_t>(H) ? yy : -1) + x0 - W;
+                        rows[r] = in.row(c, std::min(yy, static_cast<std::ptrdiff_t>(H))) + x0 - W;
                     }
                     winograd_input_rows<T, M>(rows, V + c * vrow, in_c * vrow, count + 2);
                 }
@@ -3116,7 +3196,7 @@ PRODEB_END_NAMESPACE
 // the inverse interleave. One task = up to `per_task` groups, in three steps:
 //   1. V[ξη][c][g] = (Bᵀ d B)[ξ][η] of group g's tiles in channel c: along rows first (from the
 //      input rows, every 4th column deinterleaved), then down the columns (through a small
-//      L1 stage); rows below the image read the zero halo row, columns past the readable row
+//      L1 stage); rows past the bottom halo row read it again (as in F(4×1)), columns past the readable row
 //      come from a zero-padded copy;
 //   2. M[ξη][o][g] = Σ_c U[ξη][o][c] · V[ξη][c][g]   (taps_block with a single tap: 36 small
 //      matrix products; U = G g Gᵀ packed once by pack_conv3x3_winograd2d);
@@ -3314,19 +3394,26 @@ void conv3x3_winograd2d_run(Planes<const T> in, Planes<T> out, const T* packed, 
             T* edge = stage + 36 * W;
             T* row_tmp = edge + 6 * edge_row;
             const std::size_t t_begin = plan.tasks * part / plan.parts, t_end = plan.tasks * (part + 1) / plan.parts;
+            // The input rows and columns a task's tiles read.
+            const auto prefetch_task = [&](Planes<const T> p, std::size_t task) {
+                const std::size_t g0 = task * G, g1 = std::min(plan.groups, g0 + G) - 1;
+                const std::size_t tr_first = g0 / plan.group_cols, tr_last = g1 / plan.group_cols;
+                const std::size_t x_first = tr_first == tr_last ? GC * (g0 % plan.group_cols) : 0;
+                const std::size_t x_end = std::min(Wd, tr_first == tr_last ? GC * (g1 % plan.group_cols + 1) : GC * plan.group_cols);
+                prefetch_rows(p, static_cast<std::ptrdiff_t>(4 * tr_first) - 1, static_cast<std::ptrdiff_t>(4 * tr_last + 5),
+                              static_cast<std::ptrdiff_t>(x_first) - 1, x_end - x_first + 2);
+            };
             for (std::size_t task = t_begin; task < t_end; ++task) {
                 const std::size_t g0 = task * G, count = std::min(G, plan.groups - g0);
                 // 1. transformed input tiles, V[ξη][c][g]: channel by channel, so that each
                 // channel's rows are read in runs (the groups of a task are consecutive along
-                // the rows), with the next channel's rows prefetched while this one transforms.
-                const std::size_t tr_first = g0 / plan.group_cols, tr_last = (g0 + count - 1) / plan.group_cols;
-                const std::size_t x_first = tr_first == tr_last ? GC * (g0 % plan.group_cols) : 0;
-                const std::size_t x_end = tr_first == tr_last ? GC * ((g0 + count - 1) % plan.group_cols + 1) : GC * plan.group_cols;
+                // the rows). The input rows come from memory, not the caches (the maps of a
+                // network are larger than L2): each channel of the next task is prefetched
+                // while the same channel of this one transforms, a task ahead (the first task of a
+                // part prefetches its own next channel).
                 for (std::size_t c = 0; c < in_c; ++c) {
-                    if (c + 1 < in_c)
-                        prefetch_rows(in.slice(c + 1, 1), static_cast<std::ptrdiff_t>(4 * tr_first) - 1,
-                                      static_cast<std::ptrdiff_t>(4 * tr_last + 5), static_cast<std::ptrdiff_t>(x_first) - 1,
-                                      std::min(x_end, Wd) - x_first + 2);
+                    if (task == t_begin && c + 1 < in_c) prefetch_task(in.slice(c + 1, 1), task);
+                    if (task + 1 < t_end) prefetch_task(in.slice(c, 1), task + 1);
                     for (std::size_t g = 0; g < count; ++g) {
                         const std::size_t tr = (g0 + g) / plan.group_cols, gc = (g0 + g) % plan.group_cols;
                         const std::size_t y0 = 4 * tr, x0 = GC * gc;
@@ -3335,7 +3422,7 @@ void conv3x3_winograd2d_run(Planes<const T> in, Planes<T> out, const T* packed, 
                         const T* rows[6];
                         for (std::size_t r = 0; r < 6; ++r) {
                             const std::ptrdiff_t yy = static_cast<std::ptrdiff_t>(y0 + r) - 1;
-                            rows[r] = in.row(c, yy <= static_cast<std::ptrdiff_t>(H) ? yy : -1) + first;
+                            rows[r] = in.row(c, std::min(yy, static_cast<std::ptrdiff_t>(H))) + first;
                             if (at_edge) {
                                 T* e = edge + r * edge_row;
                                 const std::size_t n = static_cast<std::size_t>(std::max<std::ptrdiff_t>(0, readable_end - first));
@@ -3463,6 +3550,9 @@ public:
     static constexpr std::size_t input_multiple = 1;
     static constexpr Extent out_extent(Extent e) { return e; }
     static constexpr std::size_t weight_count = Out * In * 9;
+    /// Row bands (nn/bands.hpp): whole Winograd tiles, the same rows in and out, one row below.
+    static constexpr std::size_t band_quantum = 4, band_halo = 1;
+    static constexpr RowRange band_input(std::size_t from, std::size_t to) { return {from, to}; }
 
     Conv3x3() : w_(weight_count), b_(Out), gw_(weight_count), gb_(Out) {}
 
@@ -3779,7 +3869,7 @@ template <class LM, class LS, std::size_t M, std::size_t S, class Names>
 class InjectOf {
     static constexpr bool has_sub = !std::is_void_v<LS>;
     struct NoSub {
-        static constexpr std::size_t out_channels = 0, input_multiple = 1;
+        static constexpr std::size_t out_channels = 0, input_multiple = 1, band_quantum = 1;
         static constexpr bool backward_needs_input = false, backward_needs_output = false;
         static constexpr Extent out_extent(Extent e) { return e; }
         using Cache = NoCache;
@@ -3804,6 +3894,40 @@ public:
         typename Sub::Cache s;
         Tensor<M + S, T> joined;  // only when the input was not adjacent
     };
+
+    /// Row bands (nn/bands.hpp): both layers on the same rows.
+    static constexpr bool row_banded = RowBanded<LM> && (!has_sub || RowBanded<Sub>);
+    static constexpr std::size_t band_quantum = std::lcm(std::size_t(LM::band_quantum), std::size_t(Sub::band_quantum));
+    static constexpr std::size_t band_needed(std::size_t to, Extent in) {
+        if constexpr (has_sub) return std::max(leaf_band_needed<LM>(to, in), leaf_band_needed<LS>(to, in));
+        else return leaf_band_needed<LM>(to, in);
+    }
+    struct BandState {
+        Tensor<M + S, T> joined;  // only when the input is not adjacent: its rows copied so far
+        std::size_t copied = 0;
+    };
+    void advance(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, std::size_t from, std::size_t to, BandState& st,
+                 Context<T>& ctx) const {
+        ConstView<M + S, T> in;
+        if (auto j = x.joined()) {
+            in = *j;
+        } else {
+            if (!(st.joined.extent() == x.extent())) {
+                st.joined.resize(x.extent());
+                st.copied = 0;
+            }
+            const std::size_t need = band_needed(to, x.extent());
+            if (need > st.copied) {
+                const auto o = Streams<M, S, T>::split(st.joined.view());
+                copy<M, T>(x.main.rows(st.copied, need - st.copied), o.main.rows(st.copied, need - st.copied));
+                copy<S, T>(x.sub.rows(st.copied, need - st.copied), o.sub.rows(st.copied, need - st.copied));
+                st.copied = need;
+            }
+            in = st.joined.cview();
+        }
+        leaf_advance(lm_, in, y.main, from, to, ctx);
+        if constexpr (has_sub) leaf_advance(ls_, x.sub, y.sub, from, to, ctx);
+    }
 
     void forward(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx, typename Context<T>::Lease&& = {}) const {
         typename Context<T>::template Map<M + S> tmp;
@@ -3927,7 +4051,9 @@ PRODEB_END_NAMESPACE
 // gradient between layers borrowed from the Context for as long as it is alive.
 
 
+#include <array>
 #include <numeric>
+#include <stdexcept>
 #include <tuple>
 #include <utility>
 
@@ -3960,6 +4086,19 @@ constexpr std::size_t sum_injections(std::index_sequence<I...>) {
 }
 template <class Tuple, std::size_t... I>
 auto stream_chain_caches(std::index_sequence<I...>) -> std::tuple<typename std::tuple_element_t<I, Tuple>::Cache...>;
+template <class Tuple, std::size_t... I>
+auto stream_chain_band_states(std::index_sequence<I...>) -> std::tuple<typename std::tuple_element_t<I, Tuple>::BandState...>;
+template <class Tuple, std::size_t... I>
+constexpr bool chain_row_banded(std::index_sequence<I...>) {
+    return (true && ... && std::tuple_element_t<I, Tuple>::row_banded);
+}
+/// The maps after layers 0 … N−2 of a chain, as Context maps.
+template <class T, class Tuple, class Seq>
+struct stream_chain_band_maps;
+template <class T, class Tuple, std::size_t... I>
+struct stream_chain_band_maps<T, Tuple, std::index_sequence<I...>> {
+    using type = std::tuple<typename Context<T>::template Map<std::tuple_element_t<I, Tuple>::out_main + std::tuple_element_t<I, Tuple>::out_sub>...>;
+};
 }  // namespace detail
 
 template <std::size_t M, std::size_t S, class T, class... Ls>
@@ -3994,6 +4133,37 @@ public:
         typename detail::stream_chain_storage<layers_type, std::make_index_sequence<N>>::acts acts;
         decltype(detail::stream_chain_caches<layers_type>(std::make_index_sequence<N>{})) children;
     };
+
+    /// Row bands (nn/bands.hpp): each layer runs as far down as the next one's band reads.
+    static constexpr bool row_banded = detail::chain_row_banded<layers_type>(std::make_index_sequence<N>{});
+    static constexpr std::size_t band_quantum = layer_type<N - 1>::band_quantum;
+    /// Output rows layer I computes for chain output rows [·, to) (x: the chain's input extent).
+    template <std::size_t I>
+    static constexpr std::size_t band_target(std::size_t to, Extent x) {
+        if constexpr (I == N - 1) return to;
+        else
+            return band_align(layer_type<I + 1>::band_needed(band_target<I + 1>(to, x), extent_after<I + 1>(x)), layer_type<I>::band_quantum,
+                              extent_after<I + 1>(x).h);
+    }
+    static constexpr std::size_t band_needed(std::size_t to, Extent in) { return layer_type<0>::band_needed(band_target<0>(to, in), in); }
+    /// The maps between layers (whole-image sized: a band only decides what is computed when),
+    /// the layers' states and how far down each layer has computed.
+    struct BandState {
+        typename detail::stream_chain_band_maps<T, layers_type, std::make_index_sequence<N - 1>>::type maps;
+        decltype(detail::stream_chain_band_states<layers_type>(std::make_index_sequence<N>{})) children;
+        std::array<std::size_t, N> done{};
+        bool bound = false;
+    };
+    /// Computes output rows [from, to): from must be where the previous call stopped.
+    void advance(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, std::size_t from, std::size_t to, BandState& st,
+                 Context<T>& ctx) const {
+        if (from != st.done[N - 1]) throw std::logic_error("prodeb: Chain: bands must follow each other");
+        if (!st.bound) {
+            bind_band_maps<0>(x.extent(), st, ctx);
+            st.bound = true;
+        }
+        advance_layer<0>(x, x.extent(), y, to, st, ctx);
+    }
 
     /// `input` (if given) holds x's memory and is given back once x is dead.
     void forward(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx, Lease&& input = {}) const {
@@ -4083,6 +4253,29 @@ private:
             backward_from<I - 1>(x, y, gs, std::move(g.lease), dx, c, ctx, mode);
         }
     }
+    template <std::size_t I>
+    void bind_band_maps(Extent x, BandState& st, Context<T>& ctx) const {
+        if constexpr (I < N - 1) {
+            std::get<I>(st.maps) = ctx.template map<layer_type<I>::out_main + layer_type<I>::out_sub>(extent_after<I + 1>(x));
+            bind_band_maps<I + 1>(x, st, ctx);
+        }
+    }
+    /// Layer I (input `in`; x: the chain's input extent) and the layers after it, each as far
+    /// down as chain output rows [·, to) need.
+    template <std::size_t I, class In>
+    void advance_layer(In in, Extent x, Streams<out_main, out_sub, T> y, std::size_t to, BandState& st, Context<T>& ctx) const {
+        std::size_t& done = st.done[I];
+        const std::size_t t = band_target<I>(to, x);
+        if constexpr (I == N - 1) {
+            if (t > done) std::get<I>(layers_).advance(in, y, done, t, std::get<I>(st.children), ctx);
+            done = std::max(done, t);
+        } else {
+            const auto o = act_streams<I>::split(std::get<I>(st.maps).view);
+            if (t > done) std::get<I>(layers_).advance(in, o, done, t, std::get<I>(st.children), ctx);
+            done = std::max(done, t);
+            advance_layer<I + 1>(ConstStreams<layer_type<I>::out_main, layer_type<I>::out_sub, T>(o), x, y, to, st, ctx);
+        }
+    }
     template <std::size_t I, class F>
     void each_param(F& f, std::size_t first) {
         if constexpr (I < N) {
@@ -4134,6 +4327,29 @@ public:
         typename K::Cache keep;
         typename B::Cache body;
     };
+
+    /// Row bands (nn/bands.hpp): Keep runs as far down as Body's next band reads (and y shows).
+    static constexpr bool row_banded = K::row_banded && B::row_banded;
+    static constexpr std::size_t band_quantum = std::lcm(K::band_quantum, B::band_quantum);
+    static constexpr std::size_t keep_target(std::size_t to, Extent in) {
+        return band_align(std::max(to, B::band_needed(to, in)), K::band_quantum, in.h);
+    }
+    static constexpr std::size_t band_needed(std::size_t to, Extent in) { return K::band_needed(keep_target(to, in), in); }
+    struct BandState {
+        typename K::BandState keep;
+        typename B::BandState body;
+        std::size_t kept = 0;  // rows of a computed
+    };
+    void advance(ConstStreams<in_main, in_sub, T> x, Streams<out_main, out_sub, T> y, std::size_t from, std::size_t to, BandState& st,
+                 Context<T>& ctx) const {
+        const auto a = kept(y);
+        const std::size_t k = keep_target(to, x.extent());
+        if (k > st.kept) {
+            keep_.advance(x, a, st.kept, k, st.keep, ctx);
+            st.kept = k;
+        }
+        body_.advance(ConstStreams<KM, KS, T>(a), front(y), from, to, st.body, ctx);
+    }
 
     /// `input` (if given) holds x's memory: it is given back as soon as Keep has run, so x is
     /// not alive while Body runs.
@@ -4214,6 +4430,9 @@ public:
     static constexpr bool backward_needs_input = true;
     static constexpr bool backward_needs_output = false;
     static constexpr std::size_t input_multiple = 2;
+    /// Row bands (nn/bands.hpp): each output row from its two input rows.
+    static constexpr std::size_t band_quantum = 1, band_halo = 0;
+    static constexpr RowRange band_input(std::size_t from, std::size_t to) { return {2 * from, 2 * to}; }
     static constexpr Extent out_extent(Extent e) {
         if (e.h % 2 != 0 || e.w % 2 != 0) throw std::invalid_argument("prodeb: MaxPool2 needs even height and width");
         return {e.h / 2, e.w / 2};
@@ -4299,6 +4518,16 @@ public:
         ps_.forward(x.sub, y.sub, ctx);
     }
     void forward_train(ConstStreams<M, S, T> x, Streams<M, S, T> y, Cache&, Context<T>& ctx) { forward(x, y, ctx); }
+
+    /// Row bands (nn/bands.hpp).
+    static constexpr bool row_banded = true;
+    static constexpr std::size_t band_quantum = 1;
+    static constexpr std::size_t band_needed(std::size_t to, Extent in) { return leaf_band_needed<MaxPool2Of<M, T>>(to, in); }
+    struct BandState {};
+    void advance(ConstStreams<M, S, T> x, Streams<M, S, T> y, std::size_t from, std::size_t to, BandState&, Context<T>& ctx) const {
+        leaf_advance(pm_, x.main, y.main, from, to, ctx);
+        leaf_advance(ps_, x.sub, y.sub, from, to, ctx);
+    }
     void backward(ConstStreams<M, S, T> x, ConstStreams<M, S, T>, Streams<M, S, T> dy, Streams<M, S, T> dx, Cache& c, Context<T>& ctx,
                   GradMode mode) {
         pm_.backward(x.main, {}, dy.main, dx.main, c, ctx, mode);
@@ -4344,7 +4573,20 @@ public:
 
     void forward(ConstView<in_channels, T> x, TensorView<out_channels, T> y, Context<T>& ctx) const {
         check(x, y);
-        body_.forward(ConstStreams<M, S, T>::split(x), Streams<out_main, out_sub, T>::split(y), ctx);
+        const auto xs = ConstStreams<M, S, T>::split(x);
+        const auto ys = Streams<out_main, out_sub, T>::split(y);
+        if constexpr (body_type::row_banded)
+            if (ctx.band_rows != 0 && ctx.band_rows < x.extent().h) {
+                typename body_type::BandState st;
+                const std::size_t H = y.extent().h;
+                for (std::size_t to = 0; to < H;) {
+                    const std::size_t next = band_align(to + ctx.band_rows, body_type::band_quantum, H);
+                    body_.advance(xs, ys, to, next, st, ctx);
+                    to = next;
+                }
+                return;
+            }
+        body_.forward(xs, ys, ctx);
     }
     void forward_train(ConstView<in_channels, T> x, TensorView<out_channels, T> y, Cache& c, Context<T>& ctx) {
         check(x, y);
@@ -4609,6 +4851,9 @@ public:
     static constexpr std::size_t input_multiple = 1;
     static constexpr Extent out_extent(Extent e) { return {2 * e.h, 2 * e.w}; }
     static constexpr std::size_t weight_count = In * Out * 4;
+    /// Row bands (nn/bands.hpp): output row pairs from their input row.
+    static constexpr std::size_t band_quantum = 2, band_halo = 0;
+    static constexpr RowRange band_input(std::size_t from, std::size_t to) { return {from / 2, (to + 1) / 2}; }
 
     UpConv2() : w_(weight_count), b_(Out), gw_(weight_count), gb_(Out) {}
 

@@ -145,6 +145,9 @@ public:
 
     /// The arithmetic of this context's inference passes (nn/precision.hpp); training passes are fp32.
     Precision precision = Precision::fp32;
+    /// Rows of the input per band of a network's inference that runs in bands (nn/bands.hpp); 0,
+    /// or at least the input's height: the whole image at once.
+    std::size_t band_rows = 0;
     /// The int8 path's per-call memory (quantised input, folded weights), reused by every layer.
     kernels::Int8Scratch int8_scratch;
     /// Calibrated int8 layers (nn/int8_calibration.hpp): a layer the plan holds runs with its fixed

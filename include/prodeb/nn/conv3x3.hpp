@@ -22,6 +22,7 @@
 #include "prodeb/config.hpp"
 #include "prodeb/nn/activation.hpp"
 #include "prodeb/nn/activation_gradient.hpp"
+#include "prodeb/nn/bands.hpp"
 #include "prodeb/nn/conv3x3_algorithm.hpp"
 #include "prodeb/nn/int8_calibration.hpp"
 #include "prodeb/nn/kernels/conv3x3.hpp"
@@ -51,6 +52,9 @@ public:
     static constexpr std::size_t input_multiple = 1;
     static constexpr Extent out_extent(Extent e) { return e; }
     static constexpr std::size_t weight_count = Out * In * 9;
+    /// Row bands (nn/bands.hpp): whole Winograd tiles, the same rows in and out, one row below.
+    static constexpr std::size_t band_quantum = 4, band_halo = 1;
+    static constexpr RowRange band_input(std::size_t from, std::size_t to) { return {from, to}; }
 
     Conv3x3() : w_(weight_count), b_(Out), gw_(weight_count), gb_(Out) {}
 

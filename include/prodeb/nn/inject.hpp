@@ -11,6 +11,7 @@
 #pragma once
 
 #include "prodeb/config.hpp"
+#include "prodeb/nn/bands.hpp"
 #include "prodeb/nn/streams.hpp"
 
 #include <numeric>
@@ -45,7 +46,7 @@ template <class LM, class LS, std::size_t M, std::size_t S, class Names>
 class InjectOf {
     static constexpr bool has_sub = !std::is_void_v<LS>;
     struct NoSub {
-        static constexpr std::size_t out_channels = 0, input_multiple = 1;
+        static constexpr std::size_t out_channels = 0, input_multiple = 1, band_quantum = 1;
         static constexpr bool backward_needs_input = false, backward_needs_output = false;
         static constexpr Extent out_extent(Extent e) { return e; }
         using Cache = NoCache;
@@ -70,6 +71,40 @@ public:
         typename Sub::Cache s;
         Tensor<M + S, T> joined;  // only when the input was not adjacent
     };
+
+    /// Row bands (nn/bands.hpp): both layers on the same rows.
+    static constexpr bool row_banded = RowBanded<LM> && (!has_sub || RowBanded<Sub>);
+    static constexpr std::size_t band_quantum = std::lcm(std::size_t(LM::band_quantum), std::size_t(Sub::band_quantum));
+    static constexpr std::size_t band_needed(std::size_t to, Extent in) {
+        if constexpr (has_sub) return std::max(leaf_band_needed<LM>(to, in), leaf_band_needed<LS>(to, in));
+        else return leaf_band_needed<LM>(to, in);
+    }
+    struct BandState {
+        Tensor<M + S, T> joined;  // only when the input is not adjacent: its rows copied so far
+        std::size_t copied = 0;
+    };
+    void advance(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, std::size_t from, std::size_t to, BandState& st,
+                 Context<T>& ctx) const {
+        ConstView<M + S, T> in;
+        if (auto j = x.joined()) {
+            in = *j;
+        } else {
+            if (!(st.joined.extent() == x.extent())) {
+                st.joined.resize(x.extent());
+                st.copied = 0;
+            }
+            const std::size_t need = band_needed(to, x.extent());
+            if (need > st.copied) {
+                const auto o = Streams<M, S, T>::split(st.joined.view());
+                copy<M, T>(x.main.rows(st.copied, need - st.copied), o.main.rows(st.copied, need - st.copied));
+                copy<S, T>(x.sub.rows(st.copied, need - st.copied), o.sub.rows(st.copied, need - st.copied));
+                st.copied = need;
+            }
+            in = st.joined.cview();
+        }
+        leaf_advance(lm_, in, y.main, from, to, ctx);
+        if constexpr (has_sub) leaf_advance(ls_, x.sub, y.sub, from, to, ctx);
+    }
 
     void forward(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx, typename Context<T>::Lease&& = {}) const {
         typename Context<T>::template Map<M + S> tmp;

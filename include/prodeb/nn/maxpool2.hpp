@@ -5,6 +5,7 @@
 #pragma once
 
 #include "prodeb/config.hpp"
+#include "prodeb/nn/bands.hpp"
 #include "prodeb/nn/leaf_layer.hpp"
 #include "prodeb/thread_pool.hpp"
 
@@ -21,6 +22,9 @@ public:
     static constexpr bool backward_needs_input = true;
     static constexpr bool backward_needs_output = false;
     static constexpr std::size_t input_multiple = 2;
+    /// Row bands (nn/bands.hpp): each output row from its two input rows.
+    static constexpr std::size_t band_quantum = 1, band_halo = 0;
+    static constexpr RowRange band_input(std::size_t from, std::size_t to) { return {2 * from, 2 * to}; }
     static constexpr Extent out_extent(Extent e) {
         if (e.h % 2 != 0 || e.w % 2 != 0) throw std::invalid_argument("prodeb: MaxPool2 needs even height and width");
         return {e.h / 2, e.w / 2};

@@ -12,6 +12,7 @@
 #pragma once
 
 #include "prodeb/config.hpp"
+#include "prodeb/nn/bands.hpp"
 #include "prodeb/nn/stream_chain.hpp"
 #include "prodeb/nn/streams.hpp"
 
@@ -44,6 +45,29 @@ public:
         typename K::Cache keep;
         typename B::Cache body;
     };
+
+    /// Row bands (nn/bands.hpp): Keep runs as far down as Body's next band reads (and y shows).
+    static constexpr bool row_banded = K::row_banded && B::row_banded;
+    static constexpr std::size_t band_quantum = std::lcm(K::band_quantum, B::band_quantum);
+    static constexpr std::size_t keep_target(std::size_t to, Extent in) {
+        return band_align(std::max(to, B::band_needed(to, in)), K::band_quantum, in.h);
+    }
+    static constexpr std::size_t band_needed(std::size_t to, Extent in) { return K::band_needed(keep_target(to, in), in); }
+    struct BandState {
+        typename K::BandState keep;
+        typename B::BandState body;
+        std::size_t kept = 0;  // rows of a computed
+    };
+    void advance(ConstStreams<in_main, in_sub, T> x, Streams<out_main, out_sub, T> y, std::size_t from, std::size_t to, BandState& st,
+                 Context<T>& ctx) const {
+        const auto a = kept(y);
+        const std::size_t k = keep_target(to, x.extent());
+        if (k > st.kept) {
+            keep_.advance(x, a, st.kept, k, st.keep, ctx);
+            st.kept = k;
+        }
+        body_.advance(ConstStreams<KM, KS, T>(a), front(y), from, to, st.body, ctx);
+    }
 
     /// `input` (if given) holds x's memory: it is given back as soon as Keep has run, so x is
     /// not alive while Body runs.

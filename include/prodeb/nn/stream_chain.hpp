@@ -9,9 +9,12 @@
 #pragma once
 
 #include "prodeb/config.hpp"
+#include "prodeb/nn/bands.hpp"
 #include "prodeb/nn/streams.hpp"
 
+#include <array>
 #include <numeric>
+#include <stdexcept>
 #include <tuple>
 #include <utility>
 
@@ -44,6 +47,19 @@ constexpr std::size_t sum_injections(std::index_sequence<I...>) {
 }
 template <class Tuple, std::size_t... I>
 auto stream_chain_caches(std::index_sequence<I...>) -> std::tuple<typename std::tuple_element_t<I, Tuple>::Cache...>;
+template <class Tuple, std::size_t... I>
+auto stream_chain_band_states(std::index_sequence<I...>) -> std::tuple<typename std::tuple_element_t<I, Tuple>::BandState...>;
+template <class Tuple, std::size_t... I>
+constexpr bool chain_row_banded(std::index_sequence<I...>) {
+    return (true && ... && std::tuple_element_t<I, Tuple>::row_banded);
+}
+/// The maps after layers 0 … N−2 of a chain, as Context maps.
+template <class T, class Tuple, class Seq>
+struct stream_chain_band_maps;
+template <class T, class Tuple, std::size_t... I>
+struct stream_chain_band_maps<T, Tuple, std::index_sequence<I...>> {
+    using type = std::tuple<typename Context<T>::template Map<std::tuple_element_t<I, Tuple>::out_main + std::tuple_element_t<I, Tuple>::out_sub>...>;
+};
 }  // namespace detail
 
 template <std::size_t M, std::size_t S, class T, class... Ls>
@@ -78,6 +94,37 @@ public:
         typename detail::stream_chain_storage<layers_type, std::make_index_sequence<N>>::acts acts;
         decltype(detail::stream_chain_caches<layers_type>(std::make_index_sequence<N>{})) children;
     };
+
+    /// Row bands (nn/bands.hpp): each layer runs as far down as the next one's band reads.
+    static constexpr bool row_banded = detail::chain_row_banded<layers_type>(std::make_index_sequence<N>{});
+    static constexpr std::size_t band_quantum = layer_type<N - 1>::band_quantum;
+    /// Output rows layer I computes for chain output rows [·, to) (x: the chain's input extent).
+    template <std::size_t I>
+    static constexpr std::size_t band_target(std::size_t to, Extent x) {
+        if constexpr (I == N - 1) return to;
+        else
+            return band_align(layer_type<I + 1>::band_needed(band_target<I + 1>(to, x), extent_after<I + 1>(x)), layer_type<I>::band_quantum,
+                              extent_after<I + 1>(x).h);
+    }
+    static constexpr std::size_t band_needed(std::size_t to, Extent in) { return layer_type<0>::band_needed(band_target<0>(to, in), in); }
+    /// The maps between layers (whole-image sized: a band only decides what is computed when),
+    /// the layers' states and how far down each layer has computed.
+    struct BandState {
+        typename detail::stream_chain_band_maps<T, layers_type, std::make_index_sequence<N - 1>>::type maps;
+        decltype(detail::stream_chain_band_states<layers_type>(std::make_index_sequence<N>{})) children;
+        std::array<std::size_t, N> done{};
+        bool bound = false;
+    };
+    /// Computes output rows [from, to): from must be where the previous call stopped.
+    void advance(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, std::size_t from, std::size_t to, BandState& st,
+                 Context<T>& ctx) const {
+        if (from != st.done[N - 1]) throw std::logic_error("prodeb: Chain: bands must follow each other");
+        if (!st.bound) {
+            bind_band_maps<0>(x.extent(), st, ctx);
+            st.bound = true;
+        }
+        advance_layer<0>(x, x.extent(), y, to, st, ctx);
+    }
 
     /// `input` (if given) holds x's memory and is given back once x is dead.
     void forward(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx, Lease&& input = {}) const {
@@ -165,6 +212,29 @@ private:
             std::get<I>(layers_).backward(xI, yI, dy, gs, std::get<I>(c.children), ctx, GradMode::overwrite);
             held.reset();
             backward_from<I - 1>(x, y, gs, std::move(g.lease), dx, c, ctx, mode);
+        }
+    }
+    template <std::size_t I>
+    void bind_band_maps(Extent x, BandState& st, Context<T>& ctx) const {
+        if constexpr (I < N - 1) {
+            std::get<I>(st.maps) = ctx.template map<layer_type<I>::out_main + layer_type<I>::out_sub>(extent_after<I + 1>(x));
+            bind_band_maps<I + 1>(x, st, ctx);
+        }
+    }
+    /// Layer I (input `in`; x: the chain's input extent) and the layers after it, each as far
+    /// down as chain output rows [·, to) need.
+    template <std::size_t I, class In>
+    void advance_layer(In in, Extent x, Streams<out_main, out_sub, T> y, std::size_t to, BandState& st, Context<T>& ctx) const {
+        std::size_t& done = st.done[I];
+        const std::size_t t = band_target<I>(to, x);
+        if constexpr (I == N - 1) {
+            if (t > done) std::get<I>(layers_).advance(in, y, done, t, std::get<I>(st.children), ctx);
+            done = std::max(done, t);
+        } else {
+            const auto o = act_streams<I>::split(std::get<I>(st.maps).view);
+            if (t > done) std::get<I>(layers_).advance(in, o, done, t, std::get<I>(st.children), ctx);
+            done = std::max(done, t);
+            advance_layer<I + 1>(ConstStreams<layer_type<I>::out_main, layer_type<I>::out_sub, T>(o), x, y, to, st, ctx);
         }
     }
     template <std::size_t I, class F>

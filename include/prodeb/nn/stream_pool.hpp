@@ -24,6 +24,16 @@ public:
         ps_.forward(x.sub, y.sub, ctx);
     }
     void forward_train(ConstStreams<M, S, T> x, Streams<M, S, T> y, Cache&, Context<T>& ctx) { forward(x, y, ctx); }
+
+    /// Row bands (nn/bands.hpp).
+    static constexpr bool row_banded = true;
+    static constexpr std::size_t band_quantum = 1;
+    static constexpr std::size_t band_needed(std::size_t to, Extent in) { return leaf_band_needed<MaxPool2Of<M, T>>(to, in); }
+    struct BandState {};
+    void advance(ConstStreams<M, S, T> x, Streams<M, S, T> y, std::size_t from, std::size_t to, BandState&, Context<T>& ctx) const {
+        leaf_advance(pm_, x.main, y.main, from, to, ctx);
+        leaf_advance(ps_, x.sub, y.sub, from, to, ctx);
+    }
     void backward(ConstStreams<M, S, T> x, ConstStreams<M, S, T>, Streams<M, S, T> dy, Streams<M, S, T> dx, Cache& c, Context<T>& ctx,
                   GradMode mode) {
         pm_.backward(x.main, {}, dy.main, dx.main, c, ctx, mode);

@@ -32,7 +32,20 @@ public:
 
     void forward(ConstView<in_channels, T> x, TensorView<out_channels, T> y, Context<T>& ctx) const {
         check(x, y);
-        body_.forward(ConstStreams<M, S, T>::split(x), Streams<out_main, out_sub, T>::split(y), ctx);
+        const auto xs = ConstStreams<M, S, T>::split(x);
+        const auto ys = Streams<out_main, out_sub, T>::split(y);
+        if constexpr (body_type::row_banded)
+            if (ctx.band_rows != 0 && ctx.band_rows < x.extent().h) {
+                typename body_type::BandState st;
+                const std::size_t H = y.extent().h;
+                for (std::size_t to = 0; to < H;) {
+                    const std::size_t next = band_align(to + ctx.band_rows, body_type::band_quantum, H);
+                    body_.advance(xs, ys, to, next, st, ctx);
+                    to = next;
+                }
+                return;
+            }
+        body_.forward(xs, ys, ctx);
     }
     void forward_train(ConstView<in_channels, T> x, TensorView<out_channels, T> y, Cache& c, Context<T>& ctx) {
         check(x, y);

@@ -5,6 +5,7 @@
 #include "prodeb/config.hpp"
 #include "prodeb/nn/activation.hpp"
 #include "prodeb/nn/activation_gradient.hpp"
+#include "prodeb/nn/bands.hpp"
 #include "prodeb/nn/kernels/upconv2.hpp"
 #include "prodeb/nn/leaf_layer.hpp"
 
@@ -25,6 +26,9 @@ public:
     static constexpr std::size_t input_multiple = 1;
     static constexpr Extent out_extent(Extent e) { return {2 * e.h, 2 * e.w}; }
     static constexpr std::size_t weight_count = In * Out * 4;
+    /// Row bands (nn/bands.hpp): output row pairs from their input row.
+    static constexpr std::size_t band_quantum = 2, band_halo = 0;
+    static constexpr RowRange band_input(std::size_t from, std::size_t to) { return {from / 2, (to + 1) / 2}; }
 
     UpConv2() : w_(weight_count), b_(Out), gw_(weight_count), gb_(Out) {}
 

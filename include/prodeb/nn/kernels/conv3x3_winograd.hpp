@@ -10,8 +10,10 @@
 //
 // One task = one tile row (m output rows) × one column chunk, in three steps:
 //   1. V_ξ[c] = Σ_r Bᵀ[ξ][r] · in[c][m·t − 1 + r]      (the chunk's columns and one vector
-//                                                        either side; rows below the image
-//                                                        read a zero halo row)
+//                                                        either side; rows past the bottom
+//                                                        halo row read it again, so a band
+//                                                        of a taller view — TensorView::rows —
+//                                                        reads nothing outside its halo)
 //   2. M_ξ[o] = Σ_c Σ_kx U_ξ[o][c][kx] · V_ξ[c][x+kx−1]  (taps_block with KY = 1; U_ξ =
 //                                                        Σ_ky G[ξ][ky]·w[o][c][ky][·], packed
 //                                                        once by pack_conv3x3_winograd)
@@ -189,7 +191,7 @@ void conv3x3_winograd_run(Planes<const T> in, Planes<T> out, const T* packed, co
                     const T* rows[n];
                     for (std::size_t r = 0; r < n; ++r) {
                         const std::ptrdiff_t yy = static_cast<std::ptrdiff_t>(y0 + r) - 1;
-                        rows[r] = in.row(c, yy <= static_cast<std::ptrdiff_t>(H) ? yy : -1) + x0 - W;
+                        rows[r] = in.row(c, std::min(yy, static_cast<std::ptrdiff_t>(H))) + x0 - W;
                     }
                     winograd_input_rows<T, M>(rows, V + c * vrow, in_c * vrow, count + 2);
                 }

@@ -12,7 +12,7 @@
 // the inverse interleave. One task = up to `per_task` groups, in three steps:
 //   1. V[ξη][c][g] = (Bᵀ d B)[ξ][η] of group g's tiles in channel c: along rows first (from the
 //      input rows, every 4th column deinterleaved), then down the columns (through a small
-//      L1 stage); rows below the image read the zero halo row, columns past the readable row
+//      L1 stage); rows past the bottom halo row read it again (as in F(4×1)), columns past the readable row
 //      come from a zero-padded copy;
 //   2. M[ξη][o][g] = Σ_c U[ξη][o][c] · V[ξη][c][g]   (taps_block with a single tap: 36 small
 //      matrix products; U = G g Gᵀ packed once by pack_conv3x3_winograd2d);
@@ -219,19 +219,26 @@ void conv3x3_winograd2d_run(Planes<const T> in, Planes<T> out, const T* packed, 
             T* edge = stage + 36 * W;
             T* row_tmp = edge + 6 * edge_row;
             const std::size_t t_begin = plan.tasks * part / plan.parts, t_end = plan.tasks * (part + 1) / plan.parts;
+            // The input rows and columns a task's tiles read.
+            const auto prefetch_task = [&](Planes<const T> p, std::size_t task) {
+                const std::size_t g0 = task * G, g1 = std::min(plan.groups, g0 + G) - 1;
+                const std::size_t tr_first = g0 / plan.group_cols, tr_last = g1 / plan.group_cols;
+                const std::size_t x_first = tr_first == tr_last ? GC * (g0 % plan.group_cols) : 0;
+                const std::size_t x_end = std::min(Wd, tr_first == tr_last ? GC * (g1 % plan.group_cols + 1) : GC * plan.group_cols);
+                prefetch_rows(p, static_cast<std::ptrdiff_t>(4 * tr_first) - 1, static_cast<std::ptrdiff_t>(4 * tr_last + 5),
+                              static_cast<std::ptrdiff_t>(x_first) - 1, x_end - x_first + 2);
+            };
             for (std::size_t task = t_begin; task < t_end; ++task) {
                 const std::size_t g0 = task * G, count = std::min(G, plan.groups - g0);
                 // 1. transformed input tiles, V[ξη][c][g]: channel by channel, so that each
                 // channel's rows are read in runs (the groups of a task are consecutive along
-                // the rows), with the next channel's rows prefetched while this one transforms.
-                const std::size_t tr_first = g0 / plan.group_cols, tr_last = (g0 + count - 1) / plan.group_cols;
-                const std::size_t x_first = tr_first == tr_last ? GC * (g0 % plan.group_cols) : 0;
-                const std::size_t x_end = tr_first == tr_last ? GC * ((g0 + count - 1) % plan.group_cols + 1) : GC * plan.group_cols;
+                // the rows). The input rows come from memory, not the caches (the maps of a
+                // network are larger than L2): each channel of the next task is prefetched
+                // while the same channel of this one transforms, a task ahead (the first task of a
+                // part prefetches its own next channel).
                 for (std::size_t c = 0; c < in_c; ++c) {
-                    if (c + 1 < in_c)
-                        prefetch_rows(in.slice(c + 1, 1), static_cast<std::ptrdiff_t>(4 * tr_first) - 1,
-                                      static_cast<std::ptrdiff_t>(4 * tr_last + 5), static_cast<std::ptrdiff_t>(x_first) - 1,
-                                      std::min(x_end, Wd) - x_first + 2);
+                    if (task == t_begin && c + 1 < in_c) prefetch_task(in.slice(c + 1, 1), task);
+                    if (task + 1 < t_end) prefetch_task(in.slice(c, 1), task + 1);
                     for (std::size_t g = 0; g < count; ++g) {
                         const std::size_t tr = (g0 + g) / plan.group_cols, gc = (g0 + g) % plan.group_cols;
                         const std::size_t y0 = 4 * tr, x0 = GC * gc;
@@ -240,7 +247,7 @@ void conv3x3_winograd2d_run(Planes<const T> in, Planes<T> out, const T* packed, 
                         const T* rows[6];
                         for (std::size_t r = 0; r < 6; ++r) {
                             const std::ptrdiff_t yy = static_cast<std::ptrdiff_t>(y0 + r) - 1;
-                            rows[r] = in.row(c, yy <= static_cast<std::ptrdiff_t>(H) ? yy : -1) + first;
+                            rows[r] = in.row(c, std::min(yy, static_cast<std::ptrdiff_t>(H))) + first;
                             if (at_edge) {
                                 T* e = edge + r * edge_row;
                                 const std::size_t n = static_cast<std::size_t>(std::max<std::ptrdiff_t>(0, readable_end - first));

@@ -1,0 +1,67 @@
+// prodeb — banded inference: a network's output computed in bands of rows, each layer running
+// only as far down as the next band needs, so that a band's maps are still in the caches when
+// the next layer reads them (whole-image execution streams every map through memory).
+//
+// A layer run on a band of rows of its input and output — TensorView::rows, whose rows −1 and
+// n are the rows next to the band — computes exactly what it computes for those rows on the
+// whole image, provided the band starts and ends where the layer's kernels start a block of
+// rows: Winograd tiles (4 rows) for a 3×3 convolution, output row pairs for an up-convolution.
+// So banded execution is bit-identical to whole-image execution (where the arithmetic is
+// per-row: int8 with per-call activation scales measures them per band instead).
+//
+// A row-banded leaf layer says how its output rows map to its input rows:
+//   band_quantum           output bands start and end on multiples of it (or at the bottom);
+//   band_input(from, to)   the input rows whose band produces output rows [from, to);
+//   band_halo              rows below that band the layer also reads (its neighbours).
+// Stream layers (Inject, Pool, Skip, Chain) derive from their parts:
+//   band_quantum, band_needed(to, in)  the input rows that must be final before output rows
+//                                      [·, to) can be computed,
+//   BandState, advance(x, y, from, to, state, ctx)  computes output rows [from, to).
+#pragma once
+
+#include "prodeb/config.hpp"
+#include "prodeb/tensor.hpp"
+
+#include <algorithm>
+#include <concepts>
+#include <cstddef>
+#include <numeric>
+
+PRODEB_BEGIN_NAMESPACE
+namespace nn {
+
+/// Rows [begin, end).
+struct RowRange {
+    std::size_t begin = 0, end = 0;
+};
+
+/// A leaf layer that can run on a band of rows.
+template <class L>
+concept RowBanded = requires(std::size_t r) {
+    { L::band_quantum } -> std::convertible_to<std::size_t>;
+    { L::band_halo } -> std::convertible_to<std::size_t>;
+    { L::band_input(r, r) } -> std::same_as<RowRange>;
+};
+
+/// `to` rounded up to a multiple of q, but not past the last row.
+constexpr std::size_t band_align(std::size_t to, std::size_t q, std::size_t height) {
+    return std::min(height, (to + q - 1) / q * q);
+}
+
+/// Input rows a row-banded leaf needs final before producing output rows [·, to).
+template <RowBanded L>
+constexpr std::size_t leaf_band_needed(std::size_t to, Extent in) {
+    return std::min(in.h, L::band_input(0, to).end + L::band_halo);
+}
+
+/// Runs a row-banded leaf on output rows [from, to).
+template <RowBanded L, std::size_t CI, std::size_t CO, class T, class Ctx>
+void leaf_advance(const L& layer, const TensorView<CI, const T>& x, const TensorView<CO, T>& y, std::size_t from, std::size_t to,
+                  Ctx& ctx) {
+    if (from >= to) return;
+    const RowRange in = L::band_input(from, to);
+    layer.forward(x.rows(in.begin, in.end - in.begin), y.rows(from, to - from), ctx);
+}
+
+}  // namespace nn
+PRODEB_END_NAMESPACE

@@ -1,0 +1,100 @@
+// Banded inference (nn/bands.hpp): band views of rows, and a network run band by band giving
+// bit for bit what it gives on the whole image — for every band height on awkward sizes (tiny,
+// odd multiples of the pooling factor, one band, many bands, band edges at every offset), for
+// each convolution algorithm, and through an injection whose input is not adjacent in memory.
+#include <doctest/doctest.h>
+#include "prodeb/prodeb.hpp"
+#include "tensor_test_helpers.hpp"
+
+#include <vector>
+
+namespace test_bands {  // one namespace per file: the suite is built as a unity build
+
+using namespace prodeb;
+using namespace prodeb::nn;
+using test_helpers::randomise;
+
+namespace {
+
+template <class Net>
+Tensor<Net::out_channels> run(const Net& net, const Tensor<Net::in_channels>& x, std::size_t band_rows) {
+    Tensor<Net::out_channels> y(Net::out_extent(x.extent()));
+    Context<float> ctx;
+    ctx.band_rows = band_rows;
+    net.forward(x.cview(), y.view(), ctx);
+    return y;
+}
+
+/// Every band height from 1 to the height (and 0: whole image) gives the whole image's output.
+template <class Net>
+void check_every_band(const Net& net, Extent e, std::uint64_t seed) {
+    CAPTURE(e.h);
+    CAPTURE(e.w);
+    Tensor<Net::in_channels> x(e);
+    randomise(x, seed);
+    const auto whole = run(net, x, 0);
+    for (std::size_t b = 1; b <= e.h; ++b) {
+        CAPTURE(b);
+        const auto banded = run(net, x, b);
+        CHECK(max_abs_diff(whole.cview(), banded.cview()) == 0.0);
+    }
+}
+
+template <std::size_t I, std::size_t O>
+using conv3 = Typed<Conv3x3, I, O, act::ReLU>;
+
+}  // namespace
+
+TEST_CASE("TensorView::rows: a band of rows whose halo rows are its neighbours") {
+    Tensor<3> t(Extent{6, 5});
+    randomise(t, 1);
+    const auto band = t.view().rows(2, 3);
+    CHECK(band.extent() == Extent{3, 5});
+    for (std::size_t c = 0; c < 3; ++c)
+        for (std::ptrdiff_t y = -1; y <= 3; ++y) CHECK(band.row(c, y) == t.view().row(c, y + 2));
+    // Channel views and concatenation keep the whole tensor's strides.
+    const auto tail = band.channels_view<1, 2>();
+    CHECK(tail.row(0, 0) == t.view().row(1, 2));
+    const auto joined = concat_views<1, 2, float>(band.channels_view<0, 1>(), tail);
+    REQUIRE(joined.has_value());
+    CHECK(joined->row(2, -1) == t.view().row(2, 1));
+}
+
+TEST_CASE("ProDebNet in bands: bit for bit the whole image's output, for every band height") {
+    prodebnet::ProDebNet<8> net;
+    he_initialise(net, 11);
+    net.prepare();
+    for (Extent e : {Extent{4, 4}, Extent{8, 12}, Extent{36, 40}, Extent{44, 20}}) check_every_band(net, e, 100 + e.h);
+    // Wider, with every convolution algorithm (the Winograd tiles and the 2-D groups are the ones
+    // band edges must respect).
+    prodebnet::ProDebNet<16> wide;
+    he_initialise(wide, 12);
+    for (Conv3x3Algorithm a : {Conv3x3Algorithm::direct, Conv3x3Algorithm::winograd, Conv3x3Algorithm::winograd_2d}) {
+        CAPTURE(int(a));
+        set_conv3x3_algorithm(a);
+        wide.prepare();
+        check_every_band(wide, Extent{28, 72}, 7);
+    }
+    set_conv3x3_algorithm(Conv3x3Algorithm::automatic);
+    wide.prepare();
+    Tensor<2> x(Extent{100, 132});
+    randomise(x, 3);
+    const auto whole = run(wide, x, 0);
+    for (std::size_t b : {5, 16, 33, 64, 99}) {
+        CAPTURE(b);
+        CHECK(max_abs_diff(whole.cview(), run(wide, x, b).cview()) == 0.0);
+    }
+}
+
+TEST_CASE("Banded inference: an injection whose input streams are not adjacent copies them band by band") {
+    // The skip level's body starts with an injection, so it reads the kept maps, which lie in
+    // the back slices of the skip's output on each stream: main and sub are apart.
+    using Net = TwoStream<1, 1, float, Inject<conv3<2, 4>, conv3<1, 4>>,
+                          Skip<Inject<conv3<8, 4>, conv3<4, 4>>, Inject<conv3<8, 3>, conv3<4, 3>>, Inject<conv3<6, 4>, conv3<3, 4>>>,
+                          Heads<Typed<Conv3x3, 16, 1, act::Sigmoid>>>;
+    Net net;
+    he_initialise(net, 5);
+    check_every_band(net, Extent{13, 9}, 21);
+}
+
+}  // namespace test_bands
