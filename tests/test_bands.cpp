@@ -64,7 +64,8 @@ TEST_CASE("ProDebNet in bands: bit for bit the whole image's output, for every b
     prodebnet::ProDebNet<8> net;
     he_initialise(net, 11);
     net.prepare();
-    for (Extent e : {Extent{4, 4}, Extent{8, 12}, Extent{36, 40}, Extent{44, 20}}) check_every_band(net, e, 100 + e.h);
+    // Up to 132 rows: windows that slide many times for small bands, never for large ones.
+    for (Extent e : {Extent{4, 4}, Extent{8, 12}, Extent{36, 40}, Extent{44, 20}, Extent{132, 12}}) check_every_band(net, e, 100 + e.h);
     // Wider, with every convolution algorithm (the Winograd tiles and the 2-D groups are the ones
     // band edges must respect).
     prodebnet::ProDebNet<16> wide;
@@ -84,6 +85,29 @@ TEST_CASE("ProDebNet in bands: bit for bit the whole image's output, for every b
         CAPTURE(b);
         CHECK(max_abs_diff(whole.cview(), run(wide, x, b).cview()) == 0.0);
     }
+}
+
+TEST_CASE("Banded inference holds windows of rows: its memory does not grow with the height") {
+    prodebnet::ProDebNet<8> net;
+    he_initialise(net, 13);
+    net.prepare();
+    auto peak_of = [&](std::size_t height, std::size_t band_rows) {
+        Tensor<2> x(Extent{height, 32});
+        randomise(x, 4);
+        Tensor<1> y(x.extent());
+        memory::reset_peak();
+        const std::size_t before = memory::current_bytes();
+        Context<float> ctx;
+        ctx.band_rows = band_rows;
+        net.forward(x.cview(), y.view(), ctx);
+        return memory::peak_bytes() - before;
+    };
+    const std::size_t short_banded = peak_of(512, 16), tall_banded = peak_of(2048, 16), tall_whole = peak_of(2048, 0);
+    CAPTURE(short_banded);
+    CAPTURE(tall_banded);
+    CAPTURE(tall_whole);
+    CHECK(tall_banded <= short_banded + short_banded / 10);
+    CHECK(3 * tall_banded < tall_whole);
 }
 
 TEST_CASE("Banded inference: an injection whose input streams are not adjacent copies them band by band") {

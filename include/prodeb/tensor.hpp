@@ -58,25 +58,31 @@ public:
 
     TensorView() = default;
     TensorView(T* planes, Extent e) : base_(planes), e_(e), stride_(L::row_stride(e.w)), plane_(L::plane_stride(e)) {}
-    /// A view with explicit row and plane strides (a band of another view's rows).
-    TensorView(T* planes, Extent e, std::size_t stride, std::size_t plane) : base_(planes), e_(e), stride_(stride), plane_(plane) {}
+    /// A view with explicit row and plane strides (a band of another view's rows). With an
+    /// origin, the planes hold only rows origin − 1 … of an image of extent e, and row(c, y) is
+    /// image row y (a window of rows, nn/bands.hpp: its user reads only the rows it holds).
+    TensorView(T* planes, Extent e, std::size_t stride, std::size_t plane, std::size_t origin = 0)
+        : base_(planes), e_(e), stride_(stride), plane_(plane), origin_(origin) {}
     /// A const view from a mutable one.
     template <class U>
         requires(std::is_const_v<T> && std::is_same_v<U, value_type>)
-    TensorView(const TensorView<C, U>& o) : base_(o.planes()), e_(o.extent()), stride_(o.stride()), plane_(o.plane_stride()) {}
+    TensorView(const TensorView<C, U>& o)
+        : base_(o.planes()), e_(o.extent()), stride_(o.stride()), plane_(o.plane_stride()), origin_(o.origin()) {}
 
     Extent extent() const noexcept { return e_; }
     std::size_t height() const noexcept { return e_.h; }
     std::size_t width() const noexcept { return e_.w; }
     std::size_t stride() const noexcept { return stride_; }
     std::size_t plane_stride() const noexcept { return plane_; }
+    /// The image row that row 0 of the planes holds (0 but for windows of rows).
+    std::size_t origin() const noexcept { return origin_; }
     bool empty() const noexcept { return base_ == nullptr; }
     /// Start of channel 0's plane (halo included).
     T* planes() const noexcept { return base_; }
     T* plane(std::size_t c) const noexcept { return base_ + c * plane_; }
     /// Interior row y (y may be -1 or H: the zero halo rows).
     T* row(std::size_t c, std::ptrdiff_t y) const noexcept {
-        return base_ + c * plane_ + static_cast<std::size_t>(y + 1) * stride_ + L::pad;
+        return base_ + c * plane_ + static_cast<std::size_t>(y + 1 - static_cast<std::ptrdiff_t>(origin_)) * stride_ + L::pad;
     }
     T& operator()(std::size_t c, std::size_t y, std::size_t x) const noexcept { return row(c, static_cast<std::ptrdiff_t>(y))[x]; }
 
@@ -84,13 +90,13 @@ public:
     template <std::size_t B, std::size_t N>
     TensorView<N, T> channels_view() const noexcept {
         static_assert(B + N <= C, "prodeb: channel range out of bounds");
-        return TensorView<N, T>(base_ + B * plane_, e_, stride_, plane_);
+        return TensorView<N, T>(base_ + B * plane_, e_, stride_, plane_, origin_);
     }
     /// Rows [y0, y0 + n) as a view of height n (no copy). Its rows −1 and n are the rows next to
     /// the band — the zero halo only where the band touches the edge — so a 3×3 kernel run on
     /// the band reads exactly what it reads on the whole view.
     TensorView rows(std::size_t y0, std::size_t n) const noexcept {
-        return TensorView(base_ + y0 * stride_, Extent{n, e_.w}, stride_, plane_);
+        return TensorView(base_ + (y0 - origin_) * stride_, Extent{n, e_.w}, stride_, plane_);
     }
 
 private:
@@ -98,6 +104,7 @@ private:
     Extent e_{};
     std::size_t stride_ = 0;
     std::size_t plane_ = 0;
+    std::size_t origin_ = 0;
 };
 
 template <std::size_t C, class T>
@@ -107,9 +114,9 @@ using ConstView = TensorView<C, const T>;
 /// a's in memory; returns nullopt otherwise (the caller then copies).
 template <std::size_t A, std::size_t B, class T>
 std::optional<TensorView<A + B, T>> concat_views(const TensorView<A, T>& a, const TensorView<B, T>& b) {
-    if (a.extent() == b.extent() && a.stride() == b.stride() && a.plane_stride() == b.plane_stride() &&
+    if (a.extent() == b.extent() && a.stride() == b.stride() && a.plane_stride() == b.plane_stride() && a.origin() == b.origin() &&
         a.planes() + A * a.plane_stride() == b.planes())
-        return TensorView<A + B, T>(a.planes(), a.extent(), a.stride(), a.plane_stride());
+        return TensorView<A + B, T>(a.planes(), a.extent(), a.stride(), a.plane_stride(), a.origin());
     return std::nullopt;
 }
 

@@ -273,25 +273,31 @@ public:
 
     TensorView() = default;
     TensorView(T* planes, Extent e) : base_(planes), e_(e), stride_(L::row_stride(e.w)), plane_(L::plane_stride(e)) {}
-    /// A view with explicit row and plane strides (a band of another view's rows).
-    TensorView(T* planes, Extent e, std::size_t stride, std::size_t plane) : base_(planes), e_(e), stride_(stride), plane_(plane) {}
+    /// A view with explicit row and plane strides (a band of another view's rows). With an
+    /// origin, the planes hold only rows origin − 1 … of an image of extent e, and row(c, y) is
+    /// image row y (a window of rows, nn/bands.hpp: its user reads only the rows it holds).
+    TensorView(T* planes, Extent e, std::size_t stride, std::size_t plane, std::size_t origin = 0)
+        : base_(planes), e_(e), stride_(stride), plane_(plane), origin_(origin) {}
     /// A const view from a mutable one.
     template <class U>
         requires(std::is_const_v<T> && std::is_same_v<U, value_type>)
-    TensorView(const TensorView<C, U>& o) : base_(o.planes()), e_(o.extent()), stride_(o.stride()), plane_(o.plane_stride()) {}
+    TensorView(const TensorView<C, U>& o)
+        : base_(o.planes()), e_(o.extent()), stride_(o.stride()), plane_(o.plane_stride()), origin_(o.origin()) {}
 
     Extent extent() const noexcept { return e_; }
     std::size_t height() const noexcept { return e_.h; }
     std::size_t width() const noexcept { return e_.w; }
     std::size_t stride() const noexcept { return stride_; }
     std::size_t plane_stride() const noexcept { return plane_; }
+    /// The image row that row 0 of the planes holds (0 but for windows of rows).
+    std::size_t origin() const noexcept { return origin_; }
     bool empty() const noexcept { return base_ == nullptr; }
     /// Start of channel 0's plane (halo included).
     T* planes() const noexcept { return base_; }
     T* plane(std::size_t c) const noexcept { return base_ + c * plane_; }
     /// Interior row y (y may be -1 or H: the zero halo rows).
     T* row(std::size_t c, std::ptrdiff_t y) const noexcept {
-        return base_ + c * plane_ + static_cast<std::size_t>(y + 1) * stride_ + L::pad;
+        return base_ + c * plane_ + static_cast<std::size_t>(y + 1 - static_cast<std::ptrdiff_t>(origin_)) * stride_ + L::pad;
     }
     T& operator()(std::size_t c, std::size_t y, std::size_t x) const noexcept { return row(c, static_cast<std::ptrdiff_t>(y))[x]; }
 
@@ -299,13 +305,13 @@ public:
     template <std::size_t B, std::size_t N>
     TensorView<N, T> channels_view() const noexcept {
         static_assert(B + N <= C, "prodeb: channel range out of bounds");
-        return TensorView<N, T>(base_ + B * plane_, e_, stride_, plane_);
+        return TensorView<N, T>(base_ + B * plane_, e_, stride_, plane_, origin_);
     }
     /// Rows [y0, y0 + n) as a view of height n (no copy). Its rows −1 and n are the rows next to
     /// the band — the zero halo only where the band touches the edge — so a 3×3 kernel run on
     /// the band reads exactly what it reads on the whole view.
     TensorView rows(std::size_t y0, std::size_t n) const noexcept {
-        return TensorView(base_ + y0 * stride_, Extent{n, e_.w}, stride_, plane_);
+        return TensorView(base_ + (y0 - origin_) * stride_, Extent{n, e_.w}, stride_, plane_);
     }
 
 private:
@@ -313,6 +319,7 @@ private:
     Extent e_{};
     std::size_t stride_ = 0;
     std::size_t plane_ = 0;
+    std::size_t origin_ = 0;
 };
 
 template <std::size_t C, class T>
@@ -322,9 +329,9 @@ using ConstView = TensorView<C, const T>;
 /// a's in memory; returns nullopt otherwise (the caller then copies).
 template <std::size_t A, std::size_t B, class T>
 std::optional<TensorView<A + B, T>> concat_views(const TensorView<A, T>& a, const TensorView<B, T>& b) {
-    if (a.extent() == b.extent() && a.stride() == b.stride() && a.plane_stride() == b.plane_stride() &&
+    if (a.extent() == b.extent() && a.stride() == b.stride() && a.plane_stride() == b.plane_stride() && a.origin() == b.origin() &&
         a.planes() + A * a.plane_stride() == b.planes())
-        return TensorView<A + B, T>(a.planes(), a.extent(), a.stride(), a.plane_stride());
+        return TensorView<A + B, T>(a.planes(), a.extent(), a.stride(), a.plane_stride(), a.origin());
     return std::nullopt;
 }
 
@@ -2265,13 +2272,20 @@ PRODEB_END_NAMESPACE
 // Stream layers (Inject, Pool, Skip, Chain) derive from their parts:
 //   band_quantum, band_needed(to, in)  the input rows that must be final before output rows
 //                                      [·, to) can be computed,
-//   BandState, advance(x, y, from, to, state, ctx)  computes output rows [from, to).
+//   band_write_end(to, in), band_written(done, state)  how far down the layer writes its output
+//                                      for output rows [·, to), and has written (a skip level
+//                                      writes its kept maps ahead of its body's rows),
+//   band_lowest_needed(from, state)    the first input row its next band reads,
+//   band_output_lowest_needed(from, state)  the first output row it reads back itself,
+//   BandState, advance(x, in, y, from, to, state, ctx)  computes output rows [from, to) (in: x's
+//                                      extent, which a dry run without maps still knows).
 
 
 #include <algorithm>
 #include <concepts>
 #include <cstddef>
 #include <numeric>
+#include <stdexcept>
 
 PRODEB_BEGIN_NAMESPACE
 namespace nn {
@@ -2287,6 +2301,34 @@ concept RowBanded = requires(std::size_t r) {
     { L::band_quantum } -> std::convertible_to<std::size_t>;
     { L::band_halo } -> std::convertible_to<std::size_t>;
     { L::band_input(r, r) } -> std::same_as<RowRange>;
+};
+
+/// A map between two layers of a banded pass, held as a window of its rows: image rows
+/// [base, base + capacity) (and the rows above and below as the window's halo rows). A dry run
+/// of the pass measures the most rows a write needs held at once (from the lowest row still to
+/// be read to the end of the write); the window holds twice that, and slides down (moving the
+/// rows still to be read to its top) only when a write would run past its end.
+struct BandWindow {
+    std::size_t height = 0, capacity = 0, base = 0, needed = 0;
+    std::ptrdiff_t moved_from = 0;  // the last slide: first window row moved to row −1, and how many
+    std::size_t moved_rows = 0;
+
+    void measure(std::size_t lo, std::size_t write_end) { needed = std::max(needed, write_end - std::min(lo, write_end)); }
+    void bind(std::size_t h) {
+        height = h;
+        capacity = std::min(h, std::max<std::size_t>(1, 2 * needed));
+        base = 0;
+    }
+    /// Makes room for writing up to row write_end with rows [lo, written) still to be read:
+    /// true when the window moved (then moved_from and moved_rows say which rows move).
+    bool slide(std::size_t lo, std::size_t written, std::size_t write_end) {
+        if (write_end <= base + capacity) return false;
+        if (lo <= base || write_end - lo > capacity) throw std::logic_error("prodeb: banded inference: a window is too small");
+        moved_from = static_cast<std::ptrdiff_t>(lo - 1 - base);
+        moved_rows = written + 1 > lo ? written + 1 - lo : 0;  // image rows lo − 1 … written − 1
+        base = lo;
+        return true;
+    }
 };
 
 /// `to` rounded up to a multiple of q, but not past the last row.
@@ -3902,12 +3944,19 @@ public:
         if constexpr (has_sub) return std::max(leaf_band_needed<LM>(to, in), leaf_band_needed<LS>(to, in));
         else return leaf_band_needed<LM>(to, in);
     }
+    static constexpr std::size_t band_write_end(std::size_t to, Extent) { return to; }
     struct BandState {
         Tensor<M + S, T> joined;  // only when the input is not adjacent: its rows copied so far
         std::size_t copied = 0;
+        void rewind() { copied = 0; }
     };
-    void advance(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, std::size_t from, std::size_t to, BandState& st,
+    static std::size_t band_lowest_needed(std::size_t from, const BandState&) { return LM::band_input(from, from).begin; }
+    static std::size_t band_output_lowest_needed(std::size_t, const BandState&) { return std::size_t(-1); }
+    static std::size_t band_written(std::size_t done, const BandState&) { return done; }
+    template <bool Compute>
+    void advance(ConstStreams<M, S, T> x, Extent, Streams<out_main, out_sub, T> y, std::size_t from, std::size_t to, BandState& st,
                  Context<T>& ctx) const {
+        if constexpr (!Compute) return;
         ConstView<M + S, T> in;
         if (auto j = x.joined()) {
             in = *j;
@@ -4052,6 +4101,7 @@ PRODEB_END_NAMESPACE
 
 
 #include <array>
+#include <cstring>
 #include <numeric>
 #include <stdexcept>
 #include <tuple>
@@ -4146,25 +4196,49 @@ public:
                               extent_after<I + 1>(x).h);
     }
     static constexpr std::size_t band_needed(std::size_t to, Extent in) { return layer_type<0>::band_needed(band_target<0>(to, in), in); }
-    /// The maps between layers (whole-image sized: a band only decides what is computed when),
-    /// the layers' states and how far down each layer has computed.
+    static constexpr std::size_t band_write_end(std::size_t to, Extent in) {
+        return layer_type<N - 1>::band_write_end(to, extent_after<N - 1>(in));
+    }
+    /// The maps between layers, as windows of rows (the rows still to be read and those being
+    /// written: a band_window each), the layers' states and how far down each layer has computed.
     struct BandState {
         typename detail::stream_chain_band_maps<T, layers_type, std::make_index_sequence<N - 1>>::type maps;
+        std::array<BandWindow, N - 1> windows{};
         decltype(detail::stream_chain_band_states<layers_type>(std::make_index_sequence<N>{})) children;
         std::array<std::size_t, N> done{};
         bool bound = false;
+        /// Back to the first band, keeping the window heights a dry run measured.
+        void rewind() {
+            done = {};
+            for (BandWindow& w : windows) w.base = 0;
+            std::apply([](auto&... c) { (c.rewind(), ...); }, children);
+        }
     };
-    /// Computes output rows [from, to): from must be where the previous call stopped.
-    void advance(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, std::size_t from, std::size_t to, BandState& st,
+    template <class State>
+    static std::size_t band_lowest_needed(std::size_t, const State& st) {
+        return layer_type<0>::band_lowest_needed(st.done[0], std::get<0>(st.children));
+    }
+    template <class State>
+    static std::size_t band_written(std::size_t, const State& st) {
+        return layer_type<N - 1>::band_written(st.done[N - 1], std::get<N - 1>(st.children));
+    }
+    template <class State>
+    static std::size_t band_output_lowest_needed(std::size_t, const State& st) {
+        return layer_type<N - 1>::band_output_lowest_needed(st.done[N - 1], std::get<N - 1>(st.children));
+    }
+    /// Computes output rows [from, to): from must be where the previous call stopped. Without
+    /// Compute, only follows the schedule, measuring the window each map needs.
+    template <bool Compute>
+    void advance(ConstStreams<M, S, T> x, Extent in, Streams<out_main, out_sub, T> y, std::size_t from, std::size_t to, BandState& st,
                  Context<T>& ctx) const {
         if (from != st.done[N - 1]) throw std::logic_error("prodeb: Chain: bands must follow each other");
-        if (!st.bound) {
-            bind_band_maps<0>(x.extent(), st, ctx);
-            st.bound = true;
-        }
-        advance_layer<0>(x, x.extent(), y, to, st, ctx);
+        if constexpr (Compute)
+            if (!st.bound) {
+                bind_band_maps<0>(in, st, ctx);
+                st.bound = true;
+            }
+        advance_layer<0, Compute>(x, in, y, to, st, ctx);
     }
-
     /// `input` (if given) holds x's memory and is given back once x is dead.
     void forward(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx, Lease&& input = {}) const {
         forward_from<0>(x, std::move(input), y, ctx);
@@ -4256,24 +4330,70 @@ private:
     template <std::size_t I>
     void bind_band_maps(Extent x, BandState& st, Context<T>& ctx) const {
         if constexpr (I < N - 1) {
-            std::get<I>(st.maps) = ctx.template map<layer_type<I>::out_main + layer_type<I>::out_sub>(extent_after<I + 1>(x));
+            constexpr std::size_t C = layer_type<I>::out_main + layer_type<I>::out_sub;
+            BandWindow& w = st.windows[I];
+            const Extent e = extent_after<I + 1>(x);
+            w.bind(e.h);
+            auto& m = std::get<I>(st.maps);
+            const Extent we{w.capacity, e.w};
+            // A raw buffer: the window's halo rows hold image rows, so the pool must not take it
+            // for a map with a zero halo afterwards.
+            m.lease = ctx.acquire(map_elements<C, T>(we));
+            m.view = TensorView<C, T>(m.lease.data(), we);
+            zero_halo(m.view);
             bind_band_maps<I + 1>(x, st, ctx);
         }
     }
+    /// Map I as the image-sized view its window stands for.
+    template <std::size_t I>
+    auto window_view(const BandState& st, Extent x) const {
+        const auto& v = std::get<I>(st.maps).view;
+        return TensorView<layer_type<I>::out_main + layer_type<I>::out_sub, T>(v.planes(), extent_after<I + 1>(x), v.stride(), v.plane_stride(),
+                                                                             st.windows[I].base);
+    }
     /// Layer I (input `in`; x: the chain's input extent) and the layers after it, each as far
     /// down as chain output rows [·, to) need.
-    template <std::size_t I, class In>
+    template <std::size_t I, bool Compute, class In>
     void advance_layer(In in, Extent x, Streams<out_main, out_sub, T> y, std::size_t to, BandState& st, Context<T>& ctx) const {
         std::size_t& done = st.done[I];
         const std::size_t t = band_target<I>(to, x);
         if constexpr (I == N - 1) {
-            if (t > done) std::get<I>(layers_).advance(in, y, done, t, std::get<I>(st.children), ctx);
+            if (t > done) std::get<I>(layers_).template advance<Compute>(in, extent_after<I>(x), y, done, t, std::get<I>(st.children), ctx);
             done = std::max(done, t);
         } else {
-            const auto o = act_streams<I>::split(std::get<I>(st.maps).view);
-            if (t > done) std::get<I>(layers_).advance(in, o, done, t, std::get<I>(st.children), ctx);
-            done = std::max(done, t);
-            advance_layer<I + 1>(ConstStreams<layer_type<I>::out_main, layer_type<I>::out_sub, T>(o), x, y, to, st, ctx);
+            if (t > done) {
+                // Map I must hold the rows still to be read — by layer I + 1 and by layer I itself
+                // (a skip level reads its kept maps) — and those layer I writes now.
+                const std::size_t lo =
+                    std::min(layer_type<I + 1>::band_lowest_needed(st.done[I + 1], std::get<I + 1>(st.children)),
+                             layer_type<I>::band_output_lowest_needed(done, std::get<I>(st.children)));
+                const std::size_t write_end = layer_type<I>::band_write_end(t, extent_after<I>(x));
+                BandWindow& w = st.windows[I];
+                if constexpr (Compute) {
+                    if (w.slide(lo, layer_type<I>::band_written(done, std::get<I>(st.children)), write_end))
+                        slide_window(std::get<I>(st.maps).view, w);
+                    const auto o = act_streams<I>::split(window_view<I>(st, x));
+                    std::get<I>(layers_).template advance<true>(in, extent_after<I>(x), o, done, t, std::get<I>(st.children), ctx);
+                } else {
+                    w.measure(lo, write_end);
+                    std::get<I>(layers_).template advance<false>(in, extent_after<I>(x), act_streams<I>{}, done, t, std::get<I>(st.children), ctx);
+                }
+                done = t;
+            }
+            const auto o = Compute ? act_streams<I>::split(window_view<I>(st, x)) : act_streams<I>{};
+            advance_layer<I + 1, Compute>(ConstStreams<layer_type<I>::out_main, layer_type<I>::out_sub, T>(o), x, y, to, st, ctx);
+        }
+    }
+    /// Moves the rows a window keeps (from its new base − 1 to what was written, `written`) to
+    /// its top, and zeroes the row below the image once the window reaches it.
+    template <std::size_t C>
+    static void slide_window(const TensorView<C, T>& v, const BandWindow& w) {
+        constexpr std::size_t pad = Layout<T>::pad;  // row() points past the left pad
+        for (std::size_t c = 0; c < C; ++c) {
+            if (w.moved_rows)
+                std::memmove(v.row(c, -1) - pad, v.row(c, w.moved_from) - pad, w.moved_rows * v.stride() * sizeof(T));
+            if (w.base + w.capacity >= w.height)
+                std::memset(v.row(c, static_cast<std::ptrdiff_t>(w.height - w.base)) - pad, 0, v.stride() * sizeof(T));
         }
     }
     template <std::size_t I, class F>
@@ -4335,20 +4455,32 @@ public:
         return band_align(std::max(to, B::band_needed(to, in)), K::band_quantum, in.h);
     }
     static constexpr std::size_t band_needed(std::size_t to, Extent in) { return K::band_needed(keep_target(to, in), in); }
+    /// Keep writes its rows of y ahead of Body's.
+    static constexpr std::size_t band_write_end(std::size_t to, Extent in) { return std::max(to, keep_target(to, in)); }
     struct BandState {
         typename K::BandState keep;
         typename B::BandState body;
         std::size_t kept = 0;  // rows of a computed
+        void rewind() {
+            keep.rewind();
+            body.rewind();
+            kept = 0;
+        }
     };
-    void advance(ConstStreams<in_main, in_sub, T> x, Streams<out_main, out_sub, T> y, std::size_t from, std::size_t to, BandState& st,
-                 Context<T>& ctx) const {
+    static std::size_t band_lowest_needed(std::size_t, const BandState& st) { return K::band_lowest_needed(st.kept, st.keep); }
+    /// Body reads a, which lies in y.
+    static std::size_t band_output_lowest_needed(std::size_t, const BandState& st) { return B::band_lowest_needed(0, st.body); }
+    static std::size_t band_written(std::size_t done, const BandState& st) { return std::max(done, st.kept); }
+    template <bool Compute>
+    void advance(ConstStreams<in_main, in_sub, T> x, Extent in, Streams<out_main, out_sub, T> y, std::size_t from, std::size_t to,
+                 BandState& st, Context<T>& ctx) const {
         const auto a = kept(y);
-        const std::size_t k = keep_target(to, x.extent());
+        const std::size_t k = keep_target(to, in);
         if (k > st.kept) {
-            keep_.advance(x, a, st.kept, k, st.keep, ctx);
+            keep_.template advance<Compute>(x, in, a, st.kept, k, st.keep, ctx);
             st.kept = k;
         }
-        body_.advance(ConstStreams<KM, KS, T>(a), front(y), from, to, st.body, ctx);
+        body_.template advance<Compute>(ConstStreams<KM, KS, T>(a), in, front(y), from, to, st.body, ctx);
     }
 
     /// `input` (if given) holds x's memory: it is given back as soon as Keep has run, so x is
@@ -4523,10 +4655,19 @@ public:
     static constexpr bool row_banded = true;
     static constexpr std::size_t band_quantum = 1;
     static constexpr std::size_t band_needed(std::size_t to, Extent in) { return leaf_band_needed<MaxPool2Of<M, T>>(to, in); }
-    struct BandState {};
-    void advance(ConstStreams<M, S, T> x, Streams<M, S, T> y, std::size_t from, std::size_t to, BandState&, Context<T>& ctx) const {
-        leaf_advance(pm_, x.main, y.main, from, to, ctx);
-        leaf_advance(ps_, x.sub, y.sub, from, to, ctx);
+    static constexpr std::size_t band_write_end(std::size_t to, Extent) { return to; }
+    struct BandState {
+        void rewind() {}
+    };
+    static std::size_t band_lowest_needed(std::size_t from, const BandState&) { return 2 * from; }
+    static std::size_t band_output_lowest_needed(std::size_t, const BandState&) { return std::size_t(-1); }
+    static std::size_t band_written(std::size_t done, const BandState&) { return done; }
+    template <bool Compute>
+    void advance(ConstStreams<M, S, T> x, Extent, Streams<M, S, T> y, std::size_t from, std::size_t to, BandState&, Context<T>& ctx) const {
+        if constexpr (Compute) {
+            leaf_advance(pm_, x.main, y.main, from, to, ctx);
+            leaf_advance(ps_, x.sub, y.sub, from, to, ctx);
+        }
     }
     void backward(ConstStreams<M, S, T> x, ConstStreams<M, S, T>, Streams<M, S, T> dy, Streams<M, S, T> dx, Cache& c, Context<T>& ctx,
                   GradMode mode) {
@@ -4577,13 +4718,11 @@ public:
         const auto ys = Streams<out_main, out_sub, T>::split(y);
         if constexpr (body_type::row_banded)
             if (ctx.band_rows != 0 && ctx.band_rows < x.extent().h) {
+                // A dry run measures the windows the maps need, then the bands run.
                 typename body_type::BandState st;
-                const std::size_t H = y.extent().h;
-                for (std::size_t to = 0; to < H;) {
-                    const std::size_t next = band_align(to + ctx.band_rows, body_type::band_quantum, H);
-                    body_.advance(xs, ys, to, next, st, ctx);
-                    to = next;
-                }
+                bands<false>(xs, ys, st, ctx);
+                st.rewind();
+                bands<true>(xs, ys, st, ctx);
                 return;
             }
         body_.forward(xs, ys, ctx);
@@ -4606,6 +4745,15 @@ public:
     body_type& body() { return body_; }
 
 private:
+    template <bool Compute>
+    void bands(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, typename body_type::BandState& st, Context<T>& ctx) const {
+        const std::size_t H = y.extent().h;
+        for (std::size_t to = 0; to < H;) {
+            const std::size_t next = band_align(to + ctx.band_rows, body_type::band_quantum, H);
+            body_.template advance<Compute>(x, x.extent(), y, to, next, st, ctx);
+            to = next;
+        }
+    }
     static void check(const ConstView<in_channels, T>& x, const TensorView<out_channels, T>& y) {
         if (x.extent().h == 0 || x.extent().w == 0) throw std::invalid_argument("prodeb: network input is empty");
         require_input_multiple<TwoStream>(x.extent(), "this network");

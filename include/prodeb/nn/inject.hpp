@@ -79,12 +79,19 @@ public:
         if constexpr (has_sub) return std::max(leaf_band_needed<LM>(to, in), leaf_band_needed<LS>(to, in));
         else return leaf_band_needed<LM>(to, in);
     }
+    static constexpr std::size_t band_write_end(std::size_t to, Extent) { return to; }
     struct BandState {
         Tensor<M + S, T> joined;  // only when the input is not adjacent: its rows copied so far
         std::size_t copied = 0;
+        void rewind() { copied = 0; }
     };
-    void advance(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, std::size_t from, std::size_t to, BandState& st,
+    static std::size_t band_lowest_needed(std::size_t from, const BandState&) { return LM::band_input(from, from).begin; }
+    static std::size_t band_output_lowest_needed(std::size_t, const BandState&) { return std::size_t(-1); }
+    static std::size_t band_written(std::size_t done, const BandState&) { return done; }
+    template <bool Compute>
+    void advance(ConstStreams<M, S, T> x, Extent, Streams<out_main, out_sub, T> y, std::size_t from, std::size_t to, BandState& st,
                  Context<T>& ctx) const {
+        if constexpr (!Compute) return;
         ConstView<M + S, T> in;
         if (auto j = x.joined()) {
             in = *j;

@@ -53,20 +53,32 @@ public:
         return band_align(std::max(to, B::band_needed(to, in)), K::band_quantum, in.h);
     }
     static constexpr std::size_t band_needed(std::size_t to, Extent in) { return K::band_needed(keep_target(to, in), in); }
+    /// Keep writes its rows of y ahead of Body's.
+    static constexpr std::size_t band_write_end(std::size_t to, Extent in) { return std::max(to, keep_target(to, in)); }
     struct BandState {
         typename K::BandState keep;
         typename B::BandState body;
         std::size_t kept = 0;  // rows of a computed
+        void rewind() {
+            keep.rewind();
+            body.rewind();
+            kept = 0;
+        }
     };
-    void advance(ConstStreams<in_main, in_sub, T> x, Streams<out_main, out_sub, T> y, std::size_t from, std::size_t to, BandState& st,
-                 Context<T>& ctx) const {
+    static std::size_t band_lowest_needed(std::size_t, const BandState& st) { return K::band_lowest_needed(st.kept, st.keep); }
+    /// Body reads a, which lies in y.
+    static std::size_t band_output_lowest_needed(std::size_t, const BandState& st) { return B::band_lowest_needed(0, st.body); }
+    static std::size_t band_written(std::size_t done, const BandState& st) { return std::max(done, st.kept); }
+    template <bool Compute>
+    void advance(ConstStreams<in_main, in_sub, T> x, Extent in, Streams<out_main, out_sub, T> y, std::size_t from, std::size_t to,
+                 BandState& st, Context<T>& ctx) const {
         const auto a = kept(y);
-        const std::size_t k = keep_target(to, x.extent());
+        const std::size_t k = keep_target(to, in);
         if (k > st.kept) {
-            keep_.advance(x, a, st.kept, k, st.keep, ctx);
+            keep_.template advance<Compute>(x, in, a, st.kept, k, st.keep, ctx);
             st.kept = k;
         }
-        body_.advance(ConstStreams<KM, KS, T>(a), front(y), from, to, st.body, ctx);
+        body_.template advance<Compute>(ConstStreams<KM, KS, T>(a), in, front(y), from, to, st.body, ctx);
     }
 
     /// `input` (if given) holds x's memory: it is given back as soon as Keep has run, so x is

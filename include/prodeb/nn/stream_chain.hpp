@@ -13,6 +13,7 @@
 #include "prodeb/nn/streams.hpp"
 
 #include <array>
+#include <cstring>
 #include <numeric>
 #include <stdexcept>
 #include <tuple>
@@ -107,25 +108,49 @@ public:
                               extent_after<I + 1>(x).h);
     }
     static constexpr std::size_t band_needed(std::size_t to, Extent in) { return layer_type<0>::band_needed(band_target<0>(to, in), in); }
-    /// The maps between layers (whole-image sized: a band only decides what is computed when),
-    /// the layers' states and how far down each layer has computed.
+    static constexpr std::size_t band_write_end(std::size_t to, Extent in) {
+        return layer_type<N - 1>::band_write_end(to, extent_after<N - 1>(in));
+    }
+    /// The maps between layers, as windows of rows (the rows still to be read and those being
+    /// written: a band_window each), the layers' states and how far down each layer has computed.
     struct BandState {
         typename detail::stream_chain_band_maps<T, layers_type, std::make_index_sequence<N - 1>>::type maps;
+        std::array<BandWindow, N - 1> windows{};
         decltype(detail::stream_chain_band_states<layers_type>(std::make_index_sequence<N>{})) children;
         std::array<std::size_t, N> done{};
         bool bound = false;
+        /// Back to the first band, keeping the window heights a dry run measured.
+        void rewind() {
+            done = {};
+            for (BandWindow& w : windows) w.base = 0;
+            std::apply([](auto&... c) { (c.rewind(), ...); }, children);
+        }
     };
-    /// Computes output rows [from, to): from must be where the previous call stopped.
-    void advance(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, std::size_t from, std::size_t to, BandState& st,
+    template <class State>
+    static std::size_t band_lowest_needed(std::size_t, const State& st) {
+        return layer_type<0>::band_lowest_needed(st.done[0], std::get<0>(st.children));
+    }
+    template <class State>
+    static std::size_t band_written(std::size_t, const State& st) {
+        return layer_type<N - 1>::band_written(st.done[N - 1], std::get<N - 1>(st.children));
+    }
+    template <class State>
+    static std::size_t band_output_lowest_needed(std::size_t, const State& st) {
+        return layer_type<N - 1>::band_output_lowest_needed(st.done[N - 1], std::get<N - 1>(st.children));
+    }
+    /// Computes output rows [from, to): from must be where the previous call stopped. Without
+    /// Compute, only follows the schedule, measuring the window each map needs.
+    template <bool Compute>
+    void advance(ConstStreams<M, S, T> x, Extent in, Streams<out_main, out_sub, T> y, std::size_t from, std::size_t to, BandState& st,
                  Context<T>& ctx) const {
         if (from != st.done[N - 1]) throw std::logic_error("prodeb: Chain: bands must follow each other");
-        if (!st.bound) {
-            bind_band_maps<0>(x.extent(), st, ctx);
-            st.bound = true;
-        }
-        advance_layer<0>(x, x.extent(), y, to, st, ctx);
+        if constexpr (Compute)
+            if (!st.bound) {
+                bind_band_maps<0>(in, st, ctx);
+                st.bound = true;
+            }
+        advance_layer<0, Compute>(x, in, y, to, st, ctx);
     }
-
     /// `input` (if given) holds x's memory and is given back once x is dead.
     void forward(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx, Lease&& input = {}) const {
         forward_from<0>(x, std::move(input), y, ctx);
@@ -217,24 +242,70 @@ private:
     template <std::size_t I>
     void bind_band_maps(Extent x, BandState& st, Context<T>& ctx) const {
         if constexpr (I < N - 1) {
-            std::get<I>(st.maps) = ctx.template map<layer_type<I>::out_main + layer_type<I>::out_sub>(extent_after<I + 1>(x));
+            constexpr std::size_t C = layer_type<I>::out_main + layer_type<I>::out_sub;
+            BandWindow& w = st.windows[I];
+            const Extent e = extent_after<I + 1>(x);
+            w.bind(e.h);
+            auto& m = std::get<I>(st.maps);
+            const Extent we{w.capacity, e.w};
+            // A raw buffer: the window's halo rows hold image rows, so the pool must not take it
+            // for a map with a zero halo afterwards.
+            m.lease = ctx.acquire(map_elements<C, T>(we));
+            m.view = TensorView<C, T>(m.lease.data(), we);
+            zero_halo(m.view);
             bind_band_maps<I + 1>(x, st, ctx);
         }
     }
+    /// Map I as the image-sized view its window stands for.
+    template <std::size_t I>
+    auto window_view(const BandState& st, Extent x) const {
+        const auto& v = std::get<I>(st.maps).view;
+        return TensorView<layer_type<I>::out_main + layer_type<I>::out_sub, T>(v.planes(), extent_after<I + 1>(x), v.stride(), v.plane_stride(),
+                                                                             st.windows[I].base);
+    }
     /// Layer I (input `in`; x: the chain's input extent) and the layers after it, each as far
     /// down as chain output rows [·, to) need.
-    template <std::size_t I, class In>
+    template <std::size_t I, bool Compute, class In>
     void advance_layer(In in, Extent x, Streams<out_main, out_sub, T> y, std::size_t to, BandState& st, Context<T>& ctx) const {
         std::size_t& done = st.done[I];
         const std::size_t t = band_target<I>(to, x);
         if constexpr (I == N - 1) {
-            if (t > done) std::get<I>(layers_).advance(in, y, done, t, std::get<I>(st.children), ctx);
+            if (t > done) std::get<I>(layers_).template advance<Compute>(in, extent_after<I>(x), y, done, t, std::get<I>(st.children), ctx);
             done = std::max(done, t);
         } else {
-            const auto o = act_streams<I>::split(std::get<I>(st.maps).view);
-            if (t > done) std::get<I>(layers_).advance(in, o, done, t, std::get<I>(st.children), ctx);
-            done = std::max(done, t);
-            advance_layer<I + 1>(ConstStreams<layer_type<I>::out_main, layer_type<I>::out_sub, T>(o), x, y, to, st, ctx);
+            if (t > done) {
+                // Map I must hold the rows still to be read — by layer I + 1 and by layer I itself
+                // (a skip level reads its kept maps) — and those layer I writes now.
+                const std::size_t lo =
+                    std::min(layer_type<I + 1>::band_lowest_needed(st.done[I + 1], std::get<I + 1>(st.children)),
+                             layer_type<I>::band_output_lowest_needed(done, std::get<I>(st.children)));
+                const std::size_t write_end = layer_type<I>::band_write_end(t, extent_after<I>(x));
+                BandWindow& w = st.windows[I];
+                if constexpr (Compute) {
+                    if (w.slide(lo, layer_type<I>::band_written(done, std::get<I>(st.children)), write_end))
+                        slide_window(std::get<I>(st.maps).view, w);
+                    const auto o = act_streams<I>::split(window_view<I>(st, x));
+                    std::get<I>(layers_).template advance<true>(in, extent_after<I>(x), o, done, t, std::get<I>(st.children), ctx);
+                } else {
+                    w.measure(lo, write_end);
+                    std::get<I>(layers_).template advance<false>(in, extent_after<I>(x), act_streams<I>{}, done, t, std::get<I>(st.children), ctx);
+                }
+                done = t;
+            }
+            const auto o = Compute ? act_streams<I>::split(window_view<I>(st, x)) : act_streams<I>{};
+            advance_layer<I + 1, Compute>(ConstStreams<layer_type<I>::out_main, layer_type<I>::out_sub, T>(o), x, y, to, st, ctx);
+        }
+    }
+    /// Moves the rows a window keeps (from its new base − 1 to what was written, `written`) to
+    /// its top, and zeroes the row below the image once the window reaches it.
+    template <std::size_t C>
+    static void slide_window(const TensorView<C, T>& v, const BandWindow& w) {
+        constexpr std::size_t pad = Layout<T>::pad;  // row() points past the left pad
+        for (std::size_t c = 0; c < C; ++c) {
+            if (w.moved_rows)
+                std::memmove(v.row(c, -1) - pad, v.row(c, w.moved_from) - pad, w.moved_rows * v.stride() * sizeof(T));
+            if (w.base + w.capacity >= w.height)
+                std::memset(v.row(c, static_cast<std::ptrdiff_t>(w.height - w.base)) - pad, 0, v.stride() * sizeof(T));
         }
     }
     template <std::size_t I, class F>

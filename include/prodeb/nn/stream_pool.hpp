@@ -29,10 +29,19 @@ public:
     static constexpr bool row_banded = true;
     static constexpr std::size_t band_quantum = 1;
     static constexpr std::size_t band_needed(std::size_t to, Extent in) { return leaf_band_needed<MaxPool2Of<M, T>>(to, in); }
-    struct BandState {};
-    void advance(ConstStreams<M, S, T> x, Streams<M, S, T> y, std::size_t from, std::size_t to, BandState&, Context<T>& ctx) const {
-        leaf_advance(pm_, x.main, y.main, from, to, ctx);
-        leaf_advance(ps_, x.sub, y.sub, from, to, ctx);
+    static constexpr std::size_t band_write_end(std::size_t to, Extent) { return to; }
+    struct BandState {
+        void rewind() {}
+    };
+    static std::size_t band_lowest_needed(std::size_t from, const BandState&) { return 2 * from; }
+    static std::size_t band_output_lowest_needed(std::size_t, const BandState&) { return std::size_t(-1); }
+    static std::size_t band_written(std::size_t done, const BandState&) { return done; }
+    template <bool Compute>
+    void advance(ConstStreams<M, S, T> x, Extent, Streams<M, S, T> y, std::size_t from, std::size_t to, BandState&, Context<T>& ctx) const {
+        if constexpr (Compute) {
+            leaf_advance(pm_, x.main, y.main, from, to, ctx);
+            leaf_advance(ps_, x.sub, y.sub, from, to, ctx);
+        }
     }
     void backward(ConstStreams<M, S, T> x, ConstStreams<M, S, T>, Streams<M, S, T> dy, Streams<M, S, T> dx, Cache& c, Context<T>& ctx,
                   GradMode mode) {

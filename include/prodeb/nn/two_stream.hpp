@@ -36,13 +36,11 @@ public:
         const auto ys = Streams<out_main, out_sub, T>::split(y);
         if constexpr (body_type::row_banded)
             if (ctx.band_rows != 0 && ctx.band_rows < x.extent().h) {
+                // A dry run measures the windows the maps need, then the bands run.
                 typename body_type::BandState st;
-                const std::size_t H = y.extent().h;
-                for (std::size_t to = 0; to < H;) {
-                    const std::size_t next = band_align(to + ctx.band_rows, body_type::band_quantum, H);
-                    body_.advance(xs, ys, to, next, st, ctx);
-                    to = next;
-                }
+                bands<false>(xs, ys, st, ctx);
+                st.rewind();
+                bands<true>(xs, ys, st, ctx);
                 return;
             }
         body_.forward(xs, ys, ctx);
@@ -65,6 +63,15 @@ public:
     body_type& body() { return body_; }
 
 private:
+    template <bool Compute>
+    void bands(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, typename body_type::BandState& st, Context<T>& ctx) const {
+        const std::size_t H = y.extent().h;
+        for (std::size_t to = 0; to < H;) {
+            const std::size_t next = band_align(to + ctx.band_rows, body_type::band_quantum, H);
+            body_.template advance<Compute>(x, x.extent(), y, to, next, st, ctx);
+            to = next;
+        }
+    }
     static void check(const ConstView<in_channels, T>& x, const TensorView<out_channels, T>& y) {
         if (x.extent().h == 0 || x.extent().w == 0) throw std::invalid_argument("prodeb: network input is empty");
         require_input_multiple<TwoStream>(x.extent(), "this network");
