@@ -110,6 +110,42 @@ TEST_CASE("Banded inference holds windows of rows: its memory does not grow with
     CHECK(3 * tall_banded < tall_whole);
 }
 
+TEST_CASE("Banded int8 inference: bit for bit with static scales, close with per-call scales") {
+    if (!kernels::int8_supported()) return;  // int8 itself is refused there (test_nn_int8.cpp)
+    prodebnet::ProDebNet<8> net;
+    he_initialise(net, 14);
+    net.prepare();
+    Tensor<2> x(Extent{68, 40});
+    randomise(x, 9, 0.0, 1.0);
+    Int8Recorder recorder;
+    {
+        Context<float> ctx;
+        ctx.int8_recorder = &recorder;
+        Tensor<1> y(x.extent());
+        net.forward(x.cview(), y.view(), ctx);
+    }
+    const Int8Plan plan(net, recorder.table(net));
+    net.prepare();
+    auto run8 = [&](std::size_t band_rows, const Int8Plan* p) {
+        Tensor<1> y(x.extent());
+        Context<float> ctx;
+        ctx.precision = Precision::int8;
+        ctx.int8_plan = p;
+        ctx.band_rows = band_rows;
+        net.forward(x.cview(), y.view(), ctx);
+        return y;
+    };
+    const auto fp32 = run(net, x, 0);
+    const auto whole = run8(0, &plan), whole_per_call = run8(0, nullptr);
+    for (std::size_t b : {1, 4, 7, 16, 33}) {
+        CAPTURE(b);
+        CHECK(max_abs_diff(whole.cview(), run8(b, &plan).cview()) == 0.0);
+        // Per-call scales are measured per band: as close to fp32 as the whole image's int8.
+        const auto banded = run8(b, nullptr);
+        CHECK(max_abs_diff(banded.cview(), fp32.cview()) <= 2 * max_abs_diff(whole_per_call.cview(), fp32.cview()) + 1e-3);
+    }
+}
+
 TEST_CASE("Banded inference: an injection whose input streams are not adjacent copies them band by band") {
     // The skip level's body starts with an injection, so it reads the kept maps, which lie in
     // the back slices of the skip's output on each stream: main and sub are apart.

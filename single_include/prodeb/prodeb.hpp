@@ -1785,15 +1785,12 @@ PRODEB_TARGET_VNNI inline void value_range_rows(Planes<const float> in, std::siz
 // right halo (the layout's invariant, which the fp32 kernels' padding relies on as well), so no
 // load is masked, and a missing channel (c ≥ channels) reads channel 4·quad with scale 0: the loop
 // has no branch (masked loads and a branch per channel ran it at a third of a plain read's speed).
-// dst: the quantised row's interior (out.row(quad, ·)); y: the source row (−1 or H: a halo row,
-// zeros). Returns false if a value of the row is negative or NaN (one compare per vector).
+// dst: the quantised row's interior (out.row(quad, ·)); y: the source row, −1 … H (the halo rows:
+// zeros, or a band's neighbours — nn/bands.hpp — so they are read like any row). Returns false if a
+// value of the row is negative or NaN (one compare per vector).
 PRODEB_TARGET_VNNI inline bool quantise_row(Planes<const float> in, std::size_t quad, std::ptrdiff_t y, const float* inv_scale,
                                             std::uint8_t* dst_row, std::size_t stride) {
     std::uint8_t* dst = dst_row - QuantisedPlanes::pad * 4;
-    if (y < 0 || y >= static_cast<std::ptrdiff_t>(in.extent.h)) {
-        std::memset(dst, 0, stride * 4);
-        return true;
-    }
     std::memset(dst, 0, QuantisedPlanes::pad * 4);
     const __m512i zero = _mm512_setzero_si512(), top = _mm512_set1_epi32(255);
     const std::size_t interior = stride - QuantisedPlanes::pad;  // whole vectors up to the row's end, within the fp32 halo
@@ -1909,7 +1906,8 @@ PRODEB_TARGET_VNNI void int8_task(const QuantisedPlanes& in, Planes<float> out, 
 #endif
 #endif
 
-/// Measures each channel's interior (min, max, mean) to ranges[c] and its scale s[c] =
+/// Measures each channel's interior (min, max, mean; the max also over the rows above and below, which are
+/// quantised with it) to ranges[c] and its scale s[c] =
 /// activation_scale(max) to in_scale[c] (the per-call scales of an uncalibrated layer), one task
 /// per channel. Returns false if any value is negative or not finite. Allocates nothing.
 inline bool measure_activations(Planes<const float> in, ValueRange* ranges, float* in_scale) {
@@ -1920,6 +1918,12 @@ inline bool measure_activations(Planes<const float> in, ValueRange* ranges, floa
         for (std::size_t c = begin; c < end; ++c) {
             ranges[c] = {in.row(c, 0)[0], in.row(c, 0)[0]};
             detail::value_range_rows(in, c, ranges[c]);
+            // The rows above and below are quantised with the same scale: zeros (the halo), or a
+            // band's neighbours (nn/bands.hpp), whose values must not saturate either.
+            for (const std::ptrdiff_t y : {std::ptrdiff_t{-1}, static_cast<std::ptrdiff_t>(in.extent.h)}) {
+                const float* r = in.row(c, y);
+                for (std::size_t x = 0; x < in.extent.w; ++x) ranges[c].max = std::max(ranges[c].max, r[x]);
+            }
             in_scale[c] = usable(c) ? activation_scale(ranges[c].max) : 0.0f;
         }
     });
