@@ -390,7 +390,7 @@ TEST_CASE("calibration: merged dots (sigma too large for the spacing) are report
         const Image plane = tilted_plane(256, 256, 0, 255);
         SceneParams sp;
         sp.blur_gain = 12.0;
-        require_runtime_error_with([&] { (void)calibrate_sigma_map(plane, 0.0, sp); }, {"merged", "allow partial"});
+        require_runtime_error_with([&] { (void)calibrate_sigma_map(plane, 0.0, sp); }, {"merged", "(allow_partial fills them from their neighbours)"});
         const CalibrationResult r = calibrate_sigma_map(plane, 0.0, sp, partial_options());
         const Image truth = sigma_map_from_depth(plane, 0.0, sp);
         INFO(r.summary());

@@ -576,6 +576,14 @@ TEST_CASE("image_io: depth maps map value/maxval*255 (8 and 16 bit); PFM as stor
     const Image dc = read_depth_from_memory(stb_png(2, 1, 3, Bytes{9, 9, 9, 250, 250, 250}));
     CHECK(dc(0, 0) == 9.0f);
     CHECK(dc(0, 1) == 250.0f);
+    // A colour picture: its luma by default; refused on request, naming the first pixel whose
+    // channels differ (a grey map stored as RGB is read either way).
+    CHECK(read_depth_from_memory(stb_png(2, 1, 3, Bytes{9, 9, 9, 250, 250, 251})).width() == 2);
+    CHECK(read_depth_from_memory(stb_png(2, 1, 3, Bytes{9, 9, 9, 250, 250, 250}), "g.png", {}, ColourDepth::refuse)(0, 1) == 250.0f);
+    CHECK_THROWS_WITH_AS(read_depth_from_memory(stb_png(2, 1, 3, Bytes{9, 9, 9, 250, 250, 251}), "c.png", {}, ColourDepth::refuse),
+                         "prodeb: 'c.png': a depth map has one channel, but this is a colour image (R, G and B differ at row 0, column 1); "
+                         "save the depth as a grey image",
+                         std::runtime_error);
     const Image dp16 = read_depth_from_memory(png16(2, 1, 1, {65535, 514}));
     CHECK(dp16(0, 0) == 255.0f);
     CHECK(dp16(0, 1) == 2.0f);

@@ -222,10 +222,10 @@ TEST_CASE("metrics: ssim validates its inputs") {
     CHECK_NOTHROW(ssim(a, b));  // the smallest valid size: a single cropped map pixel
     CHECK(std::abs(ssim(a, b) - reference_ssim(a, b)) < 1e-12);
     CHECK_THROWS_WITH_AS(ssim(Image(10, 11), Image(10, 11)),
-                         "prodeb: ssim: images must be at least 11x11 (the 11-tap Gaussian window), got 10x11", std::invalid_argument);
+                         "prodeb: ssim: images must be at least 11x11 (the 11-tap Gaussian window), got 11x10", std::invalid_argument);
     CHECK_THROWS_AS(ssim(Image(11, 10), Image(11, 10)), std::invalid_argument);
     CHECK_THROWS_AS(ssim(Image(), Image()), std::invalid_argument);
-    CHECK_THROWS_WITH_AS(ssim(Image(12, 11), Image(11, 12)), "prodeb: ssim: image sizes differ (12x11 vs 11x12)", std::invalid_argument);
+    CHECK_THROWS_WITH_AS(ssim(Image(12, 11), Image(11, 12)), "prodeb: ssim: image sizes differ (11x12 vs 12x11)", std::invalid_argument);
     Image bad = a;
     bad(3, 4) = std::numeric_limits<float>::quiet_NaN();
     CHECK_THROWS_WITH_AS(ssim(bad, b), "prodeb: ssim: first image contains NaN at row 3, column 4", std::domain_error);
@@ -392,7 +392,7 @@ TEST_CASE("metrics: psnr known values and errors") {
     CHECK(std::isinf(same));
     CHECK(same > 0);
     // Errors.
-    CHECK_THROWS_WITH_AS(psnr(Image(2, 3), Image(3, 2)), "prodeb: mse: image sizes differ (2x3 vs 3x2)", std::invalid_argument);
+    CHECK_THROWS_WITH_AS(psnr(Image(2, 3), Image(3, 2)), "prodeb: mse: image sizes differ (3x2 vs 2x3)", std::invalid_argument);
     CHECK_THROWS_AS(psnr(Image(), Image()), std::invalid_argument);
     Image bad(2, 2, 0.5f);
     bad(0, 1) = std::numeric_limits<float>::quiet_NaN();

@@ -12,6 +12,11 @@ namespace test_tensor {  // one namespace per file: the suite is built as a unit
 
 using namespace prodeb;
 
+TEST_CASE("an extent prints as WxH, width first") {
+    CHECK(to_string(Extent{480, 640}) == "640x480");  // {h, w}
+    CHECK(to_string(Image(2, 3).extent()) == "3x2");
+}
+
 TEST_CASE("tensor storage is 64-byte aligned with a zero halo") {
     for (Extent e : {Extent{4, 4}, Extent{5, 7}, Extent{64, 48}, Extent{1, 1}}) {
         Tensor<3> t(e);

@@ -425,7 +425,7 @@ private:
     void check_size(std::size_t got, const char* what) const {
         if (got != rows_ * cols_)
             throw std::invalid_argument(std::string("prodeb: FftPlan2D::") + what + ": input has " + std::to_string(got) + " elements, the plan is " +
-                                        std::to_string(rows_) + "x" + std::to_string(cols_));
+                                        std::to_string(cols_) + "x" + std::to_string(rows_) + " (columns x rows)");
     }
     // dst (c×r) = transpose of src (r×c), in cache-sized blocks.
     static void transpose(const complex_type* src, complex_type* dst, std::size_t r, std::size_t c) {

@@ -2,6 +2,7 @@
 #pragma once
 
 #include "prodeb/config.hpp"
+#include "prodeb/decimal.hpp"
 #include "prodeb/simd.hpp"
 #include "prodeb/aligned_buffer.hpp"
 #include "prodeb/tensor.hpp"

@@ -29,14 +29,15 @@
 
 PRODEB_BEGIN_NAMESPACE
 
-/// Height × width of an image or feature map.
+/// Height × width of an image or feature map (stored h first; printed W×H, see to_string).
 struct Extent {
     std::size_t h = 0;
     std::size_t w = 0;
     constexpr bool operator==(const Extent&) const = default;
 };
 
-inline std::string to_string(Extent e) { return std::to_string(e.h) + "x" + std::to_string(e.w); }
+/// W×H ("640x480" for 640 columns and 480 rows): the order image sizes are given in everywhere.
+inline std::string to_string(Extent e) { return std::to_string(e.w) + "x" + std::to_string(e.h); }
 
 /// Geometry of the halo layout for element type T.
 template <class T>

@@ -95,6 +95,40 @@ inline constexpr int version_minor = PRODEB_VERSION_MINOR;
 inline constexpr int version_patch = PRODEB_VERSION_PATCH;
 PRODEB_END_NAMESPACE
 // ---- end prodeb/config.hpp ----
+// ---- begin prodeb/decimal.hpp ----
+// prodeb — decimal numbers in text (option values, lists such as "64,128,192").
+//
+// std::strtod also reads hexadecimal ("0x10" is 16), "inf", "nan" and leading spaces; a value
+// written that way is almost always a typo or a value from the wrong place, so the parsers of
+// option values and lists take only what this accepts: an optional sign, digits with an optional
+// decimal point, an optional exponent ("-1.5", "+2", ".5", "3e-4"), and a finite result.
+
+
+#include <charconv>
+#include <cmath>
+#include <optional>
+#include <string_view>
+#include <system_error>
+
+PRODEB_BEGIN_NAMESPACE
+
+/// `text` as a finite decimal number; nullopt for anything else (empty, hexadecimal, inf, nan,
+/// spaces, trailing characters, out of double's range).
+inline std::optional<double> parse_decimal(std::string_view text) {
+    const char* first = text.data();
+    const char* const last = text.data() + text.size();
+    if (first != last && *first == '+') ++first;  // from_chars takes '-' but not '+'
+    // from_chars also reads "inf" and "nan": the text must start like a number.
+    if (first == last || !((*first >= '0' && *first <= '9') || *first == '.' || *first == '-')) return std::nullopt;
+    if (*first == '-' && (first + 1 == last || !((first[1] >= '0' && first[1] <= '9') || first[1] == '.'))) return std::nullopt;
+    double value = 0.0;
+    const auto [end, ec] = std::from_chars(first, last, value, std::chars_format::general);
+    if (ec != std::errc() || end != last || !std::isfinite(value)) return std::nullopt;
+    return value;
+}
+
+PRODEB_END_NAMESPACE
+// ---- end prodeb/decimal.hpp ----
 // ---- begin prodeb/simd.hpp ----
 // prodeb — a thin SIMD shim over xsimd with a scalar fallback.
 //
@@ -442,14 +476,15 @@ PRODEB_END_NAMESPACE
 
 PRODEB_BEGIN_NAMESPACE
 
-/// Height × width of an image or feature map.
+/// Height × width of an image or feature map (stored h first; printed W×H, see to_string).
 struct Extent {
     std::size_t h = 0;
     std::size_t w = 0;
     constexpr bool operator==(const Extent&) const = default;
 };
 
-inline std::string to_string(Extent e) { return std::to_string(e.h) + "x" + std::to_string(e.w); }
+/// W×H ("640x480" for 640 columns and 480 rows): the order image sizes are given in everywhere.
+inline std::string to_string(Extent e) { return std::to_string(e.w) + "x" + std::to_string(e.h); }
 
 /// Geometry of the halo layout for element type T.
 template <class T>
@@ -639,9 +674,9 @@ public:
     explicit BasicImage(Extent e, T value = T(0)) : BasicImage(e.h, e.w, value) {}
 
     void resize(std::size_t h, std::size_t w, T value = T(0)) {
-        if (h == 0 || w == 0) throw std::invalid_argument("prodeb: image size must be non-zero, got " + std::to_string(h) + "x" + std::to_string(w));
+        if (h == 0 || w == 0) throw std::invalid_argument("prodeb: image size must be non-zero, got " + to_string(Extent{h, w}));
         if (h > (std::size_t(1) << 31) || w > (std::size_t(1) << 31) || h * w > (std::size_t(1) << 34))
-            throw std::length_error("prodeb: image " + std::to_string(h) + "x" + std::to_string(w) + " is too large");
+            throw std::length_error("prodeb: image " + to_string(Extent{h, w}) + " is too large");
         buf_ = AlignedBuffer<T>(h * w);
         h_ = h;
         w_ = w;
@@ -674,8 +709,7 @@ using Image = BasicImage<float>;
 template <class A, class B>
 void require_same_size(const BasicImage<A>& a, const BasicImage<B>& b, const std::string& what) {
     if (a.height() != b.height() || a.width() != b.width())
-        throw std::invalid_argument("prodeb: " + what + ": image sizes differ (" + std::to_string(a.height()) + "x" +
-                                    std::to_string(a.width()) + " vs " + std::to_string(b.height()) + "x" + std::to_string(b.width()) + ")");
+        throw std::invalid_argument("prodeb: " + what + ": image sizes differ (" + to_string(a.extent()) + " vs " + to_string(b.extent()) + ")");
 }
 
 /// s·img, each pixel computed in double and rounded once to T: the compensation target T' = S·T
@@ -1091,8 +1125,7 @@ inline Workspace& workspace() {
 
 inline void check_inputs(std::size_t h, std::size_t w) {
     if (h < min_size || w < min_size)
-        throw std::invalid_argument("prodeb: ssim: images must be at least 11x11 (the 11-tap Gaussian window), got " + std::to_string(h) +
-                                    "x" + std::to_string(w));
+        throw std::invalid_argument("prodeb: ssim: images must be at least 11x11 (the 11-tap Gaussian window), got " + to_string(Extent{h, w}));
 }
 
 /// Value and the gradients whose output pointer is non-null.
@@ -5733,7 +5766,7 @@ inline void copy_scaled(const float* src, const float* scale, float* dst, std::s
 /// Throws std::invalid_argument unless img has extent e.
 inline void require_extent(const Image& img, Extent e, const std::string& what) {
     if (img.height() != e.h || img.width() != e.w)
-        throw std::invalid_argument("prodeb: " + what + ": image is " + std::to_string(img.height()) + "x" + std::to_string(img.width()) +
+        throw std::invalid_argument("prodeb: " + what + ": image is " + to_string(img.extent()) +
                                     ", the operator is " + to_string(e));
 }
 
@@ -9168,7 +9201,7 @@ inline std::vector<unsigned char> encode_png8(std::size_t h, std::size_t w, std:
                                               const std::string& name) {
     // stb_image_write sizes its buffers with int.
     if (w > 0x7fffffu || h > 0x7fffffu || (w * channels + 1) * h > (std::size_t(1) << 30))
-        throw std::invalid_argument("prodeb: '" + name + "': image of " + std::to_string(h) + "x" + std::to_string(w) +
+        throw std::invalid_argument("prodeb: '" + name + "': image of " + std::to_string(w) + "x" + std::to_string(h) +
                                     " pixels is too large for the PNG encoder");
     struct Sink {
         std::vector<unsigned char> bytes;
@@ -9369,18 +9402,34 @@ inline ImagePlanes read_image_planes(const std::string& path, const ReadOptions&
     return read_image_planes_from_memory(bytes, path, o);
 }
 
-inline Image read_depth_from_memory(std::span<const unsigned char> bytes, const std::string& name = "<memory>", const ReadOptions& o = {}) {
+/// What a depth reader does with a colour file: takes its luma (folders of mixed files), or refuses
+/// it unless its three channels are equal everywhere (a grey map stored as RGB). A colour picture
+/// named as the depth map (a photograph, or depth drawn with a colour map) is a mistake: its luma is
+/// no depth.
+enum class ColourDepth { luma, refuse };
+
+inline Image read_depth_from_memory(std::span<const unsigned char> bytes, const std::string& name = "<memory>", const ReadOptions& o = {},
+                                    ColourDepth colour = ColourDepth::luma) {
     const io_detail::Raster r = io_detail::decode_any(bytes, name, o);
+    if (colour == ColourDepth::refuse && r.channels >= 3) {
+        io_detail::for_each_pixel(r, [&](std::size_t y, std::size_t x, const double* s) {
+            const bool finite = std::isfinite(s[0]) && std::isfinite(s[1]) && std::isfinite(s[2]);  // else raster_to_luma names the value
+            if (finite && (s[0] != s[1] || s[0] != s[2]))
+                io_detail::fail(name, "a depth map has one channel, but this is a colour image (R, G and B differ at row " + std::to_string(y) +
+                                          ", column " + std::to_string(x) + "); save the depth as a grey image");
+        });
+    }
     return io_detail::raster_to_luma(r, io_detail::depth_scale(r), name);
 }
 
 /// Depth map in [0,255] units: integer files (8 or 16 bit) map linearly, value/maxval·255
 /// (an 8-bit file's values are kept exactly). A PFM depth map is taken as stored (already in
-/// depth units, any range) and must be finite. A colour file's luma is used.
-inline Image read_depth(const std::string& path, const ReadOptions& o = {}) {
+/// depth units, any range) and must be finite. A colour file: see ColourDepth (std::runtime_error
+/// when refused).
+inline Image read_depth(const std::string& path, const ReadOptions& o = {}, ColourDepth colour = ColourDepth::luma) {
     io_detail::check_read_options(o);
     const std::vector<unsigned char> bytes = io_detail::read_image_file(path, o);
-    return read_depth_from_memory(bytes, path, o);
+    return read_depth_from_memory(bytes, path, o, colour);
 }
 
 // ---- writing ---------------------------------------------------------------------------
@@ -9836,7 +9885,7 @@ private:
     void check_size(std::size_t got, const char* what) const {
         if (got != rows_ * cols_)
             throw std::invalid_argument(std::string("prodeb: FftPlan2D::") + what + ": input has " + std::to_string(got) + " elements, the plan is " +
-                                        std::to_string(rows_) + "x" + std::to_string(cols_));
+                                        std::to_string(cols_) + "x" + std::to_string(rows_) + " (columns x rows)");
     }
     // dst (c×r) = transpose of src (r×c), in cache-sized blocks.
     static void transpose(const complex_type* src, complex_type* dst, std::size_t r, std::size_t c) {
@@ -11197,8 +11246,8 @@ inline Image rotate90(const Image& in, int quarter_turns) {
 /// The h×w window with top-left corner (y0, x0); std::invalid_argument unless it lies inside.
 inline Image crop(const Image& in, std::size_t y0, std::size_t x0, std::size_t h, std::size_t w) {
     if (h == 0 || w == 0 || y0 > in.height() || x0 > in.width() || h > in.height() - y0 || w > in.width() - x0)
-        throw std::invalid_argument("prodeb: crop: window " + std::to_string(h) + "x" + std::to_string(w) + " at (" + std::to_string(y0) +
-                                    ", " + std::to_string(x0) + ") does not fit in a " + to_string(in.extent()) + " image");
+        throw std::invalid_argument("prodeb: crop: window " + to_string(Extent{h, w}) + " at row " + std::to_string(y0) +
+                                    ", column " + std::to_string(x0) + " does not fit in a " + to_string(in.extent()) + " image");
     Image out(h, w);
     for (std::size_t i = 0; i < h; ++i) std::memcpy(out.row(i), in.row(y0 + i) + x0, w * sizeof(float));
     return out;
@@ -11434,10 +11483,10 @@ inline Image random_procedural_depth(Extent e, SceneRng& rng, DepthShape* shape 
 }
 
 /// A depth map file in [0, 255] units (read_depth: 8/16-bit files map value/maxval·255; PFM as
-/// stored). Throws std::runtime_error naming the file when it cannot be read or holds a value
-/// outside [0, 255].
-inline Image load_depth_map(const std::string& path, const ReadOptions& o = {}) {
-    Image d = read_depth(path, o);
+/// stored; a colour file as `colour` says). Throws std::runtime_error naming the file when it cannot
+/// be read, is a refused colour file or holds a value outside [0, 255].
+inline Image load_depth_map(const std::string& path, const ReadOptions& o = {}, ColourDepth colour = ColourDepth::luma) {
+    Image d = read_depth(path, o, colour);
     for (std::size_t i = 0; i < d.size(); ++i)
         if (!(d[i] >= 0.0f && d[i] <= 255.0f))
             throw std::runtime_error("prodeb: '" + path + "': depth value " + std::to_string(d[i]) + " at row " + std::to_string(i / d.width()) +
@@ -12182,7 +12231,7 @@ namespace detail {
 inline void validate_baseline_target(const Image& t, Extent e, const std::string& what) {
     if (t.empty()) throw std::invalid_argument("prodeb: " + what + ": the target is empty");
     if (t.height() != e.h || t.width() != e.w)
-        throw std::invalid_argument("prodeb: " + what + ": target is " + std::to_string(t.height()) + "x" + std::to_string(t.width()) +
+        throw std::invalid_argument("prodeb: " + what + ": target is " + to_string(t.extent()) +
                                     ", the forward model is " + to_string(e));
     check_finite(t, what + ": target");
     for (std::size_t i = 0; i < t.size(); ++i)
@@ -13899,11 +13948,11 @@ inline CalibrationResult estimate_sigma_map(const Image& captured, const DotPatt
     if (c.ok < c.total) {
         if (!o.allow_partial)
             throw std::runtime_error("prodeb: calibration failed: " + detail::unusable_message(c, pattern, o.fit) +
-                                     " (allow partial fits to fill them from their neighbours)");
+                                     " (allow_partial fills them from their neighbours)");
         const double frac = static_cast<double>(c.ok) / static_cast<double>(c.total);
         if (frac < o.min_usable_fraction) {
             char buf[96];
-            std::snprintf(buf, sizeof buf, " (only %.1f%% usable, the minimum for a partial fit is %.1f%%)", 100.0 * frac, 100.0 * o.min_usable_fraction);
+            std::snprintf(buf, sizeof buf, " (only %.1f%% usable, below min_usable_fraction %.1f%%)", 100.0 * frac, 100.0 * o.min_usable_fraction);
             throw std::runtime_error("prodeb: calibration failed: " + detail::unusable_message(c, pattern, o.fit) + buf);
         }
     }
@@ -14191,9 +14240,8 @@ inline FocusChoice parse_focus_choice(std::string_view text) {
     while (start <= text.size()) {
         const std::size_t comma = std::min(text.find(',', start), text.size());
         const std::string item(text.substr(start, comma - start));
-        char* end = nullptr;
-        const double d = std::strtod(item.c_str(), &end);
-        if (item.empty() || end != item.c_str() + item.size() || !(d >= 0.0 && d <= 255.0))
+        const double d = parse_decimal(item).value_or(-1.0);
+        if (!(d >= 0.0 && d <= 255.0))
             throw std::invalid_argument("prodeb: focus values: '" + item + "' is not a number in [0, 255] (expected auto, median or a list like 64,128,192)");
         v.push_back(d);
         start = comma + 1;
@@ -14536,9 +14584,8 @@ inline std::vector<MethodSpec> parse_method_list(std::string_view text, const st
         } else if (base == "wiener") {
             double K = d.wiener.K;
             if (has_arg) {
-                char* end = nullptr;
-                K = std::strtod(arg.c_str(), &end);
-                if (arg.empty() || end != arg.c_str() + arg.size() || !std::isfinite(K) || K < 0.0)
+                K = parse_decimal(arg).value_or(-1.0);
+                if (K < 0.0)
                     throw std::invalid_argument("prodeb: method '" + item + "': '" + arg + "' is not a Wiener constant K >= 0");
             }
             m = wiener_spec(K, d.wiener.tile);
@@ -15445,7 +15492,7 @@ inline std::string format_eval_table(const EvalResult& r) {
     std::snprintf(buf, sizeof buf,
                   "Evaluation on %zu scene%s of %zux%zu px. Quality: mean over the scenes of PSNR (dB) and SSIM of F(P) against T' = %.4g*T "
                   "(docs/design.md §5).\n",
-                  r.scenes, r.scenes == 1 ? "" : "s", r.height, r.width, r.target_scale);
+                  r.scenes, r.scenes == 1 ? "" : "s", r.width, r.height, r.target_scale);
     out += buf;
     std::snprintf(buf, sizeof buf,
                   "\"+noise\": camera noise N(0, %.3g^2) on every capture: ProDebNet computes P from R = F(T) + n1 instead of F(T), and "

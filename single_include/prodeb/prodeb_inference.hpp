@@ -244,14 +244,15 @@ PRODEB_END_NAMESPACE
 
 PRODEB_BEGIN_NAMESPACE
 
-/// Height × width of an image or feature map.
+/// Height × width of an image or feature map (stored h first; printed W×H, see to_string).
 struct Extent {
     std::size_t h = 0;
     std::size_t w = 0;
     constexpr bool operator==(const Extent&) const = default;
 };
 
-inline std::string to_string(Extent e) { return std::to_string(e.h) + "x" + std::to_string(e.w); }
+/// W×H ("640x480" for 640 columns and 480 rows): the order image sizes are given in everywhere.
+inline std::string to_string(Extent e) { return std::to_string(e.w) + "x" + std::to_string(e.h); }
 
 /// Geometry of the halo layout for element type T.
 template <class T>
@@ -435,9 +436,9 @@ public:
     explicit BasicImage(Extent e, T value = T(0)) : BasicImage(e.h, e.w, value) {}
 
     void resize(std::size_t h, std::size_t w, T value = T(0)) {
-        if (h == 0 || w == 0) throw std::invalid_argument("prodeb: image size must be non-zero, got " + std::to_string(h) + "x" + std::to_string(w));
+        if (h == 0 || w == 0) throw std::invalid_argument("prodeb: image size must be non-zero, got " + to_string(Extent{h, w}));
         if (h > (std::size_t(1) << 31) || w > (std::size_t(1) << 31) || h * w > (std::size_t(1) << 34))
-            throw std::length_error("prodeb: image " + std::to_string(h) + "x" + std::to_string(w) + " is too large");
+            throw std::length_error("prodeb: image " + to_string(Extent{h, w}) + " is too large");
         buf_ = AlignedBuffer<T>(h * w);
         h_ = h;
         w_ = w;
@@ -470,8 +471,7 @@ using Image = BasicImage<float>;
 template <class A, class B>
 void require_same_size(const BasicImage<A>& a, const BasicImage<B>& b, const std::string& what) {
     if (a.height() != b.height() || a.width() != b.width())
-        throw std::invalid_argument("prodeb: " + what + ": image sizes differ (" + std::to_string(a.height()) + "x" +
-                                    std::to_string(a.width()) + " vs " + std::to_string(b.height()) + "x" + std::to_string(b.width()) + ")");
+        throw std::invalid_argument("prodeb: " + what + ": image sizes differ (" + to_string(a.extent()) + " vs " + to_string(b.extent()) + ")");
 }
 
 /// s·img, each pixel computed in double and rounded once to T: the compensation target T' = S·T

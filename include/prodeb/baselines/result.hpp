@@ -82,7 +82,7 @@ namespace detail {
 inline void validate_baseline_target(const Image& t, Extent e, const std::string& what) {
     if (t.empty()) throw std::invalid_argument("prodeb: " + what + ": the target is empty");
     if (t.height() != e.h || t.width() != e.w)
-        throw std::invalid_argument("prodeb: " + what + ": target is " + std::to_string(t.height()) + "x" + std::to_string(t.width()) +
+        throw std::invalid_argument("prodeb: " + what + ": target is " + to_string(t.extent()) +
                                     ", the forward model is " + to_string(e));
     check_finite(t, what + ": target");
     for (std::size_t i = 0; i < t.size(); ++i)

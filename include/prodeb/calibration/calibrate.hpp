@@ -165,11 +165,11 @@ inline CalibrationResult estimate_sigma_map(const Image& captured, const DotPatt
     if (c.ok < c.total) {
         if (!o.allow_partial)
             throw std::runtime_error("prodeb: calibration failed: " + detail::unusable_message(c, pattern, o.fit) +
-                                     " (allow partial fits to fill them from their neighbours)");
+                                     " (allow_partial fills them from their neighbours)");
         const double frac = static_cast<double>(c.ok) / static_cast<double>(c.total);
         if (frac < o.min_usable_fraction) {
             char buf[96];
-            std::snprintf(buf, sizeof buf, " (only %.1f%% usable, the minimum for a partial fit is %.1f%%)", 100.0 * frac, 100.0 * o.min_usable_fraction);
+            std::snprintf(buf, sizeof buf, " (only %.1f%% usable, below min_usable_fraction %.1f%%)", 100.0 * frac, 100.0 * o.min_usable_fraction);
             throw std::runtime_error("prodeb: calibration failed: " + detail::unusable_message(c, pattern, o.fit) + buf);
         }
     }

@@ -98,7 +98,7 @@ inline std::string format_eval_table(const EvalResult& r) {
     std::snprintf(buf, sizeof buf,
                   "Evaluation on %zu scene%s of %zux%zu px. Quality: mean over the scenes of PSNR (dB) and SSIM of F(P) against T' = %.4g*T "
                   "(docs/design.md §5).\n",
-                  r.scenes, r.scenes == 1 ? "" : "s", r.height, r.width, r.target_scale);
+                  r.scenes, r.scenes == 1 ? "" : "s", r.width, r.height, r.target_scale);
     out += buf;
     std::snprintf(buf, sizeof buf,
                   "\"+noise\": camera noise N(0, %.3g^2) on every capture: ProDebNet computes P from R = F(T) + n1 instead of F(T), and "

@@ -19,6 +19,7 @@
 
 #include "prodeb/baselines/method.hpp"
 #include "prodeb/config.hpp"
+#include "prodeb/decimal.hpp"
 #include "prodeb/image.hpp"
 #include "prodeb/scene/forward_model.hpp"
 
@@ -159,9 +160,8 @@ inline std::vector<MethodSpec> parse_method_list(std::string_view text, const st
         } else if (base == "wiener") {
             double K = d.wiener.K;
             if (has_arg) {
-                char* end = nullptr;
-                K = std::strtod(arg.c_str(), &end);
-                if (arg.empty() || end != arg.c_str() + arg.size() || !std::isfinite(K) || K < 0.0)
+                K = parse_decimal(arg).value_or(-1.0);
+                if (K < 0.0)
                     throw std::invalid_argument("prodeb: method '" + item + "': '" + arg + "' is not a Wiener constant K >= 0");
             }
             m = wiener_spec(K, d.wiener.tile);

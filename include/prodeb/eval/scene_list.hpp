@@ -15,6 +15,7 @@
 
 #include "prodeb/colour/ycbcr.hpp"
 #include "prodeb/config.hpp"
+#include "prodeb/decimal.hpp"
 #include "prodeb/eval/statistics.hpp"
 #include "prodeb/image.hpp"
 #include "prodeb/io/image_io.hpp"
@@ -65,9 +66,8 @@ inline FocusChoice parse_focus_choice(std::string_view text) {
     while (start <= text.size()) {
         const std::size_t comma = std::min(text.find(',', start), text.size());
         const std::string item(text.substr(start, comma - start));
-        char* end = nullptr;
-        const double d = std::strtod(item.c_str(), &end);
-        if (item.empty() || end != item.c_str() + item.size() || !(d >= 0.0 && d <= 255.0))
+        const double d = parse_decimal(item).value_or(-1.0);
+        if (!(d >= 0.0 && d <= 255.0))
             throw std::invalid_argument("prodeb: focus values: '" + item + "' is not a number in [0, 255] (expected auto, median or a list like 64,128,192)");
         v.push_back(d);
         start = comma + 1;

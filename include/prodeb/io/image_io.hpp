@@ -204,18 +204,34 @@ inline ImagePlanes read_image_planes(const std::string& path, const ReadOptions&
     return read_image_planes_from_memory(bytes, path, o);
 }
 
-inline Image read_depth_from_memory(std::span<const unsigned char> bytes, const std::string& name = "<memory>", const ReadOptions& o = {}) {
+/// What a depth reader does with a colour file: takes its luma (folders of mixed files), or refuses
+/// it unless its three channels are equal everywhere (a grey map stored as RGB). A colour picture
+/// named as the depth map (a photograph, or depth drawn with a colour map) is a mistake: its luma is
+/// no depth.
+enum class ColourDepth { luma, refuse };
+
+inline Image read_depth_from_memory(std::span<const unsigned char> bytes, const std::string& name = "<memory>", const ReadOptions& o = {},
+                                    ColourDepth colour = ColourDepth::luma) {
     const io_detail::Raster r = io_detail::decode_any(bytes, name, o);
+    if (colour == ColourDepth::refuse && r.channels >= 3) {
+        io_detail::for_each_pixel(r, [&](std::size_t y, std::size_t x, const double* s) {
+            const bool finite = std::isfinite(s[0]) && std::isfinite(s[1]) && std::isfinite(s[2]);  // else raster_to_luma names the value
+            if (finite && (s[0] != s[1] || s[0] != s[2]))
+                io_detail::fail(name, "a depth map has one channel, but this is a colour image (R, G and B differ at row " + std::to_string(y) +
+                                          ", column " + std::to_string(x) + "); save the depth as a grey image");
+        });
+    }
     return io_detail::raster_to_luma(r, io_detail::depth_scale(r), name);
 }
 
 /// Depth map in [0,255] units: integer files (8 or 16 bit) map linearly, value/maxval·255
 /// (an 8-bit file's values are kept exactly). A PFM depth map is taken as stored (already in
-/// depth units, any range) and must be finite. A colour file's luma is used.
-inline Image read_depth(const std::string& path, const ReadOptions& o = {}) {
+/// depth units, any range) and must be finite. A colour file: see ColourDepth (std::runtime_error
+/// when refused).
+inline Image read_depth(const std::string& path, const ReadOptions& o = {}, ColourDepth colour = ColourDepth::luma) {
     io_detail::check_read_options(o);
     const std::vector<unsigned char> bytes = io_detail::read_image_file(path, o);
-    return read_depth_from_memory(bytes, path, o);
+    return read_depth_from_memory(bytes, path, o, colour);
 }
 
 // ---- writing ---------------------------------------------------------------------------

@@ -134,8 +134,7 @@ inline Workspace& workspace() {
 
 inline void check_inputs(std::size_t h, std::size_t w) {
     if (h < min_size || w < min_size)
-        throw std::invalid_argument("prodeb: ssim: images must be at least 11x11 (the 11-tap Gaussian window), got " + std::to_string(h) +
-                                    "x" + std::to_string(w));
+        throw std::invalid_argument("prodeb: ssim: images must be at least 11x11 (the 11-tap Gaussian window), got " + to_string(Extent{h, w}));
 }
 
 /// Value and the gradients whose output pointer is non-null.

@@ -60,8 +60,8 @@ inline Image rotate90(const Image& in, int quarter_turns) {
 /// The h×w window with top-left corner (y0, x0); std::invalid_argument unless it lies inside.
 inline Image crop(const Image& in, std::size_t y0, std::size_t x0, std::size_t h, std::size_t w) {
     if (h == 0 || w == 0 || y0 > in.height() || x0 > in.width() || h > in.height() - y0 || w > in.width() - x0)
-        throw std::invalid_argument("prodeb: crop: window " + std::to_string(h) + "x" + std::to_string(w) + " at (" + std::to_string(y0) +
-                                    ", " + std::to_string(x0) + ") does not fit in a " + to_string(in.extent()) + " image");
+        throw std::invalid_argument("prodeb: crop: window " + to_string(Extent{h, w}) + " at row " + std::to_string(y0) +
+                                    ", column " + std::to_string(x0) + " does not fit in a " + to_string(in.extent()) + " image");
     Image out(h, w);
     for (std::size_t i = 0; i < h; ++i) std::memcpy(out.row(i), in.row(y0 + i) + x0, w * sizeof(float));
     return out;

@@ -181,10 +181,10 @@ inline Image random_procedural_depth(Extent e, SceneRng& rng, DepthShape* shape 
 }
 
 /// A depth map file in [0, 255] units (read_depth: 8/16-bit files map value/maxval·255; PFM as
-/// stored). Throws std::runtime_error naming the file when it cannot be read or holds a value
-/// outside [0, 255].
-inline Image load_depth_map(const std::string& path, const ReadOptions& o = {}) {
-    Image d = read_depth(path, o);
+/// stored; a colour file as `colour` says). Throws std::runtime_error naming the file when it cannot
+/// be read, is a refused colour file or holds a value outside [0, 255].
+inline Image load_depth_map(const std::string& path, const ReadOptions& o = {}, ColourDepth colour = ColourDepth::luma) {
+    Image d = read_depth(path, o, colour);
     for (std::size_t i = 0; i < d.size(); ++i)
         if (!(d[i] >= 0.0f && d[i] <= 255.0f))
             throw std::runtime_error("prodeb: '" + path + "': depth value " + std::to_string(d[i]) + " at row " + std::to_string(i / d.width()) +

@@ -142,7 +142,7 @@ inline void copy_scaled(const float* src, const float* scale, float* dst, std::s
 /// Throws std::invalid_argument unless img has extent e.
 inline void require_extent(const Image& img, Extent e, const std::string& what) {
     if (img.height() != e.h || img.width() != e.w)
-        throw std::invalid_argument("prodeb: " + what + ": image is " + std::to_string(img.height()) + "x" + std::to_string(img.width()) +
+        throw std::invalid_argument("prodeb: " + what + ": image is " + to_string(img.extent()) +
                                     ", the operator is " + to_string(e));
 }
 
