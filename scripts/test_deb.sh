@@ -23,7 +23,7 @@ trap cleanup EXIT  # before the install: a failed or partial install is removed 
 $SUDO dpkg -i "$deb" >/dev/null
 cd "$work"
 /usr/bin/prodeb --version | tee version.txt
-grep -q '^installed models: /usr/share/prodeb$' version.txt
+grep -q '^models (--model NAME): /usr/share/prodeb$' version.txt
 test -f /usr/share/prodeb/prodebnet_default.pdnm
 test -f /usr/share/pkgconfig/prodeb.pc
 test -f /usr/include/prodeb/prodeb.hpp

@@ -44,7 +44,7 @@ endif()
 if(EXISTS ${WORK_DIR}/prefix/bin/prodeb)
   execute_process(COMMAND ${WORK_DIR}/prefix/bin/prodeb --version WORKING_DIRECTORY ${WORK_DIR} OUTPUT_VARIABLE out RESULT_VARIABLE rc)
   file(REAL_PATH ${WORK_DIR}/prefix/share/prodeb data_dir)
-  string(FIND "${out}" "installed models: ${data_dir}\n" at)  # a plain search: the path is not a regular expression
+  string(FIND "${out}" "models (--model NAME): ${data_dir}\n" at)  # a plain search: the path is not a regular expression
   if(NOT rc EQUAL 0 OR at EQUAL -1)
     message(FATAL_ERROR "the installed prodeb --version does not name ${data_dir}:\n${out}")
   endif()

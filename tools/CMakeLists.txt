@@ -66,6 +66,12 @@ target_link_libraries(prodeb_cli PRIVATE prodeb::prodeb prodeb_build_flags)
 # The installed tool finds <prefix>/share/prodeb from its own location (tools/installed_data.hpp).
 target_compile_definitions(prodeb_cli PRIVATE PRODEB_DATADIR_RELATIVE="${CMAKE_INSTALL_DATADIR}/prodeb")
 install(TARGETS prodeb_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# The build tree mirrors that layout for the shipped models (<build>/share/prodeb/), so that the
+# tool in the build tree finds them by name (--model prodebnet_default) as the installed one does.
+foreach(_model ${PRODEB_SHIPPED_MODELS})
+  get_filename_component(_model_name ${_model} NAME)
+  configure_file(${_model} ${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_DATADIR}/prodeb/${_model_name} COPYONLY)
+endforeach()
 # Data-parallel training under mpirun (issue 13): the tool links MPI; without a launcher it runs as
 # one process, as any other build.
 if(PRODEB_WITH_MPI)
@@ -173,6 +179,21 @@ if(PRODEB_BUILD_TESTS)
   add_test(NAME cli_train_blur_list_only COMMAND ${CMAKE_COMMAND} -DEXE=${PRODEB_CLI_RUN} -DEXPECT_RC=2
     "-DEXPECT_TEXT=unknown option --subsurface-fraction"
     -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake train --images x --depths y --out m.pdnm --blur random --subsurface-fraction 0.2)
+  # What a new user meets (tools/contract_cli_test.py, one case a test): sizes as WxH, failed writes
+  # to stdout, calibrate on the sample, one prefix per error line, option names in errors, --model
+  # NAME in the build tree, suspicious inputs, score and compensate --report, exit codes in every help.
+  set(_contract_cases
+    sizes_wxh=project,baseline,compensate,score stdout_failures=demo,baseline,score,project,stream calibrate_sample=calibrate
+    one_prefix=compensate,project option_names=project model_by_name=compensate
+    suspicious_inputs=project,baseline,compensate,eval score_command=demo,score,compensate exit_codes_in_help=all)
+  foreach(_entry ${_contract_cases})
+    string(REPLACE "=" ";" _pair ${_entry})
+    list(GET _pair 0 _case)
+    list(GET _pair 1 _needs)
+    add_test(NAME cli_contract_${_case} COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/contract_cli_test.py ${PRODEB_CLI_RUN}
+      ${_sample} ${CMAKE_CURRENT_BINARY_DIR}/cli_contract_${_case} ${_case})
+    list(APPEND _contract_tests cli_contract_${_case}=${_needs})
+  endforeach()
   # The commands each test runs ("all": every one); with PRODEB_CLI_COMMANDS a test whose commands
   # are not all built is disabled (ctest lists it as such).
   set(_test_commands
@@ -181,7 +202,7 @@ if(PRODEB_BUILD_TESTS)
     cli_compensate_scene_needs_refine=compensate cli_train_stop_resume=train cli_colour=all cli_stream=stream
     cli_matches_reference=project,compensate cli_limits_full_disk=project,compensate,train cli_train_sigkill=train
     cli_train_gan_crop=train cli_train_blur_list_only=train cli_compensate_precision=compensate cli_eval_precision_list=eval
-    cli_precision_unknown=compensate cli_quantise=quantise cli_quantise_compensate=quantise,compensate cli_quantise_bad_out=quantise ${_mpi_tests})
+    cli_precision_unknown=compensate cli_quantise=quantise cli_quantise_compensate=quantise,compensate cli_quantise_bad_out=quantise ${_mpi_tests} ${_contract_tests})
   foreach(_entry ${_test_commands})
     string(REPLACE "=" ";" _entry ${_entry})
     list(GET _entry 0 _test)

@@ -1,6 +1,7 @@
 // prodeb baseline — the classical methods (docs/design.md §4, §7): P from the target T and a known scene.
 #include "colour_args.hpp"
 #include "command.hpp"
+#include "intensity_check.hpp"
 #include "scene_args.hpp"
 
 #include <prodeb/prodeb.hpp>
@@ -86,6 +87,7 @@ int run_baseline_command(const std::vector<std::string>& argv) {
     // Usage is valid; from here on errors are runtime errors (exit 1).
     set_num_threads(threads);
     const ImagePlanes target = read_image_planes(target_path, prodeb_cli::resource_limits().read);
+    prodeb_cli::check_intensities(target, prodeb_cli::IntensityKind::picture, "the target '" + target_path + "'");
     const ColourMode mode = colour_choice.resolve(target.colour);
     const bool colour = mode != ColourMode::grey;
     prodeb_cli::check_picture_extension(out_path, colour, "out");

@@ -75,19 +75,20 @@ int run_calibrate(const std::vector<std::string>& argv) {
     }
     const prodeb_cli::SceneOptions scene_opts = prodeb_cli::parse_scene_options(args);
 
-    // Usage is valid; from here on errors are runtime errors (exit 1), except a pattern that does
-    // not fit this image, which is still a usage error (it is about --dot-size/--spacing/--grid).
+    // Usage is valid; from here on errors are runtime errors (exit 1), also a pattern that does not
+    // fit this image (known only once the image is read; the message names the options).
     set_num_threads(threads);
     const bool from_depth = scene_opts.source == prodeb_cli::SceneOptions::Source::depth;
     const std::string primary = from_depth ? scene_opts.depth_path : scene_opts.sigma_path;
-    const Extent extent = (from_depth ? load_depth_map(primary, prodeb_cli::resource_limits().read) : read_image(primary, prodeb_cli::resource_limits().read)).extent();
+    const Extent extent = (from_depth ? load_depth_map(primary, prodeb_cli::resource_limits().read, ColourDepth::refuse) : read_image(primary, prodeb_cli::resource_limits().read)).extent();
     const prodeb_cli::SceneMaps maps =
         prodeb_cli::load_scene_maps(scene_opts, extent, std::string(from_depth ? "depth map" : "sigma map") + " '" + primary + "'");
     DotPattern pattern;
     try {
         pattern = make_dot_pattern(extent, o.pattern);
     } catch (const std::invalid_argument& e) {
-        throw prodeb_cli::UsageError(prodeb_cli::bare(e) + " (image " + to_string(extent) + ")");
+        throw std::runtime_error(prodeb_cli::bare(e) + " (image '" + primary + "' is " + to_string(extent) +
+                                 "; --dot-size, --spacing and --grid set the pattern)");
     }
     const ForwardModel model = maps.forward_model();
     const CalibrationResult r = calibrate_sigma_map(model, o);
@@ -98,7 +99,7 @@ int run_calibrate(const std::vector<std::string>& argv) {
     std::printf("prodeb calibrate: wrote '%s' (%s)%s%s%s\n", out_path.c_str(), to_string(extent).c_str(), atten_path.empty() ? "" : " and '",
                 atten_path.c_str(), atten_path.empty() ? "" : "'");
     std::printf("  pattern: %dx%d dots of %d px at spacing %zux%zu px; camera noise %g%s\n", pattern.grid, pattern.grid, pattern.dot_size,
-                pattern.spacing_y, pattern.spacing_x, o.noise_sigma,
+                pattern.spacing_x, pattern.spacing_y, o.noise_sigma,
                 o.noise_sigma > 0.0 ? (" (seed " + std::to_string(o.seed) + ")").c_str() : "");
     std::printf("  dots: %zu used, %zu missing, %zu merged, %zu border, %zu displaced, %zu poor fit (of %zu)%s\n", c.ok, c.missing, c.merged, c.border,
                 c.displaced, c.poor_fit, c.total, c.ok < c.total ? "; the unusable ones were filled from their neighbours" : "");
@@ -136,7 +137,8 @@ int run_calibrate(const std::vector<std::string>& argv) {
 
 const prodeb_cli::Registrar reg({"calibrate", "simulate the dot-pattern calibration: projected dots -> captured -> sigma map",
                                  usage + "\n" + prodeb_cli::scene_options_help() +
-                                     "\nExit codes: 0 success, 1 runtime error (unreadable file, too many unusable dots: the message\n"
-                                     "says how many and why), 2 usage error (also a pattern that does not fit the image).\n",
-                                 run_calibrate});
+                                     "\nExit codes: 0 success, 1 runtime error (unreadable file, a pattern that does not fit the\n"
+                                     "image, too many unusable dots: the message says how many and why, and that --allow-partial\n"
+                                     "fills them), 2 usage error.\n",
+                                 run_calibrate, false, {{"allow_partial", "allow-partial"}, {"min_usable_fraction", "min-usable"}}});
 }  // namespace cmd_calibrate

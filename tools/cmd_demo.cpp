@@ -4,6 +4,7 @@
 #include "colour_args.hpp"
 #include "command.hpp"
 #include "prodebnet_models.hpp"
+#include "projection_score.hpp"
 
 #include <prodeb/prodeb.hpp>
 
@@ -60,7 +61,9 @@ const std::string usage_text =
     "A projection F(P) can exceed 1 although P is in [0, 1]: at a depth edge the in-focus side also\n"
     "receives the light that its defocused neighbours scatter onto it. Such pixels are white in the\n"
     "PNGs and the montage; a note on stderr says how many there are and how bright the brightest is,\n"
-    "and the .pfm files and all metrics keep the exact values.\n";
+    "and the .pfm files and all metrics keep the exact values.\n"
+    "\nExit codes: 0 success, 1 runtime error (the folder or a file cannot be written, an unreadable\n"
+    "--model), 2 usage error.\n";
 
 std::span<const unsigned char> embedded(const unsigned char* data, std::size_t size, const char* what) {
     if (size == 0)
@@ -135,9 +138,7 @@ int run_demo(const std::vector<std::string>& argv) {
     const ForwardModel F = forward_model_from_depth(depth, focus, params);
     ChannelForwardModels models(F.sigma(), F.attenuation());  // per-channel blur (--channel-blur)
     auto model_for = [&](double s) -> const ForwardModel& { return models.at(s); };
-    auto project = [&](const RgbImage& x) {
-        return colour ? project_colour(x, setup, [&](const Image& plane, double s) { return models.project(plane, s); }) : grey_to_rgb(F.apply(x[0]));
-    };
+    auto project = [&](const RgbImage& x) { return prodeb_cli::simulated_projection(x, models, setup, colour); };
     const RgbImage ts = scaled_target(target, params.target_scale);
     std::fprintf(stderr, "prodeb demo: sample scene %s, %s, focus %.1f (the depth median), sigma up to %.2f px, %zu thread%s\n",
                  to_string(target[0].extent()).c_str(), std::string(to_string(mode)).c_str(), focus,
@@ -200,15 +201,8 @@ int run_demo(const std::vector<std::string>& argv) {
         return wiener_precondition(scaled_target(t, params.target_scale), m.sigma(), m.attenuation());
     });
 
-    struct Score {
-        double psnr, ssim, delta_e;
-    };
-    auto score = [&](const RgbImage& x) {
-        if (!colour) return Score{psnr(x[0], ts[0]), ssim(x[0], ts[0]), 0.0};
-        return Score{psnr_rgb(x, ts), ssim_rgb(x, ts), delta_e_mean(x, ts)};
-    };
-    std::vector<Score> scores;
-    for (const Row& r : rows) scores.push_back(score(r.projection));
+    std::vector<prodeb_cli::ProjectionScore> scores;
+    for (const Row& r : rows) scores.push_back(prodeb_cli::score_projection(r.projection, ts, colour));
 
     std::vector<const RgbImage*> panels{&ts};
     std::vector<std::vector<std::string>> captions{{"TARGET T'", std::string(to_string(mode)), ""}};

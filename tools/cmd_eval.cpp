@@ -108,8 +108,9 @@ const std::string usage_text =
     "own cores (give each its own machine or socket, and --threads-list what it has); the medians are over\n"
     "all timed runs of all scenes, as in one process. The colour evaluation runs on process 0 alone.\n"
     "Every process reads the images, depth maps and models itself.\n"
-    "\nProgress goes to stderr. Exit codes: 0 success, 1 runtime error (unreadable folder or file, no image\n"
-    "in a folder), 2 usage error (unknown method or option, bad value).\n";
+    "\nProgress goes to stderr.\n"
+    "Exit codes: 0 success, 1 runtime error (unreadable folder or file, no image in a folder), 2 usage\n"
+    "error (unknown method or option, bad value).\n";
 
 std::vector<std::size_t> parse_threads(const std::string& text) {
     std::vector<std::size_t> out;

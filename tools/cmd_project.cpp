@@ -2,6 +2,7 @@
 #include "blur_args.hpp"
 #include "colour_args.hpp"
 #include "command.hpp"
+#include "intensity_check.hpp"
 #include "scene_args.hpp"
 
 #include <prodeb/prodeb.hpp>
@@ -66,6 +67,7 @@ int run_project(const std::vector<std::string>& argv) {
 
     // Usage is valid; from here on errors are runtime errors (exit 1).
     const ImagePlanes x = read_image_planes(image_path, prodeb_cli::resource_limits().read);
+    prodeb_cli::check_intensities(x, prodeb_cli::IntensityKind::picture, "the image '" + image_path + "'");
     const bool colour = colour_choice.resolve(x.colour) != ColourMode::grey;
     prodeb_cli::check_picture_extension(out_path, colour, "out");
     const prodeb_cli::SceneMaps maps = prodeb_cli::load_scene_maps(scene_opts, x.rgb[0].extent(), "image '" + image_path + "'");

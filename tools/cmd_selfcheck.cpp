@@ -65,7 +65,7 @@ int run(const std::vector<std::string>& argv) {
             const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
             bool in_range = p.extent() == t.extent();
             for (std::size_t i = 0; i < p.size(); ++i) in_range = in_range && p[i] > 0.0f && p[i] < 1.0f;
-            std::snprintf(buf, sizeof buf, "%zux%zu in %.1f ms", n, n + 3, ms);
+            std::snprintf(buf, sizeof buf, "%s in %.1f ms", to_string(t.extent()).c_str(), ms);
             report("P has the target's size and lies in (0, 1)", in_range, buf);
             // Two threads on the one model give what one thread gives.
             Image a, b;
@@ -157,7 +157,7 @@ int run(const std::vector<std::string>& argv) {
 const prodeb_cli::Registrar reg({"selfcheck", "check the model, ProDebNet and the framework",
                                  std::string("usage: prodeb selfcheck [--model FILE] [--threads N] [--size N]\n\n"
                                              "Loads the model (built-in default without --model; its test vector is checked), compensates an\n"
-                                             "N x N+3 image and checks P's size and range and that two threads on one model agree bit for\n"
+                                             "(N+3)xN image (WxH) and checks P's size and range and that two threads on one model agree bit for\n"
                                              "bit; checks that ProDebNet's training and deployment forwards agree and its gradients against\n"
                                              "finite differences in double precision; the same for a plain composed U-Net, plus odd sizes\n"
                                              "and NaN detection. Prints each check.\n\n"
@@ -165,6 +165,6 @@ const prodeb_cli::Registrar reg({"selfcheck", "check the model, ProDebNet and th
                                              "                 model checks are skipped)\n"
                                              "  --size N       side of the compensated test image, 4 to 4096 (default 128)\n") +
                                      prodeb_cli::threads_option_help(17) +
-                                     "\nExit code 0 when every check passes, 1 otherwise.\n",
+                                     "\nExit codes: 0 every check passed, 1 a check failed (or a runtime error), 2 usage error.\n",
                                  run});
 }  // namespace cmd_selfcheck

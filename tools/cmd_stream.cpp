@@ -215,8 +215,10 @@ int run(const std::vector<std::string>& argv) {
                 if (!(v >= 0.0f && v <= 1.0f)) throw std::runtime_error("P of frame " + std::to_string(index + 1) + " has the value " + std::to_string(v));
                 out_raw[rgb24 ? 3 * i + k : i] = static_cast<unsigned char>(std::floor(v * 255.0f + 0.5f));
             }
+        errno = 0;
         if (std::fwrite(out_raw.data(), 1, frame_bytes, stdout) != frame_bytes || std::fflush(stdout) != 0)
-            throw std::runtime_error("cannot write frame to stdout");
+            throw std::runtime_error("cannot write frame " + std::to_string(index + 1) + " to stdout: " +
+                                     (errno != 0 ? std::strerror(errno) : "write error"));
     };
     // A closed stdout (the consumer quit) is then a write error (exit 1) instead of death by SIGPIPE.
     if (!folder) std::signal(SIGPIPE, SIG_IGN);

@@ -369,7 +369,10 @@ const std::string usage =
     "  --resume's checkpoint and --init's model and writes every output; every process reads the data folders\n"
     "  --no-overlap             sum the gradients after the backward of a process's last sample, not during it\n"
     "                           (for measuring the overlap; the result is the same)\n" +
-    prodeb_cli::threads_option_help(27);
+    prodeb_cli::threads_option_help(27) +
+    "\nExit codes: 0 success (also --stop-after), 1 runtime error (unreadable folder, file or checkpoint, a\n"
+    "write that fails), 2 usage error, 130 interrupted by SIGINT or SIGTERM (the checkpoint is written:\n"
+    "continue with --resume).\n";
 
 const prodeb_cli::Registrar reg({"train", "train ProDebNet on simulated scenes from image and depth folders", usage, run, true});
 }  // namespace cmd_train

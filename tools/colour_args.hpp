@@ -65,10 +65,9 @@ std::array<double, N> numbers(const std::string& text, const std::string& option
                          std::to_string(parts.size()));
     std::array<double, N> out{};
     for (std::size_t i = 0; i < N; ++i) {
-        char* end = nullptr;
-        out[i] = std::strtod(parts[i].c_str(), &end);
-        if (end != parts[i].c_str() + parts[i].size() || !(out[i] == out[i]) || out[i] > 1e300 || out[i] < -1e300)
-            throw UsageError("option --" + option + ": '" + parts[i] + "' is not a finite number");
+        const std::optional<double> v = prodeb::parse_decimal(parts[i]);
+        if (!v) throw UsageError("option --" + option + ": '" + parts[i] + "' is not a finite decimal number");
+        out[i] = *v;
     }
     return out;
 }

@@ -13,12 +13,15 @@
 // declares, and sets resource_limits() from them; Registrar appends their help to every usage text.
 #pragma once
 
+#include <prodeb/decimal.hpp>
 #include <prodeb/nn/precision.hpp>
 #include <prodeb/io/image_io.hpp>
 #include <prodeb/prodebnet/model_limits.hpp>
 #include <prodeb/thread_pool.hpp>
 
 #include <algorithm>
+#include <cerrno>
+#include <charconv>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -29,6 +32,7 @@
 #include <set>
 #include <stdexcept>
 #include <string>
+#include <system_error>
 #include <vector>
 
 namespace prodeb_cli {
@@ -90,6 +94,15 @@ inline const std::string*& running_usage() {
     return usage;
 }
 
+/// The name of the command now running ("compensate"; set by main before it runs the command).
+inline std::string& running_command() {
+    static std::string name;
+    return name;
+}
+
+/// Prints "prodeb <command>: warning: <text>" to stderr: input that is used, but probably not as meant.
+inline void warn(const std::string& text) { std::fprintf(stderr, "prodeb %s: warning: %s\n", running_command().c_str(), text.c_str()); }
+
 // ---- resource limits: options every command takes ----
 
 /// What the running command reads: images within `read`, models within `model`.
@@ -104,9 +117,11 @@ inline ResourceLimits& resource_limits() {
     return limits;
 }
 
-/// One resource-limit option: its name, help, default, largest value and where it goes.
+/// One resource-limit option: its name, the library field it sets (which library messages name), its
+/// help, default, largest value and where it goes.
 struct LimitOption {
     const char* name;
+    const char* field;
     const char* help;
     std::uint64_t fallback;
     std::uint64_t max;
@@ -115,11 +130,11 @@ struct LimitOption {
 
 inline const std::vector<LimitOption>& limit_options() {
     static const std::vector<LimitOption> options = {
-        {"max-pixels", "largest width*height of an image read", prodeb::ReadOptions{}.max_pixels, prodeb::io_detail::absolute_max_pixels,
+        {"max-pixels", "max_pixels", "largest width*height of an image read", prodeb::ReadOptions{}.max_pixels, prodeb::io_detail::absolute_max_pixels,
          [](ResourceLimits& l, std::uint64_t v) { l.read.max_pixels = static_cast<std::size_t>(v); }},
-        {"max-side", "largest width and largest height of an image read", prodeb::ReadOptions{}.max_side, prodeb::io_detail::absolute_max_pixels,
+        {"max-side", "max_side", "largest width and largest height of an image read", prodeb::ReadOptions{}.max_side, prodeb::io_detail::absolute_max_pixels,
          [](ResourceLimits& l, std::uint64_t v) { l.read.max_side = static_cast<std::size_t>(v); }},
-        {"max-model-parameters", "largest parameter count of a model read", prodeb::prodebnet::ModelLimits{}.max_parameters,
+        {"max-model-parameters", "max_parameters", "largest parameter count of a model read", prodeb::prodebnet::ModelLimits{}.max_parameters,
          std::uint64_t(1) << 40, [](ResourceLimits& l, std::uint64_t v) { l.model.max_parameters = v; }},
     };
     return options;
@@ -188,24 +203,26 @@ public:
         if (!v) throw UsageError("missing required option --" + name);
         return *v;
     }
-    /// A finite number; `lo`/`hi` bound it (inclusive); out of range is a usage error.
+    /// A finite decimal number (prodeb::parse_decimal: no hexadecimal, inf or nan); `lo`/`hi` bound
+    /// it (inclusive); anything else is a usage error.
     double number(const std::string& name, double fallback, double lo = -1e300, double hi = 1e300) const {
         auto v = get(name);
         if (!v) return fallback;
-        char* end = nullptr;
-        const double d = std::strtod(v->c_str(), &end);
-        if (v->empty() || end != v->c_str() + v->size() || !(d == d) || d < lo || d > hi)
-            throw UsageError("option --" + name + ": '" + *v + "' is not a number in [" + fmt(lo) + ", " + fmt(hi) + "]");
-        return d;
+        const std::optional<double> d = prodeb::parse_decimal(*v);
+        if (!d || *d < lo || *d > hi)
+            throw UsageError("option --" + name + ": '" + *v + "' is not a decimal number in [" + fmt(lo) + ", " + fmt(hi) + "]");
+        return *d;
     }
     /// A non-negative integer in [lo, hi].
     long long integer(const std::string& name, long long fallback, long long lo, long long hi) const {
         auto v = get(name);
         if (!v) return fallback;
-        char* end = nullptr;
-        const long long d = std::strtoll(v->c_str(), &end, 10);
-        if (v->empty() || end != v->c_str() + v->size() || d < lo || d > hi)
-            throw UsageError("option --" + name + ": '" + *v + "' is not an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+        // from_chars, not strtoll: no leading spaces, and a value beyond long long is an error, not LLONG_MAX.
+        const char* first = v->data() + (v->size() > 1 && (*v)[0] == '+' && (*v)[1] != '-');
+        long long d = 0;
+        const auto [end, ec] = std::from_chars(first, v->data() + v->size(), d, 10);
+        if (v->empty() || ec != std::errc() || end != v->data() + v->size() || d < lo || d > hi)
+            throw UsageError("option --" + name + ": '" + *v + "' is not a decimal integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
         return d;
     }
     const std::vector<std::string>& positional() const { return positional_; }
@@ -230,6 +247,9 @@ struct Command {
     std::string usage;    // full text for `prodeb <name> --help`
     std::function<int(const std::vector<std::string>&)> run;
     bool runs_under_mpi = false;  // whether `mpirun -np N prodeb <name>` with N > 1 is meaningful (PRODEB_WITH_MPI builds)
+    // The library option fields this command's errors may name, each with the command's option
+    // that sets it (e.g. {"allow_partial", "allow-partial"}; the resource limits' are added for all).
+    std::vector<std::pair<std::string, std::string>> option_fields = {};
 };
 
 /// The processes of the job: under mpirun in a PRODEB_WITH_MPI build, this process's rank and
@@ -254,6 +274,38 @@ inline std::string limit_options_help() {
     for (const LimitOption& o : limit_options())
         text += option_line("--" + std::string(o.name) + " N", std::string(o.help) + " (default " + std::to_string(o.fallback) + ")", 27);
     return text;
+}
+
+/// `message` with the library fields it names replaced by the options that set them: library
+/// messages say "(max_pixels)", the tool's say "(--max-pixels)". `fields`: {field, option name}
+/// pairs; a field counts only as a whole word (letters, digits and '_' on neither side).
+inline std::string with_option_names(std::string message, const std::vector<std::pair<std::string, std::string>>& fields) {
+    auto word_char = [](char c) { return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_'; };
+    for (const auto& [field, option] : fields) {
+        for (std::size_t at = message.find(field); at != std::string::npos; at = message.find(field, at + 1)) {
+            const std::size_t end = at + field.size();
+            if ((at > 0 && word_char(message[at - 1])) || (end < message.size() && word_char(message[end]))) continue;
+            message.replace(at, field.size(), "--" + option);
+        }
+    }
+    return message;
+}
+
+/// A runtime error's message as the tool prints it: without the library's "prodeb: " prefix (the
+/// tool prints its own) and with option names for the library fields of `c` and the resource limits.
+inline std::string runtime_error_text(const std::exception& e, const Command& c) {
+    std::vector<std::pair<std::string, std::string>> fields = c.option_fields;
+    for (const LimitOption& o : limit_options()) fields.emplace_back(o.field, o.name);
+    return with_option_names(bare(e), fields);
+}
+
+/// Flushes stdout; the reason (errno's text) when that or an earlier write to it failed, else nullopt.
+/// Every command's output to stdout is checked by this once it returns (main).
+inline std::optional<std::string> stdout_failure() {
+    errno = 0;
+    const bool flushed = std::fflush(stdout) == 0;
+    if (flushed && !std::ferror(stdout)) return std::nullopt;
+    return errno != 0 ? std::generic_category().message(errno) : std::string("write error");
 }
 
 /// Registers a command (its usage text gets limit_options_help()); its run() sees that usage

@@ -90,8 +90,8 @@ def main():
     huge = os.path.join(work, "huge.pgm")
     open(huge, "wb").write(b"P5 100000 100000 255\n" + bytes(64))
     project = ["project", "--image", huge, "--depth", depth, "--out", os.path.join(work, "never.pfm")]
-    expect(exe, project, 1, "exceeds the limit of 268435456 pixels (max_pixels)", "100000x100000 image")
-    expect(exe, project + ["--max-pixels", "10000000000"], 1, "exceeds the limit of 65536 pixels per side (max_side)",
+    expect(exe, project, 1, "exceeds the limit of 268435456 pixels (--max-pixels)", "100000x100000 image")
+    expect(exe, project + ["--max-pixels", "10000000000"], 1, "exceeds the limit of 65536 pixels per side (--max-side)",
            "100000x100000 image, --max-pixels 1e10")
     expect(exe, project + ["--max-pixels", "10000000000", "--max-side", "100000"], 1, "truncated",
            "100000x100000 image, both limits raised")
@@ -107,7 +107,7 @@ def main():
         comp = ["compensate", "--target", image, "--observed", image, "--model", crafted, "--out", os.path.join(work, "never.png")]
         expect(exe, comp, 1, "claims 1099511627776 parameters, more than the limit of 67108864", "model claiming 2^40 parameters")
         expect(exe, comp + ["--max-model-parameters", str(1 << 40)], 1, "truncated", "2^40 parameters, limit raised")
-        expect(exe, comp + ["--max-model-parameters", "1000"], 1, "(max_parameters)", "--max-model-parameters 1000")
+        expect(exe, comp + ["--max-model-parameters", "1000"], 1, "(--max-model-parameters)", "--max-model-parameters 1000")
     else:
         print("note: no shipped model in this checkout; the model limit is checked by the unit tests")
 

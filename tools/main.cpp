@@ -9,6 +9,8 @@
 #include <exception>
 #include <iostream>
 #include <memory>
+#include <optional>
+#include <string>
 
 #if defined(PRODEB_WITH_MPI)
 #include <prodeb/interop/mpi.hpp>
@@ -42,9 +44,20 @@ void print_version(std::ostream& os) {
     } else {
         os << "built-in model: none (pass --model FILE)\n";
     }
-    if (const auto dir = prodeb_cli::installed_data_dir()) os << "installed models: " << dir->string() << "\n";
+    if (const auto dir = prodeb_cli::installed_data_dir()) os << "models (--model NAME): " << dir->string() << "\n";
 }
 }  // namespace
+
+// Output to stdout is checked once it is all written: a failed write (a full disk, a closed pipe
+// with SIGPIPE ignored) is an error with its reason and exit code 1, not a silent success.
+static int checked_stdout(int rc, const std::string& who) {
+    // std::cout writes through to stdout (synced with stdio): stdout's flush is the one that can fail.
+    std::optional<std::string> why = prodeb_cli::stdout_failure();
+    if (!std::cout.flush() && !why) why = "write error";
+    if (!why || rc != 0) return rc;  // a command that failed has said why already
+    std::cerr << who << ": error: cannot write to stdout: " << *why << "\n";
+    return 1;
+}
 
 static int run_command_line(int argc, char** argv) {
     std::vector<std::string> args(argv + 1, argv + argc);
@@ -54,16 +67,16 @@ static int run_command_line(int argc, char** argv) {
     }
     if (args[0] == "--help" || args[0] == "-h" || args[0] == "help") {
         print_help(std::cout);
-        return 0;
+        return checked_stdout(0, "prodeb");
     }
     if (args[0] == "--version") {
         try {
             print_version(std::cout);
         } catch (const std::exception& e) {
-            std::cerr << "prodeb: error: " << e.what() << "\n";
+            std::cerr << "prodeb: error: " << prodeb_cli::bare(e) << "\n";
             return 1;
         }
-        return 0;
+        return checked_stdout(0, "prodeb");
     }
     auto it = prodeb_cli::registry().find(args[0]);
     if (it == prodeb_cli::registry().end()) {
@@ -77,20 +90,24 @@ static int run_command_line(int argc, char** argv) {
         return 2;
     }
     std::vector<std::string> rest(args.begin() + 1, args.end());
+    const std::string who = "prodeb " + args[0];
     for (const auto& a : rest)
         if (a == "--help" || a == "-h") {
             std::cout << it->second.usage;
-            return 0;
+            return checked_stdout(0, who);
         }
+    prodeb_cli::running_command() = args[0];
+    int rc = 0;
     try {
-        return it->second.run(rest);
+        rc = it->second.run(rest);
     } catch (const prodeb_cli::UsageError& e) {
-        std::cerr << "prodeb " << args[0] << ": " << e.what() << "\n(see prodeb " << args[0] << " --help)\n";
-        return 2;
+        std::cerr << who << ": " << prodeb_cli::bare(e) << "\n(see prodeb " << args[0] << " --help)\n";
+        rc = 2;
     } catch (const std::exception& e) {
-        std::cerr << "prodeb " << args[0] << ": error: " << e.what() << "\n";
-        return 1;
+        std::cerr << who << ": error: " << prodeb_cli::runtime_error_text(e, it->second) << "\n";
+        rc = 1;
     }
+    return checked_stdout(rc, who);
 }
 
 int main(int argc, char** argv) {
@@ -101,7 +118,7 @@ int main(int argc, char** argv) {
     try {
         mpi = std::make_unique<prodeb::mpi::MpiSession>();
     } catch (const std::exception& e) {
-        std::cerr << "prodeb: error: " << e.what() << "\n";
+        std::cerr << "prodeb: error: " << prodeb_cli::bare(e) << "\n";
         return 1;
     }
     prodeb_cli::processes() = {mpi->rank(), mpi->size()};

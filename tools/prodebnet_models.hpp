@@ -25,8 +25,8 @@ struct ModelBytes {
     std::string source;
 };
 
-/// The model file at `path` (a bare name is also looked up among the installed models, see
-/// resolve_model_path), or the embedded default when path is empty.
+/// The model file at `path` (a bare name is also looked up among the models of the data directory,
+/// see resolve_model_path), or the embedded default when path is empty.
 inline ModelBytes model_bytes_from(const std::optional<std::string>& path) {
     ModelBytes m;
     if (path) {

@@ -175,7 +175,8 @@ struct SceneMaps {
 inline SceneMaps load_scene_maps(const SceneOptions& o, prodeb::Extent expected, const std::string& expected_what) {
     SceneMaps m;
     if (o.source == SceneOptions::Source::depth) {
-        const prodeb::Image depth = prodeb::load_depth_map(o.depth_path, prodeb_cli::resource_limits().read);
+        // A colour picture given as --depth is refused (in a --depths folder its luma is used).
+        const prodeb::Image depth = prodeb::load_depth_map(o.depth_path, prodeb_cli::resource_limits().read, prodeb::ColourDepth::refuse);
         scene_args_detail::require_extent(depth, expected, "depth map", o.depth_path, expected_what);
         const double h = o.focus ? *o.focus : prodeb::median(depth);
         m.sigma = prodeb::sigma_map_from_depth(depth, h, o.params);
