@@ -28,9 +28,14 @@ target_link_libraries(example_embed_inference_minimal PRIVATE prodeb_build_flags
 
 # The examples that run in a moment are also tests (they check their own results).
 if(PRODEB_BUILD_TESTS)
-  foreach(name embed_inference embed_inference_minimal readme_usage)
+  foreach(name embed_inference embed_inference_minimal readme_usage own_pixels)
     add_test(NAME example_${name} COMMAND example_${name})
   endforeach()
+  # The README's one-line compile against the single header, run as written (g++ of this machine).
+  if(NOT CMAKE_CROSSCOMPILING)
+    add_test(NAME example_readme_compile COMMAND ${CMAKE_COMMAND} -DSOURCE=${PROJECT_SOURCE_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/readme_compile
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/readme_compile.cmake)
+  endif()
 endif()
 
 # The OpenCV example (interop/opencv.hpp is not in the single headers: it uses include/); its test

@@ -181,11 +181,13 @@ if(PRODEB_BUILD_TESTS)
     -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake train --images x --depths y --out m.pdnm --blur random --subsurface-fraction 0.2)
   # What a new user meets (tools/contract_cli_test.py, one case a test): sizes as WxH, failed writes
   # to stdout, calibrate on the sample, one prefix per error line, option names in errors, --model
-  # NAME in the build tree, suspicious inputs, score and compensate --report, exit codes in every help.
+  # NAME in the build tree, suspicious inputs, score and compensate --report, the README's demo
+  # figures, exit codes in every help.
   set(_contract_cases
     sizes_wxh=project,baseline,compensate,score stdout_failures=demo,baseline,score,project,stream calibrate_sample=calibrate
     one_prefix=compensate,project option_names=project model_by_name=compensate
-    suspicious_inputs=project,baseline,compensate,eval score_command=demo,score,compensate exit_codes_in_help=all)
+    suspicious_inputs=project,baseline,compensate,eval score_command=demo,score,compensate readme_demo_figures=demo
+    exit_codes_in_help=all)
   foreach(_entry ${_contract_cases})
     string(REPLACE "=" ";" _pair ${_entry})
     list(GET _pair 0 _case)

@@ -217,6 +217,24 @@ def score_command(exe, data, work):
     expect(exe, ["score", "--target", colour, "--projected", image], 1, "the target is colour but the projection", "colour against grey")
 
 
+def readme_demo_figures(exe, data, work):
+    """The README's table of what to expect of each method holds the demo's current PSNR, SSIM and dE00."""
+    readme = open(os.path.join(data, "..", "..", "README.md")).read()
+    rows = {r[0].strip(): r[1:] for r in (l.strip("|").split("|") for l in readme.splitlines() if l.startswith("| ") and "SSIM" not in l)}
+    names = {"none (uncompensated)": "none (uncompensated)", "prodebnet-C16": "ProDebNet (C16, shipped)",
+             "zhang-nayar (10 it)": "Zhang–Nayar (10 it)", "wiener (K=0.01)": "Wiener (K=0.01)"}
+    for mode, first in (("per-channel", 0), ("grey", 4)):
+        rc, table, err = run(exe, ["demo", "--colour", mode, "--out", os.path.join(work, mode)])
+        check(rc == 0, "demo --colour " + mode, err)
+        for line in table.splitlines():
+            cells = [c.strip() for c in line.strip("|").split("|")]
+            if cells[0] not in names:
+                continue
+            want = [c.strip() for c in rows[names[cells[0]]]]
+            got = cells[1:4] if mode != "grey" else cells[1:3]
+            check(want[first:first + len(got)] == got, "README's %s row, %s: %s" % (names[cells[0]], mode, got), str(want))
+
+
 def exit_codes_in_help(exe, data, work):
     """Every command's help has an 'Exit codes' section."""
     rc, out, _ = run(exe, ["--help"])
@@ -228,7 +246,7 @@ def exit_codes_in_help(exe, data, work):
 
 
 CASES = {f.__name__: f for f in (sizes_wxh, stdout_failures, calibrate_sample, one_prefix, option_names, model_by_name, suspicious_inputs,
-                                 score_command, exit_codes_in_help)}
+                                 score_command, readme_demo_figures, exit_codes_in_help)}
 
 if __name__ == "__main__":
     exe, data, work, case = sys.argv[1:5]

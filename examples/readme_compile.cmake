@@ -1,0 +1,21 @@
+# cmake -DSOURCE=<repository> -DWORK=<folder> -P readme_compile.cmake: runs the README's one-line
+# compile of examples/own_pixels.cpp against the single header, as written there (from the
+# repository's root; only the program goes to WORK), then the program.
+file(STRINGS ${SOURCE}/README.md _lines REGEX "^    g\\+\\+ .*single_include.*examples/own_pixels\\.cpp")
+list(LENGTH _lines _count)
+if(NOT _count EQUAL 1)
+  message(FATAL_ERROR "README.md should have one indented 'g++ ... single_include ... examples/own_pixels.cpp' line, has ${_count}")
+endif()
+string(STRIP "${_lines}" _line)
+separate_arguments(_command UNIX_COMMAND "${_line}")
+list(TRANSFORM _command REPLACE "^own_pixels$" "${WORK}/own_pixels")
+file(MAKE_DIRECTORY ${WORK})
+execute_process(COMMAND ${_command} WORKING_DIRECTORY ${SOURCE} RESULT_VARIABLE rc ERROR_VARIABLE err)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "the README's compile failed (${rc}): ${_line}\n${err}")
+endif()
+execute_process(COMMAND ${WORK}/own_pixels RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "own_pixels failed (${rc}): ${out}${err}")
+endif()
+message(STATUS "${out}")
