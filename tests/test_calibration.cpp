@@ -434,7 +434,7 @@ TEST_CASE("calibration: missing dots are reported, and filled only when asked to
     CHECK(sigma_map_rms_error(r.sigma_map, truth) < 0.05);
     CHECK(std::fabs(r.sigma_map(6 * 15 + 7, 9 * 15 + 7) - truth(6 * 15 + 7, 9 * 15 + 7)) < 0.05);
     // The partial-fit threshold is honoured.
-    require_runtime_error_with([&] { (void)estimate_sigma_map(cap, p, partial_options(0.99)); }, {"minimum"});
+    require_runtime_error_with([&] { (void)estimate_sigma_map(cap, p, partial_options(0.99)); }, {"below min_usable_fraction 99.0%"});
     // Noise far above the dots' contrast: nothing to fit.
     CalibrationOptions loud = partial_options();
     loud.noise_sigma = 0.5;

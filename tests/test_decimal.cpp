@@ -3,6 +3,7 @@
 #include "prodeb/decimal.hpp"
 
 #include <optional>
+#include <string>
 
 namespace test_decimal {  // one namespace per file: the suite is built as a unity build
 
@@ -20,7 +21,7 @@ TEST_CASE("parse_decimal: decimal numbers with sign, point and exponent") {
 
 TEST_CASE("parse_decimal: hexadecimal, inf, nan, spaces and junk are refused") {
     for (const char* text : {"0x10", "0X1p3", "inf", "-inf", "nan", "infinity", " 16", "16 ", "16a", "", "+", "-", "+-1", "--1", "1e400", "e5", "1,5"}) {
-        INFO(text);
+        INFO(std::string(text));
         CHECK(parse_decimal(text) == std::nullopt);
     }
 }

@@ -21,7 +21,7 @@ PRODEB_BEGIN_NAMESPACE
 inline std::optional<double> parse_decimal(std::string_view text) {
     const char* first = text.data();
     const char* const last = text.data() + text.size();
-    if (first != last && *first == '+') ++first;  // from_chars takes '-' but not '+'
+    if (last - first > 1 && *first == '+' && first[1] != '-') ++first;  // from_chars takes '-' but not '+'
     // from_chars also reads "inf" and "nan": the text must start like a number.
     if (first == last || !((*first >= '0' && *first <= '9') || *first == '.' || *first == '-')) return std::nullopt;
     if (*first == '-' && (first + 1 == last || !((first[1] >= '0' && first[1] <= '9') || first[1] == '.'))) return std::nullopt;
