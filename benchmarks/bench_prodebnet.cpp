@@ -2,6 +2,9 @@
 // width on 1 and 2 threads, and training throughput (images/s) at batch 8.
 //
 //   build/benchmarks/bench_prodebnet [--quick] [--algorithm automatic|direct|winograd|winograd2d] [--precision fp32|int8]
+//                                    [--band-rows N]
+// --band-rows runs the inference in bands of N rows (nn/bands.hpp; 0: the whole image); "maps MB" is
+// what a fresh context allocates for one call.
 // --precision sets the inference contexts' arithmetic (nn/precision.hpp; training is fp32). --algorithm forces the 3×3 convolution algorithm (nn::set_conv3x3_algorithm; default: the
 // per-layer rule), so that two runs compare the paths on one machine. The 1- and 2-thread
 // runs alternate (bench::median_seconds_interleaved), so their ratio survives a changing load.
@@ -20,9 +23,10 @@ using namespace prodeb::prodebnet;
 
 namespace {
 template <std::size_t C>
-void latency(bool quick, nn::Precision precision) {
+void latency(bool quick, nn::Precision precision, std::size_t band_rows) {
     ProDebNet<C> net;
     nn::he_initialise(net, 1);
+    net.prepare();  // weights packed once, as Model::load does
     const Extent sizes[] = {{256, 256}, {512, 512}, {608, 864}};
     for (Extent e : sizes) {
         if (quick && e.h > 256) continue;
@@ -35,6 +39,7 @@ void latency(bool quick, nn::Precision precision) {
         Tensor<1> p(e);
         nn::Context<float> ctx;  // one per thread, reused: no allocation after the first call
         ctx.precision = precision;
+        ctx.band_rows = band_rows;
         const ProDebNet<C>& cnet = net;
         const auto on = [&](std::size_t threads) {
             return [&, threads] {
@@ -45,7 +50,18 @@ void latency(bool quick, nn::Precision precision) {
         const auto s = bench::median_seconds_interleaved(quick ? 3 : 5, true, on(1), on(2));
         const double ms[2] = {1e3 * s[0], 1e3 * s[1]};
         const double gflop = (C / 32.0) * (C / 32.0) * 38.0 * double(e.h * e.w) / (256.0 * 256.0);
-        std::printf("| %zu | %zux%zu | %.1f | %.1f | %.2f | %.0f |\n", C, e.h, e.w, ms[0], ms[1], ms[0] / ms[1], gflop / (ms[1] * 1e-3));
+        // The maps' memory: what a fresh context allocates for one call.
+        memory::reset_peak();
+        const std::size_t before = memory::current_bytes();
+        {
+            nn::Context<float> fresh;
+            fresh.precision = precision;
+            fresh.band_rows = band_rows;
+            cnet.forward(x.cview(), p.view(), fresh);
+        }
+        const double maps_mb = double(memory::peak_bytes() - before) / 1e6;
+        std::printf("| %zu | %zux%zu | %.1f | %.1f | %.2f | %.0f | %.1f |\n", C, e.h, e.w, ms[0], ms[1], ms[0] / ms[1], gflop / (ms[1] * 1e-3),
+                    maps_mb);
     }
 }
 
@@ -81,8 +97,10 @@ int main(int argc, char** argv) {
     bool quick = false;
     const char* algorithm = "automatic";
     nn::Precision precision = nn::Precision::fp32;
+    std::size_t band_rows = 0;
     for (int i = 1; i < argc; ++i) {
         if (std::strcmp(argv[i], "--quick") == 0) quick = true;
+        else if (std::strcmp(argv[i], "--band-rows") == 0 && i + 1 < argc) band_rows = std::strtoul(argv[++i], nullptr, 10);
         else if (std::strcmp(argv[i], "--precision") == 0 && i + 1 < argc) {
             try {
                 precision = nn::resolve(nn::parse_precision(argv[++i]));
@@ -93,7 +111,9 @@ int main(int argc, char** argv) {
         }
         else if (std::strcmp(argv[i], "--algorithm") == 0 && i + 1 < argc) algorithm = argv[++i];
         else {
-            std::fprintf(stderr, "usage: bench_prodebnet [--quick] [--algorithm automatic|direct|winograd|winograd2d] [--precision fp32|int8|auto]\n");
+            std::fprintf(stderr,
+                         "usage: bench_prodebnet [--quick] [--algorithm automatic|direct|winograd|winograd2d] [--precision fp32|int8|auto] "
+                         "[--band-rows N]\n");
             return 2;
         }
     }
@@ -109,13 +129,14 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "bench_prodebnet: unknown --algorithm '%s' (automatic, direct, winograd or winograd2d)\n", algorithm);
         return 2;
     }
-    std::printf("ProDebNet benchmark (%s kernels, conv3x3 algorithm: %s, inference precision: %s)\n\n", isa_name, algorithm,
-                nn::to_string(precision));
-    std::printf("| width C | size | 1 thread ms | 2 threads ms | speed-up | 2-thread GFLOP/s (nominal) |\n|---:|---|---:|---:|---:|---:|\n");
-    latency<8>(quick, precision);
-    latency<16>(quick, precision);
-    latency<32>(quick, precision);
-    if (!quick) latency<64>(quick, precision);
+    std::printf("ProDebNet benchmark (%s kernels, conv3x3 algorithm: %s, inference precision: %s, band rows: %zu)\n\n", isa_name, algorithm,
+                nn::to_string(precision), band_rows);
+    std::printf("| width C | size | 1 thread ms | 2 threads ms | speed-up | 2-thread GFLOP/s (nominal) | maps MB |\n"
+                "|---:|---|---:|---:|---:|---:|---:|\n");
+    latency<8>(quick, precision, band_rows);
+    latency<16>(quick, precision, band_rows);
+    latency<32>(quick, precision, band_rows);
+    if (!quick) latency<64>(quick, precision, band_rows);
     std::printf("\n| width C | crop | batch | train images/s 1 thread | train images/s 2 threads |\n|---:|---|---:|---:|---:|\n");
     throughput<8>(128, quick);
     throughput<16>(128, quick);
