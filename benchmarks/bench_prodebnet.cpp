@@ -3,8 +3,9 @@
 //
 //   build/benchmarks/bench_prodebnet [--quick] [--algorithm automatic|direct|winograd|winograd2d] [--precision fp32|int8]
 //                                    [--band-rows N]
-// --band-rows runs the inference in bands of N rows (nn/bands.hpp; 0: the whole image); "maps MB" is
-// what a fresh context allocates for one call.
+// --band-rows runs the inference in bands of N rows (nn/bands.hpp; 0: the whole image), and times the
+// whole image on 2 threads in the same turns (last column); "maps MB" is what a fresh context
+// allocates for one call.
 // --precision sets the inference contexts' arithmetic (nn/precision.hpp; training is fp32). --algorithm forces the 3×3 convolution algorithm (nn::set_conv3x3_algorithm; default: the
 // per-layer rule), so that two runs compare the paths on one machine. The 1- and 2-thread
 // runs alternate (bench::median_seconds_interleaved), so their ratio survives a changing load.
@@ -14,6 +15,7 @@
 #include <prodeb/prodebnet/compensate.hpp>
 #include <prodeb/prodebnet/trainer.hpp>
 
+#include <array>
 #include <cstdio>
 #include <cstring>
 #include <utility>
@@ -47,8 +49,20 @@ void latency(bool quick, nn::Precision precision, std::size_t band_rows) {
                 cnet.forward(x.cview(), p.view(), ctx);
             };
         };
-        const auto s = bench::median_seconds_interleaved(quick ? 3 : 5, true, on(1), on(2));
-        const double ms[2] = {1e3 * s[0], 1e3 * s[1]};
+        // With bands, the whole image on 2 threads in the same turns: the two compare in one run.
+        nn::Context<float> whole_ctx;
+        whole_ctx.precision = precision;
+        const auto whole = [&] {
+            set_num_threads(2);
+            cnet.forward(x.cview(), p.view(), whole_ctx);
+        };
+        const int reps = quick ? 3 : 5;
+        const auto s = band_rows ? bench::median_seconds_interleaved(reps, true, on(1), on(2), whole)
+                                 : [&] {
+                                       const auto t = bench::median_seconds_interleaved(reps, true, on(1), on(2));
+                                       return std::array<double, 3>{t[0], t[1], 0.0};
+                                   }();
+        const double ms[3] = {1e3 * s[0], 1e3 * s[1], 1e3 * s[2]};
         const double gflop = (C / 32.0) * (C / 32.0) * 38.0 * double(e.h * e.w) / (256.0 * 256.0);
         // The maps' memory: what a fresh context allocates for one call.
         memory::reset_peak();
@@ -60,8 +74,10 @@ void latency(bool quick, nn::Precision precision, std::size_t band_rows) {
             cnet.forward(x.cview(), p.view(), fresh);
         }
         const double maps_mb = double(memory::peak_bytes() - before) / 1e6;
-        std::printf("| %zu | %zux%zu | %.1f | %.1f | %.2f | %.0f | %.1f |\n", C, e.h, e.w, ms[0], ms[1], ms[0] / ms[1], gflop / (ms[1] * 1e-3),
-                    maps_mb);
+        char whole_ms[32] = "-";
+        if (band_rows) std::snprintf(whole_ms, sizeof whole_ms, "%.1f", ms[2]);
+        std::printf("| %zu | %zux%zu | %.1f | %.1f | %.2f | %.0f | %.1f | %s |\n", C, e.h, e.w, ms[0], ms[1], ms[0] / ms[1],
+                    gflop / (ms[1] * 1e-3), maps_mb, whole_ms);
     }
 }
 
@@ -131,8 +147,8 @@ int main(int argc, char** argv) {
     }
     std::printf("ProDebNet benchmark (%s kernels, conv3x3 algorithm: %s, inference precision: %s, band rows: %zu)\n\n", isa_name, algorithm,
                 nn::to_string(precision), band_rows);
-    std::printf("| width C | size | 1 thread ms | 2 threads ms | speed-up | 2-thread GFLOP/s (nominal) | maps MB |\n"
-                "|---:|---|---:|---:|---:|---:|---:|\n");
+    std::printf("| width C | size | 1 thread ms | 2 threads ms | speed-up | 2-thread GFLOP/s (nominal) | maps MB | whole image 2 threads ms |\n"
+                "|---:|---|---:|---:|---:|---:|---:|---:|\n");
     latency<8>(quick, precision, band_rows);
     latency<16>(quick, precision, band_rows);
     latency<32>(quick, precision, band_rows);

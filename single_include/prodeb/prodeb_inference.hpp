@@ -2259,15 +2259,16 @@ PRODEB_END_NAMESPACE
 // ---- end prodeb/nn/activation_gradient.hpp ----
 // ---- begin prodeb/nn/bands.hpp ----
 // prodeb — banded inference: a network's output computed in bands of rows, each layer running
-// only as far down as the next band needs, so that a band's maps are still in the caches when
-// the next layer reads them (whole-image execution streams every map through memory).
+// only as far down as the next band needs, so that every map between two layers need only hold a
+// window of rows (BandWindow): the memory follows the image's width and the network's receptive
+// field, not the height.
 //
 // A layer run on a band of rows of its input and output — TensorView::rows, whose rows −1 and
 // n are the rows next to the band — computes exactly what it computes for those rows on the
 // whole image, provided the band starts and ends where the layer's kernels start a block of
 // rows: Winograd tiles (4 rows) for a 3×3 convolution, output row pairs for an up-convolution.
-// So banded execution is bit-identical to whole-image execution (where the arithmetic is
-// per-row: int8 with per-call activation scales measures them per band instead).
+// So banded execution is bit-identical to whole-image execution; only int8 with per-call
+// activation scales differs (it measures the scales per band).
 //
 // A row-banded leaf layer says how its output rows map to its input rows:
 //   band_quantum           output bands start and end on multiples of it (or at the bottom);
