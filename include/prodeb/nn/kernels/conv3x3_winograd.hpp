@@ -52,6 +52,15 @@ constexpr std::size_t packed_conv3x3_winograd_size(std::size_t out_c, std::size_
     return std::size_t(M + 2) * ((O + OB - 1) / OB) * I * 3 * OB;
 }
 
+/// Tap (ky, kx) from input channel i to output channel o of the convolution a pack is made for:
+/// w itself (OIHW, in_c inputs), or with `transpose_flip` its adjoint (channels swapped, taps
+/// rotated by 180°). In double, as the Winograd packs compute.
+template <class T>
+constexpr double packed_weight(const T* w, std::size_t in_c, bool transpose_flip, std::size_t o, std::size_t i, std::size_t ky,
+                               std::size_t kx) {
+    return transpose_flip ? double(w[((i * in_c + o) * 3 + (2 - ky)) * 3 + (2 - kx)]) : double(w[((o * in_c + i) * 3 + ky) * 3 + kx]);
+}
+
 /// Transforms and packs weights w[o][i][ky][kx] (OIHW) as U_ξ = G·w along ky, in the order the
 /// row kernel reads them: packed[ξ][block][i][kx][OB] (computed in double, zero-filled past the
 /// last output channel). `transpose_flip` packs the adjoint convolution (input gradient).
@@ -61,9 +70,7 @@ void pack_conv3x3_winograd(const T* w, std::size_t out_c, std::size_t in_c, bool
     constexpr auto& WF = winograd_f3<M>;
     const std::size_t O = transpose_flip ? in_c : out_c, I = transpose_flip ? out_c : in_c;
     const std::size_t blocks = (O + OB - 1) / OB;
-    auto weight = [&](std::size_t o, std::size_t i, std::size_t ky, std::size_t kx) -> double {
-        return transpose_flip ? double(w[((i * in_c + o) * 3 + (2 - ky)) * 3 + (2 - kx)]) : double(w[((o * in_c + i) * 3 + ky) * 3 + kx]);
-    };
+    auto weight = [&](std::size_t o, std::size_t i, std::size_t ky, std::size_t kx) { return packed_weight(w, in_c, transpose_flip, o, i, ky, kx); };
     for (std::size_t xi = 0; xi < std::size_t(M + 2); ++xi)
         for (std::size_t b = 0; b < blocks; ++b)
             for (std::size_t i = 0; i < I; ++i)

@@ -61,9 +61,7 @@ void pack_conv3x3_winograd2d(const T* w, std::size_t out_c, std::size_t in_c, bo
     constexpr auto& WF = winograd_f3<4>;
     const std::size_t O = transpose_flip ? in_c : out_c, I = transpose_flip ? out_c : in_c;
     const std::size_t blocks = (O + OB - 1) / OB;
-    auto weight = [&](std::size_t o, std::size_t i, std::size_t ky, std::size_t kx) -> double {
-        return transpose_flip ? double(w[((i * in_c + o) * 3 + (2 - ky)) * 3 + (2 - kx)]) : double(w[((o * in_c + i) * 3 + ky) * 3 + kx]);
-    };
+    auto weight = [&](std::size_t o, std::size_t i, std::size_t ky, std::size_t kx) { return packed_weight(w, in_c, transpose_flip, o, i, ky, kx); };
     for (std::size_t xi = 0; xi < 6; ++xi)
         for (std::size_t eta = 0; eta < 6; ++eta)
             for (std::size_t b = 0; b < blocks; ++b)
@@ -211,6 +209,8 @@ void conv3x3_winograd2d_run(Planes<const T> in, Planes<T> out, const T* packed, 
     // Columns a row can be read at without leaving it: the left halo, the interior rounded up to
     // whole vectors and the right halo (all zero past the image).
     const std::ptrdiff_t readable_end = static_cast<std::ptrdiff_t>((Wd + pad - 1) / pad * pad + pad);
+    // Group g's first output row and column.
+    const auto origin = [&](std::size_t g) { return std::pair<std::size_t, std::size_t>{4 * (g / plan.group_cols), GC * (g % plan.group_cols)}; };
     parallel_for(plan.parts, [&](std::size_t part_begin, std::size_t part_end) {
         for (std::size_t part = part_begin; part < part_end; ++part) {
             T* V = scratch + part * plan.scratch_per_part();
@@ -240,8 +240,7 @@ void conv3x3_winograd2d_run(Planes<const T> in, Planes<T> out, const T* packed, 
                     if (task == t_begin && c + 1 < in_c) prefetch_task(in.slice(c + 1, 1), task);
                     if (task + 1 < t_end) prefetch_task(in.slice(c, 1), task + 1);
                     for (std::size_t g = 0; g < count; ++g) {
-                        const std::size_t tr = (g0 + g) / plan.group_cols, gc = (g0 + g) % plan.group_cols;
-                        const std::size_t y0 = 4 * tr, x0 = GC * gc;
+                        const auto [y0, x0] = origin(g0 + g);
                         const std::ptrdiff_t first = static_cast<std::ptrdiff_t>(x0) - 1;
                         const bool at_edge = first + static_cast<std::ptrdiff_t>(GC + 2) > readable_end;
                         const T* rows[6];
@@ -269,8 +268,7 @@ void conv3x3_winograd2d_run(Planes<const T> in, Planes<T> out, const T* packed, 
                     // 3. output tiles.
                     for (std::size_t o = 0; o < noc; ++o)
                         for (std::size_t g = 0; g < count; ++g) {
-                            const std::size_t tr = (g0 + g) / plan.group_cols, gc = (g0 + g) % plan.group_cols;
-                            const std::size_t y0 = 4 * tr, x0 = GC * gc;
+                            const auto [y0, x0] = origin(g0 + g);
                             const std::size_t rows_here = std::min<std::size_t>(4, H - y0), cols = std::min(GC, Wd - x0);
                             T* dst[4];
                             for (std::size_t j = 0; j < rows_here; ++j) dst[j] = out.row(oc0 + o, static_cast<std::ptrdiff_t>(y0 + j)) + x0;
