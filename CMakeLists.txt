@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 cmake_minimum_required(VERSION 3.20)
 project(prodeb VERSION 0.1.0 LANGUAGES CXX)
 
@@ -141,6 +142,8 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/prodeb.pc DESTINATION ${CMAKE_INSTALL_
 # The shipped models, under <prefix>/share/prodeb/ (the installed tool also finds them by name: --model NAME).
 file(GLOB PRODEB_SHIPPED_MODELS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/models/*.pdnm)
 install(FILES ${PRODEB_SHIPPED_MODELS} DESTINATION ${CMAKE_INSTALL_DATADIR}/prodeb)
+# The licence goes with every copy (Debian: /usr/share/doc/<package>/copyright).
+install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/LICENSE DESTINATION ${CMAKE_INSTALL_DOCDIR} RENAME copyright)
 
 # ---- own targets ----------------------------------------------------------------------------
 # OpenCV is optional and only for interop/opencv.hpp's test and example (the library needs none).

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Benchmark of the forward-model blur (docs/design.md §3): the exact operator A, Aᵀ against the K-level
 // fast approximation (K = 4, 8, 13, 25), as an error-against-run-time table, on 1 and 2 threads.
 // "fast" rows use the default scheme (warped levels, variance-matched weights), "lin" rows the plain
@@ -9,8 +10,8 @@
 // worst-case estimate. Times: median and best of repeated runs (build = constructor, median); the
 // best is the better estimate on a machine shared with other work.
 //
-// "pillbox", "ellipse" and "mixture" rows: the exact blur with those PSF shapes (ShapedSpatialBlur,
-// issue 10) on the same σ-map, for their cost against the Gaussian's (their error column is their
+// "pillbox", "ellipse" and "mixture" rows: the exact blur with those PSF shapes (ShapedSpatialBlur)
+// on the same σ-map, for their cost against the Gaussian's (their error column is their
 // difference from the Gaussian, which is the point of them, not an error).
 //
 // Usage: bench_blur [--quick] [--image FILE]   (FILE, e.g. a natural image, replaces the

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Benchmark of the σ-map calibration (docs/design.md §4, last bullet): the whole calibrate_sigma_map —
 // render the 17×17 dot pattern, project it through the exact forward model (+ noise), fit every
 // dot, interpolate the σ-map — at 256×256 and 1024×768 on 1 and 2 threads, with the time of each

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Shared helpers for prodeb's benchmarks: medians of repeated runs and the machine's FMA peak.
 #pragma once
 

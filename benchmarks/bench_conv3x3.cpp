@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // conv3x3 forward and backward GFLOP/s on every conv layer shape of ProDebNet (C = 32,
 // 256x256 input), on 1 and 2 threads, as a percentage of the machine's measured FMA peak.
 //

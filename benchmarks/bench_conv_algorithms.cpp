@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The 3×3 convolution algorithms side by side: direct, Winograd F(2×1), F(4×1), F(6×1)
 // (kernels/conv3x3_winograd.hpp) and F(4×4) (kernels/conv3x3_winograd2d.hpp), and int8 (kernels/conv3x3_int8.hpp: the layer in an int8 context,
 // its range and quantisation passes included, and the kernel alone on a quantised input), forward ms on 1 and 2 threads and max |error| against a

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The Winograd path end to end: the shipped model's P̂ with every 3×3 convolution direct against
 // the automatic rule (Winograd F(4×1) on the wide layers), on the evaluation's scenes
 // (eval::load_scene_set: centre crops, every image × every depth map, plus procedural depth

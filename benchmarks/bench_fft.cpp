@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Benchmark of the FFT plans (1-D and 2-D, float and double) and of the Wiener pre-conditioning
 // baseline (docs/design.md §4) at 256×256 and 1024×768 with 64×64 tiles, on 1 and 2 threads.
 //

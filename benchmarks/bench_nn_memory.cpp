@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Peak memory of an inference forward against a training forward: for a ProDebNet-sized
 // U-Net (the sub-generator S of docs/design.md §2 at width C, as an nn::Sequential) and for
 // ProDebNet itself (deployment network [R | T] -> P̂ and training network [R | T] -> [P̂ | T̂]),

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // ProDebNet inference latency (256x256, 512x512, 608x864 — a projector frame) for each
 // width on 1 and 2 threads, and training throughput (images/s) at batch 8.
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Cost of scenes composed from stages (docs/design.md §3: "a stage it does not use costs nothing") and the
 // scene sampler's throughput (docs/design.md §6).
 //

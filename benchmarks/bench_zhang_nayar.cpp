@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Benchmark of the classical methods (docs/design.md §4): Zhang–Nayar with 10 iterations against the time of
 // one application of F, at 256×256 and 1024×768 on 1 and 2 threads; the least-squares upper limit
 // (time, iterations) and the direct methods at 256×256.

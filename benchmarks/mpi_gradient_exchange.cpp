@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // mpirun -np N build-mpi/benchmarks/bench_gradient_exchange [FLOATS...] (a -DPRODEB_WITH_MPI=ON
 // build): the wall time of one data-parallel gradient sum (interop/mpi.hpp's MpiGradientExchange:
 // the chain in sample order, then the broadcast) of FLOATS floats, one sample per process and no

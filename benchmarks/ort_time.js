@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Times one ONNX model in ONNX Runtime (npm onnxruntime-node, CPU), for benchmarks/side_by_side.py.
 //
 //   node benchmarks/ort_time.js MODEL.onnx H W THREADS REPEATS

@@ -1,5 +1,6 @@
 #!/usr/bin/python3
-"""prodeb, PyTorch and ONNX Runtime timed in one run on this machine (issue 9's comparison).
+# SPDX-License-Identifier: MIT
+"""prodeb, PyTorch and ONNX Runtime timed in one run on this machine.
 
 Inference of ProDebNet (docs/design.md §2) at C = 8, 16, 32, 64 and 256x256, 512x512, 608x864 on
 1 and 2 threads, and a training step (batch 8, 256x256, Adam) at C = 16 and 32:

@@ -1,4 +1,5 @@
 #!/usr/bin/python3
+# SPDX-License-Identifier: MIT
 """ProDebNet in PyTorch (Debian's python3-torch), side by side with prodeb.
 
 Builds the identical network of docs/design.md §2 in PyTorch, loads the weights of a prodeb model

@@ -5,6 +5,7 @@
 set(CPACK_PACKAGE_NAME prodeb)
 set(CPACK_PACKAGE_VENDOR "prodeb")
 set(CPACK_PACKAGE_VERSION ${PROJECT_VERSION})
+set(CPACK_RESOURCE_FILE_LICENSE ${PROJECT_SOURCE_DIR}/LICENSE)
 set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "projector deblurring: compensation images for blurring surfaces (ProDebNet and classical methods)")
 set(CPACK_PACKAGE_CONTACT "prodeb developers <prodeb@example.invalid>")
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Embedding prodeb's inference in an application: the inference single header only
 // (single_include/prodeb/prodeb_inference.hpp: no trainer, optimiser, evaluation or file
 // codecs), a model of any width loaded from memory, one model shared by two threads.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Compensating pixels of your own: a prodeb::Image made from a pointer and a row stride (an 8-bit
 // grey buffer with padded rows, as cameras and GUI toolkits hand them out), compensated with the
 // classical method for a known scene, and P written back into such a buffer. Only the single

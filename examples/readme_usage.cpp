@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The usage example of README.md, kept compiling.
 #include <prodeb/prodeb.hpp>
 

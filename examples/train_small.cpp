@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Training a small ProDebNet (C = 8) for a few minutes on simulated scenes, printing progress.
 //
 //   example_train_small [image_dir depth_dir] [steps]

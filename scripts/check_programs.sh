@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
 # Checks scripts/packages.tsv against this machine: every package of the asked sets is installed (a
 # minbase package must also be Priority: required, i.e. in every Debian 12), and every program listed
 # for it is in the system's folders *and* comes from that package or one it depends on — a program

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """Compares the .pfm pictures of two folders (e.g. two builds' `prodeb demo --out DIR`):
 
     scripts/compare_pfm.py DIR_A DIR_B [--tolerance T]

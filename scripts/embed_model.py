@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """Writes a C++ source that embeds a model file (so `prodeb compensate` has a default model
 and examples can load it from memory). A missing model file gives an empty array.
 

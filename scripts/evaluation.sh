@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
 # Regenerates the measurements of docs/evaluation.md (CSV and SVG under docs/eval/, the markdown
 # tables on stdout): every method side by side on procedural and on real depth maps, the shipped
 # model under every blur family, network + refinement against a cold Zhang-Nayar start, and the

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
 # The README's commands on a fresh Debian 12: a `debootstrap --variant=minbase bookworm` system in
 # WORK_DIR/root (made once, then copied for each run so that every run starts from the same bare
 # system), the committed tree (`git archive HEAD`) copied to /project in it, ../shared/data beside

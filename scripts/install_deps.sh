@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
 # Installs what prodeb needs on Debian 12 (only the packages that are missing), as listed in
 # scripts/packages.tsv, then checks that every program the scripts call is there
 # (scripts/check_programs.sh).

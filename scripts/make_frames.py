@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """Writes a synthetic moving sequence for `prodeb stream`: N frames of W x H, binary PPM (colour) or
 PGM (--grey), 8 bits, named frame_00000.ppm ... Deterministic, no dependencies beyond Python.
 

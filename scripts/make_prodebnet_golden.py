@@ -1,4 +1,5 @@
 #!/usr/bin/python3
+# SPDX-License-Identifier: MIT
 """Golden outputs of ProDebNet at C=8 from the PyTorch definition in benchmarks/torch_compare.py.
 
 An independent check of the C++ topology (tests/test_prodebnet.cpp reads the result): weights

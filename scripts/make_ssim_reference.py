@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """Writes tests/data/ssim_reference.txt: small deterministic test images and the SSIM/PSNR
 values scikit-image computes for them (docs/design.md §5). The C++ tests compare against the
 committed file, so neither Python nor scikit-image is needed at test time.

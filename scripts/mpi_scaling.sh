@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Data-parallel training speed on this machine (docs/benchmarks.md, issue 13): `prodeb train` as
+# SPDX-License-Identifier: MIT
+# Data-parallel training speed on this machine (docs/benchmarks.md): `prodeb train` as
 # 1 process x 1 thread, 1 process x 2 threads, 2 processes x 1 thread (mpirun, with and without the
 # overlap of the gradient exchange and the backward), REPEATS runs each, interleaved; prints a
 # markdown table of the median images per second and, for the MPI runs, process 0's milliseconds

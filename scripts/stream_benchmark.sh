@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
 # Frames per second of `prodeb stream` (raw mode, stdin -> stdout, observations simulated from a
 # static synthetic depth map) at 256x256, 640x360 and 1280x720, grey and colour (per-channel), for the
 # shipped model (C=16) and a C=8 model (weights from a 1-step training: the speed does not depend on

@@ -1,15 +1,16 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """Front-end check of a configured build: every translation unit in BUILD_DIR's
 compile_commands.json is compiled with -fsyntax-only (parsing, template instantiation and the
 front end's warnings, with the build's own flags, so -Werror applies), in parallel.
 
-    scripts/syntax_check.py BUILD_DIR [PATH_PART]
+    scripts/syntax_check.py BUILD_DIR [PATH_PART...]
 
-With PATH_PART only the translation units whose path contains it (e.g. benchmarks/).
+With PATH_PARTs only the translation units whose path contains one of them (e.g. benchmarks/).
 
 scripts/test.sh uses it for clang's warnings on the targets it does not otherwise build with
-clang (the CLI, benchmarks, examples), and for gcc's on the benchmarks (which no test runs): a
-tenth of the time of compiling them. Sources generated
+clang (the CLI, benchmarks, examples: from the asan configuration's compile commands), and for
+gcc's on the benchmarks (which no test runs): a tenth of the time of compiling them. Sources generated
 at build time (embedded model and sample bytes) are skipped: they are arrays of numbers.
 """
 import concurrent.futures
@@ -36,15 +37,15 @@ def syntax_only(entry):
 
 
 def main():
-    if len(sys.argv) not in (2, 3):
+    if len(sys.argv) < 2:
         sys.exit(__doc__)
-    part = sys.argv[2] if len(sys.argv) == 3 else ""
+    parts = sys.argv[2:] or [""]
     build = os.path.abspath(sys.argv[1])
     path = os.path.join(build, "compile_commands.json")
     if not os.path.isfile(path):
         sys.exit(f"syntax_check: {path} not found (configure with -DCMAKE_EXPORT_COMPILE_COMMANDS=ON)")
     with open(path) as f:
-        entries = [e for e in json.load(f) if os.sep + "generated" + os.sep not in e["file"] and part in e["file"]]
+        entries = [e for e in json.load(f) if os.sep + "generated" + os.sep not in e["file"] and any(p in e["file"] for p in parts)]
     if not entries:
         sys.exit(f"syntax_check: {path} lists no translation units")
     failed = 0

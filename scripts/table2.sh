@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
 # The paper's Table 2 at small scale (docs/table2.md): ProDebNet trained with the six designs of the
 # projection loss (SSIM, L1, L1+SSIM, each without and with the GAN term) on the same budget and
 # seed, then evaluated on the held-out validation split.

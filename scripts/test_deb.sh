@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
 # The Debian package, end to end: `cpack -G DEB` in BUILD_DIR (a configured and built tree with the
 # tool), `dpkg -i` of the package, the installed `prodeb --version` and a compensate run from an
 # empty directory (the built-in model, and the installed model by name, give the same P), then
@@ -26,6 +27,7 @@ cd "$work"
 grep -q '^models (--model NAME): /usr/share/prodeb$' version.txt
 test -f /usr/share/prodeb/prodebnet_default.pdnm
 test -f /usr/share/pkgconfig/prodeb.pc
+test -f /usr/share/doc/prodeb/copyright
 test -f /usr/include/prodeb/prodeb.hpp
 /usr/bin/prodeb project --image "$src/examples/data/sample_image.png" --depth "$src/examples/data/sample_depth.png" --out observed.pfm
 /usr/bin/prodeb compensate --target "$src/examples/data/sample_image.png" --observed observed.pfm --out p_builtin.png

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 find_package(doctest CONFIG REQUIRED)
 
 # Main suite: every tests/test_*.cpp plus two translation units that include every public
@@ -32,6 +33,10 @@ target_link_libraries(prodeb_tests_single PRIVATE Threads::Threads prodeb_build_
 add_test(NAME unit_single_header COMMAND prodeb_tests_single)
 prodeb_unity_build(prodeb_tests_single)
 
+# The layering of include/prodeb/ (no include up the layers; the report writers in no library header
+# and in neither single header).
+add_test(NAME layering COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check_layers.py ${PROJECT_SOURCE_DIR})
+
 # A channel mismatch in a composed network is a compile error with a readable message.
 add_executable(compile_fail_channel_mismatch EXCLUDE_FROM_ALL compile_fail/channel_mismatch.cpp)
 target_link_libraries(compile_fail_channel_mismatch PRIVATE prodeb::prodeb prodeb_build_flags)
@@ -54,21 +59,31 @@ add_test(NAME install_and_consume COMMAND ${CMAKE_COMMAND}
 # Extra configurations of scripts/test.sh build only these (PRODEB_BUILD_EXTRA_TESTS=ON):
 #   unit_core         the suites whose code differs per instruction set (tensors, kernels, layers,
 #                     accumulation, Winograd, int8, bands, metrics), e.g. for SSE2 (where the int8 kernels
-#                     still run, chosen at run time) and the scalar fallback (where they do not);
+#                     still run, chosen at run time) or NEON;
+#   unit_core_scalar  the same on the scalar fallback (where the int8 kernels do not run);
 #   unit_concurrency  the tests that share one model between threads, the sample-parallel
 #                     training step, data-parallel training's simulated processes and the frame
 #                     pipeline's threads, e.g. under ThreadSanitizer.
 if(PRODEB_BUILD_EXTRA_TESTS)
-  add_executable(prodeb_tests_core main.cpp test_tensor.cpp test_nn_kernels.cpp test_nn_layers.cpp test_metrics.cpp
+  set(PRODEB_CORE_TEST_SOURCES test_tensor.cpp test_nn_kernels.cpp test_nn_layers.cpp test_metrics.cpp
     test_nn_accumulate.cpp test_winograd.cpp test_nn_int8.cpp test_int8_calibration.cpp test_bands.cpp)
+  add_executable(prodeb_tests_core main.cpp ${PRODEB_CORE_TEST_SOURCES})
   add_executable(prodeb_tests_concurrency main.cpp test_prodebnet.cpp test_trainer.cpp test_frame_pipeline.cpp test_data_parallel.cpp)
-  foreach(t prodeb_tests_core prodeb_tests_concurrency)
+  set(_extra_tests prodeb_tests_core prodeb_tests_concurrency)
+  add_test(NAME unit_core COMMAND prodeb_tests_core)
+  # The same suites on the scalar fallback (no xsimd), beside the build's own instruction set.
+  if(NOT PRODEB_FORCE_SCALAR)
+    add_executable(prodeb_tests_core_scalar main.cpp ${PRODEB_CORE_TEST_SOURCES})
+    target_compile_definitions(prodeb_tests_core_scalar PRIVATE PRODEB_FORCE_SCALAR=1)
+    list(APPEND _extra_tests prodeb_tests_core_scalar)
+    add_test(NAME unit_core_scalar COMMAND prodeb_tests_core_scalar)
+  endif()
+  foreach(t ${_extra_tests})
     target_link_libraries(${t} PRIVATE prodeb::prodeb prodeb_build_flags doctest::doctest)
     target_compile_definitions(${t} PRIVATE PRODEB_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
       PRODEB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
     prodeb_unity_build(${t})
   endforeach()
-  add_test(NAME unit_core COMMAND prodeb_tests_core)
   add_test(NAME unit_concurrency COMMAND prodeb_tests_concurrency --test-case=*thread*,frame?pipeline*)
 endif()
 

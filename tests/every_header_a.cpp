@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Includes every public header in one translation unit (see every_header_b.cpp): any
 // non-inline definition in a header would break the link of prodeb_tests.
 #include "every_header.inc"

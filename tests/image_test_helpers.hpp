@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Helpers shared by the image-operator suites (blur, shapes, forward model, scene, baselines):
 // reproducible random images from the raw, standard-specified mt19937 output, and a tilted-plane
 // scene for the model tests.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Helpers shared by the kernel and layer suites: random tensors and the halo invariant.
 // Include it after prodeb's header (the modular or the single one: the single-header suite uses it too).
 #pragma once

@@ -1,4 +1,5 @@
-// Bad numbers in (issue 12, docs/robustness.md "Bad inputs"): each case either works, with a
+// SPDX-License-Identifier: MIT
+// Bad numbers in (docs/robustness.md "Bad inputs"): each case either works, with a
 // finite result in [0, 1] from every method (the shipped network and every baseline), or is a
 // clear error of the documented type naming the problem. One TEST_CASE per row of the table.
 #include <doctest/doctest.h>

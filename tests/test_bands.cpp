@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Banded inference (nn/bands.hpp): band views of rows, and a network run band by band giving
 // bit for bit what it gives on the whole image — for every band height on awkward sizes (tiny,
 // odd multiples of the pooling factor, one band, many bands, band edges at every offset), for

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Tests of the classical methods (docs/design.md §4): Zhang–Nayar, the least-squares upper limit, the
 // closed-form edge intensification and the uncompensated projection. The optimised code is checked
 // against plain double-precision transcriptions that build F as a dense matrix straight from the

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Tests of the exact spatially varying blur (SpatialBlur) and its K-level approximation
 // (FastSpatialBlur), docs/design.md §3. Optimised code is checked against a plain double-precision
 // transcription of the scatter loop.

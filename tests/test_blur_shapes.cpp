@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Tests of the non-Gaussian PSF shapes (blur_shape.hpp, blur_shaped.hpp): pillbox, elliptical and
 // mixture, each against a plain double-precision transcription of the scatter form, the adjoint
 // identity, energy conservation (Aᵀ1 = 1), second moments (σ keeps its meaning), extremes

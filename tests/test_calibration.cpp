@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Tests of the σ-map calibration from a projected dot pattern (docs/design.md §4, last bullet): pattern
 // geometry and option checks, the dot model against the forward model, recovery accuracy on smooth
 // depth maps, compensation with the recovered map, and the reporting of missing, merged, border and

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Colour (docs/design.md §8): Y/Cb/Cr round trips, the mixing matrix (inverse, singular and
 // ill-conditioned matrices refused), the colour driver's modes against plain per-plane code, stiff
 // cases (an all-zero channel, saturated colours), colour metrics (CIEDE2000 against Sharma et al.'s
@@ -5,6 +6,7 @@
 #include <doctest/doctest.h>
 
 #include "prodeb/prodeb.hpp"
+#include "prodeb/report.hpp"
 #include "image_test_helpers.hpp"
 
 #include <algorithm>
@@ -290,23 +292,23 @@ TEST_CASE("Colour modes: names") {
 
 TEST_CASE("Bitmap font and labelled montage") {
     // Every glyph is its own (no two alike), and unknown characters become a box, not nothing.
-    for (std::size_t i = 0; i < prodeb::eval::font_detail::glyphs.size(); ++i)
-        for (std::size_t j = i + 1; j < prodeb::eval::font_detail::glyphs.size(); ++j)
-            CHECK(std::string(prodeb::eval::font_detail::glyphs[i].rows) != prodeb::eval::font_detail::glyphs[j].rows);
-    for (const auto& g : prodeb::eval::font_detail::glyphs) CHECK(std::string(g.rows).size() == 7 * 6 - 1);
-    CHECK(prodeb::eval::font_has('a'));
-    CHECK_FALSE(prodeb::eval::font_has('~'));
+    for (std::size_t i = 0; i < prodeb::report::font_detail::glyphs.size(); ++i)
+        for (std::size_t j = i + 1; j < prodeb::report::font_detail::glyphs.size(); ++j)
+            CHECK(std::string(prodeb::report::font_detail::glyphs[i].rows) != prodeb::report::font_detail::glyphs[j].rows);
+    for (const auto& g : prodeb::report::font_detail::glyphs) CHECK(std::string(g.rows).size() == 7 * 6 - 1);
+    CHECK(prodeb::report::font_has('a'));
+    CHECK_FALSE(prodeb::report::font_has('~'));
     prodeb::Image img(10, 20, 0.0f);
-    prodeb::eval::draw_text(img, 1, 1, "1", 1.0f);
+    prodeb::report::draw_text(img, 1, 1, "1", 1.0f);
     // '1': row 0 "..#.." → pixel (1, 1 + 2) lit, (1, 1) not.
     CHECK(img(1, 3) == 1.0f);
     CHECK(img(1, 1) == 0.0f);
-    prodeb::eval::draw_text(img, 5, 15, "WWW", 1.0f);  // cut off at the edges, no out-of-bounds write
-    CHECK(prodeb::eval::text_width("abc", 2) == 36);
+    prodeb::report::draw_text(img, 5, 15, "WWW", 1.0f);  // cut off at the edges, no out-of-bounds write
+    CHECK(prodeb::report::text_width("abc", 2) == 36);
 
     const prodeb::Image a(16, 12, 0.25f), b(16, 12, 0.75f);
-    const prodeb::Image m = prodeb::eval::labelled_montage({&a, &b}, {{"ZN 10", "PSNR 30.1"}, {"X"}});
-    CHECK(m.height() == 16 + 4 + 2 * prodeb::eval::cell_height);
+    const prodeb::Image m = prodeb::report::labelled_montage({&a, &b}, {{"ZN 10", "PSNR 30.1"}, {"X"}});
+    CHECK(m.height() == 16 + 4 + 2 * prodeb::report::cell_height);
     CHECK(m.width() == 2 * 12 + 1);
     CHECK(m(0, 0) == 0.25f);
     CHECK(m(0, 13) == 0.75f);
@@ -316,9 +318,9 @@ TEST_CASE("Bitmap font and labelled montage") {
         for (std::size_t x = 0; x < m.width(); ++x) (x < 12 ? lit_left : x > 12 ? lit_right : lit_left) += m(y, x) == 1.0f && x != 12;
     CHECK(lit_left > lit_right);  // two lines of text against one letter
     CHECK(lit_right > 0);
-    CHECK_THROWS_AS(prodeb::eval::labelled_montage({&a, &b}, {{"only one"}}), std::invalid_argument);
+    CHECK_THROWS_AS(prodeb::report::labelled_montage({&a, &b}, {{"only one"}}), std::invalid_argument);
     const prodeb::RgbImage ca{a, b, a};
-    const prodeb::RgbImage cm = prodeb::eval::labelled_montage_rgb({&ca, &ca}, {{"A"}, {"B"}});
+    const prodeb::RgbImage cm = prodeb::report::labelled_montage_rgb({&ca, &ca}, {{"A"}, {"B"}});
     CHECK(cm[1](0, 0) == 0.75f);
     CHECK(cm[0](0, 0) == 0.25f);
 }
@@ -348,10 +350,10 @@ TEST_CASE("evaluate_colour: modes against each other on a small scene set") {
     CHECK(zn_pc.psnr > zn_grey.psnr + 3.0);  // a grey P cannot show colour
     CHECK(zn_grey.delta_e > zn_pc.delta_e);
     CHECK(zn_luma.out_of_gamut_percent == 0.0);  // no mixing: nothing clipped for the gamut
-    const std::string table = ev::format_colour_table(r);
+    const std::string table = prodeb::report::format_colour_table(r);
     CHECK(table.find("per-channel - luma") != std::string::npos);
     CHECK(table.find("grey - luma") != std::string::npos);
-    const std::string csv = ev::format_colour_csv(r);
+    const std::string csv = prodeb::report::format_colour_csv(r);
     CHECK(csv.rfind("method,colour,psnr,ssim,delta_e00,ms,clamped_percent,out_of_gamut_percent\n", 0) == 0);
     CHECK(std::count(csv.begin(), csv.end(), '\n') == 7);
 }

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Data-parallel training (prodebnet/gradient_exchange.hpp, Trainer::train_step with an exchange):
 // N processes, simulated here by N threads passing sums along an in-memory chain, end with the
 // one-process run's weights bit for bit. The MPI exchange itself is tested by the CLI under

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb::parse_decimal: what the option and list parsers take as a number.
 #include <doctest/doctest.h>
 #include "prodeb/decimal.hpp"

@@ -1,4 +1,5 @@
-// The GAN term (issue 10, part 4): the patch discriminator is a Layer that passes the
+// SPDX-License-Identifier: MIT
+// The GAN term: the patch discriminator is a Layer that passes the
 // finite-difference gradient check, its losses are stable for any logit, and the whole
 // generator-side GAN step, p → F p → D → bce → ∂/∂p through D's backward and Fᵀ, matches central
 // differences; a discriminator step lowers its loss.

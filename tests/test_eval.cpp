@@ -1,8 +1,10 @@
+// SPDX-License-Identifier: MIT
 // Tests of the evaluation harness (include/prodeb/eval/): statistics, scene lists, method lists,
 // the writers (markdown, CSV, SVG), the montage, and a tiny end-to-end evaluation.
 #include <doctest/doctest.h>
 
 #include "prodeb/prodeb.hpp"
+#include "prodeb/report.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -16,6 +18,7 @@ namespace test_eval {  // one namespace per file: the suite is built as a unity 
 
 using namespace prodeb;
 using namespace prodeb::eval;
+using namespace prodeb::report;
 
 namespace {
 
@@ -379,10 +382,10 @@ TEST_CASE("eval: SVG plot") {
     // Points without a plottable time are left out; nothing plottable at all is an error.
     CHECK_THROWS_AS(render_svg_plot({{"x", {{0.0, 1.0, 0.5, ""}}, false}}), std::invalid_argument);
     CHECK_THROWS_AS(render_svg_plot({}), std::invalid_argument);
-    CHECK(eval::detail::nice_step(0.9, 6) == doctest::Approx(0.2));
-    CHECK(eval::detail::nice_step(7.0, 6) == doctest::Approx(2.0));
-    CHECK(eval::detail::decade_label(-2) == "0.01");
-    CHECK(eval::detail::decade_label(7) == "1e+7");
+    CHECK(report::detail::nice_step(0.9, 6) == doctest::Approx(0.2));
+    CHECK(report::detail::nice_step(7.0, 6) == doctest::Approx(2.0));
+    CHECK(report::detail::decade_label(-2) == "0.01");
+    CHECK(report::detail::decade_label(7) == "1e+7");
 }
 
 TEST_CASE("eval: a linear x axis (the training plot) and the training log's curves") {
@@ -393,13 +396,13 @@ TEST_CASE("eval: a linear x axis (the training plot) and the training log's curv
         "251,0.4,0.91,0.1,,,,,101\n"
         "500,0.3,0.92,0.1,32.25,0.95,26.0,0.90,200\n"
         "750,0.3,0.92,0.1,33.0,0.955,26.0,0.90,300\n";
-    const auto series = prodebnet::training_plot_series(log);
+    const auto series = training_plot_series(log);
     REQUIRE(series.size() == 2);
     REQUIRE(series[0].points.size() == 3);
     CHECK(series[0].points[1].ms == 500.0);
     CHECK(series[0].points[1].psnr == 32.25);
     CHECK(series[1].points[2].ssim == 0.90);
-    const std::string svg = prodebnet::render_training_plot(log, "run");
+    const std::string svg = render_training_plot(log, "run");
     check_balanced(svg);
     CHECK(svg.find("training step") != std::string::npos);
     CHECK(svg.find("log scale") == std::string::npos);
@@ -408,8 +411,8 @@ TEST_CASE("eval: a linear x axis (the training plot) and the training log's curv
         CAPTURE(lab);
         CHECK(svg.find(lab) != std::string::npos);
     }
-    CHECK_THROWS_AS(prodebnet::training_plot_series("step,loss\n1,2\n"), std::invalid_argument);   // no validation columns
-    CHECK_THROWS_AS(prodebnet::render_training_plot(log.substr(0, log.find("250,")), "x"), std::invalid_argument);  // no validation row
+    CHECK_THROWS_AS(training_plot_series("step,loss\n1,2\n"), std::invalid_argument);   // no validation columns
+    CHECK_THROWS_AS(render_training_plot(log.substr(0, log.find("250,")), "x"), std::invalid_argument);  // no validation row
 }
 
 TEST_CASE("eval: montage") {

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // FFT plans against a naive O(n²) DFT in double, plus round trip, Parseval, linearity, batching,
 // 2-D and the real-input convenience. Tolerances: relative L2 error < 1e-12 (double), < 1e-5 (float).
 #include <doctest/doctest.h>

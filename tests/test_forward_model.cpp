@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Tests of the scene maps (σ, attenuation), the forward model F = diag(a)·A and the noise model
 // (docs/design.md §3).
 #include <doctest/doctest.h>

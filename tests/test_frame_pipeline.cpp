@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The frame pipeline (stream/frame_pipeline.hpp): frames in order, the stages really overlap, memory
 // bounded by the queue depth, and the first error of any stage stops the others and reaches the caller.
 #include <doctest/doctest.h>

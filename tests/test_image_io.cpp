@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Image I/O (docs/design.md §7): formats in and out, exact value mappings, strict headers, and
 // robustness against truncated and corrupted files. All files live in a fresh temporary
 // directory; samples are generated here (stb_image_write for JPEG/BMP/PNG, hand-made bytes
@@ -848,8 +849,8 @@ TEST_CASE("image_io: writes are atomic: no temporary files, no partial output") 
 // ---- fuzz findings (tests/fuzz/, docs/robustness.md), one test each --------------------------
 
 TEST_CASE("fuzz finding: a JPEG scan using a Huffman table no segment defined is an error; stb's assertions throw, nothing leaked") {
-    // fuzz_image_decode, 2026-12-17: Debian's stb_image 2.27 decoded such a scan with whatever its
-    // uninitialised table memory held, and asserted in stbi__jpeg_huff_decode (an abort; under
+    // Found by fuzz_image_decode: Debian's stb_image 2.27 decodes such a scan with whatever its
+    // uninitialised table memory holds, and asserts in stbi__jpeg_huff_decode (an abort; under
     // NDEBUG, tables indexed out of range). check_jpeg refuses the file before stb sees it.
     const std::string path = std::string(PRODEB_TEST_DATA_DIR) + "/fuzz_findings/jpeg_huffman_assertion.jpg";
     for (int k = 0; k < 2; ++k) {  // the fuzzer crashed on the second decode of the same bytes

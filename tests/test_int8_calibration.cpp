@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Static int8 calibration (nn/int8_calibration.hpp, model format version 3): what the recorder
 // collects, the calibrated network against fp32 and the per-call path, the same bits on any thread
 // count and after a round trip through a model file, and every way a calibration can be wrong —

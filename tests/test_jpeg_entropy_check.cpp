@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The walk through a JPEG's entropy-coded data (io/jpeg_entropy_check.hpp): files an encoder
 // wrote (progressive with refinement scans, restart intervals, subsampling, partial MCUs) decode;
 // files whose scans run out of data, or whose DC values leave int, are refused naming the scan,
@@ -156,8 +157,8 @@ TEST_CASE("JPEG entropy walk: a scan cut short by one byte or by half is refused
 }
 
 TEST_CASE("fuzz finding 2: a JPEG scan whose data run out is refused before stb_image reads past them") {
-    // fuzz_image_decode, 2026-12-17: Debian's stb_image 2.27 decoded this scan on into zero bits
-    // after its data; its bit count went negative and its bit reader shifted a 32-bit value by 32
+    // Found by fuzz_image_decode: Debian's stb_image 2.27 decodes this scan on into zero bits
+    // after its data; its bit count goes negative and its bit reader shifts a 32-bit value by 32
     // (stb_image.h:2065, undefined behaviour UBSan reported). check_jpeg_entropy refuses it first.
     const std::string path = sample("fuzz_findings/stb_jpeg_shift_ubsan.jpg");
     const Bytes b = bytes_of_file(path);

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Tests of the image quality metrics (docs/design.md §5): PSNR and SSIM with its gradient.
 #include <doctest/doctest.h>
 #include "prodeb/prodeb.hpp"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // GradMode::accumulate: backward adding into a pre-filled input gradient equals the
 // pre-filled values plus the overwrite result, for every leaf layer, on awkward channel
 // counts and sizes; the halo of dx stays zero. And nn::activation_gradient against a

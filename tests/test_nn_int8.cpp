@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // The int8 convolution (kernels/conv3x3_int8.hpp, nn/precision.hpp): quantisation and the VNNI
 // kernel against scalar references bit for bit, the int8 layer against fp32 within the bound the
 // quantisation guarantees, over awkward shapes (channels 1, 3, 5, 17, 33; output blocks 1, 5, 7,

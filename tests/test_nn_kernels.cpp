@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Optimised NN kernels against plain reference code over awkward shapes
 // (channels 1, 3, 17, 64; sizes 4x4, 5x7, 64x48, 256x256).
 #include <doctest/doctest.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Layers as types: gradient checks, composition, shapes, memory, threads, extremes.
 #include <doctest/doctest.h>
 #include "prodeb/prodeb.hpp"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Two-stream networks (nn::TwoStream, Inject, Skip, Pool, Heads): gradient checks, the
 // copy fallback of a non-adjacent Inject, inference == training forward, parameter names,
 // and a Context that stops growing after the first call.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // ProDebNet: the network of docs/design.md §2 as a type, its loss through the forward model, model
 // files, the PyTorch golden output and concurrent use of one model.
 #include <doctest/doctest.h>
@@ -395,7 +396,7 @@ TEST_CASE("the shipped model is of a current format and passes its test vector")
     CHECK(model.width() == 16);
 }
 
-TEST_CASE("a format-version-1 model (issue 5's shipped model) still loads and passes its test vector; re-saved as version 2 it gives the same P") {
+TEST_CASE("a format-version-1 model (C = 16, trained on Gaussian blur only) still loads and passes its test vector; re-saved as version 2 it gives the same P") {
     const std::string path = std::string(PRODEB_TEST_DATA_DIR) + "/prodebnet_c16_format_v1.pdnm";
     const auto bytes = read_model_file(path);
     const ModelFileContents contents = parse_model(bytes, path);

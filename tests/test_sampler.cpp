@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Tests of the training-scene sampler (docs/design.md §6): augmentations, procedural depth maps, the
 // random focus, and SceneSampler's reproducibility, split and errors. All data are synthetic
 // images written into a temporary folder by the tests.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Tests of scenes as types (docs/design.md §3): every stage against a plain reference, adjoint dot-product
 // tests of the linear stages and of composed scenes, identity skipping, noise statistics, the
 // equivalence Scene<Defocus, Attenuation> == ForwardModel, and the CLI's scene-option helper.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // ProDebNet training: reproducibility, resume, extreme batches.
 #include <doctest/doctest.h>
 #include "prodeb/prodeb.hpp"

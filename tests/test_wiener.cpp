@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Wiener pre-conditioning (docs/design.md §4): against a plain reference built from naive DFTs, the
 // σ = 0 identity, clipping, the partition of unity, improvement over the unprocessed target,
 // K behaviour, thread independence and argument checks.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Winograd F(m×1, 3×3) and F(4×4, 3×3) convolution (kernels/conv3x3_winograd.hpp,
 // conv3x3_winograd2d.hpp): the transforms' identity in
 // double, and the kernel against a double-precision direct reference over awkward shapes

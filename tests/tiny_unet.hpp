@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // A small U-Net for tests: two levels of pooling, up-convolution, skip connections and concat.
 #pragma once
 #include "prodeb/prodeb.hpp"

@@ -1,4 +1,5 @@
-// prodeb CLI — the blur family of the surface (issue 10), shared by `project`, `eval` and `train`:
+// SPDX-License-Identifier: MIT
+// prodeb CLI — the blur family of the surface, shared by `project`, `eval` and `train`:
 //
 //     --blur F                 gauss (default), pillbox, anisotropic, subsurface or mixture
 //                              (prodeb/scene/blur_family.hpp); eval and train take a list F1,F2,...,

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb baseline — the classical methods (docs/design.md §4, §7): P from the target T and a known scene.
 #include "colour_args.hpp"
 #include "command.hpp"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb calibrate — the classical methods' calibration step, simulated (docs/design.md §4 last bullet, §7):
 // dot pattern → captured through F (+ noise) → fitted dots → σ-map.
 #include "command.hpp"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb compensate — ProDebNet: P from the target T and the observed projection R = F(T) + n.
 #include "colour_args.hpp"
 #include "command.hpp"

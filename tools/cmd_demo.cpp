@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb demo — the whole pipeline on the built-in sample scene (examples/data/, embedded into the
 // binary, so an installed tool needs no files): what the methods project, side by side, with their
 // PSNR, SSIM and time.
@@ -7,6 +8,7 @@
 #include "projection_score.hpp"
 
 #include <prodeb/prodeb.hpp>
+#include <prodeb/report.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -208,18 +210,18 @@ int run_demo(const std::vector<std::string>& argv) {
     std::vector<std::vector<std::string>> captions{{"TARGET T'", std::string(to_string(mode)), ""}};
     for (std::size_t i = 0; i < rows.size(); ++i) {
         panels.push_back(&rows[i].projection);
-        captions.push_back({rows[i].stem.empty() ? "NONE" : rows[i].name, "PSNR " + ev::fixed(scores[i].psnr, 2) + " SSIM " + ev::fixed(scores[i].ssim, 4),
-                            rows[i].stem.empty() ? std::string("uncompensated") : ev::milliseconds(rows[i].ms) + " ms"});
+        captions.push_back({rows[i].stem.empty() ? "NONE" : rows[i].name, "PSNR " + prodeb::report::fixed(scores[i].psnr, 2) + " SSIM " + prodeb::report::fixed(scores[i].ssim, 4),
+                            rows[i].stem.empty() ? std::string("uncompensated") : prodeb::report::milliseconds(rows[i].ms) + " ms"});
     }
     {
         WriteOptions wo;
         wo.clamp = !notes.empty();  // the projections' pixels above 1, as in their PNGs (see the notes)
         if (colour) {
-            prodeb_cli::write_picture(file("montage.png"), ev::labelled_montage_rgb(panels, captions, 1.0f), true, wo);
+            prodeb_cli::write_picture(file("montage.png"), prodeb::report::labelled_montage_rgb(panels, captions, 1.0f), true, wo);
         } else {
             std::vector<const Image*> grey;
             for (const RgbImage* p : panels) grey.push_back(&(*p)[0]);
-            write_image(file("montage.png"), ev::labelled_montage(grey, captions, 1.0f), wo);
+            write_image(file("montage.png"), prodeb::report::labelled_montage(grey, captions, 1.0f), wo);
         }
     }
     written.push_back("montage.png");
@@ -227,9 +229,9 @@ int run_demo(const std::vector<std::string>& argv) {
     std::vector<std::vector<std::string>> table;
     for (std::size_t i = 0; i < rows.size(); ++i) {
         const Row& r = rows[i];
-        std::vector<std::string> cells{r.name, ev::fixed(scores[i].psnr, 2), ev::fixed(scores[i].ssim, 4)};
-        if (colour) cells.push_back(ev::fixed(scores[i].delta_e, 2));
-        cells.push_back(r.stem.empty() ? "-" : ev::milliseconds(r.ms));
+        std::vector<std::string> cells{r.name, prodeb::report::fixed(scores[i].psnr, 2), prodeb::report::fixed(scores[i].ssim, 4)};
+        if (colour) cells.push_back(prodeb::report::fixed(scores[i].delta_e, 2));
+        cells.push_back(r.stem.empty() ? "-" : prodeb::report::milliseconds(r.ms));
         table.push_back(cells);
     }
     std::printf("PSNR and SSIM of F(P) against T' on the sample scene (%s); ms to compute P (%zu thread%s):\n\n",
@@ -241,7 +243,7 @@ int run_demo(const std::vector<std::string>& argv) {
     header.push_back("ms");
     std::vector<bool> right(header.size(), true);
     right[0] = false;
-    std::fputs(ev::markdown_table(header, table, right).c_str(), stdout);
+    std::fputs(prodeb::report::markdown_table(header, table, right).c_str(), stdout);
     std::printf("\nmontage.png, left to right: target T'");
     for (const Row& r : rows) std::printf(" | %s", r.name.c_str());
     std::printf("\nwrote %zu files to %s/\n", written.size(), out.c_str());

@@ -1,4 +1,5 @@
-// prodeb eval — the comparison harness (docs/design.md §4, §5, §7; issue 4): every method on every scene,
+// SPDX-License-Identifier: MIT
+// prodeb eval — the comparison harness (docs/design.md §4, §5, §7): every method on every scene,
 // a markdown table on stdout, optionally a CSV and an SVG plot of quality against run time.
 #include "blur_args.hpp"
 #include "colour_args.hpp"
@@ -7,6 +8,7 @@
 #include "scene_args.hpp"
 
 #include <prodeb/prodeb.hpp>
+#include <prodeb/report.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -313,8 +315,8 @@ int run_eval(const std::vector<std::string>& argv) {
         };
         set_num_threads(eo.threads.front());
         const ev::ColourEvalResult result = ev::evaluate_colour(set, methods, networks, co);
-        std::fputs(ev::format_colour_table(result).c_str(), stdout);
-        if (csv_path) ev::write_text_file(*csv_path, ev::format_colour_csv(result));
+        std::fputs(prodeb::report::format_colour_table(result).c_str(), stdout);
+        if (csv_path) prodeb::report::write_text_file(*csv_path, prodeb::report::format_colour_csv(result));
         const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         std::fprintf(stderr, "prodeb eval: done in %.1f s%s%s\n", seconds, csv_path ? "; wrote " : "", csv_path ? csv_path->c_str() : "");
         return 0;
@@ -328,22 +330,22 @@ int run_eval(const std::vector<std::string>& argv) {
         const ev::EvalResult result = evaluate_shared(set, methods, networks, eo);
         if (!leader) continue;
         for (const std::string& n : result.notes) std::fprintf(stderr, "prodeb eval: note: %s\n", n.c_str());
-        csv += ev::format_csv(result, fi == 0);
+        csv += prodeb::report::format_csv(result, fi == 0);
         if (plot_path) {
             std::string path = *plot_path, title = "prodeb eval: quality of F(P) vs time to compute P";
             if (blur.families.size() > 1) {
                 path = path.substr(0, path.size() - 4) + "." + eo.blur_name + ".svg";
                 title += ", " + eo.blur_name + " blur";
             }
-            ev::write_text_file(path, ev::render_svg_plot(result.series, title));
+            prodeb::report::write_text_file(path, prodeb::report::render_svg_plot(result.series, title));
         }
         if (blur.families.size() > 1) std::printf("%s### blur: %s\n\n", fi ? "\n" : "", eo.blur_name.c_str());
-        std::fputs(ev::format_eval_table(result).c_str(), stdout);
+        std::fputs(prodeb::report::format_eval_table(result).c_str(), stdout);
         std::fflush(stdout);
     }
     if (!leader) return 0;
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if (csv_path) ev::write_text_file(*csv_path, csv);
+    if (csv_path) prodeb::report::write_text_file(*csv_path, csv);
     std::fprintf(stderr, "prodeb eval: done in %.1f s%s%s%s%s\n", seconds, csv_path ? "; wrote " : "", csv_path ? csv_path->c_str() : "",
                  plot_path ? (csv_path ? " and " : "; wrote ") : "", plot_path ? plot_path->c_str() : "");
     return 0;

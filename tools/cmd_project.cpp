@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb project — R = F(X) (+ noise): what the camera sees when the projector shows X (docs/design.md §7).
 #include "blur_args.hpp"
 #include "colour_args.hpp"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb quantise — a model file with an int8 calibration (nn/int8_calibration.hpp): the per-channel
 // input ranges of its int8 layers, measured on scenes of the training distribution.
 #include "command.hpp"

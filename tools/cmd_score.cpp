@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb score — how good a compensation is: PSNR, SSIM (and ΔE00 in colour) of a projection
 // against T' = S·T, for a captured or simulated F(P) or for a P projected through the scene's F.
 #include "colour_args.hpp"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb selfcheck — checks the model, ProDebNet itself and the framework, each check able to fail.
 #include "command.hpp"
 #include "prodebnet_models.hpp"

@@ -1,4 +1,5 @@
-// prodeb stream — ProDebNet on a stream of frames (issue 11): a folder of images, or raw frames on
+// SPDX-License-Identifier: MIT
+// prodeb stream — ProDebNet on a stream of frames: a folder of images, or raw frames on
 // stdin → stdout (for piping from and to ffmpeg), the model loaded once, decoding, compensation and
 // encoding overlapped on their own threads (prodeb/stream/frame_pipeline.hpp).
 #include "colour_args.hpp"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb train — trains ProDebNet on simulated scenes drawn from image and depth folders.
 #include "blur_args.hpp"
 #include "command.hpp"
@@ -6,7 +7,8 @@
 
 #include <prodeb/prodeb.hpp>
 #include <prodeb/prodebnet/trainer.hpp>
-#include <prodeb/prodebnet/training_plot.hpp>
+#include <prodeb/report/csv.hpp>
+#include <prodeb/report/training_plot.hpp>
 #include <prodeb/scene/sampler.hpp>
 
 #include <atomic>
@@ -63,7 +65,7 @@ bool trim_log(const std::string& path, std::uint64_t step) {
     }
     in.close();
     if (!has_header) kept.clear();  // rows without the header: start the log again
-    prodeb::eval::write_text_file(path, kept);
+    prodeb::report::write_text_file(path, kept);
     return has_header;
 }
 
@@ -239,7 +241,7 @@ int train(const prodeb_cli::Args& args) {
         if (plot_path) {  // the whole log, earlier runs joined by --resume included
             std::ifstream in(log_path, std::ios::binary);
             const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-            prodeb::eval::write_text_file(*plot_path, prodeb::prodebnet::render_training_plot(text, "prodeb train: validation of " + out));
+            prodeb::report::write_text_file(*plot_path, prodeb::report::render_training_plot(text, "prodeb train: validation of " + out));
         }
         std::fprintf(stderr, "\n  step %llu: validation PSNR %.2f dB SSIM %.4f (uncompensated %.2f dB, %.4f)\n",
                      static_cast<unsigned long long>(trainer.step()), v.psnr, v.ssim, v.psnr_uncompensated, v.ssim_uncompensated);

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb CLI — colour (docs/design.md §8), shared by project, compensate, baseline, demo and eval:
 //
 //     --colour MODE          auto (image commands' default: per-channel for a colour input, grey for

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb CLI — subcommand registry and a small, strict argument parser.
 //
 // Each subcommand lives in its own tools/cmd_<name>.cpp and registers itself with a static

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb CLI — the data directory (<prefix>/share/prodeb), found from the executable's own
 // location so that an installed tool works from any directory and under any prefix. The build tree
 // has the same layout (<build>/share/prodeb holds the shipped models; tools/CMakeLists.txt), so the

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb CLI — the value range of the images a command reads as light intensities (targets,
 // projector images, observations, projections).
 //

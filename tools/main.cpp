@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — command-line entry point: dispatches to the registered subcommands.
 #include "command.hpp"
 #include "installed_data.hpp"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb CLI — ProDebNet models: the embedded default or a file, loaded as a prodebnet::Model.
 #pragma once
 

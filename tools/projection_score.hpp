@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb CLI — how good a projection is: PSNR and SSIM (and in colour the mean CIEDE2000) of what
 // the viewer sees, F(P), against the scaled target T' = S·T, the metrics of docs/design.md §5 as
 // `prodeb demo` and `prodeb eval` report them. Shared by score, compensate --report and demo.
@@ -7,7 +8,7 @@
 #include <prodeb/colour/colour_metrics.hpp>
 #include <prodeb/colour/rgb_image.hpp>
 #include <prodeb/colour/ycbcr.hpp>
-#include <prodeb/eval/markdown_table.hpp>
+#include <prodeb/report/markdown_table.hpp>
 #include <prodeb/metrics/psnr.hpp>
 #include <prodeb/metrics/ssim.hpp>
 
@@ -40,10 +41,9 @@ inline ProjectionScore score_projection(const prodeb::RgbImage& seen, const prod
 
 /// "PSNR 28.31 dB, SSIM 0.9123, dE00 2.31" (dE00 only in colour; SSIM "n/a" below 11×11).
 inline std::string score_text(const ProjectionScore& s) {
-    namespace ev = prodeb::eval;
-    std::string t = "PSNR " + (std::isfinite(s.psnr) ? ev::fixed(s.psnr, 2) + " dB" : std::string("inf (identical)"));
-    t += ", SSIM " + (std::isnan(s.ssim) ? std::string("n/a (the image is smaller than its 11x11 window)") : ev::fixed(s.ssim, 4));
-    if (!std::isnan(s.delta_e)) t += ", dE00 " + ev::fixed(s.delta_e, 2);
+    std::string t = "PSNR " + (std::isfinite(s.psnr) ? prodeb::report::fixed(s.psnr, 2) + " dB" : std::string("inf (identical)"));
+    t += ", SSIM " + (std::isnan(s.ssim) ? std::string("n/a (the image is smaller than its 11x11 window)") : prodeb::report::fixed(s.ssim, 4));
+    if (!std::isnan(s.delta_e)) t += ", dE00 " + prodeb::report::fixed(s.delta_e, 2);
     return t;
 }
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb CLI — the options that describe a scene's forward model F (docs/design.md §7), shared by every
 // command that builds F (project, baseline, calibrate, compensate, ...):
 //

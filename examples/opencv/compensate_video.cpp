@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Compensates every frame of a video read with cv::VideoCapture, for a static scene: a flat screen
 // uniformly out of focus (Gaussian σ pixels), each colour channel through the shipped ProDebNet.
 // The camera's view of each P is simulated with the forward model and compared with what the

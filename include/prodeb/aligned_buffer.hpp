@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — 64-byte aligned, zero-initialised heap storage with allocation accounting.
 //
 // All tensor and image data lives in an AlignedBuffer. The process-wide counters let

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — decimal numbers in text (option values, lists such as "64,128,192").
 //
 // std::strtod also reads hexadecimal ("0x10" is 16), "inf", "nan" and leading spaces; a value

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — a small complex FFT: mixed radix (4, 2, 3, 5, generic 7…13) and Bluestein for the rest.
 //
 // Conventions (the same in 1-D and 2-D):

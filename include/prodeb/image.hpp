@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — single-channel images for the imaging side (I/O, forward model, metrics, baselines).
 //
 // Row-major, contiguous (stride = width), 64-byte aligned heap storage. The network uses the

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — what embedding inference needs and nothing else: load a ProDebNet model file (any
 // supported width) into an immutable prodebnet::Model and compensate from any number of
 // threads. No trainer, optimiser, evaluation harness, calibration, scene sampler or image

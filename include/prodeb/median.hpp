@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the median, the one definition behind every median in the library, the CLI and the
 // benchmarks: the middle value, or the mean of the two middle values for an even count.
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the neural-network micro-framework: layers as types, composition, autodiff.
 #pragma once
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — umbrella header: includes the whole library.
 #pragma once
 
@@ -52,10 +53,6 @@
 #include "prodeb/eval/scene_list.hpp"
 #include "prodeb/eval/methods.hpp"
 #include "prodeb/eval/evaluate.hpp"
-#include "prodeb/eval/csv.hpp"
-#include "prodeb/eval/markdown_table.hpp"
-#include "prodeb/eval/svg_plot.hpp"
-#include "prodeb/eval/montage.hpp"
 #include "prodeb/eval/colour_evaluate.hpp"
 #include "prodeb/prodebnet/network.hpp"
 #include "prodeb/prodebnet/loss.hpp"
@@ -63,6 +60,5 @@
 #include "prodeb/prodebnet/compensate.hpp"
 #include "prodeb/prodebnet/model.hpp"
 #include "prodeb/prodebnet/trainer.hpp"
-#include "prodeb/prodebnet/training_plot.hpp"
 #include "prodeb/prodebnet/discriminator.hpp"
 #include "prodeb/stream/frame_pipeline.hpp"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — a thin SIMD shim over xsimd with a scalar fallback.
 //
 // The rest of the library only uses `simd::vec<T>` and the free functions below, so it does

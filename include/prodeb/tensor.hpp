@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — tensors: compile-time channel count, runtime height and width.
 //
 // Layout (chosen for the direct 3×3 convolution that dominates the run time):

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — a small thread pool with a settable thread count (default: all cores).
 //
 // parallel_for splits [0, n) into contiguous chunks, one per thread. Kernels make every output

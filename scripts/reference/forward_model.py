@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # Independent numpy implementation of docs/design.md §3 (scatter-form blur, attenuation), for cross-checking
 # `prodeb project`: forward_model.py IMAGE DEPTH R.pfm [FOCUS] prints the PSNR of R against it.
 # Needs python3-numpy and python3-pil; not a test dependency.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # Independent implementation of docs/design.md §4 (Zhang-Nayar, upper limit, Wiener literal) with scipy sparse
 # matrices, scored with scikit-image SSIM: methods.py IMG DEPTH FOCUS PREFIX also scores PREFIX<method>.pfm written by
 # `prodeb baseline <method> --target IMG --depth DEPTH --focus FOCUS` and prints both. Not a test dependency.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Must NOT compile: the second layer expects 5 channels but the first produces 4.
 // Built with -DPRODEB_EXPECT_OK it is the control that must compile (so the failure test
 // can only pass for the intended reason).

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 #include <prodeb/prodeb.hpp>
 #include <cstdio>
 

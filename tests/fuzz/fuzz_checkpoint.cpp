@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // libFuzzer harness: training checkpoints (a C=8 trainer). The input is a checkpoint without its
 // trailing FNV-1a checksum; the harness appends the right one, so mutations reach the parameter and
 // optimiser-state readers instead of stopping at "checksum mismatch".

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // libFuzzer harness: the command-line tool's argument parsing. The input is split at NUL bytes
 // into argv words; they are parsed with the union of the image commands' options (scene, blur,
 // colour, threads, target scale) and every option parser runs on the result. A bad command line

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // libFuzzer harness: every image format prodeb reads (PNG, JPEG, BMP through stb; PGM/PPM, PFM
 // through prodeb's parsers), from memory, as grey, colour planes and a depth map. A decoding error
 // is an exception naming the problem; anything else (a crash, a sanitizer report, a leak) is a bug.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // libFuzzer harness: ProDebNet model files. The file's FNV-1a checksum would stop almost every
 // mutation at "checksum mismatch", so the harness walks the layout (model_file.hpp) and writes the
 // right checksum into the mutated bytes first: the parser's later checks and the test vector run

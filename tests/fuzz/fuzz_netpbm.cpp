@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // libFuzzer harness: prodeb's own PGM/PPM (P5, P6; other variants are refused) and PFM (Pf, PF) parsers, called
 // directly (the image harness reaches them only through format detection), with their rasters
 // converted to images so that every sample the header promises is read.

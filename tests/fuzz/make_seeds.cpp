@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Writes the seed inputs of the fuzz harnesses that are too large to commit: a C=8 model file
 // (fuzz_model) and a C=8 training checkpoint without its checksum (fuzz_checkpoint).
 //     make_seeds OUT_DIR        (writes OUT_DIR/model/c8.pdnm and OUT_DIR/checkpoint/c8.ckpt)

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // Writes a short MJPEG .avi for the OpenCV example's test: the colour sample, panned.
 //     make_test_video SAMPLE.png OUT.avi [FRAMES]
 #include <opencv2/imgcodecs.hpp>

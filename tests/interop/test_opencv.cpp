@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // interop/opencv.hpp: views share memory, conversions agree with the file readers and writers
 // (the same Rec. 601 luma, scaling and rounding), BGR order, ROIs, and clear errors.
 #include "prodeb/interop/opencv.hpp"

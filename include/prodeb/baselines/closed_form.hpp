@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the closed-form "edge intensification" baseline (docs/design.md §4):
 //
 //   P = clip(T'² / (A T') / a, 0, 1),   P = 0 where T' = 0 or A T' = 0,

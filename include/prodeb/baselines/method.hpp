@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the classical methods behind one name (docs/design.md §4, §7 `prodeb baseline <method>`):
 // none, closed-form, zhang-nayar, upper-limit, wiener.
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — what every classical method returns (docs/design.md §4): P, the least-squares objective, how the
 // solver stopped, and how much the projector's range [0, 1] limited the result.
 //

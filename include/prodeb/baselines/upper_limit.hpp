@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the least-squares quality ceiling (docs/design.md §4 "upper limit"): the Zhang–Nayar problem
 // min ‖F p − T'‖², 0 ≤ p ≤ 1, solved to convergence.
 //

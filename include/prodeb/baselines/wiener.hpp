@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the Wiener pre-conditioning baseline (paper ref. 8, docs/design.md §4).
 //
 // P = blend_t( w_t · clip[0,1]( IDFT( W_σt · DFT(q_t) ) ) ),   q = T'/a,

@@ -1,7 +1,8 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the Zhang–Nayar baseline (docs/design.md §4, paper ref. 7): minimise ‖F p − T'‖² subject to
 // 0 ≤ p ≤ 1 by projected steepest descent from p0 = T' (clipped into [0, 1] should T' exceed 1, e.g.
 // with a target scale above 1; the paper runs 10 iterations), or from a given start (options.start:
-// e.g. ProDebNet's P, "network + refinement", issue 10).
+// e.g. ProDebNet's P: "network + refinement").
 //
 // One iteration, with g = Fᵀ(F p − T'):
 //   1. hold the pixels at a bound whose gradient points out of the box: g_i = 0 where p_i = 0 and

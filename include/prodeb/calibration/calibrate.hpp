@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the calibration step of the classical methods (docs/design.md §4, last bullet; §7 `prodeb
 // calibrate`): dot pattern → captured through F → σ-map.
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — finding the dots of a captured calibration pattern and fitting each one's blur σ
 // (docs/design.md §4, last bullet).
 //

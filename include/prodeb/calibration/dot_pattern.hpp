@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the calibration dot pattern (docs/design.md §4, last bullet): a grid of small square dots the
 // projector shows so that the camera can measure the blur σ at each dot.
 //
@@ -46,7 +47,6 @@ struct DotPattern {
     std::vector<std::size_t> box_cols;  ///< first column of the dots of grid column k (size grid)
     double dot_level = 1.0, background_level = 0.0;
 
-    std::size_t dot_count() const noexcept { return static_cast<std::size_t>(grid) * static_cast<std::size_t>(grid); }
     /// The dot's centre (sub-pixel for an even dot_size): first + (dot_size − 1)/2.
     double centre_y(std::size_t k) const { return static_cast<double>(box_rows[k]) + 0.5 * (dot_size - 1); }
     double centre_x(std::size_t k) const { return static_cast<double>(box_cols[k]) + 0.5 * (dot_size - 1); }

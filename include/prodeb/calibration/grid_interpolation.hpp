@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — from values measured at the dots of the calibration grid to a dense map (docs/design.md §4, last
 // bullet: "interpolate to every pixel").
 //

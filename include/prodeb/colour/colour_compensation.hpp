@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — colour compensation around any grey method (docs/design.md §8).
 //
 // The projector's channel k reaches the camera blurred by its own F_k (σ_k = s_k·σ: chromatic
@@ -15,7 +16,7 @@
 // one pass instead of three. Its chroma is not deblurred, and P leaves [0,1] where the target's
 // chroma does not fit around P_Y: those values are clamped to [0,1] (what a projector shows) and
 // counted in the result.
-// Grey: the luma of T and R, one grey P (today's behaviour); no mixing or per-channel blur.
+// Grey: the luma of T and R, one grey P (as for a grey picture); no mixing or per-channel blur.
 #pragma once
 
 #include "prodeb/colour/colour_mixing.hpp"

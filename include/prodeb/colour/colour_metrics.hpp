@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — error measures for colour pictures (docs/design.md §5, §8).
 //
 //   psnr_rgb      10·log10(1/MSE) with the MSE over all three channels' pixels together

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — projector→camera colour mixing (radiometric compensation, after Grossberg and Nayar):
 // camera channel c sees Σ_k M[c][k]·(the light of projector channel k). The identity by default;
 // per-channel compensation undoes M (compensates M⁻¹·T in the projector's colours).

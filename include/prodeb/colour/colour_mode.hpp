@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — colour modes (docs/design.md §8): how a colour picture is compensated.
 //
 //   grey         the luma (Rec. 601) of the input, one grey P (the paper's setting)

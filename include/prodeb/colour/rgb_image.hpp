@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — colour pictures as three planes (R, G, B), each a prodeb::Image.
 //
 // Planar, because every method works on one channel at a time; io/image_io.hpp reads and writes

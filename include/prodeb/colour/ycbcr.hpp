@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — Rec. 601 luma and zero-centred chroma of RGB planes, and back.
 //
 // Y = 0.299 R + 0.587 G + 0.114 B (the luma every grey read uses), Cb = (B − Y) / 1.772,

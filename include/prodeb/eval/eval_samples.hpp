@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — what the evaluation (evaluate.hpp) measures before it summarises: every per-scene value
 // and every timed run, in scene order.
 //

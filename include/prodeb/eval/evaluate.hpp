@@ -1,4 +1,5 @@
-// prodeb — the comparison harness behind `prodeb eval` (issue 4): every method on every scene, the
+// SPDX-License-Identifier: MIT
+// prodeb — the comparison harness behind `prodeb eval`: every method on every scene, the
 // quality of what lands on the surface and the time it takes to compute P.
 //
 // Per scene (target T, depth map D, focus h): F from D and h (docs/design.md §3, exact blur), T' = s·T.

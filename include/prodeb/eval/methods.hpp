@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the methods an evaluation compares (docs/design.md §4; `prodeb eval --methods LIST`) and how
 // one of them produces P for one scene.
 //
@@ -11,7 +12,7 @@
 //   wiener[:K]           tiled Wiener pre-conditioning with constant K (default 0.01, tile 64)
 //   prodebnet            every ProDebNet model the caller supplies (one row per model); with none
 //                        available the entry is skipped with a note, not an error
-//   prodebnet+zn[:N]     network + refinement (issue 10): each model's P, then N Zhang–Nayar
+//   prodebnet+zn[:N]     network + refinement: each model's P, then N Zhang–Nayar
 //                        iterations warm-started from it (default 10); it needs the σ-map
 // Every classical method uses the scene's true σ-map and attenuation (their calibration cost is
 // reported separately); ProDebNet sees only T and the observation R = F(T) (+ noise).

@@ -1,6 +1,7 @@
+// SPDX-License-Identifier: MIT
 // prodeb — what an evaluation produces: one summary per method (the table), and the series of the
-// quality-vs-time plot. Shared by the harness (evaluate.hpp) and the writers (csv.hpp,
-// markdown_table.hpp, svg_plot.hpp), which also accept hand-made results.
+// quality-vs-time plot. Made by the harness (evaluate.hpp); the report writers (prodeb/report/:
+// tables, CSV, the plot) take it, or hand-made results.
 #pragma once
 
 #include "prodeb/config.hpp"

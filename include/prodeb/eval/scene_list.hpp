@@ -1,4 +1,5 @@
-// prodeb — the scenes of an evaluation (`prodeb eval`, issue 4): targets × depth maps × focus values.
+// SPDX-License-Identifier: MIT
+// prodeb — the scenes of an evaluation (`prodeb eval`): targets × depth maps × focus values.
 //
 // Targets: image files of a folder (sorted by file name, at most max_images), read as luma (and,
 // with colour, as R, G, B planes cut the same way), and cut to crop×crop: the centre window, or

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the summary statistics of the evaluation (docs/design.md §5: "median of repeated runs", means
 // over scenes) and the percentiles that choose the default focus values.
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — data-parallel training over MPI (optional: include it and link MPI; not in the single
 // headers). `mpirun -np N prodeb train ...` uses it when the tool is built with -DPRODEB_WITH_MPI=ON.
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — OpenCV interop (optional): cv::Mat ⇄ prodeb images.
 //
 // Not part of prodeb.hpp nor of the single headers: include it where OpenCV is available

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — structural checks of PNG, JPEG and BMP files, run before stb decodes them.
 //
 // stb_image is lenient: it reads missing bytes as zeros (a truncated BMP or JPEG decodes

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — whole files as bytes: bounded reading, and atomic writing.
 //
 // Writing goes to a fresh temporary file in the destination's directory, which is flushed

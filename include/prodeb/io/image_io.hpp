@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — reading and writing images (docs/design.md §7 "Images in/out").
 //
 // In: PNG, JPEG, BMP (through stb_image), binary PGM/PPM with 8- or 16-bit samples, PFM.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — how image I/O reports a bad file: std::runtime_error naming the file and the problem.
 #pragma once
 

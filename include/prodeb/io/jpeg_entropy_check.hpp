@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — a walk through a JPEG's entropy-coded data the way stb_image decodes it (internal).
 //
 // Debian's stb_image 2.27 decodes a scan whose entropy-coded data run out before its last block

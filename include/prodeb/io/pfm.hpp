@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — PFM (portable float map): a strict parser and the standard writer.
 //
 // Layout: "Pf" (grey) or "PF" (RGB), whitespace, width, whitespace, height, whitespace, a

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — binary PGM (P5) and PPM (P6): a strict header parser and a 16-bit writer.
 //
 // Header (Netpbm): magic, width, height, maxval as decimal tokens separated by whitespace

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — a decoded image file's samples as stored (internal), and their conversion to
 // prodeb images: Rec. 601 luma, separate R/G/B planes, or depth units.
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the stb_image / stb_image_write codecs behind PNG, JPEG and BMP I/O (internal).
 //
 // prodeb is header-only, so stb is compiled into every translation unit that includes this
@@ -18,7 +19,7 @@
 // release build would index its tables out of range. Its allocations are tracked while a decode
 // runs (StbDecodeScope), so a decode abandoned that way frees everything it allocated, and
 // zeroed (the assertion came from tables stb left uninitialised: a scan used a Huffman table no
-// segment had defined; check_jpeg now refuses such files before stb sees them).
+// segment had defined; check_jpeg refuses such files before stb sees them).
 #pragma once
 
 #include "prodeb/config.hpp"

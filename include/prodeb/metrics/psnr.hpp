@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — peak signal-to-noise ratio (docs/design.md §5): PSNR = 10·log10(1/MSE), data range 1.
 #pragma once
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — structural similarity (docs/design.md §5) and its exact gradient.
 //
 // SSIM as Wang et al. with a Gaussian window: 11 taps, σ = 1.5 (radius 5), population

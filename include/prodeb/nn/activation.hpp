@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — activation policies, fusable into a layer's epilogue.
 //
 // Each policy gives the vector and scalar function and its derivative expressed through

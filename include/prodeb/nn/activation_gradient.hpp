@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — dz = dy ⊙ act'(y) over a feature map: the one place every layer with a fused or
 // stand-alone activation gets its backward through the activation from. Vectorised along
 // rows and threaded over (channel, row); dz may be dy itself (in place).

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the Adam optimiser (docs/design.md §6: lr 1e-3, β = (0.9, 0.999)), with optional
 // gradient-norm clipping and a learning-rate schedule. Deterministic: the update of every
 // parameter depends only on its own history.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — banded inference: a network's output computed in bands of rows, each layer running
 // only as far down as the next band needs, so that every map between two layers need only hold a
 // window of rows (BandWindow): the memory follows the image's width and the network's receptive

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — Concat<A, B>: runs two branches on the same input and concatenates their outputs
 // along channels, A first (docs/design.md §2's cat(a, b)).
 //
@@ -89,7 +90,7 @@ private:
 template <class A, class B>
 struct Concat {
     template <std::size_t C, class T>
-    using bind = ConcatOf<bind_layer_t<A, C, T>, bind_layer_t<B, C, T>>;
+    using bind = ConcatOf<bind_layer_t<A, C, T, names::concat_a>, bind_layer_t<B, C, T, names::concat_b>>;
 };
 
 }  // namespace nn

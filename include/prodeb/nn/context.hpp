@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — nn::Context: the per-thread memory of a forward or backward pass.
 //
 // Layers hold parameters only; every feature map a pass needs beyond its input and output
@@ -134,15 +135,6 @@ public:
         }
         return m;
     }
-    /// The same, with the interior zeroed as well (gradient accumulators).
-    template <std::size_t C>
-    Map<C> zeroed_map(Extent e) {
-        Slot* s = take(map_elements<C, T>(e));
-        std::memset(s->buf.data(), 0, map_elements<C, T>(e) * sizeof(T));
-        s->zero_halo_of = Shape{C, e.h, e.w};
-        return Map<C>{Lease(s), TensorView<C, T>(s->buf.data(), e)};
-    }
-
     /// The arithmetic of this context's inference passes (nn/precision.hpp); training passes are fp32.
     Precision precision = Precision::fp32;
     /// Rows of the input per band of a network's inference that runs in bands (nn/bands.hpp); 0,
@@ -169,10 +161,6 @@ public:
         std::size_t n = 0;
         for (const auto& s : slots_) n += s->buf.size();
         return n;
-    }
-    /// Releases every free buffer (buffers in use stay valid).
-    void shrink() {
-        std::erase_if(slots_, [](const std::unique_ptr<Slot>& s) { return !s->in_use; });
     }
 
 private:

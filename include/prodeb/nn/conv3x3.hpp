@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — Conv3x3<In, Out, Act>: 3×3 convolution, stride 1, zero padding 1, bias, with a
 // fused activation (act::Identity, act::ReLU, act::Sigmoid).
 //

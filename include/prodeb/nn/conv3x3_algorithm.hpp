@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — which algorithm a Conv3x3 layer uses: the direct kernel, Winograd F(4×1, 3×3) or
 // Winograd F(4×4, 3×3).
 //

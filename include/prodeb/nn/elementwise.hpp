@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — stand-alone activation layers (ReLU, Sigmoid) and Identity, channel-generic.
 // Conv3x3 and UpConv2 fuse bias + activation; these exist for compositions that need an
 // activation on its own and for the skip branch of Concat.

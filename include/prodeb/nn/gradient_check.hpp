@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — a numerical gradient check any Layer can be run through.
 //
 // The loss is L = Σ r ⊙ f(x) for a fixed random r, so ∂L/∂y = r. The analytic gradients from

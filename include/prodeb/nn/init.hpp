@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — parameter initialisation: He (Kaiming) normal for weights, zero biases.
 #pragma once
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — feature injection on two streams: Inject<LM, LS> maps [m | s] to
 //   m' = LM(cat(m, s)),   s' = LS(s)
 // (ProDebNet's main generator sees the sub generator's input at every layer). LM is fed
@@ -192,20 +193,21 @@ private:
 /// m' = LM(cat(m, s)), s' = LS(s).
 template <class LM, class LS>
 struct Inject {
-    template <std::size_t M, std::size_t S, class T>
-    using bind = InjectOf<bind_layer_t<LM, M + S, T>, bind_layer_t<LS, S, T>, M, S, detail::NumberedNames>;
+    template <std::size_t M, std::size_t S, class T, std::size_t First>
+    using bind = InjectOf<bind_layer_t<LM, M + S, T, names::m<First + 1>>, bind_layer_t<LS, S, T, names::s<First + 1>>, M, S,
+                          detail::NumberedNames>;
 };
 
 /// The output layers: P = LP(cat(m, s)) and, with LT, T̂ = LT(s) (named p_head, t_head).
 template <class LP, class LT = void>
 struct Heads {
-    template <std::size_t M, std::size_t S, class T>
-    using bind = InjectOf<bind_layer_t<LP, M + S, T>, bind_layer_t<LT, S, T>, M, S, detail::HeadNames>;
+    template <std::size_t M, std::size_t S, class T, std::size_t First>
+    using bind = InjectOf<bind_layer_t<LP, M + S, T, names::p_head>, bind_layer_t<LT, S, T, names::t_head>, M, S, detail::HeadNames>;
 };
 template <class LP>
 struct Heads<LP, void> {
-    template <std::size_t M, std::size_t S, class T>
-    using bind = InjectOf<bind_layer_t<LP, M + S, T>, void, M, S, detail::HeadNames>;
+    template <std::size_t M, std::size_t S, class T, std::size_t First>
+    using bind = InjectOf<bind_layer_t<LP, M + S, T, names::p_head>, void, M, S, detail::HeadNames>;
 };
 
 }  // namespace nn

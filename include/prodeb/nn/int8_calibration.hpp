@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — static int8 calibration: activation scales fixed ahead of time, weights packed once.
 //
 // Measured per call (the fallback), the int8 path reads every input map twice — once for its

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the layer contract every network building block follows.
 //
 // A layer is a type. Its channel counts are compile-time constants; sizes are runtime. A
@@ -48,6 +49,7 @@
 #include <stdexcept>
 #include <string>
 #include <tuple>
+#include <type_traits>
 #include <utility>
 
 PRODEB_BEGIN_NAMESPACE
@@ -103,18 +105,43 @@ concept Layer = requires {
 template <class L>
 concept ChannelGeneric = requires { typename L::template bind<1, float>; };
 
+/// How a channel mismatch names the layer it found it in (the tag's type appears in the
+/// compiler's message): the two-stream layers by their parameter names (m<5> is m5), a
+/// Sequential's layers by their position (layer<0> is the first, as in its parameter names
+/// "0.weight"), Concat's two branches as concat_a and concat_b.
+namespace names {
+template <std::size_t K>
+struct m {};
+template <std::size_t K>
+struct s {};
+struct p_head {};
+struct t_head {};
+template <std::size_t I>
+struct layer {};
+struct concat_a {};
+struct concat_b {};
+struct unnamed {};
+}  // namespace names
+
 namespace detail {
-template <std::size_t Expected, std::size_t Got>
-struct channel_check {
-    static_assert(Expected == Got,
-                  "prodeb: channel mismatch in a composed network: a layer's in_channels (Got) differs from the "
-                  "previous layer's out_channels (Expected); see the template arguments of channel_check");
-    static constexpr bool ok = Expected == Got;
+/// A static_assert message must be a literal, so the layer and both counts travel as this
+/// condition's template arguments, which compilers print beside the message.
+template <class Layer, std::size_t Fed, std::size_t Takes>
+inline constexpr bool channels_match = Fed == Takes;
+/// The assertions live in class templates of their own, instantiated by naming `done`: an
+/// assertion failing in bind_layer itself would make clang drop bind_layer and report each use
+/// of it, and asserting a `false` result in bind_layer would make GCC report it twice.
+template <class Layer, std::size_t Fed, std::size_t Takes>
+struct check_channels {
+    static_assert(channels_match<Layer, Fed, Takes>,
+                  "prodeb: channel mismatch in a composed network: in channels_match<Layer, Fed, Takes>, Layer (m<5> is m5, "
+                  "layer<2> a Sequential's third layer) is fed Fed channels by the layer before it but takes Takes");
+    static constexpr bool done = true;
 };
 template <class A, class B>
-struct scalar_check {
+struct check_scalar {
     static_assert(std::is_same_v<A, B>, "prodeb: all layers of a composed network must use the same scalar type");
-    static constexpr bool ok = std::is_same_v<A, B>;
+    static constexpr bool done = true;
 };
 /// Smallest m such that an input extent multiple of m is valid for every layer (tracks the
 /// rational scale p/q of each layer's input relative to the network input).
@@ -137,33 +164,42 @@ constexpr std::size_t chain_input_multiple(std::index_sequence<I...>) {
 }
 }  // namespace detail
 
-/// The concrete layer that L becomes when fed Cin channels of T.
-template <class L, std::size_t Cin, class T>
+/// A layer template that declares its input channel count before its scalar type is known (Typed).
+template <class L>
+concept DeclaredInput = ChannelGeneric<L> && !Layer<L> && requires {
+    { L::in_channels } -> std::convertible_to<std::size_t>;
+};
+
+/// The concrete layer that L becomes when fed Cin channels of T; Where names it in a channel mismatch.
+template <class L, std::size_t Cin, class T, class Where = names::unnamed>
 struct bind_layer {
     static_assert(Layer<L>, "prodeb: not a layer (it does not satisfy prodeb::nn::Layer)");
-    static_assert(detail::channel_check<Cin, L::in_channels>::ok);
-    static_assert(detail::scalar_check<T, typename L::scalar>::ok);
+    static_assert(detail::check_channels<Where, Cin, L::in_channels>::done);
+    static_assert(detail::check_scalar<T, typename L::scalar>::done);
     using type = L;
 };
-template <ChannelGeneric L, std::size_t Cin, class T>
-struct bind_layer<L, Cin, T> {
+template <ChannelGeneric L, std::size_t Cin, class T, class Where>
+struct bind_layer<L, Cin, T, Where> {
     using type = typename L::template bind<Cin, T>;
 };
-template <class L, std::size_t Cin, class T>
-using bind_layer_t = typename bind_layer<L, Cin, T>::type;
+template <DeclaredInput L, std::size_t Cin, class T, class Where>
+struct bind_layer<L, Cin, T, Where> {
+    static_assert(detail::check_channels<Where, Cin, L::in_channels>::done);
+    using type = typename L::template bind<Cin, T>;
+};
+template <class L, std::size_t Cin, class T, class Where = names::unnamed>
+using bind_layer_t = typename bind_layer<L, Cin, T, Where>::type;
 
 /// A layer template whose scalar type is left open until composition:
 /// `Typed<Conv3x3, 4, 8, act::ReLU>` becomes Conv3x3<4, 8, act::ReLU, T> when fed 4 channels of
-/// T, and stops the build with channel_check's message when fed any other count.
-template <class L, std::size_t Cin>
-struct ChannelChecked : L {
-    static_assert(detail::channel_check<Cin, L::in_channels>::ok);
-};
+/// T; fed any other count, bind_layer stops the build naming the layer. It then binds the count
+/// it was fed, so the layers after it compile and the mismatch is the build's one error.
 template <template <std::size_t, std::size_t, class, class> class L, std::size_t In, std::size_t Out, class Act>
 struct Typed {
-    // Checked only when the bound type is used, so naming it (the ChannelGeneric probe) is free.
+    static constexpr std::size_t in_channels = In;
+    // Bound only when used, so naming it (the ChannelGeneric probe) is free.
     template <std::size_t Cin, class T>
-    using bind = ChannelChecked<L<In, Out, Act, T>, Cin>;
+    using bind = L<Cin, Out, Act, T>;
 };
 
 /// Throws a clear error when x's extent is not a multiple of what layer L needs.

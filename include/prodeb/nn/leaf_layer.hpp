@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — nn::LeafLayer<Derived, T>: the boilerplate of a layer without inner layers,
 // written once (CRTP). A leaf declares its parameter tensors in `parameter_table()` and
 // implements forward and backward; the base derives the rest of the contract (layer.hpp):

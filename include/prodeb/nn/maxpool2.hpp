@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — MaxPool2: 2×2 max pooling, stride 2 (channel-generic).
 //
 // Backward recomputes the arg-max from the input (first maximum in the order (0,0), (0,1),

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the arithmetic of inference: fp32, or int8 where the CPU has it.
 //
 // A Context carries the precision its passes use (Context::precision; fp32 by default). In int8,

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the public inference entry point for any input size (docs/design.md §2).
 //
 // Inside a network, H and W must be multiples of Net::input_multiple (4 for ProDebNet's two

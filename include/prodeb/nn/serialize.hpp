@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — saving and loading a network's parameters (layer-level serialisation).
 //
 // Stream format (little-endian): for every parameter tensor in for_each_parameter order:

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — Skip<Keep, Body...>: a U-Net level on two streams. With a = Keep(x) and Body the
 // chain of the remaining layers,
 //   y = [ Body(a).m, a.m | Body(a).s, a.s ]
@@ -129,9 +130,10 @@ private:
 /// Keep's output, kept and concatenated after the output of the chain Body... on each stream.
 template <class Keep, class... Body>
 struct Skip {
-    template <std::size_t M, std::size_t S, class T>
-    using bind = SkipOf<bind_streams_t<Keep, M, S, T>,
-                        ChainOf<bind_streams_t<Keep, M, S, T>::out_main, bind_streams_t<Keep, M, S, T>::out_sub, T, Body...>>;
+    template <std::size_t M, std::size_t S, class T, std::size_t First>
+    using bind = SkipOf<bind_streams_t<Keep, M, S, T, First>,
+                        ChainOf<bind_streams_t<Keep, M, S, T, First>::out_main, bind_streams_t<Keep, M, S, T, First>::out_sub, T,
+                                First + bind_streams_t<Keep, M, S, T, First>::injections, Body...>>;
 };
 
 }  // namespace nn

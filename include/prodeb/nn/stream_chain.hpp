@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — Chain<L...>: stream layers applied in order (the two-stream Sequential).
 //
 // Between layers I and I+1 the two streams live in one map [main | sub] (so an Inject that
@@ -10,6 +11,7 @@
 
 #include "prodeb/config.hpp"
 #include "prodeb/nn/bands.hpp"
+#include "prodeb/nn/chain_engine.hpp"
 #include "prodeb/nn/streams.hpp"
 
 #include <array>
@@ -23,52 +25,55 @@ PRODEB_BEGIN_NAMESPACE
 namespace nn {
 
 namespace detail {
-template <std::size_t M, std::size_t S, class T, class... Ls>
+template <std::size_t M, std::size_t S, class T, std::size_t First, class... Ls>
 struct bind_stream_chain {
     using type = std::tuple<>;
 };
-template <std::size_t M, std::size_t S, class T, class L, class... Rest>
-struct bind_stream_chain<M, S, T, L, Rest...> {
-    using first = bind_streams_t<L, M, S, T>;
-    using type = decltype(std::tuple_cat(std::declval<std::tuple<first>>(),
-                                         std::declval<typename bind_stream_chain<first::out_main, first::out_sub, T, Rest...>::type>()));
-};
-template <class Tuple, class Seq>
-struct stream_chain_storage;
-template <class Tuple, std::size_t... I>
-struct stream_chain_storage<Tuple, std::index_sequence<I...>> {
-    using T = typename std::tuple_element_t<0, Tuple>::scalar;
-    template <std::size_t K>
-    using L = std::tuple_element_t<K, Tuple>;
-    using acts = std::tuple<Tensor<L<I>::out_main + L<I>::out_sub, T>...>;
+template <std::size_t M, std::size_t S, class T, std::size_t First, class L, class... Rest>
+struct bind_stream_chain<M, S, T, First, L, Rest...> {
+    using first = bind_streams_t<L, M, S, T, First>;
+    using type = decltype(std::tuple_cat(
+        std::declval<std::tuple<first>>(),
+        std::declval<typename bind_stream_chain<first::out_main, first::out_sub, T, First + first::injections, Rest...>::type>()));
 };
 template <class Tuple, std::size_t... I>
 constexpr std::size_t sum_injections(std::index_sequence<I...>) {
     return (std::size_t{0} + ... + std::tuple_element_t<I, Tuple>::injections);
 }
 template <class Tuple, std::size_t... I>
-auto stream_chain_caches(std::index_sequence<I...>) -> std::tuple<typename std::tuple_element_t<I, Tuple>::Cache...>;
-template <class Tuple, std::size_t... I>
 auto stream_chain_band_states(std::index_sequence<I...>) -> std::tuple<typename std::tuple_element_t<I, Tuple>::BandState...>;
 template <class Tuple, std::size_t... I>
 constexpr bool chain_row_banded(std::index_sequence<I...>) {
     return (true && ... && std::tuple_element_t<I, Tuple>::row_banded);
 }
-/// The maps after layers 0 … N−2 of a chain, as Context maps.
-template <class T, class Tuple, class Seq>
-struct stream_chain_band_maps;
-template <class T, class Tuple, std::size_t... I>
-struct stream_chain_band_maps<T, Tuple, std::index_sequence<I...>> {
-    using type = std::tuple<typename Context<T>::template Map<std::tuple_element_t<I, Tuple>::out_main + std::tuple_element_t<I, Tuple>::out_sub>...>;
+/// What passes between the layers of a Chain: one map [main | sub], seen as two streams.
+struct StreamChainPolicy {
+    template <class L>
+    static constexpr std::size_t map_channels = L::out_main + L::out_sub;
+    template <class L>
+    static constexpr std::size_t in_map_channels = L::in_main + L::in_sub;
+    template <class L, class U>
+    static Streams<L::out_main, L::out_sub, U> out(const TensorView<L::out_main + L::out_sub, U>& v) {
+        return Streams<L::out_main, L::out_sub, U>::split(v);
+    }
+    template <class L, class U>
+    static Streams<L::in_main, L::in_sub, U> in(const TensorView<L::in_main + L::in_sub, U>& v) {
+        return Streams<L::in_main, L::in_sub, U>::split(v);
+    }
+    template <class L, class X, class Y, class Lease>
+    static void forward(const L& l, X x, Y y, auto& ctx, Lease&& held) {
+        l.forward(x, y, ctx, std::move(held));
+    }
 };
 }  // namespace detail
 
-template <std::size_t M, std::size_t S, class T, class... Ls>
+/// Ls... fed (M, S) channels of T, after First injections of the network (stream layer contract, streams.hpp).
+template <std::size_t M, std::size_t S, class T, std::size_t First, class... Ls>
 class ChainOf {
     static_assert(sizeof...(Ls) > 0, "prodeb: Chain needs at least one layer");
 
 public:
-    using layers_type = typename detail::bind_stream_chain<M, S, T, Ls...>::type;
+    using layers_type = typename detail::bind_stream_chain<M, S, T, First, Ls...>::type;
     static constexpr std::size_t N = sizeof...(Ls);
     template <std::size_t I>
     using layer_type = std::tuple_element_t<I, layers_type>;
@@ -79,21 +84,19 @@ public:
     static constexpr std::size_t injections = detail::sum_injections<layers_type>(std::make_index_sequence<N>{});
     static constexpr bool backward_needs_input = layer_type<0>::backward_needs_input;
     static constexpr bool backward_needs_output = layer_type<N - 1>::backward_needs_output;
-    static constexpr Extent out_extent(Extent e) { return extent_after<N>(e); }
-    /// Extent of the output of layer I-1 (I = 0: the input).
+    using engine = detail::ChainEngine<detail::StreamChainPolicy, layers_type, T>;
     template <std::size_t I>
     static constexpr Extent extent_after(Extent e) {
-        if constexpr (I == 0) return e;
-        else return layer_type<I - 1>::out_extent(extent_after<I - 1>(e));
+        return engine::template extent_after<I>(e);
     }
+    static constexpr Extent out_extent(Extent e) { return extent_after<N>(e); }
     static constexpr std::size_t input_multiple = detail::chain_input_multiple<layers_type>(std::make_index_sequence<N>{});
-    /// Whether the training forward keeps the output of layer I (I < N-1).
     template <std::size_t I>
-    static constexpr bool keeps_activation = layer_type<I>::backward_needs_output || layer_type<I + 1>::backward_needs_input;
+    static constexpr bool keeps_activation = engine::template keeps_activation<I>;
 
     struct Cache {
-        typename detail::stream_chain_storage<layers_type, std::make_index_sequence<N>>::acts acts;
-        decltype(detail::stream_chain_caches<layers_type>(std::make_index_sequence<N>{})) children;
+        typename engine::Acts acts;
+        typename engine::Children children;
     };
 
     /// Row bands (nn/bands.hpp): each layer runs as far down as the next one's band reads.
@@ -114,7 +117,7 @@ public:
     /// The maps between layers, as windows of rows (the rows still to be read and those being
     /// written: a band_window each), the layers' states and how far down each layer has computed.
     struct BandState {
-        typename detail::stream_chain_band_maps<T, layers_type, std::make_index_sequence<N - 1>>::type maps;
+        typename engine::Maps maps;
         std::array<BandWindow, N - 1> windows{};
         decltype(detail::stream_chain_band_states<layers_type>(std::make_index_sequence<N>{})) children;
         std::array<std::size_t, N> done{};
@@ -153,14 +156,14 @@ public:
     }
     /// `input` (if given) holds x's memory and is given back once x is dead.
     void forward(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, Context<T>& ctx, Lease&& input = {}) const {
-        forward_from<0>(x, std::move(input), y, ctx);
+        engine::template forward_from<0>(layers_, x, std::move(input), y, ctx);
     }
     void forward_train(ConstStreams<M, S, T> x, Streams<out_main, out_sub, T> y, Cache& c, Context<T>& ctx) {
-        train_from<0>(x, Lease{}, y, c, ctx);
+        engine::template train_from<0>(layers_, x, Lease{}, y, c, ctx);
     }
     void backward(ConstStreams<M, S, T> x, ConstStreams<out_main, out_sub, T> y, Streams<out_main, out_sub, T> dy, Streams<M, S, T> dx,
                   Cache& c, Context<T>& ctx, GradMode mode) {
-        backward_from<N - 1>(x, y, dy, Lease{}, dx, c, ctx, mode);
+        engine::template backward_from<N - 1>(layers_, x, y, dy, Lease{}, dx, c, ctx, mode);
     }
     template <class F>
     void for_each_parameter(F&& f, std::size_t first) {
@@ -175,74 +178,12 @@ public:
 
 private:
     template <std::size_t I>
-    using act_streams = Streams<layer_type<I>::out_main, layer_type<I>::out_sub, T>;
+    using act_streams = typename engine::template Out<I>;
 
-    /// Runs layer I on x and the rest; `held` owns x's memory and goes to layer I, which may
-    /// give it back early (a Skip does, once its kept maps are computed), else it is given back
-    /// when layer I is done.
-    template <std::size_t I, class In>
-    void forward_from(In x, Lease held, Streams<out_main, out_sub, T> y, Context<T>& ctx) const {
-        if constexpr (I == N - 1) {
-            std::get<I>(layers_).forward(x, y, ctx, std::move(held));
-        } else {
-            constexpr std::size_t CM = layer_type<I>::out_main, CS = layer_type<I>::out_sub;
-            auto out = ctx.template map<CM + CS>(layer_type<I>::out_extent(x.extent()));
-            const auto o = act_streams<I>::split(out.view);
-            std::get<I>(layers_).forward(x, o, ctx, std::move(held));
-            held.reset();
-            forward_from<I + 1>(ConstStreams<CM, CS, T>(o), std::move(out.lease), y, ctx);
-        }
-    }
-    template <std::size_t I, class In>
-    void train_from(In x, Lease held, Streams<out_main, out_sub, T> y, Cache& c, Context<T>& ctx) {
-        if constexpr (I == N - 1) {
-            std::get<I>(layers_).forward_train(x, y, std::get<I>(c.children), ctx);
-        } else {
-            constexpr std::size_t CM = layer_type<I>::out_main, CS = layer_type<I>::out_sub;
-            const Extent e = layer_type<I>::out_extent(x.extent());
-            typename Context<T>::template Map<CM + CS> out;
-            if constexpr (keeps_activation<I>) {
-                auto& t = std::get<I>(c.acts);
-                if (!(t.extent() == e)) t.resize(e);
-                out.view = t.view();
-            } else {
-                out = ctx.template map<CM + CS>(e);
-            }
-            const auto o = act_streams<I>::split(out.view);
-            std::get<I>(layers_).forward_train(x, o, std::get<I>(c.children), ctx);
-            held.reset();
-            train_from<I + 1>(ConstStreams<CM, CS, T>(o), std::move(out.lease), y, c, ctx);
-        }
-    }
-    template <std::size_t I>
-    ConstStreams<layer_type<I>::in_main, layer_type<I>::in_sub, T> kept_input(ConstStreams<M, S, T> x, Cache& c) const {
-        if constexpr (I == 0) return x;
-        else if constexpr (keeps_activation<I - 1>) return act_streams<I - 1>::split(std::get<I - 1>(c.acts).view());
-        else return {};
-    }
-    template <std::size_t I>
-    void backward_from(ConstStreams<M, S, T> x, ConstStreams<out_main, out_sub, T> y, act_streams<I> dy, Lease held, Streams<M, S, T> dx,
-                       Cache& c, Context<T>& ctx, GradMode mode) {
-        using L = layer_type<I>;
-        ConstStreams<L::out_main, L::out_sub, T> yI;
-        if constexpr (I == N - 1) yI = y;
-        else if constexpr (keeps_activation<I>) yI = act_streams<I>::split(std::get<I>(c.acts).view());
-        const auto xI = kept_input<I>(x, c);
-        if constexpr (I == 0) {
-            std::get<0>(layers_).backward(xI, yI, dy, dx, std::get<0>(c.children), ctx, mode);
-        } else {
-            constexpr std::size_t GM = L::in_main, GS = L::in_sub;
-            auto g = ctx.template map<GM + GS>(extent_after<I>(x.extent()));
-            const auto gs = Streams<GM, GS, T>::split(g.view);
-            std::get<I>(layers_).backward(xI, yI, dy, gs, std::get<I>(c.children), ctx, GradMode::overwrite);
-            held.reset();
-            backward_from<I - 1>(x, y, gs, std::move(g.lease), dx, c, ctx, mode);
-        }
-    }
     template <std::size_t I>
     void bind_band_maps(Extent x, BandState& st, Context<T>& ctx) const {
         if constexpr (I < N - 1) {
-            constexpr std::size_t C = layer_type<I>::out_main + layer_type<I>::out_sub;
+            constexpr std::size_t C = engine::template C<I>;
             BandWindow& w = st.windows[I];
             const Extent e = extent_after<I + 1>(x);
             w.bind(e.h);
@@ -260,7 +201,7 @@ private:
     template <std::size_t I>
     auto window_view(const BandState& st, Extent x) const {
         const auto& v = std::get<I>(st.maps).view;
-        return TensorView<layer_type<I>::out_main + layer_type<I>::out_sub, T>(v.planes(), extent_after<I + 1>(x), v.stride(), v.plane_stride(),
+        return TensorView<engine::template C<I>, T>(v.planes(), extent_after<I + 1>(x), v.stride(), v.plane_stride(),
                                                                              st.windows[I].base);
     }
     /// Layer I (input `in`; x: the chain's input extent) and the layers after it, each as far
@@ -322,8 +263,8 @@ private:
 /// Stream layers in order, as one stream layer.
 template <class... Ls>
 struct Chain {
-    template <std::size_t M, std::size_t S, class T>
-    using bind = ChainOf<M, S, T, Ls...>;
+    template <std::size_t M, std::size_t S, class T, std::size_t First>
+    using bind = ChainOf<M, S, T, First, Ls...>;
 };
 
 }  // namespace nn

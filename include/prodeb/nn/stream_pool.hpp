@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — Pool: 2×2 max pooling of both streams, [m | s] -> [pool m | pool s].
 #pragma once
 
@@ -60,7 +61,7 @@ private:
 
 /// Both streams pooled: Chain<..., Pool, ...>.
 struct Pool {
-    template <std::size_t M, std::size_t S, class T>
+    template <std::size_t M, std::size_t S, class T, std::size_t First>
     using bind = PoolOf<M, S, T>;
 };
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — two parallel feature streams [main | sub] and the contract of layers that act on
 // both (the building blocks of dual-generator networks such as ProDebNet).
 //
@@ -22,7 +23,9 @@
 //                                  numbering of its children.
 //
 // Stream layers are written unbound (Inject<LM, LS>, Pool, Skip<Keep, Body>) and become
-// concrete when a chain feeds them (M, S) channels of T: `L::template bind<M, S, T>`.
+// concrete when a chain feeds them (M, S) channels of T after First injections of the network:
+// `L::template bind<M, S, T, First>` (First, the numbering's start at compile time, lets a
+// channel mismatch name the layer, e.g. m5).
 #pragma once
 
 #include "prodeb/config.hpp"
@@ -96,9 +99,9 @@ concept StreamLayer = requires {
     l.prepare();
 };
 
-/// The concrete stream layer that L becomes when fed (M, S) channels of T.
-template <class L, std::size_t M, std::size_t S, class T>
-using bind_streams_t = typename L::template bind<M, S, T>;
+/// The concrete stream layer that L becomes when fed (M, S) channels of T after First injections.
+template <class L, std::size_t M, std::size_t S, class T, std::size_t First>
+using bind_streams_t = typename L::template bind<M, S, T, First>;
 
 /// Prefixes parameter names: visits `layer`'s parameters as "<prefix>.<name>".
 template <class T, class Child, class F>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — TwoStream<M, S, T, L...>: a chain of stream layers as one ordinary Layer.
 //
 // The input's first M channels start the main stream and the last S the sub stream; the
@@ -18,7 +19,7 @@ namespace nn {
 template <std::size_t M, std::size_t S, class T, class... Ls>
 class TwoStream {
 public:
-    using body_type = ChainOf<M, S, T, Ls...>;
+    using body_type = ChainOf<M, S, T, 0, Ls...>;
     using scalar = T;
     using Cache = typename body_type::Cache;
     static constexpr std::size_t in_main = M, in_sub = S;

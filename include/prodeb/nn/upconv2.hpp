@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — UpConv2<In, Out, Act>: 2×2 transposed convolution, stride 2, bias, fused activation.
 #pragma once
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — ProDebNet inference for any image size (docs/design.md §2, §7 `prodeb compensate`).
 //
 // P = ProDebNet(T, R) where T is the target and R = F(T) + n the observed projection of the

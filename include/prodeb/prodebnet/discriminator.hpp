@@ -1,4 +1,5 @@
-// prodeb — the GAN term of the paper's Table 2 (issue 10, part 4): a patch discriminator composed
+// SPDX-License-Identifier: MIT
+// prodeb — the GAN term of the paper's Table 2: a patch discriminator composed
 // from the same layer types as ProDebNet, and the adversarial losses on what the camera sees.
 //
 // D looks at a projection-sized image (T' for "real", F(P̂) for "fake") and gives one logit per

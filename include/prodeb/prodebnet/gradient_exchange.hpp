@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — data-parallel training's contract: how a step's batch is shared among processes and
 // how their gradients are combined (an implementation over MPI: interop/mpi.hpp).
 //

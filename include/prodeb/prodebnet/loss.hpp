@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — ProDebNet's training loss through the differentiable forward model (docs/design.md §6):
 //
 //   L = L_A(T', F(P̂)) + λ·(1 − SSIM(T, T̂)),   T' = s·T

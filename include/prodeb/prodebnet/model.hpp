@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — prodebnet::Model: a loaded ProDebNet of any supported width behind one type.
 //
 // An application that only has a model file does not know the width C at compile time;

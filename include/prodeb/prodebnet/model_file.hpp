@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — ProDebNet model files (docs/design.md §9), from a file or from memory.
 //
 // Little-endian layout:

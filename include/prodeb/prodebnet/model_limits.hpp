@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the size bounds of ProDebNet model files: the fixed ones of the format and the
 // parameter limit a reader applies (ModelLimits), so that a file claiming more is refused
 // before anything of that size is allocated or read.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — ProDebNet (docs/design.md §2): the dual-generator U-Net, as a type.
 //
 // Two streams run side by side: the main generator M (input R) and the sub generator S

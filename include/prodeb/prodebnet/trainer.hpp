@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — training ProDebNet (docs/design.md §6): batches of simulated scenes, the loss through F,
 // Adam, validation, and checkpoints that resume bit-identically.
 //
@@ -15,7 +16,7 @@
 // run on the lanes too, which is why this scales where splitting each layer over the threads
 // did not (small maps, and a serial loss).
 //
-// GAN term (TrainOptions::gan_weight = w > 0; the paper's Table 2, issue 10): a patch
+// GAN term (TrainOptions::gan_weight = w > 0; the paper's Table 2): a patch
 // discriminator D (discriminator.hpp) judges what the camera sees. Per sample, from the same
 // forward pass: the generator's loss gets w·bce(D(F(P̂)), 1) and its gradient through D (held
 // fixed) and Fᵀ; D's gradient is that of bce(D(T'), 1) + bce(D(F(P̂)), 0). Every lane holds a copy

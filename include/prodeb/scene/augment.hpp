@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — geometric augmentations of images and depth maps for scene sampling (docs/design.md §6).
 //
 // Flips and quarter turns are exact permutations of the pixels (flipping twice or turning four

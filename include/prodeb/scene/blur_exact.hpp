@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the exact spatially varying Gaussian blur A of the forward model and its adjoint (docs/design.md §3).
 //
 // Scatter form: source pixel y with s = σ(y) sends x(y)·g(di)·g(dj)/Z(y) to y + (di, dj),

@@ -1,5 +1,6 @@
+// SPDX-License-Identifier: MIT
 // prodeb — named blur families: the PSF a surface really has, for `prodeb project`, `eval` and
-// `train` (`--blur`), issue 10.
+// `train` (`--blur`).
 //
 //   gauss        the Gaussian defocus of docs/design.md §3 (the classical methods' model)
 //   pillbox      geometric defocus: a uniform disc of the same second moment (blur_shape.hpp)
@@ -110,11 +111,6 @@ inline SurfaceScene surface_scene(Image sigma, Image atten, const BlurModel& m) 
     s.stage<Subsurface>().set(m.subsurface);
     s.stage<Attenuation>().set(std::move(atten));
     return s;
-}
-
-/// F of a scene from a depth map in [0, 255], a focus h and a blur model.
-inline SurfaceScene surface_scene_from_depth(const Image& depth, double focus_h, const SceneParams& p, const BlurModel& m) {
-    return surface_scene(sigma_map_from_depth(depth, focus_h, p), attenuation_from_depth(depth, p), m);
 }
 
 PRODEB_END_NAMESPACE

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — fast approximation of the spatially varying blur: σ quantised to K levels (docs/design.md §3).
 //
 //     A x  = Σk Gk(wk ⊙ x / Zk),      Aᵀ u = Σk (wk / Zk) ⊙ Gk(u)

@@ -1,5 +1,6 @@
-// prodeb — the shape of the defocus blur's point-spread function (issue 10: blur families beyond
-// the Gaussian of docs/design.md §3).
+// SPDX-License-Identifier: MIT
+// prodeb — the shape of the defocus blur's point-spread function (blur families beyond the
+// Gaussian of docs/design.md §3).
 //
 // Every shape is sized by the same σ-map, σ in pixels, and is built so that σ keeps its meaning:
 // the PSF's second moment per axis is σ² (for the ellipse: along its major axis). A Gaussian σ

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the exact spatially varying blur A for any PSF shape (blur_shape.hpp), and its adjoint.
 //
 // The scatter form of docs/design.md §3 with a non-separable kernel: source pixel y with s = σ(y)

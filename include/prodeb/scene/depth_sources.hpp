@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — where the depth maps of training scenes come from (docs/design.md §6): files, procedural
 // surfaces, augmentations of either, and the random focus.
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the forward model F of a scene (docs/design.md §3): F p = a ⊙ (A p), Fᵀ u = Aᵀ (a ⊙ u).
 //
 // A is the spatially varying blur of the σ-map (exact: ShapedSpatialBlur, Gaussian by default — the

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — Gaussian tap weights and σ-map checks shared by the exact and the fast blur (docs/design.md §3).
 //
 // Both operators, and the normalisers Z they divide by, take every tap from gaussian_taps(), so a

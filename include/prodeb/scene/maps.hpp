@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — scene parameters and the per-pixel maps of the forward model (docs/design.md §3, paper Eqs. 4–6).
 //
 // σ-map (blur, pixels): σ = λg·|D − h| with D and the focus h in [0, 255] and λg = blur_gain/255.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — small projector–camera misregistration as a scene stage (training only, docs/design.md §3).
 //
 // A coaxial set-up is registered only up to a fraction of a pixel. Training on slightly shifted

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — additive Gaussian camera noise n ~ N(0, σn²) (docs/design.md §3). Results are not clipped.
 //
 // Counter-based: the normal deviate of pixel i depends only on (seed, i) — a SplitMix64 hash of the

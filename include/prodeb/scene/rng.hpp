@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the random numbers of scene sampling: reproducible on every platform.
 //
 // SceneRng is SplitMix64 (a 64-bit counter passed through a bijective mixer; passes BigCrush)

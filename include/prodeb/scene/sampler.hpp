@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the training-scene sampler (docs/design.md §1 "images × depth maps ─► scene sampler", §6).
 //
 // SceneSampler loads an image folder (as luma, once) and a depth folder (once), then draws samples
@@ -24,7 +25,7 @@
 //      and its random parameters (random_blur_model): the defocus PSF's shape and, for the
 //      families with a scattering tail, its fraction (which then replaces step 6's).
 // With the default families {gauss} steps 1–8 are all there is, so those samples are unchanged.
-// Target augmentation (issue 10's recipe; all off by default) draws from its own stream,
+// Target augmentation (the fine-tuning recipe of docs/prodebnet_training.md; all off by default) draws from its own stream,
 // SceneRng::for_item(seed, 16 + split, index), so it changes nothing else of a sample. After step 1:
 //   a. with probability synthetic_probability the target is replaced by synthetic content (edges,
 //      lines, discs, stripes, text: synthetic_content.hpp);

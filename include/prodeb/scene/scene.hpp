@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — a scene as a type: the stages it lists, applied in order (docs/design.md §1, §3).
 //
 //     Scene<Defocus, Attenuation> s;                       // F p = a ⊙ (A p), as ForwardModel

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — what a scene stage is (docs/design.md §3 "each an optional stage").
 //
 // A stage is a type with run-time parameters that transforms an image in place or out of place:

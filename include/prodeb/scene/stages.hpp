@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the stages a scene is composed from (docs/design.md §3; the stage contract: stage_traits.hpp).
 //
 //   Defocus          A, the spatially varying blur of a σ-map, exact (ShapedSpatialBlur: the
@@ -242,7 +243,6 @@ public:
         seed_ = seed;
         identity_ = zero;
     }
-    void set_seed(std::uint64_t seed) noexcept { seed_ = seed; }
 
     bool per_pixel() const noexcept { return !map_.empty(); }
     double sigma() const noexcept { return sigma_; }

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — uniform subsurface scattering: a spatially invariant blur with heavier tails than a
 // Gaussian (docs/design.md §3 "other scene effects"), as a scene stage.
 //

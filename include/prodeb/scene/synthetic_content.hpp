@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — synthetic training targets: edges, lines, discs, stripes and text-like glyph rows (issue
 // 10's training recipe). Photographs rarely hold the hard, high-contrast edges of slides and text
 // that a projector shows; these targets add them, drawn from a SceneRng so a sample stays a pure

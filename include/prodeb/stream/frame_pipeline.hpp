@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — a three-stage frame pipeline: read (decode) → compute → write (encode), each stage on its
 // own thread, frames in order, so that decoding frame i+1 and encoding frame i−1 overlap the
 // computation of frame i (which itself may use the library's thread pool).

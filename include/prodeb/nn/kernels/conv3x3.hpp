@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — direct 3×3 convolution kernels (stride 1, zero padding 1), no im2col.
 //
 // Forward: vectorised along rows; each task computes OB output channels × NX vectors of one

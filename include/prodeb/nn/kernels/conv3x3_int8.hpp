@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — int8 3×3 convolution (stride 1, zero padding 1): u8 activations × s8 weights with
 // int32 accumulation (AVX-512 VNNI `vpdpbusd`: 64 multiply-adds per instruction, four times an
 // fp32 FMA's), dequantised, bias and activation fused, fp32 out.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — 3×3 convolution (stride 1, zero padding 1) by Winograd F(m, 3) down the columns
 // and direct 1×3 taps along the rows: "F(m×1, 3×3)".
 //

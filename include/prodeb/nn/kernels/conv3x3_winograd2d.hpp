@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — 3×3 convolution (stride 1, zero padding 1) by two-dimensional Winograd F(4×4, 3×3).
 //
 // Each 4×4 output tile comes from a 6×6 input tile d: Y = Aᵀ [ (G g Gᵀ) ⊙ (Bᵀ d B) ] A with the

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — a runtime description of a set of planes in the halo layout, for kernels.
 //
 // Layers know channel counts at compile time; kernels take them as runtime values so one

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — 2×2 transposed convolution, stride 2 (each input pixel paints a 2×2 output block).
 //
 // Forward: for each output channel pair and sub-row dy, accumulate the two sub-columns

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the one-dimensional Winograd (Toom–Cook) transforms F(m, 3), derived from their
 // interpolation points at compile time in double precision (not tabulated by hand).
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — images side by side (`prodeb demo`'s montage.png): equal-sized panels in one row,
 // separated by 1-px vertical lines of a given value (white by default), so the eye compares the
 // same region of every panel; optionally with a caption band under each panel (bitmap_font.hpp),
@@ -6,7 +7,7 @@
 
 #include "prodeb/colour/rgb_image.hpp"
 #include "prodeb/config.hpp"
-#include "prodeb/eval/bitmap_font.hpp"
+#include "prodeb/report/bitmap_font.hpp"
 #include "prodeb/image.hpp"
 
 #include <algorithm>
@@ -17,7 +18,7 @@
 #include <vector>
 
 PRODEB_BEGIN_NAMESPACE
-namespace eval {
+namespace report {
 
 /// The panels in one row, h × (n·w + n − 1). std::invalid_argument when there is no panel or the
 /// panels differ in size.
@@ -71,5 +72,5 @@ inline RgbImage labelled_montage_rgb(const std::vector<const RgbImage*>& panels,
     return out;
 }
 
-}  // namespace eval
+}  // namespace report
 PRODEB_END_NAMESPACE

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # cmake -DEXE=prodeb -DDATA=DIR -DWORK=DIR -P colour_cli.cmake: colour end to end through the tool.
 # A colour PNG in gives a colour PNG out (project, compensate in both colour modes, baseline),
 # --colour grey gives a grey one, and the colour options' errors are clear.

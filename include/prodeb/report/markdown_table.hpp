@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the evaluation as a markdown table (what `prodeb eval` and `prodeb demo` print).
 //
 // markdown_table: any table, columns padded to a common width so the text also reads well
@@ -18,7 +19,7 @@
 #include <vector>
 
 PRODEB_BEGIN_NAMESPACE
-namespace eval {
+namespace report {
 
 /// A markdown table; right_align[i] right-aligns column i (missing entries: left). A '|' inside a
 /// cell is escaped. std::invalid_argument when a row has a different number of cells than the header.
@@ -92,7 +93,7 @@ inline std::string milliseconds(double ms) {
 }
 
 /// The evaluation table with its definitions (markdown).
-inline std::string format_eval_table(const EvalResult& r) {
+inline std::string format_eval_table(const eval::EvalResult& r) {
     char buf[640];
     std::string out;
     std::snprintf(buf, sizeof buf,
@@ -119,7 +120,7 @@ inline std::string format_eval_table(const EvalResult& r) {
     for (std::size_t t : r.threads) header.push_back("ms, " + std::to_string(t) + (t == 1 ? " thread" : " threads"));
     header.push_back("calib. ms");
     std::vector<std::vector<std::string>> rows;
-    for (const MethodSummary& m : r.methods) {
+    for (const eval::MethodSummary& m : r.methods) {
         std::vector<std::string> row{m.name, fixed(m.psnr, 2), fixed(m.ssim, 4), fixed(m.psnr_noisy, 2), fixed(m.ssim_noisy, 4)};
         for (std::size_t k = 0; k < r.threads.size(); ++k) row.push_back(k < m.ms.size() ? milliseconds(m.ms[k]) : "n/a");
         row.push_back(m.needs_calibration ? milliseconds(r.calibration_ms) : "-");
@@ -133,5 +134,5 @@ inline std::string format_eval_table(const EvalResult& r) {
     return out;
 }
 
-}  // namespace eval
+}  // namespace report
 PRODEB_END_NAMESPACE

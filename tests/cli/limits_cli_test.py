@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """Resource limits and full disks through the CLI (docs/robustness.md).
 
     limits_cli_test.py EXE DATA WORK
@@ -100,7 +101,7 @@ def main():
     check(not os.path.exists(os.path.join(work, "never.pfm")), "no output after the refusals")
 
     # ---- a model claiming 2^40 parameters ----
-    shipped = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "models", "prodebnet_default.pdnm")
+    shipped = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "models", "prodebnet_default.pdnm")
     if os.path.exists(shipped):
         crafted = os.path.join(work, "claims_2e40.pdnm")
         model_claiming(shipped, crafted, 40)

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# tools/stream_cli.sh PRODEB SOURCE_DIR WORK_DIR: `prodeb stream` end to end (a ctest test), on
+# SPDX-License-Identifier: MIT
+# tests/cli/stream_cli.sh PRODEB SOURCE_DIR WORK_DIR: `prodeb stream` end to end (a ctest test), on
 # non-square frames (320x192, so that a width/height mix-up cannot pass):
 #  1. folder mode, colour frames, observations simulated from a depth map: every frame out, colour
 #     PNGs of the frames' size, the summary line;

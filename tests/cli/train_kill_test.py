@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """Crash-safe training: `prodeb train` killed with SIGKILL at random moments, then resumed.
 
     train_kill_test.py EXE DATA WORK [--trials N] [--seed S]

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""mpi_cli_test.py PRODEB DATA WORK MPIEXEC [NP...]: the tool under mpirun (issue 13,
+# SPDX-License-Identifier: MIT
+"""mpi_cli_test.py PRODEB DATA WORK MPIEXEC [NP...]: the tool under mpirun (docs/distributed.md,
 docs/benchmarks.md). `mpirun -np N prodeb train` ends with the one-process run's model and
 checkpoint byte for byte, for each N given (default 2 3; 1 is `mpirun -np 1`), also when a run of one N is resumed by
 another, and its log has the same rows (but the timing column); `mpirun -np N prodeb eval` prints

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # cmake -DEXE=prodeb -DDATA=DIR -DWORK=DIR -P train_stop_resume.cmake: a training stopped with
 # --stop-after and continued with --resume ends with the same model file, byte for byte, as the
 # same training run in one go.

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""What a new user of the tool meets, one case per ctest test (tools/CMakeLists.txt):
+# SPDX-License-Identifier: MIT
+"""What a new user of the tool meets, one case per ctest test (tests/cli/CMakeLists.txt):
 
     contract_cli_test.py EXE DATA WORK CASE
 

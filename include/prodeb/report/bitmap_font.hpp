@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — a 5×7 bitmap font for labels drawn into images (the demo's montage: method, PSNR, SSIM,
 // ms under each panel), so that a picture carries its own captions without any font library.
 //
@@ -14,7 +15,7 @@
 #include <string_view>
 
 PRODEB_BEGIN_NAMESPACE
-namespace eval {
+namespace report {
 
 inline constexpr std::size_t glyph_width = 5, glyph_height = 7, cell_width = 6, cell_height = 8;
 
@@ -118,5 +119,5 @@ inline void draw_text(Image& img, std::size_t y, std::size_t x, std::string_view
     }
 }
 
-}  // namespace eval
+}  // namespace report
 PRODEB_END_NAMESPACE

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
 # Runs the demo scene (the colour sample and its depth map) through two builds of the tool and
 # compares the results (scripts/compare_pfm.py, tolerance 1e-4): R = F(T), the network's P
 # (per channel) and F(P). For a cross build against the host's (docs/embedded.md).

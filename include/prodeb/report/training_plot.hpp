@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the validation curve of a training run as an SVG (`prodeb train --plot F.svg`): SSIM and
 // PSNR of F(P) against T' on the validation scenes, and those of the uncompensated projection,
 // against the training step, from the run's log CSV (every run joined by --resume appends to it).
@@ -8,7 +9,7 @@
 
 #include "prodeb/config.hpp"
 #include "prodeb/eval/results.hpp"
-#include "prodeb/eval/svg_plot.hpp"
+#include "prodeb/report/svg_plot.hpp"
 
 #include <cstddef>
 #include <cstdlib>
@@ -18,7 +19,7 @@
 #include <vector>
 
 PRODEB_BEGIN_NAMESPACE
-namespace prodebnet {
+namespace report {
 
 /// The two curves (compensated, uncompensated) of a training log. std::invalid_argument when the
 /// header lacks a column the plot needs.
@@ -71,8 +72,8 @@ inline std::vector<eval::PlotSeries> training_plot_series(const std::string& log
 
 /// The SVG of a training log (std::invalid_argument when it has no validation row).
 inline std::string render_training_plot(const std::string& log_csv, const std::string& title) {
-    return eval::render_svg_plot(training_plot_series(log_csv), title, eval::PlotXAxis{false, "training step"});
+    return render_svg_plot(training_plot_series(log_csv), title, PlotXAxis{false, "training step"});
 }
 
-}  // namespace prodebnet
+}  // namespace report
 PRODEB_END_NAMESPACE

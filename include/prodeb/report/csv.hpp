@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the evaluation as CSV (`prodeb eval --csv F`), for scripts and spreadsheets.
 //
 // One header line, then one row per table method (kind "method") and one per plot point (kind
@@ -22,7 +23,7 @@
 #include <vector>
 
 PRODEB_BEGIN_NAMESPACE
-namespace eval {
+namespace report {
 
 /// A CSV field: quoted (with doubled quotes) when it holds a comma, quote, CR or LF.
 inline std::string csv_field(const std::string& s) {
@@ -46,7 +47,7 @@ inline std::string csv_number(double v) {
 
 /// The whole CSV text (LF line ends); without `header` only the rows (to append another blur
 /// family's result to a file with the same columns).
-inline std::string format_csv(const EvalResult& r, bool header = true) {
+inline std::string format_csv(const eval::EvalResult& r, bool header = true) {
     std::string out;
     if (header) {
         out = "kind,name,label,scenes,psnr_db,ssim,psnr_db_noisy,ssim_noisy";
@@ -60,7 +61,7 @@ inline std::string format_csv(const EvalResult& r, bool header = true) {
         }
         out += '\n';
     };
-    for (const MethodSummary& m : r.methods) {
+    for (const eval::MethodSummary& m : r.methods) {
         std::vector<std::string> f{"method", m.name, "", std::to_string(m.scenes), csv_number(m.psnr), csv_number(m.ssim), csv_number(m.psnr_noisy),
                                    csv_number(m.ssim_noisy)};
         for (std::size_t k = 0; k < r.threads.size(); ++k) f.push_back(k < m.ms.size() ? csv_number(m.ms[k]) : "");
@@ -70,8 +71,8 @@ inline std::string format_csv(const EvalResult& r, bool header = true) {
         f.push_back(r.blur);
         line(f);
     }
-    for (const PlotSeries& s : r.series)
-        for (const PlotPoint& p : s.points) {
+    for (const eval::PlotSeries& s : r.series)
+        for (const eval::PlotPoint& p : s.points) {
             std::vector<std::string> f{"plot", s.name, p.label, std::to_string(r.scenes), csv_number(p.psnr), csv_number(p.ssim), "", ""};
             for (std::size_t t : r.threads) f.push_back(t == r.plot_threads ? csv_number(p.ms) : "");
             f.push_back("");
@@ -89,5 +90,5 @@ inline void write_text_file(const std::string& path, const std::string& text) {
     io_detail::write_file_atomic(path, std::span<const unsigned char>(b, text.size()));
 }
 
-}  // namespace eval
+}  // namespace report
 PRODEB_END_NAMESPACE

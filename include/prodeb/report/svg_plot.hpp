@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: MIT
 // prodeb — the quality-vs-time plot of an evaluation as a self-contained SVG (`prodeb eval --plot`).
 //
 // Two panels side by side, SSIM and PSNR against the run time in ms on a log axis (a major tick
@@ -24,7 +25,7 @@
 #include <vector>
 
 PRODEB_BEGIN_NAMESPACE
-namespace eval {
+namespace report {
 
 /// Text safe inside SVG/XML character data and attribute values.
 inline std::string xml_escape(const std::string& s) {
@@ -105,7 +106,7 @@ inline bool plottable_time(double ms) { return std::isfinite(ms) && ms > 0.0; }
 }  // namespace detail
 
 /// The horizontal axis: the run time in ms on a log scale (the default), or any quantity on a
-/// linear one (e.g. training steps: PlotPoint::ms then holds the step).
+/// linear one (e.g. training steps: eval::PlotPoint::ms then holds the step).
 struct PlotXAxis {
     bool log = true;
     std::string label = "run time per image (ms, log scale)";
@@ -113,13 +114,13 @@ struct PlotXAxis {
 
 /// The SVG document for the series (see the file comment). std::invalid_argument when no point has
 /// a plottable time and value.
-inline std::string render_svg_plot(const std::vector<PlotSeries>& series, const std::string& title = "Quality vs run time", const PlotXAxis& axis = {}) {
+inline std::string render_svg_plot(const std::vector<eval::PlotSeries>& series, const std::string& title = "Quality vs run time", const PlotXAxis& axis = {}) {
     using detail::svg_num;
     auto plottable_x = [&](double x) { return axis.log ? detail::plottable_time(x) : std::isfinite(x); };
     // The shared time axis.
     double t_min = std::numeric_limits<double>::infinity(), t_max = -t_min;
-    for (const PlotSeries& s : series)
-        for (const PlotPoint& p : s.points)
+    for (const eval::PlotSeries& s : series)
+        for (const eval::PlotPoint& p : s.points)
             if (plottable_x(p.ms) && (std::isfinite(p.ssim) || std::isfinite(p.psnr))) {
                 t_min = std::min(t_min, p.ms);
                 t_max = std::max(t_max, p.ms);
@@ -154,10 +155,10 @@ inline std::string render_svg_plot(const std::vector<PlotSeries>& series, const 
 
     for (int panel = 0; panel < 2; ++panel) {
         const bool is_ssim = panel == 0;
-        auto value = [&](const PlotPoint& p) { return is_ssim ? p.ssim : p.psnr; };
+        auto value = [&](const eval::PlotPoint& p) { return is_ssim ? p.ssim : p.psnr; };
         double v_lo = std::numeric_limits<double>::infinity(), v_hi = -v_lo;
-        for (const PlotSeries& s : series)
-            for (const PlotPoint& p : s.points)
+        for (const eval::PlotSeries& s : series)
+            for (const eval::PlotPoint& p : s.points)
                 if (plottable_x(p.ms) && std::isfinite(value(p))) {
                     v_lo = std::min(v_lo, value(p));
                     v_hi = std::max(v_hi, value(p));
@@ -233,12 +234,12 @@ inline std::string render_svg_plot(const std::vector<PlotSeries>& series, const 
         o += "<g class=\"data\">\n";
         int single = 0;
         for (std::size_t si = 0; si < series.size(); ++si) {
-            const PlotSeries& s = series[si];
+            const eval::PlotSeries& s = series[si];
             const char* colour = detail::palette()[si % detail::palette().size()];
             const int shape = s.connected ? 0 : 1 + (single++ % 4);
             std::vector<std::pair<double, double>> pts;
             std::vector<std::string> labels;
-            for (const PlotPoint& p : s.points)
+            for (const eval::PlotPoint& p : s.points)
                 if (plottable_x(p.ms) && std::isfinite(value(p))) {
                     pts.emplace_back(P.px(p.ms), P.py(value(p)));
                     labels.push_back(p.show_label ? p.label : std::string());
@@ -264,7 +265,7 @@ inline std::string render_svg_plot(const std::vector<PlotSeries>& series, const 
     o += "<g class=\"legend\">\n";
     int single = 0;
     for (std::size_t si = 0; si < series.size(); ++si) {
-        const PlotSeries& s = series[si];
+        const eval::PlotSeries& s = series[si];
         const char* colour = detail::palette()[si % detail::palette().size()];
         const int shape = s.connected ? 0 : 1 + (single++ % 4);
         const double x = left0 + static_cast<double>(si % legend_cols) * 360.0, y = legend_top + 22.0 * static_cast<double>(si / legend_cols);
@@ -278,5 +279,5 @@ inline std::string render_svg_plot(const std::vector<PlotSeries>& series, const 
     return o;
 }
 
-}  // namespace eval
+}  // namespace report
 PRODEB_END_NAMESPACE

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # cmake -DEXE=prodeb -DEXPECT_RC=N -DEXPECT_TEXT=T -P expect_exit.cmake ARGS...: runs EXE ARGS and
 # fails unless it exits with N and its stderr contains T.
 set(_args)
