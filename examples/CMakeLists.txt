@@ -1,6 +1,7 @@
 # Examples are built against the generated single header alone (single_include/), as a user
 # who drops prodeb.hpp into an application would.
 file(GLOB PRODEB_EXAMPLE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(REMOVE_ITEM PRODEB_EXAMPLE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/model_instances.cpp)  # part of the embedding example
 foreach(src ${PRODEB_EXAMPLE_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(example_${name} ${src})
@@ -18,12 +19,15 @@ add_custom_command(OUTPUT ${_embedded}
   COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/embed_model.py ${PROJECT_SOURCE_DIR}/models/prodebnet_default.pdnm
           ${_embedded} prodeb_default_model
   DEPENDS ${_embed_deps})
-target_sources(example_embed_inference PRIVATE ${_embedded})
+# Its network code is compiled once, in model_instances.cpp, and declared extern in embed_inference.cpp
+# (the pattern of docs/embedded.md, "Compile time").
+target_sources(example_embed_inference PRIVATE ${_embedded} model_instances.cpp)
+target_compile_definitions(example_embed_inference PRIVATE PRODEB_MODEL_INSTANCES_ELSEWHERE)
 # The same example in the embedded configuration (docs/embedded.md): no threads, one model width.
-add_executable(example_embed_inference_minimal embed_inference.cpp ${_embedded})
+add_executable(example_embed_inference_minimal embed_inference.cpp model_instances.cpp ${_embedded})
 target_include_directories(example_embed_inference_minimal PRIVATE ${PROJECT_SOURCE_DIR}/single_include)
 target_include_directories(example_embed_inference_minimal SYSTEM PRIVATE ${PRODEB_XSIMD_INCLUDE_DIR})
-target_compile_definitions(example_embed_inference_minimal PRIVATE PRODEB_NO_THREADS PRODEB_MODEL_WIDTH=16)
+target_compile_definitions(example_embed_inference_minimal PRIVATE PRODEB_NO_THREADS PRODEB_MODEL_WIDTH=16 PRODEB_MODEL_INSTANCES_ELSEWHERE)
 target_link_libraries(example_embed_inference_minimal PRIVATE prodeb_build_flags)
 
 # The examples that run in a moment are also tests (they check their own results).

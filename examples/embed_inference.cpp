@@ -6,6 +6,9 @@
 // The model bytes are linked into the program (here: the shipped default model, embedded at
 // build time by scripts/embed_model.py); an application can equally map or download them.
 // The width is read from the file: no switch over widths is needed.
+// The network code is compiled once, in model_instances.cpp; this file is compiled with
+// -DPRODEB_MODEL_INSTANCES_ELSEWHERE and takes a few seconds (docs/embedded.md, "Compile time";
+// without the define it compiles the network itself, as a program of one file would).
 // Also built as example_embed_inference_minimal, the embedded configuration of docs/embedded.md:
 // -DPRODEB_NO_THREADS (no threads at all) and -DPRODEB_MODEL_WIDTH=16 (only the shipped width).
 #include <prodeb/prodeb_inference.hpp>

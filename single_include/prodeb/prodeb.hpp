@@ -16901,12 +16901,15 @@ namespace prodebnet {
 // model can compile only its width, -DPRODEB_MODEL_WIDTH=16 (a quarter of the network code; a model
 // of another width is refused on load). Such a build has its own ABI namespace (config.hpp).
 #if defined(PRODEB_MODEL_WIDTH)
-inline constexpr std::array<std::size_t, 1> supported_widths{PRODEB_MODEL_WIDTH};
-static_assert(supported_widths[0] == 8 || supported_widths[0] == 16 || supported_widths[0] == 32 || supported_widths[0] == 64,
+static_assert(PRODEB_MODEL_WIDTH == 8 || PRODEB_MODEL_WIDTH == 16 || PRODEB_MODEL_WIDTH == 32 || PRODEB_MODEL_WIDTH == 64,
               "prodeb: PRODEB_MODEL_WIDTH must be 8, 16, 32 or 64");
+#define PRODEB_DETAIL_EACH_MODEL_WIDTH(X, ARG) X(ARG, PRODEB_MODEL_WIDTH)
 #else
-inline constexpr std::array<std::size_t, 4> supported_widths{8, 16, 32, 64};
+#define PRODEB_DETAIL_EACH_MODEL_WIDTH(X, ARG) X(ARG, 8) X(ARG, 16) X(ARG, 32) X(ARG, 64)
 #endif
+#define PRODEB_DETAIL_LIST_ITEM(ARG, C) C,
+inline constexpr auto supported_widths = std::to_array<std::size_t>({PRODEB_DETAIL_EACH_MODEL_WIDTH(PRODEB_DETAIL_LIST_ITEM, )});
+#undef PRODEB_DETAIL_LIST_ITEM
 
 /// The supported widths as text, "8, 16, 32, 64".
 inline std::string supported_widths_text() {
@@ -16946,28 +16949,14 @@ public:
     /// Loads and checks a model (see model_file.hpp; the test vector runs on load).
     static Model load(std::span<const unsigned char> bytes, const std::string& source = "(memory)", const ModelLimits& limits = {}) {
         const ModelFileContents contents = parse_model(bytes, source, limits);
-        return with_width(contents.width, [&](auto c) {
-            auto impl = std::make_shared<Impl<decltype(c)::value>>();
-            const nn::Int8CalibrationTable calibration = stored_calibration(contents);
-            fill_model(impl->net, contents);
-            try {
-                impl->attach_int8_plan(calibration);
-            } catch (const std::invalid_argument& e) {
-                const std::string what = e.what(), prefix = "prodeb: ";
-                contents.fail(what.rfind(prefix, 0) == 0 ? what.substr(prefix.size()) : what);
-            }
-            return Model(std::move(impl));
-        });
+        return with_width(contents.width, [&](auto c) { return Model(make_impl<decltype(c)::value>(contents)); });
     }
     static Model load_file(const std::string& path, const ModelLimits& limits = {}) { return load(read_model_file(path, limits), path, limits); }
     /// Wraps an existing deployment network (its parameters are copied), with an int8 calibration
     /// for it if one is given (nn::Int8Recorder::table).
     template <std::size_t C>
     static Model from_network(ProDebNet<C>& net, const nn::Int8CalibrationTable& calibration = {}) {
-        auto impl = std::make_shared<Impl<C>>();
-        copy_parameters_by_name(impl->net, net);
-        impl->attach_int8_plan(calibration);
-        return Model(std::move(impl));
+        return Model(make_impl<C>(net, calibration));
     }
 
     std::size_t width() const { return impl_->width(); }
@@ -17024,12 +17013,62 @@ private:
             return prodebnet::compensate(net, t, r, ctx);
         }
     };
+    // The network code of width C (nearly all of a program's prodeb code) is reached only through
+    // these two, which are not inline: a program can compile them once per width in a file of its
+    // own and declare them extern everywhere else (PRODEB_MODEL_INSTANCE below).
+    template <std::size_t C>
+    static std::shared_ptr<const Base> make_impl(const ModelFileContents& contents);
+    template <std::size_t C>
+    static std::shared_ptr<const Base> make_impl(ProDebNet<C>& net, const nn::Int8CalibrationTable& calibration);
+
     explicit Model(std::shared_ptr<const Base> impl) : impl_(std::move(impl)) {}
     std::shared_ptr<const Base> impl_;
 };
 
+template <std::size_t C>
+std::shared_ptr<const Model::Base> Model::make_impl(const ModelFileContents& contents) {
+    auto impl = std::make_shared<Impl<C>>();
+    const nn::Int8CalibrationTable calibration = stored_calibration(contents);
+    fill_model(impl->net, contents);
+    try {
+        impl->attach_int8_plan(calibration);
+    } catch (const std::invalid_argument& e) {
+        const std::string what = e.what(), prefix = "prodeb: ";
+        contents.fail(what.rfind(prefix, 0) == 0 ? what.substr(prefix.size()) : what);
+    }
+    return impl;
+}
+
+template <std::size_t C>
+std::shared_ptr<const Model::Base> Model::make_impl(ProDebNet<C>& net, const nn::Int8CalibrationTable& calibration) {
+    auto impl = std::make_shared<Impl<C>>();
+    copy_parameters_by_name(impl->net, net);
+    impl->attach_int8_plan(calibration);
+    return impl;
+}
+
 }  // namespace prodebnet
 PRODEB_END_NAMESPACE
+
+// Compiling the network code once (docs/embedded.md, "Compile time"). Every translation unit that
+// loads a Model instantiates the network of each supported width, about 20 s of gcc -O2 for all four.
+// A program with several such files, or one that wants its own files to compile in seconds, puts
+//     PRODEB_MODEL_INSTANCES()     (every supported width; or PRODEB_MODEL_INSTANCE(16) for one)
+// in one file of its own and defines PRODEB_MODEL_INSTANCES_ELSEWHERE in all of them (with -D, or
+// before the include): the widths are then declared extern, and only that file compiles them. A
+// width left out is a link error naming Model::make_impl<C>.
+#define PRODEB_DETAIL_MODEL_INSTANCE(KEYWORD, C)                                                                                     \
+    KEYWORD template std::shared_ptr<const ::prodeb::prodebnet::Model::Base> prodeb::prodebnet::Model::make_impl<C>(              \
+        const ::prodeb::prodebnet::ModelFileContents&);                                                                              \
+    KEYWORD template std::shared_ptr<const ::prodeb::prodebnet::Model::Base> prodeb::prodebnet::Model::make_impl<C>(              \
+        ::prodeb::prodebnet::ProDebNet<C>&, const ::prodeb::nn::Int8CalibrationTable&);
+#define PRODEB_MODEL_INSTANCE(C) PRODEB_DETAIL_MODEL_INSTANCE(, C)
+/// Every width of `supported_widths` (one file: the widths share the kernels, so together they
+/// compile in less than half the time of four files).
+#define PRODEB_MODEL_INSTANCES() PRODEB_DETAIL_EACH_MODEL_WIDTH(PRODEB_DETAIL_MODEL_INSTANCE, )
+#if defined(PRODEB_MODEL_INSTANCES_ELSEWHERE)
+PRODEB_DETAIL_EACH_MODEL_WIDTH(PRODEB_DETAIL_MODEL_INSTANCE, extern)
+#endif
 // ---- end prodeb/prodebnet/model.hpp ----
 // ---- begin prodeb/prodebnet/trainer.hpp ----
 // prodeb — training ProDebNet (docs/design.md §6): batches of simulated scenes, the loss through F,
