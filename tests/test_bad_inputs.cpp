@@ -4,9 +4,7 @@
 // clear error of the documented type naming the problem. One TEST_CASE per row of the table.
 #include <doctest/doctest.h>
 #include "prodeb/prodeb.hpp"
-#include "prodeb/prodebnet/compensate.hpp"
-#include "prodeb/prodebnet/model_file.hpp"
-#include "prodeb/prodebnet/network.hpp"
+#include "prodeb/prodebnet/model.hpp"
 
 #include <cmath>
 #include <cstring>
@@ -22,18 +20,10 @@ using namespace prodeb;
 namespace {
 using Bytes = std::vector<unsigned char>;
 
-/// The shipped model (C=16) as its network type: one width compiled, not prodebnet::Model's four
-/// (this file's build time under ASan); Model::compensate runs the same code (test_prodebnet.cpp).
-struct ShippedNetwork {
-    prodebnet::ProDebNet<16> net;
-    ShippedNetwork() {
-        prodebnet::load_model(net, prodebnet::read_model_file(std::string(PRODEB_SOURCE_DIR) + "/models/prodebnet_default.pdnm"));
-        net.prepare();
-    }
-    Image compensate(const Image& t, const Image& r) const { return prodebnet::compensate(net, t, r); }
-};
-const ShippedNetwork& shipped_model() {
-    static const ShippedNetwork m;
+/// The shipped model (C=16), loaded once; its network code is compiled once for the test program
+/// (tests/model_instances.cpp), not in this file.
+const prodebnet::Model& shipped_model() {
+    static const prodebnet::Model m = prodebnet::Model::load_file(std::string(PRODEB_SOURCE_DIR) + "/models/prodebnet_default.pdnm");
     return m;
 }
 

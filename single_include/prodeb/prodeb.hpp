@@ -4122,6 +4122,55 @@ void conv3x3_winograd2d_forward(Planes<const T> in, Planes<T> out, const T* pack
 }  // namespace nn::kernels
 PRODEB_END_NAMESPACE
 // ---- end prodeb/nn/kernels/conv3x3_winograd2d.hpp ----
+// ---- begin prodeb/nn/kernels/instances.hpp ----
+// prodeb — the kernels' entry points for fp32 with the activations the layers fuse, as one list of
+// explicit instantiations: compiled once in a program's instance file (PRODEB_MODEL_INSTANCES() of
+// prodebnet/model.hpp expands this list too) and declared extern everywhere else when
+// PRODEB_MODEL_INSTANCES_ELSEWHERE is defined. The kernels do not depend on the network's width and
+// are most of its compile time; the entry points are not inline, so `extern template` keeps them
+// out of a file (an inline function would still be instantiated there to be inlined). Combinations
+// not listed (double, other activations: the gradient checks) are instantiated where used.
+
+
+#define PRODEB_DETAIL_KERNELS_P(T) ::prodeb::nn::kernels::Planes<T>
+// A convolution's three algorithms with the fused activation A.
+#define PRODEB_DETAIL_CONV3X3_INSTANCES(KEYWORD, A)                                                                                 \
+    KEYWORD template void prodeb::nn::kernels::conv3x3_forward<float, A>(PRODEB_DETAIL_KERNELS_P(const float), PRODEB_DETAIL_KERNELS_P(float), \
+                                                                         const float*, const float*, bool);                          \
+    KEYWORD template void prodeb::nn::kernels::conv3x3_winograd_forward<float, 4, A>(                                                \
+        PRODEB_DETAIL_KERNELS_P(const float), PRODEB_DETAIL_KERNELS_P(float), const float*, const float*,                            \
+        const ::prodeb::nn::kernels::WinogradPlan<float, 4>&, float*, bool);                                                         \
+    KEYWORD template void prodeb::nn::kernels::conv3x3_winograd2d_forward<float, A>(                                                 \
+        PRODEB_DETAIL_KERNELS_P(const float), PRODEB_DETAIL_KERNELS_P(float), const float*, const float*,                            \
+        const ::prodeb::nn::kernels::Winograd2DPlan<float>&, float*, bool);
+#define PRODEB_DETAIL_INT8_UPCONV_INSTANCES(KEYWORD, A)                                                                             \
+    KEYWORD template bool prodeb::nn::kernels::conv3x3_int8_forward_banded<A>(                                                       \
+        PRODEB_DETAIL_KERNELS_P(const float), const float*, PRODEB_DETAIL_KERNELS_P(float), const std::int32_t*, const float*,        \
+        const float*, const ::prodeb::nn::kernels::Int8Bands&, std::uint8_t*);                                                       \
+    KEYWORD template void prodeb::nn::kernels::upconv2_forward<float, A>(PRODEB_DETAIL_KERNELS_P(const float), PRODEB_DETAIL_KERNELS_P(float), \
+                                                                         const float*, const float*);
+/// Every listed entry point, each preceded by KEYWORD (nothing: the definitions; extern: the declarations).
+#define PRODEB_DETAIL_KERNEL_INSTANCES(KEYWORD)                                                                                      \
+    PRODEB_DETAIL_CONV3X3_INSTANCES(KEYWORD, ::prodeb::nn::act::Identity)                                                            \
+    PRODEB_DETAIL_CONV3X3_INSTANCES(KEYWORD, ::prodeb::nn::act::ReLU)                                                                \
+    PRODEB_DETAIL_CONV3X3_INSTANCES(KEYWORD, ::prodeb::nn::act::Sigmoid)                                                             \
+    PRODEB_DETAIL_INT8_UPCONV_INSTANCES(KEYWORD, ::prodeb::nn::act::Identity)                                                        \
+    PRODEB_DETAIL_INT8_UPCONV_INSTANCES(KEYWORD, ::prodeb::nn::act::ReLU)                                                            \
+    KEYWORD template void prodeb::nn::kernels::conv3x3_weight_grad<float>(PRODEB_DETAIL_KERNELS_P(const float),                      \
+                                                                          PRODEB_DETAIL_KERNELS_P(const float), float*, float*);     \
+    KEYWORD template void prodeb::nn::kernels::pack_conv3x3<float>(const float*, std::size_t, std::size_t, bool, float*);            \
+    KEYWORD template void prodeb::nn::kernels::pack_conv3x3_winograd<float, 4>(const float*, std::size_t, std::size_t, bool, float*); \
+    KEYWORD template void prodeb::nn::kernels::pack_conv3x3_winograd2d<float>(const float*, std::size_t, std::size_t, bool, float*);  \
+    KEYWORD template void prodeb::nn::kernels::split_phases<float>(PRODEB_DETAIL_KERNELS_P(const float), PRODEB_DETAIL_KERNELS_P(float)); \
+    KEYWORD template void prodeb::nn::kernels::upconv2_input_grad<float>(PRODEB_DETAIL_KERNELS_P(const float), PRODEB_DETAIL_KERNELS_P(float), \
+                                                                         const float*, bool);                                        \
+    KEYWORD template void prodeb::nn::kernels::upconv2_weight_grad<float>(PRODEB_DETAIL_KERNELS_P(const float),                      \
+                                                                          PRODEB_DETAIL_KERNELS_P(const float), float*, float*);
+
+#if defined(PRODEB_MODEL_INSTANCES_ELSEWHERE)
+PRODEB_DETAIL_KERNEL_INSTANCES(extern)
+#endif
+// ---- end prodeb/nn/kernels/instances.hpp ----
 
 #include <array>
 #include <cmath>
@@ -17015,7 +17064,7 @@ private:
     };
     // The network code of width C (nearly all of a program's prodeb code) is reached only through
     // these two, which are not inline: a program can compile them once per width in a file of its
-    // own and declare them extern everywhere else (PRODEB_MODEL_INSTANCE below).
+    // own and declare them extern everywhere else (PRODEB_MODEL_INSTANCES below).
     template <std::size_t C>
     static std::shared_ptr<const Base> make_impl(const ModelFileContents& contents);
     template <std::size_t C>
@@ -17053,19 +17102,18 @@ PRODEB_END_NAMESPACE
 // Compiling the network code once (docs/embedded.md, "Compile time"). Every translation unit that
 // loads a Model instantiates the network of each supported width, about 20 s of gcc -O2 for all four.
 // A program with several such files, or one that wants its own files to compile in seconds, puts
-//     PRODEB_MODEL_INSTANCES()     (every supported width; or PRODEB_MODEL_INSTANCE(16) for one)
+//     PRODEB_MODEL_INSTANCES()
 // in one file of its own and defines PRODEB_MODEL_INSTANCES_ELSEWHERE in all of them (with -D, or
-// before the include): the widths are then declared extern, and only that file compiles them. A
+// before the include): the widths and the kernels are then declared extern, and only that file compiles them. A
 // width left out is a link error naming Model::make_impl<C>.
 #define PRODEB_DETAIL_MODEL_INSTANCE(KEYWORD, C)                                                                                     \
     KEYWORD template std::shared_ptr<const ::prodeb::prodebnet::Model::Base> prodeb::prodebnet::Model::make_impl<C>(              \
         const ::prodeb::prodebnet::ModelFileContents&);                                                                              \
     KEYWORD template std::shared_ptr<const ::prodeb::prodebnet::Model::Base> prodeb::prodebnet::Model::make_impl<C>(              \
         ::prodeb::prodebnet::ProDebNet<C>&, const ::prodeb::nn::Int8CalibrationTable&);
-#define PRODEB_MODEL_INSTANCE(C) PRODEB_DETAIL_MODEL_INSTANCE(, C)
-/// Every width of `supported_widths` (one file: the widths share the kernels, so together they
-/// compile in less than half the time of four files).
-#define PRODEB_MODEL_INSTANCES() PRODEB_DETAIL_EACH_MODEL_WIDTH(PRODEB_DETAIL_MODEL_INSTANCE, )
+/// Every width of `supported_widths` (all four, or PRODEB_MODEL_WIDTH's), and the kernels they share
+/// (nn/kernels/instances.hpp), in one file.
+#define PRODEB_MODEL_INSTANCES() PRODEB_DETAIL_EACH_MODEL_WIDTH(PRODEB_DETAIL_MODEL_INSTANCE, ) PRODEB_DETAIL_KERNEL_INSTANCES()
 #if defined(PRODEB_MODEL_INSTANCES_ELSEWHERE)
 PRODEB_DETAIL_EACH_MODEL_WIDTH(PRODEB_DETAIL_MODEL_INSTANCE, extern)
 #endif

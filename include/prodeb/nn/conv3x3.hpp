@@ -30,6 +30,7 @@
 #include "prodeb/nn/kernels/conv3x3_int8.hpp"
 #include "prodeb/nn/kernels/conv3x3_winograd.hpp"
 #include "prodeb/nn/kernels/conv3x3_winograd2d.hpp"
+#include "prodeb/nn/kernels/instances.hpp"
 #include "prodeb/nn/leaf_layer.hpp"
 
 #include <array>

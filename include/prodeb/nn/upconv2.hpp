@@ -7,6 +7,7 @@
 #include "prodeb/nn/activation.hpp"
 #include "prodeb/nn/activation_gradient.hpp"
 #include "prodeb/nn/bands.hpp"
+#include "prodeb/nn/kernels/instances.hpp"
 #include "prodeb/nn/kernels/upconv2.hpp"
 #include "prodeb/nn/leaf_layer.hpp"
 

@@ -145,7 +145,7 @@ private:
     };
     // The network code of width C (nearly all of a program's prodeb code) is reached only through
     // these two, which are not inline: a program can compile them once per width in a file of its
-    // own and declare them extern everywhere else (PRODEB_MODEL_INSTANCE below).
+    // own and declare them extern everywhere else (PRODEB_MODEL_INSTANCES below).
     template <std::size_t C>
     static std::shared_ptr<const Base> make_impl(const ModelFileContents& contents);
     template <std::size_t C>
@@ -183,19 +183,18 @@ PRODEB_END_NAMESPACE
 // Compiling the network code once (docs/embedded.md, "Compile time"). Every translation unit that
 // loads a Model instantiates the network of each supported width, about 20 s of gcc -O2 for all four.
 // A program with several such files, or one that wants its own files to compile in seconds, puts
-//     PRODEB_MODEL_INSTANCES()     (every supported width; or PRODEB_MODEL_INSTANCE(16) for one)
+//     PRODEB_MODEL_INSTANCES()
 // in one file of its own and defines PRODEB_MODEL_INSTANCES_ELSEWHERE in all of them (with -D, or
-// before the include): the widths are then declared extern, and only that file compiles them. A
+// before the include): the widths and the kernels are then declared extern, and only that file compiles them. A
 // width left out is a link error naming Model::make_impl<C>.
 #define PRODEB_DETAIL_MODEL_INSTANCE(KEYWORD, C)                                                                                     \
     KEYWORD template std::shared_ptr<const ::prodeb::prodebnet::Model::Base> prodeb::prodebnet::Model::make_impl<C>(              \
         const ::prodeb::prodebnet::ModelFileContents&);                                                                              \
     KEYWORD template std::shared_ptr<const ::prodeb::prodebnet::Model::Base> prodeb::prodebnet::Model::make_impl<C>(              \
         ::prodeb::prodebnet::ProDebNet<C>&, const ::prodeb::nn::Int8CalibrationTable&);
-#define PRODEB_MODEL_INSTANCE(C) PRODEB_DETAIL_MODEL_INSTANCE(, C)
-/// Every width of `supported_widths` (one file: the widths share the kernels, so together they
-/// compile in less than half the time of four files).
-#define PRODEB_MODEL_INSTANCES() PRODEB_DETAIL_EACH_MODEL_WIDTH(PRODEB_DETAIL_MODEL_INSTANCE, )
+/// Every width of `supported_widths` (all four, or PRODEB_MODEL_WIDTH's), and the kernels they share
+/// (nn/kernels/instances.hpp), in one file.
+#define PRODEB_MODEL_INSTANCES() PRODEB_DETAIL_EACH_MODEL_WIDTH(PRODEB_DETAIL_MODEL_INSTANCE, ) PRODEB_DETAIL_KERNEL_INSTANCES()
 #if defined(PRODEB_MODEL_INSTANCES_ELSEWHERE)
 PRODEB_DETAIL_EACH_MODEL_WIDTH(PRODEB_DETAIL_MODEL_INSTANCE, extern)
 #endif
