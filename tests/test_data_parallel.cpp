@@ -161,6 +161,33 @@ TEST_CASE("batch shares: contiguous, in rank order, the first (batch mod N) one 
     CHECK_THROWS_AS(batch_share(4, 2, 2), std::invalid_argument);
 }
 
+TEST_CASE("the one-process exchange: the whole batch is its share, the sum is the additions in sample order from zero") {
+    SingleProcess one;
+    CHECK(one.rank() == 0);
+    CHECK(one.processes() == 1);
+    CHECK(one.share(6).begin == 0);
+    CHECK(one.share(6).end == 6);
+    // Three samples of two floats. In float, 1e8 + 4 rounds back to 1e8 (the spacing there is 8, a
+    // tie goes to the even 1e8), so the order of the additions shows: ((0 + 1e8) + 4) + 4 = 1e8,
+    // against 1e8 + (4 + 4) = 1e8 + 8 for another grouping.
+    const std::vector<float> local = {1e8f, 0.5f, 4.0f, 0.25f, 4.0f, 0.125f};
+    std::vector<float> total(2, 42.0f);  // overwritten, not added to
+    one.sum_in_sample_order(local, 2, total);
+    volatile float four = 4.0f;  // (kept out of constant folding)
+    CHECK(total[0] == 1e8f);
+    CHECK(total[0] != 1e8f + (four + four));
+    CHECK(total[1] == 0.875f);
+    std::vector<float> sum(2);
+    one.begin_sum(local, 2, sum);  // the overlapped form gives the same
+    one.gradient_final(0, 2);
+    one.finish_sum();
+    CHECK(sum == total);
+    const std::vector<double> stats = {1, 2, 3, 4, 5, 6, 7, 8};
+    std::vector<double> all(8);
+    one.gather_statistics(stats, all);
+    CHECK(all == stats);
+}
+
 TEST_CASE("data-parallel training (thread in the name: also under TSan): N processes end with the one-process weights bit for bit") {
     set_num_threads(1);
     const TrainOptions o = options(5);  // 5 samples: unequal shares for N = 2, 3, and empty ones for N = 7

@@ -76,5 +76,21 @@ protected:
     } pending_;
 };
 
+/// The exchange of a run of one process (Trainer::train_step without an exchange): the whole batch is
+/// its share, the sum is ((0 + g_0) + g_1) + ... over its own samples, the statistics are its own.
+class SingleProcess final : public GradientExchange {
+public:
+    std::size_t rank() const override { return 0; }
+    std::size_t processes() const override { return 1; }
+    void sum_in_sample_order(std::span<const float> local, std::size_t n, std::span<float> total) override {
+        std::fill(total.begin(), total.end(), 0.0f);
+        for (std::size_t s = 0; n != 0 && s < local.size() / n; ++s) {
+            const float* g = local.data() + s * n;
+            for (std::size_t j = 0; j < n; ++j) total[j] += g[j];
+        }
+    }
+    void gather_statistics(std::span<const double> local, std::span<double> all) override { std::copy(local.begin(), local.end(), all.begin()); }
+};
+
 }  // namespace prodebnet
 PRODEB_END_NAMESPACE

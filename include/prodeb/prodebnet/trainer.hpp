@@ -8,11 +8,11 @@
 // samples an uninterrupted run would.
 //
 // Threads work on whole samples: with k = min(threads, batch) > 1, sample i runs on lane
-// i mod k, a replica of the network holding only that sample's gradient, and the replicas'
-// gradients are added to the total in sample order 0, 1, …, batch − 1 (a lane waits for its
-// turn). Every kernel adds a sample's contribution to a parameter gradient in one addition,
-// so this is the same sequence of floating-point additions as the one-thread run: the
-// weights are bit-identical for any thread count. Sampling, the forward model and the loss
+// i mod k, a replica of the network holding only that sample's gradient; each sample's gradient
+// is kept, and they are added to a total that starts at zero in sample order 0, 1, …, batch − 1
+// (one step path for every run: a run of one process is a data-parallel run with a
+// SingleProcess exchange, gradient_exchange.hpp). The sum does not depend on where a sample
+// ran, so the weights are bit-identical for any thread count. Sampling, the forward model and the loss
 // run on the lanes too, which is why this scales where splitting each layer over the threads
 // did not (small maps, and a serial loss).
 //
@@ -51,12 +51,10 @@
 
 #include <algorithm>
 #include <cmath>
-#include <condition_variable>
 #include <cstdint>
 #include <exception>
 #include <iterator>
 #include <memory>
-#include <mutex>
 #include <cstring>
 #include <sstream>
 #include <stdexcept>
@@ -131,43 +129,12 @@ public:
     /// Loss, its gradient and the accumulated parameter gradient for one sample.
     LossValue<float> accumulate(const TrainingSample& s) { return accumulate(net_, main_lane_, s); }
 
-    /// One optimisation step on samples [step·batch, (step+1)·batch) of `source`.
+    /// One optimisation step on samples [step·batch, (step+1)·batch) of `source`: the data-parallel
+    /// step of a run of one process (the same code, the same bits).
     template <class Source>
     StepResult train_step(const Source& source) {
-        net_.zero_grad();
-        disc_.zero_grad();
-        const std::uint64_t first = adam_.steps() * opt_.batch;
-        std::vector<double> loss(opt_.batch), projection_ssim(opt_.batch), adversarial(opt_.batch), disc_loss(opt_.batch);
-        const std::size_t lanes = std::min(num_threads(), opt_.batch);
-        const auto disc_total = parameter_table(disc_);
-        if (lanes <= 1) {
-            sync_discriminator(main_lane_, disc_total);
-            for (std::size_t i = 0; i < opt_.batch; ++i) {
-                const auto lv = accumulate(net_, main_lane_, source.sample(first + i));
-                loss[i] = lv.total;
-                projection_ssim[i] = lv.projection_ssim;
-                adversarial[i] = main_lane_.adversarial;
-                disc_loss[i] = main_lane_.discriminator;
-                add_discriminator_gradient(main_lane_, disc_total);
-            }
-        } else {
-            try {
-                step_on_lanes(source, first, lanes, loss, projection_ssim, adversarial, disc_loss, disc_total);
-            } catch (...) {
-                net_.prepare();  // reading its parameter table marked net_ stale; keep it fast for validation
-                throw;
-            }
-        }
-        StepResult res;
-        for (std::size_t i = 0; i < opt_.batch; ++i) {
-            res.loss += loss[i] / double(opt_.batch);
-            res.projection_ssim += projection_ssim[i] / double(opt_.batch);
-            res.adversarial += adversarial[i] / double(opt_.batch);
-            res.discriminator += disc_loss[i] / double(opt_.batch);
-        }
-        res.grad_norm = adam_.step(net_, 1.0 / double(opt_.batch));  // Adam::step prepares the network
-        if (gan()) disc_adam_.step(disc_, 1.0 / double(opt_.batch));
-        return res;
+        SingleProcess one;
+        return train_step(source, one);
     }
 
     /// One step of a data-parallel run (see the file comment): this process computes the samples
@@ -409,14 +376,6 @@ private:
             std::copy(total[p].values.begin(), total[p].values.end(), lane.disc_parameters[p].values.begin());
         lane.disc.prepare();
     }
-    void add_discriminator_gradient(Lane& lane, const std::vector<nn::ParameterRef<float>>& total) {
-        if (!gan()) return;
-        for (std::size_t p = 0; p < total.size(); ++p) {
-            float* dst = total[p].grads.data();
-            const float* src = lane.disc_parameters[p].grads.data();
-            for (std::size_t j = 0, n = total[p].grads.size(); j < n; ++j) dst[j] += src[j];
-        }
-    }
     /// A lane of the sample-parallel step: a replica of the network (current weights, its own
     /// gradient) and the replica's parameter table.
     struct Replica {
@@ -484,54 +443,6 @@ private:
             r.net.prepare();  // the table's spans stay valid; prepare() only repacks
             sync_discriminator(r.lane, disc_total);
         }
-    }
-
-    /// The batch on `lanes` replicas; gradients summed into net_'s in sample order (see the
-    /// file comment).
-    template <class Source>
-    void step_on_lanes(const Source& source, std::uint64_t first, std::size_t lanes, std::vector<double>& loss,
-                       std::vector<double>& projection_ssim, std::vector<double>& adversarial, std::vector<double>& disc_loss,
-                       const std::vector<nn::ParameterRef<float>>& disc_total) {
-        const auto total = parameter_table(net_);
-        prepare_replicas(lanes, total, disc_total);
-        std::mutex m;
-        std::condition_variable turn_cv;
-        std::size_t turn = 0;  // the sample whose gradient is added next
-        bool failed = false;
-        on_lanes(opt_.batch, lanes, [&](std::size_t i, std::size_t k) {
-            Replica& r = *replicas_[k];
-            try {
-                {
-                    std::lock_guard<std::mutex> g(m);
-                    if (failed) return false;
-                }
-                r.net.zero_grad();
-                const auto lv = accumulate(r.net, r.lane, source.sample(first + i));
-                loss[i] = lv.total;
-                projection_ssim[i] = lv.projection_ssim;
-                adversarial[i] = r.lane.adversarial;
-                disc_loss[i] = r.lane.discriminator;
-                std::unique_lock<std::mutex> lk(m);
-                turn_cv.wait(lk, [&] { return turn == i || failed; });
-                if (failed) return false;
-                lk.unlock();  // only the sample whose turn it is adds
-                for (std::size_t p = 0; p < total.size(); ++p) {
-                    float* dst = total[p].grads.data();
-                    const float* src = r.parameters[p].grads.data();
-                    for (std::size_t j = 0, n = total[p].grads.size(); j < n; ++j) dst[j] += src[j];
-                }
-                add_discriminator_gradient(r.lane, disc_total);
-                lk.lock();
-                ++turn;
-                turn_cv.notify_all();
-                return true;
-            } catch (...) {
-                std::lock_guard<std::mutex> g(m);
-                failed = true;
-                turn_cv.notify_all();
-                throw;
-            }
-        });
     }
 
     /// Runs f(i, i mod lanes) for i in [0, n) on `lanes` threads. A pool part may be handed
