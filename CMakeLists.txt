@@ -174,6 +174,26 @@ endif()
 if(PRODEB_BUILD_TESTS)
   enable_testing()  # before tools/, which registers the CLI's smoke tests
 endif()
+# The network code behind prodebnet::Model and the kernels' fp32 entry points, compiled once for the
+# tool and the test programs of this build, which are compiled with PRODEB_MODEL_INSTANCES_ELSEWHERE
+# (prodebnet/model.hpp; prodeb_model_instances(TARGET) below adds both).
+if(PRODEB_BUILD_TOOLS OR PRODEB_BUILD_TESTS)
+  add_library(prodeb_model_instances OBJECT tools/model_instances.cpp)
+  target_link_libraries(prodeb_model_instances PRIVATE prodeb::prodeb prodeb_build_flags)
+  target_compile_definitions(prodeb_model_instances PRIVATE PRODEB_MODEL_INSTANCES_ELSEWHERE)
+endif()
+function(prodeb_model_instances target)
+  # prodeb_model_instances(TARGET [OWN]): TARGET links the shared instances, or with OWN compiles its
+  # own copy (a target whose defines change prodeb's ABI namespace, e.g. PRODEB_FORCE_SCALAR).
+  if("OWN" IN_LIST ARGN)
+    target_sources(${target} PRIVATE ${PROJECT_SOURCE_DIR}/tools/model_instances.cpp)
+    set_source_files_properties(${PROJECT_SOURCE_DIR}/tools/model_instances.cpp TARGET_DIRECTORY ${target}
+      PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+  else()
+    target_link_libraries(${target} PRIVATE prodeb_model_instances)
+  endif()
+  target_compile_definitions(${target} PRIVATE PRODEB_MODEL_INSTANCES_ELSEWHERE)
+endfunction()
 if(PRODEB_BUILD_TOOLS)
   add_subdirectory(tools)
 endif()

@@ -12,6 +12,11 @@ scripts/test.sh uses it for clang's warnings on the targets it does not otherwis
 clang (the CLI, benchmarks, examples: from the asan configuration's compile commands), and for
 gcc's on the benchmarks (which no test runs): a tenth of the time of compiling them. Sources generated
 at build time (embedded model and sample bytes) are skipped: they are arrays of numbers.
+
+Each file is checked with -DPRODEB_MODEL_INSTANCES_ELSEWHERE (prodebnet/model.hpp): the network code
+behind prodebnet::Model and the kernels' fp32 entry points are then declared extern and not
+instantiated in every file again. That code is compiled, warnings included, where the configuration
+compiles its test programs' model_instances.cpp; what each checked file itself holds is checked whole.
 """
 import concurrent.futures
 import json
@@ -31,7 +36,7 @@ def syntax_only(entry):
         if args[i] != "-c":
             out.append(args[i])
         i += 1
-    out.insert(1, "-fsyntax-only")
+    out[1:1] = ["-fsyntax-only", "-DPRODEB_MODEL_INSTANCES_ELSEWHERE"]
     r = subprocess.run(out, cwd=entry["directory"], capture_output=True, text=True)
     return entry["file"], r.returncode, r.stdout + r.stderr
 

@@ -13,13 +13,8 @@ foreach(h ${PRODEB_PUBLIC_HEADERS})
   string(APPEND _every_header "#include \"${h}\"\n")
 endforeach()
 file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/every_header.inc CONTENT "${_every_header}")
-# A test program whose suites load a prodebnet::Model compiles the models' network code once, in
-# model_instances.cpp (call before prodeb_unity_build).
-set_source_files_properties(model_instances.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
-function(prodeb_model_instances target)
-  target_sources(${target} PRIVATE model_instances.cpp)
-  target_compile_definitions(${target} PRIVATE PRODEB_MODEL_INSTANCES_ELSEWHERE)
-endfunction()
+# The test programs link the network code and kernels compiled once (prodeb_model_instances, top
+# CMakeLists.txt; call it before prodeb_unity_build).
 add_executable(prodeb_tests main.cpp every_header_a.cpp every_header_b.cpp ${PRODEB_TEST_SOURCES})
 prodeb_model_instances(prodeb_tests)
 target_include_directories(prodeb_tests PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
@@ -87,7 +82,11 @@ if(PRODEB_BUILD_EXTRA_TESTS)
     add_test(NAME unit_core_scalar COMMAND prodeb_tests_core_scalar)
   endif()
   foreach(t ${_extra_tests})
-    prodeb_model_instances(${t})
+    if(t STREQUAL "prodeb_tests_core_scalar")
+      prodeb_model_instances(${t} OWN)  # the scalar build has its own ABI namespace
+    else()
+      prodeb_model_instances(${t})
+    endif()
     target_link_libraries(${t} PRIVATE prodeb::prodeb prodeb_build_flags doctest::doctest)
     target_compile_definitions(${t} PRIVATE PRODEB_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
       PRODEB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

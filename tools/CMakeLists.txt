@@ -61,11 +61,10 @@ foreach(_name train ${PRODEB_CLI_BUILT_COMMANDS})  # train first when built (see
   endif()
 endforeach()
 list(REMOVE_DUPLICATES PRODEB_TOOL_SOURCES)
-add_executable(prodeb_cli ${PRODEB_TOOL_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp ${CMAKE_CURRENT_SOURCE_DIR}/model_instances.cpp
-  ${PRODEB_EMBEDDED_MODEL_CPP} ${PRODEB_EMBEDDED_SAMPLE_CPPS})
-# The network code behind prodebnet::Model is compiled once, in model_instances.cpp, not in every
-# command that loads a model (about 20 s of gcc -O2 each).
-target_compile_definitions(prodeb_cli PRIVATE PRODEB_MODEL_INSTANCES_ELSEWHERE)
+add_executable(prodeb_cli ${PRODEB_TOOL_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp ${PRODEB_EMBEDDED_MODEL_CPP} ${PRODEB_EMBEDDED_SAMPLE_CPPS})
+# The network code behind prodebnet::Model and the kernels are compiled once (model_instances.cpp,
+# shared with the test programs), not in every command that loads a model (about 20 s of gcc -O2 each).
+prodeb_model_instances(prodeb_cli)
 set_target_properties(prodeb_cli PROPERTIES OUTPUT_NAME prodeb)
 target_link_libraries(prodeb_cli PRIVATE prodeb::prodeb prodeb_build_flags)
 # The installed tool finds <prefix>/share/prodeb from its own location (tools/installed_data.hpp).

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
-// prodeb CLI — the network code of every model width, compiled once for the whole tool: the
-// commands are compiled with PRODEB_MODEL_INSTANCES_ELSEWHERE, so loading a Model in one of
-// them does not compile the four networks again (prodebnet/model.hpp).
+// The network code of every model width and the kernels' fp32 entry points, compiled once for the
+// tool and the test programs (the object library prodeb_model_instances, CMakeLists.txt): they are
+// compiled with PRODEB_MODEL_INSTANCES_ELSEWHERE, so a file that loads a Model or runs a network
+// does not compile that code again (prodebnet/model.hpp).
 #include <prodeb/prodebnet/model.hpp>
 
 PRODEB_MODEL_INSTANCES()
