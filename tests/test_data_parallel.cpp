@@ -75,8 +75,7 @@ private:
                 std::fill(total.begin(), total.end(), 0.0f);
             }
             lk.unlock();
-            for (std::size_t s = 0; n != 0 && s < local.size() / n; ++s)
-                for (std::size_t j = 0; j < n; ++j) total[j] += local[s * n + j];
+            add_samples_in_order(local, n, total, 0, n);
             lk.lock();
             if (r + 1 < c.n_) {
                 c.handoff_[r + 1].assign(total.begin(), total.end());

@@ -17312,6 +17312,15 @@ inline BatchShare batch_share(std::size_t batch, std::size_t rank, std::size_t p
 /// the GAN run's adversarial and discriminator losses).
 inline constexpr std::size_t sample_statistics = 4;
 
+/// total[b, e) += each of `local`'s samples (n floats each) in sample order: the additions of the
+/// single process, which every exchange makes on its share (onto zero, or onto the prefix sum).
+inline void add_samples_in_order(std::span<const float> local, std::size_t n, std::span<float> total, std::size_t b, std::size_t e) {
+    for (std::size_t s = 0; n != 0 && s < local.size() / n; ++s) {
+        const float* g = local.data() + s * n;
+        for (std::size_t j = b; j < e; ++j) total[j] += g[j];
+    }
+}
+
 /// What a Trainer needs from the processes of a data-parallel run. Every process calls the same
 /// members in the same order (they are collective).
 class GradientExchange {
@@ -17352,10 +17361,7 @@ public:
     std::size_t processes() const override { return 1; }
     void sum_in_sample_order(std::span<const float> local, std::size_t n, std::span<float> total) override {
         std::fill(total.begin(), total.end(), 0.0f);
-        for (std::size_t s = 0; n != 0 && s < local.size() / n; ++s) {
-            const float* g = local.data() + s * n;
-            for (std::size_t j = 0; j < n; ++j) total[j] += g[j];
-        }
+        add_samples_in_order(local, n, total, 0, n);
     }
     void gather_statistics(std::span<const double> local, std::span<double> all) override { std::copy(local.begin(), local.end(), all.begin()); }
 };

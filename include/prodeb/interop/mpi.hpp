@@ -245,10 +245,7 @@ private:
             const auto [b, e] = chunk(c);
             float* total = pending_.total.data();
             if (rank_ == 0) std::fill(total + b, total + e, 0.0f);
-            for (std::size_t s = 0; s < samples_; ++s) {  // in sample order: the single process's additions
-                const float* g = pending_.local.data() + s * pending_.n;
-                for (std::size_t j = b; j < e; ++j) total[j] += g[j];
-            }
+            prodebnet::add_samples_in_order(pending_.local, pending_.n, pending_.total, b, e);
             if (rank_ + 1 < size_) check(MPI_Isend(total + b, int(e - b), MPI_FLOAT, int(rank_) + 1, int(c), comm_, &sent_[c]), "MPI_Isend");
             done_[c] = true;
         }
