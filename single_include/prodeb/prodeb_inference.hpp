@@ -6017,12 +6017,13 @@ std::shared_ptr<const Model::Base> Model::make_impl(ProDebNet<C>& net, const nn:
 PRODEB_END_NAMESPACE
 
 // Compiling the network code once (docs/embedded.md, "Compile time"). Every translation unit that
-// loads a Model instantiates the network of each supported width, about 20 s of gcc -O2 for all four.
-// A program with several such files, or one that wants its own files to compile in seconds, puts
+// loads a Model instantiates the network of each supported width and the kernels, about 24 s of gcc
+// -O2 for all four. A program with several such files, or one that wants its own files to compile
+// in seconds, puts
 //     PRODEB_MODEL_INSTANCES()
 // in one file of its own and defines PRODEB_MODEL_INSTANCES_ELSEWHERE in all of them (with -D, or
-// before the include): the widths and the kernels are then declared extern, and only that file compiles them. A
-// width left out is a link error naming Model::make_impl<C>.
+// before the include): the widths and the kernels are then declared extern, and only that file
+// compiles them. A width left out is a link error naming Model::make_impl<C>.
 #define PRODEB_DETAIL_MODEL_INSTANCE(KEYWORD, C)                                                                                     \
     KEYWORD template std::shared_ptr<const ::prodeb::prodebnet::Model::Base> prodeb::prodebnet::Model::make_impl<C>(              \
         const ::prodeb::prodebnet::ModelFileContents&);                                                                              \
