@@ -4,8 +4,10 @@
 
 An independent check of the C++ topology (tests/test_prodebnet.cpp reads the result): weights
 and inputs follow closed formulas that the test evaluates the same way (double precision,
-then float32), the PyTorch network computes P-hat and T-hat, and both are written to
-tests/data/prodebnet_golden_c8.txt.
+rounded to float32), the PyTorch network computes P-hat and T-hat in float64, and both are
+written to tests/data/prodebnet_golden_c8.txt with 17 significant digits. The golden values
+are thereby exact to about 1e-15: the test compares prodeb's double-precision network with them
+tightly (the topology) and its float32 network within float32 kernel error.
 
     /usr/bin/python3 scripts/make_prodebnet_golden.py   # needs Debian's python3-torch
 """
@@ -48,7 +50,7 @@ def golden_values(name, count, fan_in):
     else:
         a = 2.0 / math.sqrt(fan_in)
         v = [a * math.sin(0.7071 * i + 0.013 * seed) for i in range(count)]
-    return torch.tensor(v, dtype=torch.float64).to(torch.float32)
+    return torch.tensor(v, dtype=torch.float64).to(torch.float32).to(torch.float64)
 
 
 def main():
@@ -61,15 +63,15 @@ def main():
     t = torch.tensor([[0.5 + 0.4 * math.sin(0.31 * x + 0.17 * y) for x in range(W)] for y in range(H)], dtype=torch.float64)
     r = torch.tensor([[0.75 * (0.5 + 0.4 * math.sin(0.31 * x + 0.17 * y)) + 0.1 * math.cos(0.23 * x - 0.41 * y) for x in range(W)]
                       for y in range(H)], dtype=torch.float64)
-    t = t.to(torch.float32).view(1, 1, H, W)
-    r = r.to(torch.float32).view(1, 1, H, W)
+    t = t.to(torch.float32).to(torch.float64).view(1, 1, H, W)
+    r = r.to(torch.float32).to(torch.float64).view(1, 1, H, W)
     with torch.no_grad():
         p, th = net(t, r, with_t_hat=True)
     path = os.path.join(os.path.dirname(__file__), "..", "tests", "data", "prodebnet_golden_c8.txt")
     with open(path, "w") as f:
-        f.write(f"# ProDebNet C={C}, {H}x{W}, PyTorch {torch.__version__} (scripts/make_prodebnet_golden.py): P-hat then T-hat, row-major\n")
+        f.write(f"# ProDebNet C={C}, {H}x{W}, PyTorch {torch.__version__} float64 (scripts/make_prodebnet_golden.py): P-hat then T-hat, row-major\n")
         for img in (p, th):
-            f.write(" ".join(f"{v:.8e}" for v in img.flatten().tolist()) + "\n")
+            f.write(" ".join(f"{v:.16e}" for v in img.flatten().tolist()) + "\n")
     print(f"wrote {path}: P-hat mean {p.mean().item():.4f}, T-hat mean {th.mean().item():.4f}")
 
 

@@ -219,65 +219,90 @@ TEST_CASE("the network is a Layer: check_gradients runs on ProDebNetTraining (in
 }
 
 namespace {
-/// The closed-form weights of scripts/make_prodebnet_golden.py.
+/// The closed-form weights of scripts/make_prodebnet_golden.py (rounded to float32 in both
+/// precisions, as the script does).
 template <class Net>
 void golden_weights(Net& net) {
-    net.for_each_parameter([&](nn::ParameterRef<float> p) {
+    using V = typename Net::scalar;
+    net.for_each_parameter([&](nn::ParameterRef<V> p) {
         std::size_t seed = 0;
         for (std::size_t j = 0; j < p.name.size(); ++j) seed += (j + 1) * static_cast<unsigned char>(p.name[j]);
         for (std::size_t i = 0; i < p.values.size(); ++i) {
             const double v = p.is_bias ? 0.1 * std::sin(1.37 * double(i) + 0.017 * double(seed))
                                        : 2.0 / std::sqrt(double(p.fan_in)) * std::sin(0.7071 * double(i) + 0.013 * double(seed));
-            p.values[i] = static_cast<float>(v);
+            p.values[i] = static_cast<V>(static_cast<float>(v));
         }
     });
     net.prepare();
 }
-std::vector<std::vector<float>> read_golden(const std::string& path) {
+std::vector<std::vector<double>> read_golden(const std::string& path) {
     std::ifstream f(path);
     REQUIRE(f.good());
     std::string line;
-    std::vector<std::vector<float>> out;
+    std::vector<std::vector<double>> out;
     while (std::getline(f, line)) {
         if (line.empty() || line[0] == '#') continue;
         std::istringstream is(line);
-        std::vector<float> v;
-        for (float x; is >> x;) v.push_back(x);
+        std::vector<double> v;
+        for (double x; is >> x;) v.push_back(x);
         out.push_back(v);
     }
     return out;
 }
+/// The golden input: a wave as T and an attenuated, shifted copy as R (float32 values).
+template <class V>
+Tensor<2, V> golden_input() {
+    Tensor<2, V> x(32, 32);
+    for (std::size_t r = 0; r < 32; ++r)
+        for (std::size_t q = 0; q < 32; ++q) {
+            const double t = 0.5 + 0.4 * std::sin(0.31 * double(q) + 0.17 * double(r));
+            x(1, r, q) = static_cast<V>(static_cast<float>(t));
+            x(0, r, q) = static_cast<V>(static_cast<float>(0.75 * t + 0.1 * std::cos(0.23 * double(q) - 0.41 * double(r))));
+        }
+    return x;
+}
+/// Largest |y - golden| of channel c.
+template <class V>
+double golden_error(const Tensor<2, V>& y, const std::vector<double>& golden, std::size_t c) {
+    double e = 0;
+    for (std::size_t r = 0; r < 32; ++r)
+        for (std::size_t q = 0; q < 32; ++q) e = std::max(e, std::abs(double(y(c, r, q)) - golden[r * 32 + q]));
+    return e;
+}
 }  // namespace
 
+// The golden output is PyTorch's in float64: the double-precision network must agree to
+// rounding (the topology, every slice and concatenation order), the float32 one within the
+// float32 error of its kernels (Winograd included; about 8e-5 measured at this size).
 TEST_CASE("the topology matches the PyTorch definition (golden P-hat and T-hat at C=8, 32x32)") {
     const auto golden = read_golden(std::string(PRODEB_TEST_DATA_DIR) + "/prodebnet_golden_c8.txt");
     REQUIRE(golden.size() == 2);
     REQUIRE(golden[0].size() == 32 * 32);
     REQUIRE(golden[1].size() == 32 * 32);
+    double mean = 0, var = 0;
+    for (double v : golden[0]) mean += v / 1024.0;
+    for (double v : golden[0]) var += (v - mean) * (v - mean) / 1024.0;
+    CHECK(std::sqrt(var) > 0.01);  // the golden output is not saturated: a wrong slice would show
+
+    ProDebNetTraining<8, double> exact;
+    golden_weights(exact);
+    const Tensor<2, double> xd = golden_input<double>();
+    Tensor<2, double> yd(32, 32);
+    nn::Context<double> ctxd;
+    exact.forward(xd.cview(), yd.view(), ctxd);
+    INFO("double: max |P - golden| " << golden_error(yd, golden[0], 0) << ", max |T-hat - golden| " << golden_error(yd, golden[1], 1));
+    CHECK(golden_error(yd, golden[0], 0) < 1e-10);
+    CHECK(golden_error(yd, golden[1], 1) < 1e-10);
+
     ProDebNetTraining<8> net;
     golden_weights(net);
-    Tensor<2> x(32, 32);
-    for (std::size_t r = 0; r < 32; ++r)
-        for (std::size_t q = 0; q < 32; ++q) {
-            const double t = 0.5 + 0.4 * std::sin(0.31 * double(q) + 0.17 * double(r));
-            x(1, r, q) = static_cast<float>(t);
-            x(0, r, q) = static_cast<float>(0.75 * t + 0.1 * std::cos(0.23 * double(q) - 0.41 * double(r)));
-        }
+    const Tensor<2> x = golden_input<float>();
     Tensor<2> y(32, 32);
     nn::Context<float> ctx;
     net.forward(x.cview(), y.view(), ctx);
-    double err_p = 0, err_t = 0, mean = 0, var = 0;
-    for (std::size_t r = 0; r < 32; ++r)
-        for (std::size_t q = 0; q < 32; ++q) {
-            err_p = std::max(err_p, double(std::abs(y(0, r, q) - golden[0][r * 32 + q])));
-            err_t = std::max(err_t, double(std::abs(y(1, r, q) - golden[1][r * 32 + q])));
-            mean += golden[0][r * 32 + q] / 1024.0;
-        }
-    for (float v : golden[0]) var += (v - mean) * (v - mean) / 1024.0;
-    INFO("max |P - golden| " << err_p << ", max |T-hat - golden| " << err_t);
-    CHECK(std::sqrt(var) > 0.01);  // the golden output is not saturated: a wrong slice would show
-    CHECK(err_p < 1e-4);
-    CHECK(err_t < 1e-4);
+    INFO("float: max |P - golden| " << golden_error(y, golden[0], 0) << ", max |T-hat - golden| " << golden_error(y, golden[1], 1));
+    CHECK(golden_error(y, golden[0], 0) < 1e-4);
+    CHECK(golden_error(y, golden[1], 1) < 1e-4);
     // The deployment network computes the same P-hat.
     ProDebNet<8> deploy;
     copy_parameters_by_name(deploy, net);
