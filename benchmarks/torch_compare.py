@@ -38,7 +38,8 @@ def read_model(path):
         shape = struct.unpack_from("<4I", b, pos); pos += 16
         size, = struct.unpack_from("<Q", b, pos); pos += 8
         data = torch.frombuffer(bytearray(b[pos:pos + 4 * size]), dtype=torch.float32).clone(); pos += 4 * size
-        params[pname] = (shape, data)
+        if ".int8_input_" not in pname:  # a version-3 file's int8 calibration: not a parameter
+            params[pname] = (shape, data)
     pos += 8  # checksum
     h, w = struct.unpack_from("<II", b, pos); pos += 8
     tol, = struct.unpack_from("<f", b, pos); pos += 4

@@ -2464,11 +2464,13 @@ PRODEB_END_NAMESPACE
 // and a call only quantises its input, band by band inside the convolution.
 //
 // The range's top, max[c], is the typical largest value of a calibration pass — the mean over
-// passes of each pass's maximum, weighted by its pixels — not the largest value ever seen: a
-// channel's peak varies from scene to scene, and the overall maximum, set by the rarest scene,
-// coarsens every other scene's steps. Values above it saturate at 255. On the validation split
-// (docs/benchmarks.md) the typical maximum of 32 training scenes keeps the shipped model's PSNR at
-// fp32's (34.34 against 34.33 dB; the overall maximum: 34.17), and the per-call scales' 34.28.
+// passes of each pass's maximum, weighted by its pixels — with 25 % headroom, not the largest value
+// ever seen: a channel's peak varies from scene to scene, and the overall maximum, set by the rarest
+// scene, coarsens every other scene's steps, while the typical maximum alone saturates every scene
+// brighter than the typical one. Values above the range saturate at 255. Measured on the shipped
+// model with 32 training scenes (docs/design.md §2 has the table), against fp32's 34.33 / 39.07 dB:
+// the typical maximum gives 34.34 dB on the validation split but 38.82 on procedural depths, the
+// overall maximum 34.17 / 38.68, the typical maximum × 1.25 34.34 / 39.00 and × 1.5 34.30 / 38.96.
 //
 //   Int8Recorder      attached to a Context (Context::int8_recorder), every int8-capable Conv3x3 in
 //                     an fp32 forward adds its input's per-channel max and sum to it;
@@ -2497,6 +2499,8 @@ struct Int8Calibration {
 };
 /// A network's calibration, by layer name (a parameter name without ".weight").
 using Int8CalibrationTable = std::map<std::string, Int8Calibration>;
+/// The top of a calibrated range as a multiple of the typical maximum (above).
+inline constexpr double int8_range_headroom = 1.25;
 
 /// Collects the per-channel input statistics of the int8-capable layers during fp32 forwards (each
 /// forward of a layer is one pass). Several contexts may share one recorder (observations are serialised).
@@ -2549,8 +2553,8 @@ public:
             const double pixels = double(it->second.pixels);
             for (std::size_t k = 0; k < it->second.max.size(); ++k) {
                 // Each pass's mean is at most its maximum, so the pixel-weighted means are ordered too
-                // (the min only absorbs the rounding to float).
-                c.max.push_back(static_cast<float>(it->second.max[k] / pixels));
+                // (the min only absorbs the rounding to float; the headroom only widens the range).
+                c.max.push_back(static_cast<float>(int8_range_headroom * it->second.max[k] / pixels));
                 c.mean.push_back(std::min(c.max.back(), static_cast<float>(it->second.sum[k] / pixels)));
             }
             t.emplace(p.name.substr(0, p.name.size() - suffix.size()), std::move(c));
