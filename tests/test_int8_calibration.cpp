@@ -6,6 +6,7 @@
 #include <doctest/doctest.h>
 #include "prodeb/prodeb.hpp"
 #include "prodeb/nn/init.hpp"
+#include "tensor_test_helpers.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -137,7 +138,69 @@ TEST_CASE("a calibrated model in int8: close to fp32, not the per-call path, the
     CHECK(same_bits(pd, plain.compensate(s.t, s.r, ctx, Precision::int8)));
 }
 
-TEST_CASE("a calibrated model in int8 on stiff inputs: inputs beyond the calibrated range saturate, P stays finite in [0, 1]") {
+TEST_CASE("a calibrated layer whose input leaves the calibrated range measures its own scales for that call") {
+    if (!kernels::int8_supported()) return;
+    Sequential<Conv3x3<12, 7, act::ReLU>> net;  // a network: the plan finds layers by parameter name
+    test_helpers::randomise(net.layer<0>().weights(), 31, 0.3);
+    test_helpers::randomise(net.layer<0>().bias(), 32, 0.2);
+    net.prepare();
+    const Extent e{11, 23};
+    Tensor<12> x(e);
+    test_helpers::randomise(x, 33, 0.0, 1.0);
+    Int8Recorder recorder;
+    Tensor<7> y(e);
+    {
+        Context<float> ctx;
+        ctx.int8_recorder = &recorder;
+        net.forward(x.cview(), y.view(), ctx);
+    }
+    const Int8Plan plan(net, recorder.table(net));
+    net.prepare();
+    REQUIRE(plan.size() == 1);
+    std::size_t fallbacks = 0;
+    Context<float> calibrated_ctx, per_call_ctx;
+    calibrated_ctx.precision = per_call_ctx.precision = Precision::int8;
+    calibrated_ctx.int8_plan = &plan;
+    calibrated_ctx.int8_saturation_fallbacks = &fallbacks;
+    auto scaled = [&](float k) {
+        Tensor<12> xs(e);
+        for (std::size_t c = 0; c < 12; ++c)
+            for (std::size_t r = 0; r < e.h; ++r)
+                for (std::size_t q = 0; q < e.w; ++q) xs(c, r, q) = k * x(c, r, q);
+        return xs;
+    };
+    auto run = [&](const Tensor<12>& in, Context<float>& ctx) {
+        Tensor<7> out(e);
+        net.forward(in.cview(), out.view(), ctx);
+        return out;
+    };
+    // Inside the range (its top is 1.25 times this input's maximum, one pass): the plan's scales.
+    for (float k : {1.0f, 1.2f}) {
+        CAPTURE(k);
+        const Tensor<12> xs = scaled(k);
+        CHECK(max_abs_diff(run(xs, calibrated_ctx).cview(), run(xs, per_call_ctx).cview()) > 0.0);
+        CHECK(fallbacks == 0);
+    }
+    // Beyond it: the per-call path's bits, and counted.
+    const Tensor<12> beyond = scaled(1.5f);
+    CHECK(max_abs_diff(run(beyond, calibrated_ctx).cview(), run(beyond, per_call_ctx).cview()) == 0.0);
+    CHECK(fallbacks == 1);
+    // One value beyond is enough; +inf too (the per-call path then finds it and runs fp32).
+    Tensor<12> one = scaled(1.0f);
+    one(5, 3, 17) = 3.0f;
+    CHECK(max_abs_diff(run(one, calibrated_ctx).cview(), run(one, per_call_ctx).cview()) == 0.0);
+    CHECK(fallbacks == 2);
+    one(5, 3, 17) = std::numeric_limits<float>::infinity();
+    Context<float> fp32_ctx;
+    const Tensor<7> a = run(one, calibrated_ctx), b = run(one, fp32_ctx);
+    bool same = true;
+    for (std::size_t c = 0; c < 7; ++c)
+        for (std::size_t r = 0; r < e.h; ++r)
+            for (std::size_t q = 0; q < e.w; ++q) same = same && (a(c, r, q) == b(c, r, q) || (std::isnan(a(c, r, q)) && std::isnan(b(c, r, q))));
+    CHECK(same);
+}
+
+TEST_CASE("a calibrated model in int8 on stiff inputs: inputs beyond the calibrated range measure their own scales, P close to fp32 in [0, 1]") {
     if (!kernels::int8_supported()) return;
     Calibrated& c = calibrated();
     const Model with = Model::from_network(c.net, c.table);
@@ -148,6 +211,7 @@ TEST_CASE("a calibrated model in int8 on stiff inputs: inputs beyond the calibra
         bool inside = true;
         for (std::size_t i = 0; i < p.size(); ++i) inside = inside && p[i] >= 0.0f && p[i] <= 1.0f;
         CHECK(inside);
+        CHECK(max_diff(p, with.compensate(t, r, ctx, Precision::fp32)) <= 0.1);
     };
     check(Image(32, 32, 0.0f), Image(32, 32, 0.0f), "black");
     check(Image(32, 32, 1.0f), Image(32, 32, 1.0f), "white");

@@ -1700,6 +1700,11 @@ struct QuantisedPlanes {
     }
 };
 
+/// What quantising found (bits): a negative or NaN value (the layer then runs in fp32), and a value
+/// above its channel's range by more than rounding, 255.5·s[c] (clamped to 255: only fixed,
+/// calibrated scales can be exceeded).
+inline constexpr unsigned quantise_invalid = 1, quantise_saturated = 2;
+
 /// Smallest and largest value of a plane's interior (both NaN if any value is NaN), and its mean.
 struct ValueRange {
     float min = 0, max = 0;
@@ -1837,10 +1842,10 @@ PRODEB_TARGET_VNNI inline void value_range_rows(Planes<const float> in, std::siz
 // load is masked, and a missing channel (c ≥ channels) reads channel 4·quad with scale 0: the loop
 // has no branch (masked loads and a branch per channel ran it at a third of a plain read's speed).
 // dst: the quantised row's interior (out.row(quad, ·)); y: the source row, −1 … H (the halo rows:
-// zeros, or a band's neighbours — nn/bands.hpp — so they are read like any row). Returns false if a
-// value of the row is negative or NaN (one compare per vector).
-PRODEB_TARGET_VNNI inline bool quantise_row(Planes<const float> in, std::size_t quad, std::ptrdiff_t y, const float* inv_scale,
-                                            std::uint8_t* dst_row, std::size_t stride) {
+// zeros, or a band's neighbours — nn/bands.hpp — so they are read like any row). Returns the row's
+// QuantiseStatus bits (one compare per vector for each).
+PRODEB_TARGET_VNNI inline unsigned quantise_row(Planes<const float> in, std::size_t quad, std::ptrdiff_t y, const float* inv_scale,
+                                                std::uint8_t* dst_row, std::size_t stride) {
     std::uint8_t* dst = dst_row - QuantisedPlanes::pad * 4;
     std::memset(dst, 0, QuantisedPlanes::pad * 4);
     const __m512i zero = _mm512_setzero_si512(), top = _mm512_set1_epi32(255);
@@ -1852,21 +1857,23 @@ PRODEB_TARGET_VNNI inline bool quantise_row(Planes<const float> in, std::size_t 
         src[k] = in.row(c < in.channels ? c : 4 * quad, y);
         vinv[k] = _mm512_set1_ps(c < in.channels ? inv_scale[c] : 0.0f);
     }
-    const __m512 fzero = _mm512_setzero_ps();
-    __mmask16 bad = 0;
+    const __m512 fzero = _mm512_setzero_ps(), top_value = _mm512_set1_ps(255.5f);
+    __mmask16 bad = 0, above = 0;
     for (std::size_t x = 0; x < interior; x += 16) {
         __m512 v[4];
         PRODEB_UNROLL for (std::size_t k = 0; k < 4; ++k) v[k] = _mm512_loadu_ps(src[k] + x);
         __m512i word = zero;
         PRODEB_UNROLL for (std::size_t k = 0; k < 4; ++k) {
             bad |= _mm512_cmp_ps_mask(v[k], fzero, _CMP_NGE_UQ);  // x < 0 or NaN
-            __m512i q = _mm512_cvtps_epi32(_mm512_mul_ps(v[k], vinv[k]));  // round to nearest even
+            const __m512 scaled = _mm512_mul_ps(v[k], vinv[k]);
+            above |= _mm512_cmp_ps_mask(scaled, top_value, _CMP_GT_OQ);  // clamped by more than rounding
+            __m512i q = _mm512_cvtps_epi32(scaled);  // round to nearest even
             q = _mm512_min_epi32(_mm512_max_epi32(q, zero), top);
             word = _mm512_or_si512(word, _mm512_slli_epi32(q, static_cast<unsigned>(8 * k)));
         }
         _mm512_storeu_si512(dst + (QuantisedPlanes::pad + x) * 4, word);
     }
-    return bad == 0;
+    return (bad ? quantise_invalid : 0u) | (above ? quantise_saturated : 0u);
 }
 
 template <class Act>
@@ -2005,8 +2012,9 @@ inline bool quantise(Planes<const float> in, const float* inv_scale, QuantisedPl
         for (std::size_t t = begin; t < end; ++t) {
             const std::size_t j = t / bands, r0 = (t % bands) * band;
             for (std::size_t r = r0; r < std::min(rows, r0 + band); ++r)
-                ok = detail::quantise_row(in, j, static_cast<std::ptrdiff_t>(r) - 1, inv_scale, out.row(j, static_cast<std::ptrdiff_t>(r) - 1),
-                                          out.stride) &&
+                ok = (detail::quantise_row(in, j, static_cast<std::ptrdiff_t>(r) - 1, inv_scale, out.row(j, static_cast<std::ptrdiff_t>(r) - 1),
+                                           out.stride) &
+                      quantise_invalid) == 0 &&
                      ok;
         }
         if (!ok) fine.store(false, std::memory_order_relaxed);
@@ -2073,19 +2081,21 @@ struct Int8Bands {
 /// inv_scale[c] (values above 255·s[c] saturate), into out = Act(scale[o] · Σ q·k + bias[o]):
 /// the same values as quantise followed by conv3x3_int8_forward, bit for bit, whatever the
 /// bands and threads. scratch: bands.scratch_bytes() bytes, bands = Int8Bands(extent, channels,
-/// num_threads()). Returns false, out unspecified, if any input value is negative or NaN.
+/// num_threads()). Returns false, out unspecified, if any input value is negative or NaN; with
+/// `saturated`, also whether any value lay above its range by more than rounding (and was clamped).
 template <class Act>
 bool conv3x3_int8_forward_banded(Planes<const float> in, const float* inv_scale, Planes<float> out, const std::int32_t* packed,
-                                 const float* scale, const float* bias, const Int8Bands& bands, std::uint8_t* scratch) {
+                                 const float* scale, const float* bias, const Int8Bands& bands, std::uint8_t* scratch,
+                                 bool* saturated = nullptr) {
     static_assert(std::is_same_v<Act, act::Identity> || std::is_same_v<Act, act::ReLU>, "prodeb: the int8 kernel fuses Identity or ReLU");
 #if PRODEB_INT8_X86
     if (!int8_supported()) throw std::logic_error("prodeb: int8 kernels called on a CPU without AVX-512 VNNI");
     if (!(in.extent == out.extent)) throw std::invalid_argument("prodeb: conv3x3 (int8): input and output extents differ");
     constexpr std::size_t OB = Int8Blocking::OB;
     const std::size_t blocks = (out.channels + OB - 1) / OB, H = in.extent.h, quads = QuantisedPlanes::quads_for(in.channels);
-    std::atomic<bool> fine{true};
+    std::atomic<unsigned> found{0};
     parallel_for(bands.workers, [&](std::size_t wbegin, std::size_t wend) {
-        bool ok = true;
+        unsigned status = 0;
         for (std::size_t w = wbegin; w < wend; ++w) {
             const std::size_t first = w * bands.count / bands.workers, last = (w + 1) * bands.count / bands.workers;
             for (std::size_t band = first; band < last; ++band) {
@@ -2093,7 +2103,7 @@ bool conv3x3_int8_forward_banded(Planes<const float> in, const float* inv_scale,
                 const QuantisedPlanes local = QuantisedPlanes::over(scratch + w * bands.slot_bytes, {n, in.extent.w}, in.channels);
                 for (std::size_t j = 0; j < quads; ++j)
                     for (std::ptrdiff_t r = -1; r <= static_cast<std::ptrdiff_t>(n); ++r)
-                        ok = detail::quantise_row(in, j, static_cast<std::ptrdiff_t>(y0) + r, inv_scale, local.row(j, r), local.stride) && ok;
+                        status |= detail::quantise_row(in, j, static_cast<std::ptrdiff_t>(y0) + r, inv_scale, local.row(j, r), local.stride);
                 const bool next = band + 1 < last;
                 for (std::size_t r = 0; r < n; ++r) {
                     // While row r is convolved, the next band's r-th new input row is brought into L2
@@ -2104,11 +2114,12 @@ bool conv3x3_int8_forward_banded(Planes<const float> in, const float* inv_scale,
                 }
             }
         }
-        if (!ok) fine.store(false, std::memory_order_relaxed);
+        if (status) found.fetch_or(status, std::memory_order_relaxed);
     });
-    return fine.load();
+    if (saturated) *saturated = (found.load() & quantise_saturated) != 0;
+    return (found.load() & quantise_invalid) == 0;
 #else
-    (void)in, (void)inv_scale, (void)out, (void)packed, (void)scale, (void)bias, (void)bands, (void)scratch;
+    (void)in, (void)inv_scale, (void)out, (void)packed, (void)scale, (void)bias, (void)bands, (void)scratch, (void)saturated;
     throw std::logic_error("prodeb: int8 kernels are not compiled for this instruction set");
 #endif
 }
@@ -2306,6 +2317,9 @@ public:
     const Int8Plan* int8_plan = nullptr;
     /// When set, every int8-capable layer of an fp32 forward adds its input's statistics to it. Not owned.
     Int8Recorder* int8_recorder = nullptr;
+    /// When set, counts the calibrated int8 layers that found their input beyond the calibrated
+    /// range and measured their own scales (benchmarks, tests). Not owned.
+    std::size_t* int8_saturation_fallbacks = nullptr;
 
     /// Called by a layer's backward as soon as one of its parameter gradients (given by its first
     /// element) is final for this pass, while the backward goes on: data-parallel training starts
@@ -3629,7 +3643,8 @@ PRODEB_END_NAMESPACE
 // passes of each pass's maximum, weighted by its pixels — with 25 % headroom, not the largest value
 // ever seen: a channel's peak varies from scene to scene, and the overall maximum, set by the rarest
 // scene, coarsens every other scene's steps, while the typical maximum alone saturates every scene
-// brighter than the typical one. Values above the range saturate at 255. Measured on the shipped
+// brighter than the typical one. A call whose input lies above a layer's range (content unlike
+// the calibration's: it would saturate) measures that layer's scales itself (Conv3x3). Measured on the shipped
 // model with 32 training scenes (docs/design.md §2 has the table), against fp32's 34.33 / 39.07 dB:
 // the typical maximum gives 34.34 dB on the validation split but 38.82 on procedural depths, the
 // overall maximum 34.17 / 38.68, the typical maximum × 1.25 34.34 / 39.00 and × 1.5 34.30 / 38.96.
@@ -4150,7 +4165,7 @@ PRODEB_END_NAMESPACE
 #define PRODEB_DETAIL_INT8_UPCONV_INSTANCES(KEYWORD, A)                                                                             \
     KEYWORD template bool prodeb::nn::kernels::conv3x3_int8_forward_banded<A>(                                                       \
         PRODEB_DETAIL_KERNELS_P(const float), const float*, PRODEB_DETAIL_KERNELS_P(float), const std::int32_t*, const float*,        \
-        const float*, const ::prodeb::nn::kernels::Int8Bands&, std::uint8_t*);                                                       \
+        const float*, const ::prodeb::nn::kernels::Int8Bands&, std::uint8_t*, bool*);                                                \
     KEYWORD template void prodeb::nn::kernels::upconv2_forward<float, A>(PRODEB_DETAIL_KERNELS_P(const float), PRODEB_DETAIL_KERNELS_P(float), \
                                                                          const float*, const float*);
 /// Every listed entry point, each preceded by KEYWORD (nothing: the definitions; extern: the declarations).
@@ -4329,8 +4344,14 @@ private:
         s.quantised.resize(bands.scratch_bytes());
         if (const Int8Layer* l = ctx.int8_plan ? ctx.int8_plan->find(w_.data()) : nullptr) {
             if (l->in != In || l->out != Out) throw std::logic_error("prodeb: Conv3x3: the int8 plan's layer has another shape");
-            return kernels::conv3x3_int8_forward_banded<Act>(in, l->inv_scale.data(), kernels::Planes<T>::of(y), l->words.data(),
-                                                             l->w_scale.data(), l->bias.data(), bands, s.quantised.data());
+            bool saturated = false;
+            if (!kernels::conv3x3_int8_forward_banded<Act>(in, l->inv_scale.data(), kernels::Planes<T>::of(y), l->words.data(),
+                                                           l->w_scale.data(), l->bias.data(), bands, s.quantised.data(), &saturated))
+                return false;
+            // An input beyond the calibrated range (content unlike the calibration's) would be
+            // clamped: this call measures its own scales instead (below), as an uncalibrated layer does.
+            if (!saturated) return true;
+            if (ctx.int8_saturation_fallbacks) ++*ctx.int8_saturation_fallbacks;
         }
         s.ranges.resize(In);
         s.in_scale.resize(In);

@@ -186,8 +186,14 @@ private:
         s.quantised.resize(bands.scratch_bytes());
         if (const Int8Layer* l = ctx.int8_plan ? ctx.int8_plan->find(w_.data()) : nullptr) {
             if (l->in != In || l->out != Out) throw std::logic_error("prodeb: Conv3x3: the int8 plan's layer has another shape");
-            return kernels::conv3x3_int8_forward_banded<Act>(in, l->inv_scale.data(), kernels::Planes<T>::of(y), l->words.data(),
-                                                             l->w_scale.data(), l->bias.data(), bands, s.quantised.data());
+            bool saturated = false;
+            if (!kernels::conv3x3_int8_forward_banded<Act>(in, l->inv_scale.data(), kernels::Planes<T>::of(y), l->words.data(),
+                                                           l->w_scale.data(), l->bias.data(), bands, s.quantised.data(), &saturated))
+                return false;
+            // An input beyond the calibrated range (content unlike the calibration's) would be
+            // clamped: this call measures its own scales instead (below), as an uncalibrated layer does.
+            if (!saturated) return true;
+            if (ctx.int8_saturation_fallbacks) ++*ctx.int8_saturation_fallbacks;
         }
         s.ranges.resize(In);
         s.in_scale.resize(In);

@@ -11,7 +11,8 @@
 // passes of each pass's maximum, weighted by its pixels — with 25 % headroom, not the largest value
 // ever seen: a channel's peak varies from scene to scene, and the overall maximum, set by the rarest
 // scene, coarsens every other scene's steps, while the typical maximum alone saturates every scene
-// brighter than the typical one. Values above the range saturate at 255. Measured on the shipped
+// brighter than the typical one. A call whose input lies above a layer's range (content unlike
+// the calibration's: it would saturate) measures that layer's scales itself (Conv3x3). Measured on the shipped
 // model with 32 training scenes (docs/design.md §2 has the table), against fp32's 34.33 / 39.07 dB:
 // the typical maximum gives 34.34 dB on the validation split but 38.82 on procedural depths, the
 // overall maximum 34.17 / 38.68, the typical maximum × 1.25 34.34 / 39.00 and × 1.5 34.30 / 38.96.
