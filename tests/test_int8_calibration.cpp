@@ -185,11 +185,12 @@ TEST_CASE("a calibrated layer whose input leaves the calibrated range measures i
     const Tensor<12> beyond = scaled(1.5f);
     CHECK(max_abs_diff(run(beyond, calibrated_ctx).cview(), run(beyond, per_call_ctx).cview()) == 0.0);
     CHECK(fallbacks == 1);
-    // One value beyond is enough; +inf too (the per-call path then finds it and runs fp32).
+    // A few values beyond (up to int8_clamp_tolerance of them) are clamped: the plan's scales still.
     Tensor<12> one = scaled(1.0f);
     one(5, 3, 17) = 3.0f;
-    CHECK(max_abs_diff(run(one, calibrated_ctx).cview(), run(one, per_call_ctx).cview()) == 0.0);
-    CHECK(fallbacks == 2);
+    CHECK(max_abs_diff(run(one, calibrated_ctx).cview(), run(one, per_call_ctx).cview()) > 0.0);
+    CHECK(fallbacks == 1);
+    // +inf is no value to clamp: the layer runs in fp32 (as the per-call path does).
     one(5, 3, 17) = std::numeric_limits<float>::infinity();
     Context<float> fp32_ctx;
     const Tensor<7> a = run(one, calibrated_ctx), b = run(one, fp32_ctx);

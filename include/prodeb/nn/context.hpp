@@ -147,8 +147,8 @@ public:
     const Int8Plan* int8_plan = nullptr;
     /// When set, every int8-capable layer of an fp32 forward adds its input's statistics to it. Not owned.
     Int8Recorder* int8_recorder = nullptr;
-    /// When set, counts the calibrated int8 layers that found their input beyond the calibrated
-    /// range and measured their own scales (benchmarks, tests). Not owned.
+    /// When set, counts the calibrated int8 layer calls whose input lay beyond the calibrated range
+    /// (nn::int8_clamp_tolerance) and measured their own scales (benchmarks, tests). Not owned.
     std::size_t* int8_saturation_fallbacks = nullptr;
 
     /// Called by a layer's backward as soon as one of its parameter gradients (given by its first

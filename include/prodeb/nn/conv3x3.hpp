@@ -186,13 +186,13 @@ private:
         s.quantised.resize(bands.scratch_bytes());
         if (const Int8Layer* l = ctx.int8_plan ? ctx.int8_plan->find(w_.data()) : nullptr) {
             if (l->in != In || l->out != Out) throw std::logic_error("prodeb: Conv3x3: the int8 plan's layer has another shape");
-            bool saturated = false;
+            std::size_t clamped = 0;
             if (!kernels::conv3x3_int8_forward_banded<Act>(in, l->inv_scale.data(), kernels::Planes<T>::of(y), l->words.data(),
-                                                           l->w_scale.data(), l->bias.data(), bands, s.quantised.data(), &saturated))
+                                                           l->w_scale.data(), l->bias.data(), bands, s.quantised.data(), &clamped))
                 return false;
-            // An input beyond the calibrated range (content unlike the calibration's) would be
+            // An input well beyond the calibrated range (content unlike the calibration's) was
             // clamped: this call measures its own scales instead (below), as an uncalibrated layer does.
-            if (!saturated) return true;
+            if (double(clamped) <= int8_clamp_tolerance * double(In * x.height() * x.width())) return true;
             if (ctx.int8_saturation_fallbacks) ++*ctx.int8_saturation_fallbacks;
         }
         s.ranges.resize(In);

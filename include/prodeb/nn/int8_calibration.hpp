@@ -11,11 +11,12 @@
 // passes of each pass's maximum, weighted by its pixels — with 25 % headroom, not the largest value
 // ever seen: a channel's peak varies from scene to scene, and the overall maximum, set by the rarest
 // scene, coarsens every other scene's steps, while the typical maximum alone saturates every scene
-// brighter than the typical one. A call whose input lies above a layer's range (content unlike
-// the calibration's: it would saturate) measures that layer's scales itself (Conv3x3). Measured on the shipped
-// model with 32 training scenes (docs/design.md §2 has the table), against fp32's 34.33 / 39.07 dB:
-// the typical maximum gives 34.34 dB on the validation split but 38.82 on procedural depths, the
-// overall maximum 34.17 / 38.68, the typical maximum × 1.25 34.34 / 39.00 and × 1.5 34.30 / 38.96.
+// brighter than the typical one. A call that clamps more than int8_clamp_tolerance of a layer's
+// input values (content unlike the calibration's) measures that layer's scales itself (Conv3x3).
+// Measured on the shipped model with 32 training scenes (docs/design.md §2 has the table), against
+// fp32's 34.33 / 39.07 dB: the typical maximum gives 34.34 dB on the validation split but 38.82 on
+// procedural depths, the overall maximum 34.17 / 38.68, the typical maximum × 1.25 34.34 / 39.00 and
+// × 1.5 34.30 / 38.96.
 //
 //   Int8Recorder      attached to a Context (Context::int8_recorder), every int8-capable Conv3x3 in
 //                     an fp32 forward adds its input's per-channel max and sum to it;
@@ -50,6 +51,11 @@ struct Int8Calibration {
 using Int8CalibrationTable = std::map<std::string, Int8Calibration>;
 /// The top of a calibrated range as a multiple of the typical maximum (above).
 inline constexpr double int8_range_headroom = 1.25;
+/// The share of a calibrated layer's input values that may lie above their range (clamped) before
+/// the call measures its own scales: on the calibration's kind of scenes (60 validation samples of
+/// the shipped model) 97 % of layer calls clamp less than this, and none more than 1 %; stiff
+/// inputs clamp 0.2–27 % (a white target, maximal blur, a saturated observation: docs/design.md §2).
+inline constexpr double int8_clamp_tolerance = 1e-3;
 
 /// Collects the per-channel input statistics of the int8-capable layers during fp32 forwards (each
 /// forward of a layer is one pass). Several contexts may share one recorder (observations are serialised).

@@ -87,10 +87,11 @@ struct QuantisedPlanes {
     }
 };
 
-/// What quantising found (bits): a negative or NaN value (the layer then runs in fp32), and a value
-/// above its channel's range by more than rounding, 255.5·s[c] (clamped to 255: only fixed,
-/// calibrated scales can be exceeded).
-inline constexpr unsigned quantise_invalid = 1, quantise_saturated = 2;
+/// What quantising a row found: bit 0 set for a negative, NaN or infinite value (the layer then runs in fp32),
+/// the bits above it the number of values above their channel's range by more than rounding,
+/// 255.5·s[c] (clamped to 255: only fixed, calibrated scales can be exceeded).
+inline constexpr std::uint32_t quantise_invalid = 1;
+constexpr std::uint32_t quantise_saturated_count(std::uint32_t status) { return status >> 1; }
 
 /// Smallest and largest value of a plane's interior (both NaN if any value is NaN), and its mean.
 struct ValueRange {
@@ -230,8 +231,8 @@ PRODEB_TARGET_VNNI inline void value_range_rows(Planes<const float> in, std::siz
 // has no branch (masked loads and a branch per channel ran it at a third of a plain read's speed).
 // dst: the quantised row's interior (out.row(quad, ·)); y: the source row, −1 … H (the halo rows:
 // zeros, or a band's neighbours — nn/bands.hpp — so they are read like any row). Returns the row's
-// QuantiseStatus bits (one compare per vector for each).
-PRODEB_TARGET_VNNI inline unsigned quantise_row(Planes<const float> in, std::size_t quad, std::ptrdiff_t y, const float* inv_scale,
+// status (above quantise_invalid; one compare per vector for each).
+PRODEB_TARGET_VNNI inline std::uint32_t quantise_row(Planes<const float> in, std::size_t quad, std::ptrdiff_t y, const float* inv_scale,
                                                 std::uint8_t* dst_row, std::size_t stride) {
     std::uint8_t* dst = dst_row - QuantisedPlanes::pad * 4;
     std::memset(dst, 0, QuantisedPlanes::pad * 4);
@@ -244,23 +245,25 @@ PRODEB_TARGET_VNNI inline unsigned quantise_row(Planes<const float> in, std::siz
         src[k] = in.row(c < in.channels ? c : 4 * quad, y);
         vinv[k] = _mm512_set1_ps(c < in.channels ? inv_scale[c] : 0.0f);
     }
-    const __m512 fzero = _mm512_setzero_ps(), top_value = _mm512_set1_ps(255.5f);
-    __mmask16 bad = 0, above = 0;
+    const __m512 fzero = _mm512_setzero_ps(), top_value = _mm512_set1_ps(255.5f), finf = _mm512_set1_ps(INFINITY);
+    const __m512i one = _mm512_set1_epi32(1);
+    __mmask16 bad = 0;
+    __m512i above = _mm512_setzero_si512();  // per lane: values clamped
     for (std::size_t x = 0; x < interior; x += 16) {
         __m512 v[4];
         PRODEB_UNROLL for (std::size_t k = 0; k < 4; ++k) v[k] = _mm512_loadu_ps(src[k] + x);
         __m512i word = zero;
         PRODEB_UNROLL for (std::size_t k = 0; k < 4; ++k) {
-            bad |= _mm512_cmp_ps_mask(v[k], fzero, _CMP_NGE_UQ);  // x < 0 or NaN
+            bad |= _mm512_cmp_ps_mask(v[k], fzero, _CMP_NGE_UQ) | _mm512_cmp_ps_mask(v[k], finf, _CMP_EQ_OQ);  // x < 0, NaN or +inf
             const __m512 scaled = _mm512_mul_ps(v[k], vinv[k]);
-            above |= _mm512_cmp_ps_mask(scaled, top_value, _CMP_GT_OQ);  // clamped by more than rounding
+            above = _mm512_mask_add_epi32(above, _mm512_cmp_ps_mask(scaled, top_value, _CMP_GT_OQ), above, one);  // clamped beyond rounding
             __m512i q = _mm512_cvtps_epi32(scaled);  // round to nearest even
             q = _mm512_min_epi32(_mm512_max_epi32(q, zero), top);
             word = _mm512_or_si512(word, _mm512_slli_epi32(q, static_cast<unsigned>(8 * k)));
         }
         _mm512_storeu_si512(dst + (QuantisedPlanes::pad + x) * 4, word);
     }
-    return (bad ? quantise_invalid : 0u) | (above ? quantise_saturated : 0u);
+    return (bad ? quantise_invalid : 0u) | static_cast<std::uint32_t>(_mm512_reduce_add_epi32(above)) << 1;
 }
 
 template <class Act>
@@ -383,8 +386,8 @@ inline bool measure_activations(Planes<const float> in, ValueRange* ranges, floa
 
 /// Quantises in with fixed per-channel inverse scales inv_scale[c] (1 / s[c], calibrated ahead:
 /// values above 255·s[c] saturate at 255) into out, halos included, one task per channel quad and
-/// row band. Returns false, the quantised planes unspecified, if any value is negative or NaN (+inf
-/// saturates like any large value). Allocates nothing.
+/// row band. Returns false, the quantised planes unspecified, if any value is negative, NaN or +inf.
+/// Allocates nothing.
 inline bool quantise(Planes<const float> in, const float* inv_scale, QuantisedPlanes out) {
 #if PRODEB_INT8_X86
     if (!int8_supported()) throw std::logic_error("prodeb: int8 kernels called on a CPU without AVX-512 VNNI");
@@ -468,29 +471,36 @@ struct Int8Bands {
 /// inv_scale[c] (values above 255·s[c] saturate), into out = Act(scale[o] · Σ q·k + bias[o]):
 /// the same values as quantise followed by conv3x3_int8_forward, bit for bit, whatever the
 /// bands and threads. scratch: bands.scratch_bytes() bytes, bands = Int8Bands(extent, channels,
-/// num_threads()). Returns false, out unspecified, if any input value is negative or NaN; with
-/// `saturated`, also whether any value lay above its range by more than rounding (and was clamped).
+/// num_threads()). Returns false, out unspecified, if any input value is negative, NaN or +inf; with
+/// `saturated`, also the number of interior values above their range by more than rounding
+/// (clamped; rows above and below a band are another band's interior, or the zero halo).
 template <class Act>
 bool conv3x3_int8_forward_banded(Planes<const float> in, const float* inv_scale, Planes<float> out, const std::int32_t* packed,
                                  const float* scale, const float* bias, const Int8Bands& bands, std::uint8_t* scratch,
-                                 bool* saturated = nullptr) {
+                                 std::size_t* saturated = nullptr) {
     static_assert(std::is_same_v<Act, act::Identity> || std::is_same_v<Act, act::ReLU>, "prodeb: the int8 kernel fuses Identity or ReLU");
 #if PRODEB_INT8_X86
     if (!int8_supported()) throw std::logic_error("prodeb: int8 kernels called on a CPU without AVX-512 VNNI");
     if (!(in.extent == out.extent)) throw std::invalid_argument("prodeb: conv3x3 (int8): input and output extents differ");
     constexpr std::size_t OB = Int8Blocking::OB;
     const std::size_t blocks = (out.channels + OB - 1) / OB, H = in.extent.h, quads = QuantisedPlanes::quads_for(in.channels);
-    std::atomic<unsigned> found{0};
+    std::atomic<bool> invalid{false};
+    std::atomic<std::size_t> clamped{0};
     parallel_for(bands.workers, [&](std::size_t wbegin, std::size_t wend) {
-        unsigned status = 0;
+        bool bad = false;
+        std::size_t count = 0;
         for (std::size_t w = wbegin; w < wend; ++w) {
             const std::size_t first = w * bands.count / bands.workers, last = (w + 1) * bands.count / bands.workers;
             for (std::size_t band = first; band < last; ++band) {
                 const std::size_t y0 = band * bands.rows, n = std::min(bands.rows, H - y0);
                 const QuantisedPlanes local = QuantisedPlanes::over(scratch + w * bands.slot_bytes, {n, in.extent.w}, in.channels);
                 for (std::size_t j = 0; j < quads; ++j)
-                    for (std::ptrdiff_t r = -1; r <= static_cast<std::ptrdiff_t>(n); ++r)
-                        status |= detail::quantise_row(in, j, static_cast<std::ptrdiff_t>(y0) + r, inv_scale, local.row(j, r), local.stride);
+                    for (std::ptrdiff_t r = -1; r <= static_cast<std::ptrdiff_t>(n); ++r) {
+                        const std::uint32_t status =
+                            detail::quantise_row(in, j, static_cast<std::ptrdiff_t>(y0) + r, inv_scale, local.row(j, r), local.stride);
+                        bad = bad || (status & quantise_invalid) != 0;
+                        if (r >= 0 && r < static_cast<std::ptrdiff_t>(n)) count += quantise_saturated_count(status);
+                    }
                 const bool next = band + 1 < last;
                 for (std::size_t r = 0; r < n; ++r) {
                     // While row r is convolved, the next band's r-th new input row is brought into L2
@@ -501,10 +511,11 @@ bool conv3x3_int8_forward_banded(Planes<const float> in, const float* inv_scale,
                 }
             }
         }
-        if (status) found.fetch_or(status, std::memory_order_relaxed);
+        if (bad) invalid.store(true, std::memory_order_relaxed);
+        if (count) clamped.fetch_add(count, std::memory_order_relaxed);
     });
-    if (saturated) *saturated = (found.load() & quantise_saturated) != 0;
-    return (found.load() & quantise_invalid) == 0;
+    if (saturated) *saturated = clamped.load();
+    return !invalid.load();
 #else
     (void)in, (void)inv_scale, (void)out, (void)packed, (void)scale, (void)bias, (void)bands, (void)scratch, (void)saturated;
     throw std::logic_error("prodeb: int8 kernels are not compiled for this instruction set");

@@ -30,7 +30,7 @@
 #define PRODEB_DETAIL_INT8_UPCONV_INSTANCES(KEYWORD, A)                                                                             \
     KEYWORD template bool prodeb::nn::kernels::conv3x3_int8_forward_banded<A>(                                                       \
         PRODEB_DETAIL_KERNELS_P(const float), const float*, PRODEB_DETAIL_KERNELS_P(float), const std::int32_t*, const float*,        \
-        const float*, const ::prodeb::nn::kernels::Int8Bands&, std::uint8_t*, bool*);                                                \
+        const float*, const ::prodeb::nn::kernels::Int8Bands&, std::uint8_t*, std::size_t*);                                                \
     KEYWORD template void prodeb::nn::kernels::upconv2_forward<float, A>(PRODEB_DETAIL_KERNELS_P(const float), PRODEB_DETAIL_KERNELS_P(float), \
                                                                          const float*, const float*);
 /// Every listed entry point, each preceded by KEYWORD (nothing: the definitions; extern: the declarations).
