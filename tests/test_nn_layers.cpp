@@ -5,6 +5,8 @@
 #include "tensor_test_helpers.hpp"
 #include "tiny_unet.hpp"
 
+#include <cmath>
+#include <cstring>
 #include <limits>
 #include <random>
 #include <sstream>
@@ -36,6 +38,37 @@ void check_layer_gradients(L& layer, Extent e, std::uint64_t seed) {
     CHECK(r.max_parameter_error < 1e-3);
 }
 }  // namespace
+
+// The pooling's vector path (16 outputs per step where AVX-512 is compiled) against the plain loop:
+// widths around the vector step, ties, signed zeros and NaN give the same bits (the first maximum
+// in the order (0,0), (0,1), (1,0), (1,1) that the backward routes to).
+TEST_CASE("MaxPool2's forward equals the plain first-maximum loop bit for bit") {
+    for (const std::size_t w : {2, 30, 32, 34, 64, 66, 98}) {
+        CAPTURE(w);
+        const Extent e{6, w};
+        Tensor<3> x(e);
+        std::mt19937 g(static_cast<unsigned>(w));
+        const float pool[] = {0.0f, -0.0f, 0.5f, 0.5f, 1.0f, -1.0f, std::nanf(""), 2.0f};
+        for (std::size_t c = 0; c < 3; ++c)
+            for (std::size_t r = 0; r < e.h; ++r)
+                for (std::size_t q = 0; q < e.w; ++q) x(c, r, q) = pool[g() % 8];
+        MaxPool2Of<3> p;
+        Tensor<3> y(Extent{3, w / 2});
+        Context<float> ctx;
+        p.forward(x.cview(), y.view(), ctx);
+        bool same = true;
+        for (std::size_t c = 0; c < 3; ++c)
+            for (std::size_t r = 0; r < 3; ++r)
+                for (std::size_t q = 0; q < w / 2; ++q) {
+                    float m = x(c, 2 * r, 2 * q);
+                    for (const float v : {x(c, 2 * r, 2 * q + 1), x(c, 2 * r + 1, 2 * q), x(c, 2 * r + 1, 2 * q + 1)})
+                        if (m < v) m = v;
+                    const float got = y(c, r, q);
+                    same = same && std::memcmp(&m, &got, sizeof m) == 0;
+                }
+        CHECK(same);
+    }
+}
 
 TEST_CASE("every layer passes the finite-difference gradient check (double)") {
     SUBCASE("Conv3x3 identity / relu / sigmoid") {

@@ -4978,6 +4978,11 @@ PRODEB_END_NAMESPACE
 
 
 #include <cstring>
+#include <type_traits>
+
+#if defined(__AVX512F__) && !defined(PRODEB_FORCE_SCALAR)
+#include <immintrin.h>
+#endif
 
 PRODEB_BEGIN_NAMESPACE
 namespace nn {
@@ -5008,7 +5013,25 @@ public:
                 const T* a = x.row(c, static_cast<std::ptrdiff_t>(2 * r));
                 const T* d = x.row(c, static_cast<std::ptrdiff_t>(2 * r + 1));
                 T* o = y.row(c, static_cast<std::ptrdiff_t>(r));
-                for (std::size_t i = 0; i < W; ++i) {
+                std::size_t i = 0;
+#if defined(__AVX512F__) && !defined(PRODEB_FORCE_SCALAR)
+                // 16 outputs per step: even and odd columns gathered by permutes, then the scalar
+                // loop's comparisons lane by lane (the same first maximum, NaN and signed zero included).
+                if constexpr (std::is_same_v<T, float>) {
+                    const __m512i even = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30);
+                    const __m512i odd = _mm512_setr_epi32(1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31);
+                    for (; i + 16 <= W; i += 16) {
+                        const __m512 a0 = _mm512_loadu_ps(a + 2 * i), a1 = _mm512_loadu_ps(a + 2 * i + 16);
+                        const __m512 d0 = _mm512_loadu_ps(d + 2 * i), d1 = _mm512_loadu_ps(d + 2 * i + 16);
+                        __m512 m = _mm512_permutex2var_ps(a0, even, a1);
+                        for (const __m512 v : {_mm512_permutex2var_ps(a0, odd, a1), _mm512_permutex2var_ps(d0, even, d1),
+                                               _mm512_permutex2var_ps(d0, odd, d1)})
+                            m = _mm512_mask_mov_ps(m, _mm512_cmp_ps_mask(m, v, _CMP_LT_OQ), v);  // if (m < v) m = v
+                        _mm512_storeu_ps(o + i, m);
+                    }
+                }
+#endif
+                for (; i < W; ++i) {
                     T m = a[2 * i];
                     if (m < a[2 * i + 1]) m = a[2 * i + 1];
                     if (m < d[2 * i]) m = d[2 * i];
