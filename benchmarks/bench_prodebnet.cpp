@@ -3,16 +3,19 @@
 // width on 1 and 2 threads, and training throughput (images/s) at batch 8.
 //
 //   build/benchmarks/bench_prodebnet [--quick] [--algorithm automatic|direct|winograd|winograd2d] [--precision fp32|int8]
-//                                    [--band-rows N]
+//                                    [--calibrated] [--band-rows N]
 // --band-rows runs the inference in bands of N rows (nn/bands.hpp; 0: the whole image), and times the
 // whole image on 2 threads in the same turns (last column); "maps MB" is what a fresh context
 // allocates for one call.
-// --precision sets the inference contexts' arithmetic (nn/precision.hpp; training is fp32). --algorithm forces the 3×3 convolution algorithm (nn::set_conv3x3_algorithm; default: the
+// --precision sets the inference contexts' arithmetic (nn/precision.hpp; training is fp32); with
+// --calibrated, int8 runs with static scales (nn/int8_calibration.hpp) recorded on one fp32 pass of
+// the timed input, as a calibrated model file does, instead of measuring them per call. --algorithm forces the 3×3 convolution algorithm (nn::set_conv3x3_algorithm; default: the
 // per-layer rule), so that two runs compare the paths on one machine. The 1- and 2-thread
 // runs alternate (bench::median_seconds_interleaved), so their ratio survives a changing load.
 // Training runs the samples of a batch in parallel (prodebnet/trainer.hpp).
 #include "bench_common.hpp"
 
+#include <prodeb/nn/int8_calibration.hpp>
 #include <prodeb/prodebnet/compensate.hpp>
 #include <prodeb/prodebnet/trainer.hpp>
 
@@ -26,7 +29,7 @@ using namespace prodeb::prodebnet;
 
 namespace {
 template <std::size_t C>
-void latency(bool quick, nn::Precision precision, std::size_t band_rows) {
+void latency(bool quick, nn::Precision precision, bool calibrated, std::size_t band_rows) {
     ProDebNet<C> net;
     nn::he_initialise(net, 1);
     net.prepare();  // weights packed once, as Model::load does
@@ -40,8 +43,19 @@ void latency(bool quick, nn::Precision precision, std::size_t band_rows) {
                 x(1, r, q) = 0.5f;  // T, the target
             }
         Tensor<1> p(e);
+        nn::Int8Plan plan;
+        if (calibrated) {
+            nn::Int8Recorder recorder;
+            nn::Context<float> record;
+            record.int8_recorder = &recorder;
+            net.forward(x.cview(), p.view(), record);
+            plan = nn::Int8Plan(net, recorder.table(net));
+            net.prepare();
+        }
+        const nn::Int8Plan* plan_or_none = calibrated ? &plan : nullptr;
         nn::Context<float> ctx;  // one per thread, reused: no allocation after the first call
         ctx.precision = precision;
+        ctx.int8_plan = plan_or_none;
         ctx.band_rows = band_rows;
         const ProDebNet<C>& cnet = net;
         const auto on = [&](std::size_t threads) {
@@ -53,6 +67,7 @@ void latency(bool quick, nn::Precision precision, std::size_t band_rows) {
         // With bands, the whole image on 2 threads in the same turns: the two compare in one run.
         nn::Context<float> whole_ctx;
         whole_ctx.precision = precision;
+        whole_ctx.int8_plan = plan_or_none;
         const auto whole = [&] {
             set_num_threads(2);
             cnet.forward(x.cview(), p.view(), whole_ctx);
@@ -71,6 +86,7 @@ void latency(bool quick, nn::Precision precision, std::size_t band_rows) {
         {
             nn::Context<float> fresh;
             fresh.precision = precision;
+            fresh.int8_plan = plan_or_none;
             fresh.band_rows = band_rows;
             cnet.forward(x.cview(), p.view(), fresh);
         }
@@ -115,8 +131,10 @@ int main(int argc, char** argv) {
     const char* algorithm = "automatic";
     nn::Precision precision = nn::Precision::fp32;
     std::size_t band_rows = 0;
+    bool calibrated = false;
     for (int i = 1; i < argc; ++i) {
         if (std::strcmp(argv[i], "--quick") == 0) quick = true;
+        else if (std::strcmp(argv[i], "--calibrated") == 0) calibrated = true;
         else if (std::strcmp(argv[i], "--band-rows") == 0 && i + 1 < argc) band_rows = std::strtoul(argv[++i], nullptr, 10);
         else if (std::strcmp(argv[i], "--precision") == 0 && i + 1 < argc) {
             try {
@@ -130,7 +148,7 @@ int main(int argc, char** argv) {
         else {
             std::fprintf(stderr,
                          "usage: bench_prodebnet [--quick] [--algorithm automatic|direct|winograd|winograd2d] [--precision fp32|int8|auto] "
-                         "[--band-rows N]\n");
+                         "[--calibrated] [--band-rows N]\n");
             return 2;
         }
     }
@@ -146,14 +164,14 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "bench_prodebnet: unknown --algorithm '%s' (automatic, direct, winograd or winograd2d)\n", algorithm);
         return 2;
     }
-    std::printf("ProDebNet benchmark (%s kernels, conv3x3 algorithm: %s, inference precision: %s, band rows: %zu)\n\n", isa_name, algorithm,
-                nn::to_string(precision), band_rows);
+    std::printf("ProDebNet benchmark (%s kernels, conv3x3 algorithm: %s, inference precision: %s%s, band rows: %zu)\n\n", isa_name,
+                algorithm, nn::to_string(precision), calibrated && precision == nn::Precision::int8 ? " (calibrated)" : "", band_rows);
     std::printf("| width C | size | 1 thread ms | 2 threads ms | speed-up | 2-thread GFLOP/s (nominal) | maps MB | whole image 2 threads ms |\n"
                 "|---:|---|---:|---:|---:|---:|---:|---:|\n");
-    latency<8>(quick, precision, band_rows);
-    latency<16>(quick, precision, band_rows);
-    latency<32>(quick, precision, band_rows);
-    if (!quick) latency<64>(quick, precision, band_rows);
+    latency<8>(quick, precision, calibrated, band_rows);
+    latency<16>(quick, precision, calibrated, band_rows);
+    latency<32>(quick, precision, calibrated, band_rows);
+    if (!quick) latency<64>(quick, precision, calibrated, band_rows);
     std::printf("\n| width C | crop | batch | train images/s 1 thread | train images/s 2 threads |\n|---:|---|---:|---:|---:|\n");
     throughput<8>(128, quick);
     throughput<16>(128, quick);

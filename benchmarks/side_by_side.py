@@ -16,7 +16,9 @@ Inference of ProDebNet (docs/design.md §2) at C = 8, 16, 32, 64 and 256x256, 51
   per-output-channel weights, int32 bias, which ONNX Runtime runs as QLinearConv; transposed
   convolutions, pooling and the sigmoid head stay fp32, as in prodeb's int8. The scales are
   placeholders (one activation scale throughout, weights by their range): the time of ONNX
-  Runtime's int8 kernels does not depend on them, only the accuracy would.
+  Runtime's int8 kernels does not depend on them, only the accuracy would. Its scales are static,
+  so prodeb's int8 runs with static scales too (bench_prodebnet --precision int8 --calibrated, as a
+  calibrated model file does).
 
 The weights are random (He); time does not depend on them. The PyTorch training step uses the
 same loss as prodeb's trainer, (1 - SSIM(T', F(P))) + (1 - SSIM(T, T-hat)), with F a fixed
@@ -305,14 +307,14 @@ def main():
                     help="the node_modules folder holding onnxruntime-node (npm install --ignore-scripts onnxruntime-node)")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--quick", action="store_true", help="256x256 and C <= 32 only, training at C=16 on 128x128 crops")
-    ap.add_argument("--int8", action="store_true", help="also prodeb's int8 (bench_prodebnet --precision int8) against ONNX Runtime's QDQ model")
+    ap.add_argument("--int8", action="store_true", help="also prodeb's int8 (bench_prodebnet --precision int8 --calibrated) against ONNX Runtime's QDQ model")
     a = ap.parse_args()
     widths = [8, 16, 32] if a.quick else [8, 16, 32, 64]
     sizes = [(256, 256)] if a.quick else [(256, 256), (512, 512), (608, 864)]
     openblas = "installed" if glob.glob("/usr/lib/*/libopenblas*.so*") or glob.glob("/usr/lib/*/openblas*/libblas.so*") else "not installed"
     print(f"PyTorch {torch.__version__} (tcmalloc: {TCMALLOC}; OpenBLAS: {openblas})")
     inf, train, prodeb_head = prodeb_numbers(a.prodeb, a.quick)
-    inf8 = prodeb_numbers(a.prodeb, a.quick, ["--precision", "int8"])[0] if a.int8 else {}
+    inf8 = prodeb_numbers(a.prodeb, a.quick, ["--precision", "int8", "--calibrated"])[0] if a.int8 else {}
     print(f"prodeb: {prodeb_head}\n")
     print("| C | size | threads | prodeb ms | PyTorch best ms (variant) | ONNX Runtime ms | prodeb / best other |"
           + (" prodeb int8 ms | ONNX Runtime int8 (QDQ) ms | prodeb int8 / ORT int8 |" if a.int8 else ""))
