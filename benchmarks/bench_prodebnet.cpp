@@ -160,12 +160,13 @@ int main(int argc, char** argv) {
             nn::set_conv3x3_algorithm(a);
             known = true;
         }
+    calibrated = calibrated && precision == nn::Precision::int8;  // static scales are int8's only
     if (!known) {
         std::fprintf(stderr, "bench_prodebnet: unknown --algorithm '%s' (automatic, direct, winograd or winograd2d)\n", algorithm);
         return 2;
     }
     std::printf("ProDebNet benchmark (%s kernels, conv3x3 algorithm: %s, inference precision: %s%s, band rows: %zu)\n\n", isa_name,
-                algorithm, nn::to_string(precision), calibrated && precision == nn::Precision::int8 ? " (calibrated)" : "", band_rows);
+                algorithm, nn::to_string(precision), calibrated ? " (calibrated)" : "", band_rows);
     std::printf("| width C | size | 1 thread ms | 2 threads ms | speed-up | 2-thread GFLOP/s (nominal) | maps MB | whole image 2 threads ms |\n"
                 "|---:|---|---:|---:|---:|---:|---:|---:|\n");
     latency<8>(quick, precision, calibrated, band_rows);

@@ -303,6 +303,31 @@ inline vec<T> shift_in(const vec<T>& a, T x) noexcept {
     lanes[width<T>] = x;
     return load(lanes + 1);
 }
+/// Whether load_deinterleaved2 is permutes in registers (the same ones as fast_interleave4's).
+template <class T>
+inline constexpr bool fast_deinterleave2 = fast_interleave4<T>;
+/// even lane t = p[2t], odd lane t = p[2t + 1]: reads 2·width consecutive elements.
+template <class T>
+inline void load_deinterleaved2(const T* p, vec<T>& even, vec<T>& odd) noexcept {
+#if defined(__AVX512F__)
+    if constexpr (std::is_same_v<T, float> && width<T> == 16) {
+        const __m512 a0 = _mm512_loadu_ps(p), a1 = _mm512_loadu_ps(p + 16);
+        even = _mm512_permutex2var_ps(a0, _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30), a1);
+        odd = _mm512_permutex2var_ps(a0, _mm512_setr_epi32(1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31), a1);
+        return;
+    }
+#endif
+    alignas(64) T lanes[2][width<T>];
+    for (std::size_t t = 0; t < width<T>; ++t) lanes[0][t] = p[2 * t], lanes[1][t] = p[2 * t + 1];
+    even = load_aligned(lanes[0]);
+    odd = load_aligned(lanes[1]);
+}
+/// Lane by lane `m < v ? v : m` (a NaN in v never replaces m, a NaN in m stays, a tie keeps m's
+/// sign of zero): the comparison of a first-maximum loop, unlike max's NaN and zero rules.
+template <class T>
+inline vec<T> take_if_greater(const vec<T>& m, const vec<T>& v) noexcept {
+    return xsimd::select(m < v, v, m);
+}
 /// d[k] lane t = p[4t + k] (k < 4): reads 4·width consecutive elements.
 template <class T>
 inline void load_deinterleaved4(const T* p, vec<T>* d) noexcept {
@@ -405,6 +430,15 @@ template <class T>
 inline void load_deinterleaved4(const T* p, vec<T>* d) noexcept {
     for (std::size_t k = 0; k < 4; ++k) d[k] = {p[k]};
 }
+template <class T>
+inline constexpr bool fast_deinterleave2 = false;
+template <class T>
+inline void load_deinterleaved2(const T* p, vec<T>& even, vec<T>& odd) noexcept {
+    even = {p[0]};
+    odd = {p[1]};
+}
+template <class T>
+inline vec<T> take_if_greater(const vec<T>& m, const vec<T>& v) noexcept { return {m.v < v.v ? v.v : m.v}; }
 template <class T>
 inline void store_interleaved4(T* p, const vec<T>* d) noexcept {
     for (std::size_t k = 0; k < 4; ++k) p[k] = d[k].v;
@@ -4469,11 +4503,6 @@ PRODEB_END_NAMESPACE
 
 
 #include <cstring>
-#include <type_traits>
-
-#if defined(__AVX512F__) && !defined(PRODEB_FORCE_SCALAR)
-#include <immintrin.h>
-#endif
 
 PRODEB_BEGIN_NAMESPACE
 namespace nn {
@@ -4505,23 +4534,18 @@ public:
                 const T* d = x.row(c, static_cast<std::ptrdiff_t>(2 * r + 1));
                 T* o = y.row(c, static_cast<std::ptrdiff_t>(r));
                 std::size_t i = 0;
-#if defined(__AVX512F__) && !defined(PRODEB_FORCE_SCALAR)
-                // 16 outputs per step: even and odd columns gathered by permutes, then the scalar
+                // Where the pairs are deinterleaved by permutes, a vector of outputs per step with the
                 // loop's comparisons lane by lane (the same first maximum, NaN and signed zero included).
-                if constexpr (std::is_same_v<T, float>) {
-                    const __m512i even = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30);
-                    const __m512i odd = _mm512_setr_epi32(1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31);
-                    for (; i + 16 <= W; i += 16) {
-                        const __m512 a0 = _mm512_loadu_ps(a + 2 * i), a1 = _mm512_loadu_ps(a + 2 * i + 16);
-                        const __m512 d0 = _mm512_loadu_ps(d + 2 * i), d1 = _mm512_loadu_ps(d + 2 * i + 16);
-                        __m512 m = _mm512_permutex2var_ps(a0, even, a1);
-                        for (const __m512 v : {_mm512_permutex2var_ps(a0, odd, a1), _mm512_permutex2var_ps(d0, even, d1),
-                                               _mm512_permutex2var_ps(d0, odd, d1)})
-                            m = _mm512_mask_mov_ps(m, _mm512_cmp_ps_mask(m, v, _CMP_LT_OQ), v);  // if (m < v) m = v
-                        _mm512_storeu_ps(o + i, m);
+                if constexpr (simd::fast_deinterleave2<T>) {
+                    constexpr std::size_t V = simd::width<T>;
+                    for (; i + V <= W; i += V) {
+                        simd::vec<T> m, a1, d0, d1;
+                        simd::load_deinterleaved2(a + 2 * i, m, a1);
+                        simd::load_deinterleaved2(d + 2 * i, d0, d1);
+                        m = simd::take_if_greater(simd::take_if_greater(simd::take_if_greater(m, a1), d0), d1);
+                        simd::store(o + i, m);
                     }
                 }
-#endif
                 for (; i < W; ++i) {
                     T m = a[2 * i];
                     if (m < a[2 * i + 1]) m = a[2 * i + 1];

@@ -8,14 +8,10 @@
 #include "prodeb/config.hpp"
 #include "prodeb/nn/bands.hpp"
 #include "prodeb/nn/leaf_layer.hpp"
+#include "prodeb/simd.hpp"
 #include "prodeb/thread_pool.hpp"
 
 #include <cstring>
-#include <type_traits>
-
-#if defined(__AVX512F__) && !defined(PRODEB_FORCE_SCALAR)
-#include <immintrin.h>
-#endif
 
 PRODEB_BEGIN_NAMESPACE
 namespace nn {
@@ -47,23 +43,18 @@ public:
                 const T* d = x.row(c, static_cast<std::ptrdiff_t>(2 * r + 1));
                 T* o = y.row(c, static_cast<std::ptrdiff_t>(r));
                 std::size_t i = 0;
-#if defined(__AVX512F__) && !defined(PRODEB_FORCE_SCALAR)
-                // 16 outputs per step: even and odd columns gathered by permutes, then the scalar
+                // Where the pairs are deinterleaved by permutes, a vector of outputs per step with the
                 // loop's comparisons lane by lane (the same first maximum, NaN and signed zero included).
-                if constexpr (std::is_same_v<T, float>) {
-                    const __m512i even = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30);
-                    const __m512i odd = _mm512_setr_epi32(1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31);
-                    for (; i + 16 <= W; i += 16) {
-                        const __m512 a0 = _mm512_loadu_ps(a + 2 * i), a1 = _mm512_loadu_ps(a + 2 * i + 16);
-                        const __m512 d0 = _mm512_loadu_ps(d + 2 * i), d1 = _mm512_loadu_ps(d + 2 * i + 16);
-                        __m512 m = _mm512_permutex2var_ps(a0, even, a1);
-                        for (const __m512 v : {_mm512_permutex2var_ps(a0, odd, a1), _mm512_permutex2var_ps(d0, even, d1),
-                                               _mm512_permutex2var_ps(d0, odd, d1)})
-                            m = _mm512_mask_mov_ps(m, _mm512_cmp_ps_mask(m, v, _CMP_LT_OQ), v);  // if (m < v) m = v
-                        _mm512_storeu_ps(o + i, m);
+                if constexpr (simd::fast_deinterleave2<T>) {
+                    constexpr std::size_t V = simd::width<T>;
+                    for (; i + V <= W; i += V) {
+                        simd::vec<T> m, a1, d0, d1;
+                        simd::load_deinterleaved2(a + 2 * i, m, a1);
+                        simd::load_deinterleaved2(d + 2 * i, d0, d1);
+                        m = simd::take_if_greater(simd::take_if_greater(simd::take_if_greater(m, a1), d0), d1);
+                        simd::store(o + i, m);
                     }
                 }
-#endif
                 for (; i < W; ++i) {
                     T m = a[2 * i];
                     if (m < a[2 * i + 1]) m = a[2 * i + 1];
